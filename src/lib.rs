@@ -1,0 +1,1 @@
+//! silo: discrete-element simulation of dense granular flow in silos.
