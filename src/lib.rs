@@ -1,1 +1,30 @@
-//! silo: discrete-element simulation of dense granular flow in silos.
+//! silo: discrete-element simulation of dense granular flow in silos and
+//! pebble beds, with the flow-regime analysis of the reference study built in.
+//!
+//! One time step ([`step::Simulation::step`]), in this order:
+//! 1. half kick with the old forces and drift ([`integrate::kick_drift`]);
+//! 2. recirculation: scheduled removal at the orifice, reinsertion at the top
+//!    (forces a neighbour rebuild);
+//! 3. neighbour rebuild when a particle moved more than half the skin since
+//!    the last build, with a spatial reorder every few rebuilds ([`neighbor`]);
+//! 4. particle-pair forces into the pair slots ([`forces::pair_pass`]);
+//! 5. particle-wall forces into the wall slots ([`forces::wall_pass`]);
+//! 6. per-particle sums in canonical order ([`forces::accumulate`]);
+//! 7. second half kick ([`integrate::kick`]);
+//! 8. diagnostics and output, by the caller, on their own cadence.
+//!
+//! The contact law is written once, in [`contact`]. The state (particles,
+//! springs, time, RNG) is apart from the workspace (lists, grid, scratch).
+
+pub mod config;
+pub mod contact;
+pub mod diagnostics;
+pub mod forces;
+pub mod integrate;
+pub mod math;
+pub mod neighbor;
+pub mod particles;
+pub mod scene;
+pub mod step;
+pub mod pack;
+pub mod threads;

@@ -1,0 +1,408 @@
+//! The scene input: YAML schema, defaults with units, and validation.
+//!
+//! Every field is documented here and in docs/input.md (meaning, unit,
+//! default). Unknown keys are rejected by serde; values are checked by
+//! [`validate`], whose errors name the field and the reason.
+
+mod validate;
+
+pub use validate::{stability_bound, StabilityBound};
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::Path;
+
+/// A bad input: the dotted path of the field and why it was refused.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigError {
+    /// Dotted field path, e.g. `material.restitution`.
+    pub field: String,
+    /// Human-readable reason.
+    pub reason: String,
+}
+
+impl ConfigError {
+    pub fn new(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        ConfigError {
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.field.is_empty() {
+            write!(f, "{}", self.reason)
+        } else {
+            write!(f, "{}: {}", self.field, self.reason)
+        }
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+/// The whole scene input.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Free text naming the scene. Default: empty.
+    #[serde(default)]
+    pub name: String,
+    /// The container: depth and the y-z wall profile.
+    pub geometry: Geometry,
+    /// The spheres (monodisperse).
+    pub particles: ParticleSpec,
+    /// The contact law parameters.
+    pub material: Material,
+    /// Gravity vector, m/s^2. Default [0, 0, -9.81].
+    #[serde(default = "default_gravity")]
+    pub gravity: [f64; 3],
+    /// Time stepping of production runs.
+    pub time: TimeSpec,
+    /// Neighbour search settings.
+    #[serde(default)]
+    pub neighbor: NeighborSpec,
+    /// Random packing (`silo pack`).
+    #[serde(default)]
+    pub packing: PackingSpec,
+    /// Recirculation: removal at the orifice, reinsertion at the top.
+    #[serde(default)]
+    pub discharge: DischargeSpec,
+    /// Output cadence of production runs.
+    #[serde(default)]
+    pub output: OutputSpec,
+    /// Seed of the PCG random stream (packing and recirculation). Default 1.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+}
+
+fn default_gravity() -> [f64; 3] {
+    [0.0, 0.0, -9.81]
+}
+fn default_seed() -> u64 {
+    1
+}
+
+/// The container: a y-z profile extruded through the depth x in [0, depth],
+/// closed by the front and back planes x = 0 and x = depth.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Geometry {
+    /// Depth of the bed along x, m (front wall x = 0, back wall x = depth).
+    pub depth: f64,
+    /// A silo with a wedge base; give either this or `profile`.
+    #[serde(default)]
+    pub silo: Option<SiloShape>,
+    /// An explicit wall profile: (y, z) points in m, from the top of the left
+    /// wall, down and along the bottom, up to the top of the right wall. The
+    /// bed lies to the left of the direction of travel. Give either this or `silo`.
+    #[serde(default)]
+    pub profile: Option<Vec<[f64; 2]>>,
+    /// With `profile`: the slot particles are removed from. Default none
+    /// (a closed bed). With `silo` the slot is the orifice.
+    #[serde(default)]
+    pub orifice: Option<OrificeSpec>,
+}
+
+/// The removal slot of an explicit profile.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OrificeSpec {
+    /// Lower y edge of the slot, m.
+    pub y_min: f64,
+    /// Upper y edge of the slot, m.
+    pub y_max: f64,
+    /// z of the floor closing the slot, m.
+    pub floor: f64,
+}
+
+/// A flat-bottomed silo with a wedge ("conical") base and a slot orifice.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SiloShape {
+    /// Width along y, m.
+    pub width: f64,
+    /// Height from the orifice floor (z = 0) to the top, m.
+    pub height: f64,
+    /// Angle of the wedge walls to the horizontal, degrees (0 = flat bottom).
+    pub hopper_angle_deg: f64,
+    /// Width of the slot orifice at the centre of the bottom, m.
+    pub orifice_width: f64,
+    /// Depth of an outlet channel below the slot, m (its floor at
+    /// z = -outlet_channel_depth). Default 0: the slot is closed flush at z = 0.
+    #[serde(default)]
+    pub outlet_channel_depth: f64,
+}
+
+/// The spheres: all of one size and density.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleSpec {
+    /// Number of particles.
+    pub count: usize,
+    /// Diameter, m.
+    pub diameter: f64,
+    /// Density, kg/m^3.
+    pub density: f64,
+    /// Hold every angular velocity at zero (tests of sliding without rolling).
+    /// Default false.
+    #[serde(default)]
+    pub lock_rotation: bool,
+}
+
+/// The contact law (spec section 2): linear spring-dashpot, tangential
+/// spring with Coulomb limit; the same law for particle-wall with m_eff = m.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    /// Normal stiffness k_n, N/m.
+    pub stiffness: f64,
+    /// Normal restitution coefficient e in (0, 1]; sets the damping
+    /// beta_n = 2 gamma sqrt(m_eff k_n), gamma = -ln e / sqrt(pi^2 + ln^2 e).
+    pub restitution: f64,
+    /// Poisson ratio nu, sets k_t = 2 (1 - nu) / (2 - nu) k_n. Default 0.3.
+    #[serde(default = "default_poisson")]
+    pub poisson_ratio: f64,
+    /// Particle-particle friction coefficient mu. 0 switches tangential forces off.
+    pub friction: f64,
+    /// Particle-wall friction coefficient. Default: same as `friction`.
+    #[serde(default)]
+    pub wall_friction: Option<f64>,
+}
+
+fn default_poisson() -> f64 {
+    0.3
+}
+
+/// Time stepping of production runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSpec {
+    /// Fixed time step, s (paper: 1e-5). Refused above the stability bound.
+    pub dt: f64,
+    /// Simulated time at which a production run stops, s (paper: 200).
+    pub end_time: f64,
+}
+
+/// Neighbour search: cell grid plus Verlet list with a skin.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NeighborSpec {
+    /// Verlet skin, m: pairs closer than 2r + skin are listed; the list is
+    /// rebuilt when a particle has moved more than skin/2. Default 0.25 d
+    /// (0.003 m for d = 0.012).
+    #[serde(default)]
+    pub skin: Option<f64>,
+    /// Reorder particles along the cell grid every this many rebuilds, for
+    /// memory locality. 0 = never. Default 20.
+    #[serde(default = "default_reorder_every")]
+    pub reorder_every: u32,
+}
+
+fn default_reorder_every() -> u32 {
+    20
+}
+
+impl Default for NeighborSpec {
+    fn default() -> Self {
+        NeighborSpec {
+            skin: None,
+            reorder_every: default_reorder_every(),
+        }
+    }
+}
+
+/// Random packing (`silo pack`): random placement, then settling under gravity.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PackingSpec {
+    /// Time step while settling, s (only the rest state matters, so it may be
+    /// larger than production's). Default 5e-5. Refused above the stability bound.
+    #[serde(default = "default_pack_dt")]
+    pub dt: f64,
+    /// Target solid fraction of the random dilute cloud the particles start
+    /// from; sets how tall the cloud is. Default 0.3.
+    #[serde(default = "default_fill_fraction")]
+    pub fill_fraction: f64,
+    /// Settled when the mean speed is below this, m/s. Default 1e-4.
+    #[serde(default = "default_mean_speed")]
+    pub rest_mean_speed: f64,
+    /// ... and the largest speed is below this, m/s. Default 1e-3.
+    #[serde(default = "default_max_speed")]
+    pub rest_max_speed: f64,
+    /// ... both held for this long, s. Default 0.05.
+    #[serde(default = "default_hold")]
+    pub rest_hold_time: f64,
+    /// Give up (error) after this much simulated time, s. Default 10.
+    #[serde(default = "default_max_time")]
+    pub max_time: f64,
+}
+
+fn default_pack_dt() -> f64 {
+    5e-5
+}
+fn default_fill_fraction() -> f64 {
+    0.3
+}
+fn default_mean_speed() -> f64 {
+    1e-4
+}
+fn default_max_speed() -> f64 {
+    1e-3
+}
+fn default_hold() -> f64 {
+    0.05
+}
+fn default_max_time() -> f64 {
+    10.0
+}
+
+impl Default for PackingSpec {
+    fn default() -> Self {
+        PackingSpec {
+            dt: default_pack_dt(),
+            fill_fraction: default_fill_fraction(),
+            rest_mean_speed: default_mean_speed(),
+            rest_max_speed: default_max_speed(),
+            rest_hold_time: default_hold(),
+            max_time: default_max_time(),
+        }
+    }
+}
+
+/// Recirculation (spec section 2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DischargeSpec {
+    /// Removal rate R_d, particles per minute; 0 = closed bed. Default 0.
+    #[serde(default)]
+    pub rate_per_min: f64,
+    /// A particle is in the orifice when its centre is at most this far
+    /// above the orifice floor (and inside the slot), m. Default: one diameter.
+    #[serde(default)]
+    pub zone_height: Option<f64>,
+    /// Random positions tried per reinsertion before it queues. Default 50.
+    #[serde(default = "default_insert_tries")]
+    pub insert_tries: u32,
+}
+
+fn default_insert_tries() -> u32 {
+    50
+}
+
+impl Default for DischargeSpec {
+    fn default() -> Self {
+        DischargeSpec {
+            rate_per_min: 0.0,
+            zone_height: None,
+            insert_tries: default_insert_tries(),
+        }
+    }
+}
+
+/// Output cadence of production runs (simulated time unless noted).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Scalar log interval, s. Default 1e-3.
+    #[serde(default = "default_log_interval")]
+    pub log_interval: f64,
+    /// Frame interval, s. Default 0.1.
+    #[serde(default = "default_frame_interval")]
+    pub frame_interval: f64,
+    /// Checkpoint interval in simulated time, s. Default 1.
+    #[serde(default = "default_checkpoint_interval")]
+    pub checkpoint_interval: f64,
+    /// Checkpoint interval in wall-clock time, s. Default 600.
+    #[serde(default = "default_checkpoint_wall")]
+    pub checkpoint_wall_interval: f64,
+    /// Stop with a diagnostic when an overlap exceeds this fraction of d. Default 0.1.
+    #[serde(default = "default_overlap_limit")]
+    pub max_overlap_fraction: f64,
+}
+
+fn default_log_interval() -> f64 {
+    1e-3
+}
+fn default_frame_interval() -> f64 {
+    0.1
+}
+fn default_checkpoint_interval() -> f64 {
+    1.0
+}
+fn default_checkpoint_wall() -> f64 {
+    600.0
+}
+fn default_overlap_limit() -> f64 {
+    0.1
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec {
+            log_interval: default_log_interval(),
+            frame_interval: default_frame_interval(),
+            checkpoint_interval: default_checkpoint_interval(),
+            checkpoint_wall_interval: default_checkpoint_wall(),
+            max_overlap_fraction: default_overlap_limit(),
+        }
+    }
+}
+
+impl Config {
+    /// Parse and validate YAML text.
+    pub fn from_yaml(text: &str) -> Result<Config, ConfigError> {
+        let cfg: Config = serde_yaml::from_str(text).map_err(|e| {
+            let at = e
+                .location()
+                .map(|l| format!(" (line {}, column {})", l.line(), l.column()))
+                .unwrap_or_default();
+            ConfigError::new("", format!("invalid input{at}: {e}"))
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Read, parse and validate a YAML file; errors name the file.
+    pub fn from_file(path: &Path) -> Result<Config, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            ConfigError::new("", format!("cannot read {}: {e}", path.display()))
+        })?;
+        Config::from_yaml(&text).map_err(|e| ConfigError {
+            field: e.field,
+            reason: format!("{} (in {})", e.reason, path.display()),
+        })
+    }
+
+    /// Serialise back to YAML (stored in checkpoints).
+    pub fn to_yaml(&self) -> String {
+        serde_yaml::to_string(self).unwrap_or_default()
+    }
+
+    /// Particle radius, m.
+    pub fn radius(&self) -> f64 {
+        0.5 * self.particles.diameter
+    }
+
+    /// Particle mass, kg.
+    pub fn mass(&self) -> f64 {
+        let r = self.radius();
+        self.particles.density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r
+    }
+
+    /// Verlet skin, m (default 0.25 d).
+    pub fn skin(&self) -> f64 {
+        self.neighbor.skin.unwrap_or(0.25 * self.particles.diameter)
+    }
+
+    /// Height of the orifice zone, m (default one diameter).
+    pub fn zone_height(&self) -> f64 {
+        self.discharge.zone_height.unwrap_or(self.particles.diameter)
+    }
+
+    /// Wall friction coefficient.
+    pub fn wall_friction(&self) -> f64 {
+        self.material.wall_friction.unwrap_or(self.material.friction)
+    }
+}

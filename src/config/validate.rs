@@ -1,0 +1,227 @@
+//! Validation of a parsed input: every value checked, errors name the field.
+
+use super::{Config, ConfigError};
+use crate::contact::{damping_ratio, ContactParams};
+use crate::scene::{build_profile, Scene};
+
+/// The largest stable time step of the contact law, and what sets it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StabilityBound {
+    /// Largest stable step, s.
+    pub dt_max: f64,
+    /// Which oscillation limits it.
+    pub mode: &'static str,
+    /// Particle-particle collision time, s.
+    pub collision_time_pp: f64,
+    /// Particle-wall collision time, s.
+    pub collision_time_wall: f64,
+}
+
+/// The stability bound of velocity Verlet on the stiffest contact
+/// oscillation, dt < 2 / omega (sqrt(1 + zeta^2) - zeta). With rotation the
+/// stiffest is the tangential particle-particle mode: the contact point's
+/// effective mass is m / 7 (translation of both spheres plus their spin,
+/// 1/m_i + 1/m_j + r^2/I_i + r^2/I_j = 7/m), so omega^2 = 7 k_t / m, above
+/// the normal mode's 2 k_n / m.
+pub fn stability_bound(cfg: &Config) -> StabilityBound {
+    let m = cfg.mass();
+    let kn = cfg.material.stiffness;
+    let nu = cfg.material.poisson_ratio;
+    let kt = 2.0 * (1.0 - nu) / (2.0 - nu) * kn;
+    let zeta = damping_ratio(cfg.material.restitution);
+    let rot = if cfg.particles.lock_rotation { 1.0 } else { 3.5 };
+    let mut modes = vec![("normal particle-particle", 2.0 * kn / m)];
+    if cfg.material.friction > 0.0 {
+        modes.push(("tangential particle-particle", 2.0 * rot * kt / m));
+    }
+    let (mode, w2) = modes
+        .into_iter()
+        .fold(("", 0.0), |a, b| if b.1 > a.1 { b } else { a });
+    let e = cfg.material.restitution;
+    let pp = ContactParams::new(kn, e, nu, cfg.material.friction, 0.5 * m);
+    let pw = ContactParams::new(kn, e, nu, cfg.wall_friction(), m);
+    StabilityBound {
+        dt_max: 2.0 / w2.sqrt() * ((1.0 + zeta * zeta).sqrt() - zeta),
+        mode,
+        collision_time_pp: pp.collision_time(),
+        collision_time_wall: pw.collision_time(),
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::new(
+            field,
+            format!("must be a positive number, got {v}"),
+        ))
+    }
+}
+
+fn non_negative(field: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::new(
+            field,
+            format!("must be zero or positive, got {v}"),
+        ))
+    }
+}
+
+/// Fraction of a bed's volume that spheres can fill at most (random close
+/// packing); more particles than this cannot be placed.
+const MAX_FILL: f64 = 0.64;
+
+/// Above this fraction of the bound a step is accepted with a warning.
+const WARN_FRACTION: f64 = 0.5;
+
+impl Config {
+    /// Check every value; the first problem found is returned.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("geometry.depth", self.geometry.depth)?;
+        let (points, orifice) = build_profile(&self.geometry)?;
+        let p = &self.particles;
+        if p.count == 0 {
+            return Err(ConfigError::new("particles.count", "must be at least 1"));
+        }
+        positive("particles.diameter", p.diameter)?;
+        positive("particles.density", p.density)?;
+        if p.diameter >= self.geometry.depth {
+            return Err(ConfigError::new(
+                "particles.diameter",
+                format!(
+                    "{} does not fit in the bed depth {}",
+                    p.diameter, self.geometry.depth
+                ),
+            ));
+        }
+        let m = &self.material;
+        positive("material.stiffness", m.stiffness)?;
+        if !(m.restitution.is_finite() && m.restitution > 0.0 && m.restitution <= 1.0) {
+            return Err(ConfigError::new(
+                "material.restitution",
+                format!("must be in (0, 1], got {}", m.restitution),
+            ));
+        }
+        if !(m.poisson_ratio.is_finite() && (0.0..0.5).contains(&m.poisson_ratio)) {
+            return Err(ConfigError::new(
+                "material.poisson_ratio",
+                format!("must be in [0, 0.5), got {}", m.poisson_ratio),
+            ));
+        }
+        non_negative("material.friction", m.friction)?;
+        if let Some(w) = m.wall_friction {
+            non_negative("material.wall_friction", w)?;
+        }
+        for (k, g) in self.gravity.iter().enumerate() {
+            if !g.is_finite() {
+                return Err(ConfigError::new(
+                    format!("gravity[{k}]"),
+                    "is not a finite number",
+                ));
+            }
+        }
+        positive("time.dt", self.time.dt)?;
+        non_negative("time.end_time", self.time.end_time)?;
+        if let Some(s) = self.neighbor.skin {
+            positive("neighbor.skin", s)?;
+        }
+        let pk = &self.packing;
+        positive("packing.dt", pk.dt)?;
+        if !(pk.fill_fraction.is_finite() && pk.fill_fraction > 0.0 && pk.fill_fraction <= 0.4) {
+            return Err(ConfigError::new(
+                "packing.fill_fraction",
+                format!(
+                    "must be in (0, 0.4] (random placement jams near 0.38), got {}",
+                    pk.fill_fraction
+                ),
+            ));
+        }
+        positive("packing.rest_mean_speed", pk.rest_mean_speed)?;
+        positive("packing.rest_max_speed", pk.rest_max_speed)?;
+        non_negative("packing.rest_hold_time", pk.rest_hold_time)?;
+        positive("packing.max_time", pk.max_time)?;
+        let d = &self.discharge;
+        non_negative("discharge.rate_per_min", d.rate_per_min)?;
+        if let Some(z) = d.zone_height {
+            positive("discharge.zone_height", z)?;
+        }
+        if d.insert_tries == 0 {
+            return Err(ConfigError::new(
+                "discharge.insert_tries",
+                "must be at least 1",
+            ));
+        }
+        if d.rate_per_min > 0.0 && orifice.is_none() {
+            return Err(ConfigError::new(
+                "discharge.rate_per_min",
+                "is above 0 but the geometry has no orifice (give geometry.orifice)",
+            ));
+        }
+        let o = &self.output;
+        positive("output.log_interval", o.log_interval)?;
+        positive("output.frame_interval", o.frame_interval)?;
+        positive("output.checkpoint_interval", o.checkpoint_interval)?;
+        positive("output.checkpoint_wall_interval", o.checkpoint_wall_interval)?;
+        if !(o.max_overlap_fraction.is_finite()
+            && o.max_overlap_fraction > 0.0
+            && o.max_overlap_fraction <= 1.0)
+        {
+            return Err(ConfigError::new(
+                "output.max_overlap_fraction",
+                format!("must be in (0, 1], got {}", o.max_overlap_fraction),
+            ));
+        }
+
+        let scene = Scene::new(self.geometry.depth, points, orifice);
+        let volume = scene.area() * self.geometry.depth;
+        let r = self.radius();
+        let v_particle = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+        let fits = (MAX_FILL * volume / v_particle).floor() as usize;
+        if p.count > fits {
+            return Err(ConfigError::new(
+                "particles.count",
+                format!(
+                    "{} particles of diameter {} cannot fit: the bed holds {volume:.4e} m^3, at most about {fits} at a solid fraction of {MAX_FILL}",
+                    p.count, p.diameter
+                ),
+            ));
+        }
+
+        let bound = stability_bound(self);
+        for (field, dt) in [("time.dt", self.time.dt), ("packing.dt", pk.dt)] {
+            if dt > bound.dt_max {
+                return Err(ConfigError::new(
+                    field,
+                    format!(
+                        "{dt:e} s is above the stability bound {:.4e} s of the {} contact mode (k_n = {}, m = {:.4e} kg)",
+                        bound.dt_max,
+                        bound.mode,
+                        m.stiffness,
+                        self.mass()
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Accepted but doubtful settings, as messages for the user.
+    pub fn warnings(&self) -> Vec<String> {
+        let bound = stability_bound(self);
+        let mut out = Vec::new();
+        for (field, dt) in [("time.dt", self.time.dt), ("packing.dt", self.packing.dt)] {
+            if dt > WARN_FRACTION * bound.dt_max {
+                out.push(format!(
+                    "{field} = {dt:e} s is near the stability bound {:.4e} s ({} mode); a collision lasts only {:.1} steps",
+                    bound.dt_max,
+                    bound.mode,
+                    bound.collision_time_pp / dt
+                ));
+            }
+        }
+        out
+    }
+}

@@ -1,0 +1,124 @@
+//! The contact law, once: a pure function from overlap, relative velocity and
+//! stored tangential spring to force and new spring (spec section 2, paper
+//! Eqs. 1-3). The pair loop, the wall loop and the diagnostics all call it.
+//!
+//! Normal: F_n = k_n delta + beta_n v_n along the normal, repulsive only (a
+//! pair that would pull gets F_n = 0). Tangential: incremental spring k_t
+//! with damping beta_t, Coulomb limit |F_t| <= mu F_n; the stored spring is
+//! turned into the current tangent plane each step, rescaled at slip so that
+//! the spring force sits on the limit, and dropped when the contact opens.
+
+pub mod analytic;
+
+use crate::math::{Real, Vec3};
+
+/// Damping ratio that gives restitution `e` for a linear spring-dashpot:
+/// gamma = -ln e / sqrt(pi^2 + ln^2 e).
+pub fn damping_ratio(e: Real) -> Real {
+    let l = e.ln();
+    -l / (std::f64::consts::PI.powi(2) + l * l).sqrt()
+}
+
+/// Parameters of one kind of contact (particle-particle or particle-wall),
+/// derived once from the input.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactParams {
+    /// Normal stiffness, N/m.
+    pub kn: Real,
+    /// Normal damping coefficient, N s/m.
+    pub beta_n: Real,
+    /// Tangential stiffness, N/m.
+    pub kt: Real,
+    /// Tangential damping coefficient, N s/m.
+    pub beta_t: Real,
+    /// Friction coefficient.
+    pub mu: Real,
+    /// Effective mass m_i m_j / (m_i + m_j), kg (m for a wall).
+    pub m_eff: Real,
+}
+
+impl ContactParams {
+    /// Derive damping from restitution: beta = 2 gamma sqrt(m_eff k) for both
+    /// the normal and the tangential spring; k_t = 2 (1 - nu) / (2 - nu) k_n.
+    pub fn new(kn: Real, restitution: Real, poisson: Real, mu: Real, m_eff: Real) -> Self {
+        let gamma = damping_ratio(restitution);
+        let kt = 2.0 * (1.0 - poisson) / (2.0 - poisson) * kn;
+        ContactParams {
+            kn,
+            beta_n: 2.0 * gamma * (m_eff * kn).sqrt(),
+            kt,
+            beta_t: 2.0 * gamma * (m_eff * kt).sqrt(),
+            mu,
+            m_eff,
+        }
+    }
+
+    /// Duration of an unclamped binary collision, pi / omega_d, s.
+    pub fn collision_time(&self) -> Real {
+        let w0 = (self.kn / self.m_eff).sqrt();
+        let zeta = self.beta_n / (2.0 * (self.m_eff * self.kn).sqrt());
+        std::f64::consts::PI / (w0 * (1.0 - zeta * zeta).sqrt())
+    }
+}
+
+/// What one contact does to the first body (`i`) of the pair.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactForce {
+    /// Total force on `i`, N (the other body gets minus this).
+    pub force: Vec3,
+    /// n x F_t, N: the torque on `i` is r_i times this, and on the other
+    /// body r_j times this (both lever arms point along the normal).
+    pub torque_dir: Vec3,
+    /// Magnitude of the normal force, N (zero when clamped).
+    pub normal: Real,
+}
+
+/// The contact law. `n` is the unit normal from `i` towards the other body,
+/// `delta` > 0 the overlap, `v_rel` the velocity of `i`'s contact point
+/// relative to the other's, `spring` the stored tangential displacement of
+/// `i` relative to the other (updated in place), `dt` the step.
+/// `FRICTION = false` compiles the tangential part away (mu = 0 scenes).
+#[inline(always)]
+pub fn contact_force<const FRICTION: bool>(
+    p: &ContactParams,
+    delta: Real,
+    n: &Vec3,
+    v_rel: &Vec3,
+    spring: &mut Vec3,
+    dt: Real,
+) -> ContactForce {
+    let vn = v_rel.dot(n);
+    // Approaching (vn > 0) adds to the repulsion; never attractive.
+    let fn_mag = (p.kn * delta + p.beta_n * vn).max(0.0);
+    let mut force = -fn_mag * n;
+    let mut torque_dir = Vec3::zeros();
+    if FRICTION {
+        let vt = v_rel - vn * n;
+        // Turn the stored spring into the current tangent plane, keeping its length.
+        let old2 = spring.norm_squared();
+        if old2 > 0.0 {
+            let mut s = *spring - spring.dot(n) * n;
+            let new2 = s.norm_squared();
+            if new2 > 0.0 {
+                s *= (old2 / new2).sqrt();
+            }
+            *spring = s;
+        }
+        *spring += vt * dt;
+        let mut ft = -p.kt * *spring - p.beta_t * vt;
+        let limit = p.mu * fn_mag;
+        let ft2 = ft.norm_squared();
+        if ft2 > limit * limit {
+            // Gross slip: force on the Coulomb limit, spring set to match it.
+            ft *= limit / ft2.sqrt();
+            *spring = -(ft + p.beta_t * vt) / p.kt;
+        }
+        force += ft;
+        torque_dir = n.cross(&ft);
+    }
+    ContactForce {
+        force,
+        torque_dir,
+        normal: fn_mag,
+    }
+}

@@ -1,0 +1,92 @@
+//! Whole-bed scalars for the log and the tests (spec section 3): mean
+//! contact force (paper Eq. 4), mean speed (Eq. 5), energies, contacts.
+//! Computed on demand from the state and the list slots, outside the step.
+
+use crate::math::{Real, Vec3};
+use crate::step::Simulation;
+
+/// Scalars of one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Diagnostics {
+    /// Paper Eq. 4: sum over particles of the |F| of each of their contacts,
+    /// over N_p and m g. Each particle pair counts twice (once per particle).
+    pub mean_force: Real,
+    /// The particle-particle part of `mean_force`.
+    pub mean_force_pp: Real,
+    /// The particle-wall part of `mean_force`.
+    pub mean_force_wall: Real,
+    /// Paper Eq. 5: mean |v|, m/s.
+    pub mean_speed: Real,
+    /// Largest |v|, m/s.
+    pub max_speed: Real,
+    /// Translational kinetic energy, J.
+    pub ke_trans: Real,
+    /// Rotational kinetic energy, J.
+    pub ke_rot: Real,
+    /// Gravitational potential energy relative to the origin, J.
+    pub potential: Real,
+    /// Energy stored in the normal and tangential springs, J.
+    pub elastic: Real,
+    /// Overlapping particle pairs.
+    pub contacts_pp: usize,
+    /// Overlapping particle-wall contacts.
+    pub contacts_wall: usize,
+    /// Largest overlap over the diameter.
+    pub max_overlap_d: Real,
+}
+
+impl Diagnostics {
+    /// Kinetic plus potential plus elastic energy, J.
+    pub fn total_energy(&self) -> Real {
+        self.ke_trans + self.ke_rot + self.potential + self.elastic
+    }
+}
+
+/// Measure the bed now. Uses the slot forces of the last force evaluation.
+pub fn measure(sim: &Simulation) -> Diagnostics {
+    let p = &sim.particles;
+    let k = &sim.kind;
+    let n = p.len().max(1) as Real;
+    let r = k.radius;
+    let g = Vec3::from(sim.gravity);
+    let gnorm = g.norm();
+    let unit = k.mass * if gnorm > 0.0 { gnorm } else { 1.0 };
+    let mut d = Diagnostics::default();
+    let mut f_pp = 0.0;
+    for s in &sim.lists.pairs {
+        let dist = (p.pos[s.j as usize] - p.pos[s.i as usize]).norm();
+        if dist < 2.0 * r {
+            let delta = 2.0 * r - dist;
+            d.contacts_pp += 1;
+            d.max_overlap_d = d.max_overlap_d.max(delta / (2.0 * r));
+            d.elastic += 0.5 * sim.params.pair.kn * delta * delta
+                + 0.5 * sim.params.pair.kt * s.spring.norm_squared();
+        }
+        f_pp += 2.0 * s.force.norm();
+    }
+    let mut f_w = 0.0;
+    for s in &sim.lists.walls {
+        let feature = sim.scene.features[s.feature as usize];
+        if let Some(t) = sim.scene.touch(feature, &p.pos[s.i as usize], r) {
+            d.contacts_wall += 1;
+            d.max_overlap_d = d.max_overlap_d.max(t.delta / (2.0 * r));
+            d.elastic += 0.5 * sim.params.wall.kn * t.delta * t.delta
+                + 0.5 * sim.params.wall.kt * s.spring.norm_squared();
+        }
+        f_w += s.force.norm();
+    }
+    d.mean_force_pp = f_pp / n / unit;
+    d.mean_force_wall = f_w / n / unit;
+    d.mean_force = d.mean_force_pp + d.mean_force_wall;
+    let mut speed = 0.0;
+    for (x, v) in p.pos.iter().zip(&p.vel) {
+        let s = v.norm();
+        speed += s;
+        d.max_speed = d.max_speed.max(s);
+        d.ke_trans += 0.5 * k.mass * v.norm_squared();
+        d.potential -= k.mass * g.dot(x);
+    }
+    d.mean_speed = speed / n;
+    d.ke_rot = p.omega.iter().map(|w| 0.5 * k.inertia * w.norm_squared()).sum();
+    d
+}

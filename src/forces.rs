@@ -1,0 +1,167 @@
+//! The force loops: particle pairs, then walls, then the per-particle sums.
+//!
+//! Each pass writes only its own slots, so it runs on rayon threads without
+//! locks or atomics; the sums then read the slots of each particle in the
+//! canonical list order, which makes the result independent of the thread
+//! count (see `neighbor::verlet_list`).
+
+use crate::contact::{contact_force, ContactParams};
+use crate::math::{Real, Vec3};
+use crate::neighbor::{NeighborLists, PairSlot, WallSlot};
+use crate::particles::Particles;
+use crate::scene::Scene;
+use rayon::prelude::*;
+
+/// Slots per rayon task: large enough to amortise scheduling.
+const CHUNK: usize = 2048;
+
+/// Contact parameters of a scene.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForceParams {
+    /// Particle-particle contacts (m_eff = m / 2).
+    pub pair: ContactParams,
+    /// Particle-wall contacts (m_eff = m).
+    pub wall: ContactParams,
+    /// Particle radius, m.
+    pub radius: Real,
+}
+
+/// Pair forces into the pair slots. `spring_dt` is the step the springs
+/// advance by (0 for the very first evaluation of a new state).
+pub fn pair_pass(
+    pairs: &mut [PairSlot],
+    p: &Particles,
+    fp: &ForceParams,
+    spring_dt: Real,
+) {
+    if fp.pair.mu > 0.0 {
+        pair_pass_impl::<true>(pairs, p, fp, spring_dt)
+    } else {
+        pair_pass_impl::<false>(pairs, p, fp, spring_dt)
+    }
+}
+
+fn pair_pass_impl<const FRICTION: bool>(
+    pairs: &mut [PairSlot],
+    p: &Particles,
+    fp: &ForceParams,
+    spring_dt: Real,
+) {
+    let r = fp.radius;
+    let touch2 = 4.0 * r * r;
+    pairs.par_chunks_mut(CHUNK).for_each(|chunk| {
+        for s in chunk {
+            let (i, j) = (s.i as usize, s.j as usize);
+            let d = p.pos[j] - p.pos[i];
+            let dist2 = d.norm_squared();
+            if dist2 >= touch2 {
+                s.spring = Vec3::zeros();
+                s.force = Vec3::zeros();
+                s.torque_dir = Vec3::zeros();
+                continue;
+            }
+            let dist = dist2.sqrt();
+            let n = d / dist;
+            let mut v_rel = p.vel[i] - p.vel[j];
+            if FRICTION {
+                v_rel += (r * (p.omega[i] + p.omega[j])).cross(&n);
+            }
+            let c = contact_force::<FRICTION>(
+                &fp.pair,
+                2.0 * r - dist,
+                &n,
+                &v_rel,
+                &mut s.spring,
+                spring_dt,
+            );
+            s.force = c.force;
+            s.torque_dir = c.torque_dir;
+        }
+    });
+}
+
+/// Wall forces into the wall slots.
+pub fn wall_pass(
+    walls: &mut [WallSlot],
+    p: &Particles,
+    scene: &Scene,
+    fp: &ForceParams,
+    spring_dt: Real,
+) {
+    if fp.wall.mu > 0.0 {
+        wall_pass_impl::<true>(walls, p, scene, fp, spring_dt)
+    } else {
+        wall_pass_impl::<false>(walls, p, scene, fp, spring_dt)
+    }
+}
+
+fn wall_pass_impl<const FRICTION: bool>(
+    walls: &mut [WallSlot],
+    p: &Particles,
+    scene: &Scene,
+    fp: &ForceParams,
+    spring_dt: Real,
+) {
+    let r = fp.radius;
+    walls.par_chunks_mut(CHUNK).for_each(|chunk| {
+        for s in chunk {
+            let i = s.i as usize;
+            match scene.touch(scene.features[s.feature as usize], &p.pos[i], r) {
+                None => {
+                    s.spring = Vec3::zeros();
+                    s.force = Vec3::zeros();
+                    s.torque_dir = Vec3::zeros();
+                }
+                Some(t) => {
+                    // Normal from the particle towards the wall.
+                    let n = -t.normal;
+                    let mut v_rel = p.vel[i];
+                    if FRICTION {
+                        v_rel += (r * p.omega[i]).cross(&n);
+                    }
+                    let c = contact_force::<FRICTION>(
+                        &fp.wall,
+                        t.delta,
+                        &n,
+                        &v_rel,
+                        &mut s.spring,
+                        spring_dt,
+                    );
+                    s.force = c.force;
+                    s.torque_dir = c.torque_dir;
+                }
+            }
+        }
+    });
+}
+
+/// Sum the slots into each particle's force and torque, in list order.
+pub fn accumulate(lists: &NeighborLists, force: &mut [Vec3], torque: &mut [Vec3], radius: Real) {
+    force
+        .par_iter_mut()
+        .zip(torque.par_iter_mut())
+        .enumerate()
+        .with_min_len(256)
+        .for_each(|(k, (f, t))| {
+            let mut fs = Vec3::zeros();
+            let mut ts = Vec3::zeros();
+            let own = lists.pair_start[k] as usize..lists.pair_start[k + 1] as usize;
+            for s in &lists.pairs[own] {
+                fs += s.force;
+                ts += s.torque_dir;
+            }
+            let rev = lists.rev_start[k] as usize..lists.rev_start[k + 1] as usize;
+            for &slot in &lists.rev[rev] {
+                let s = &lists.pairs[slot as usize];
+                fs -= s.force;
+                ts += s.torque_dir;
+            }
+            let w = lists.wall_start[k] as usize..lists.wall_start[k + 1] as usize;
+            for s in &lists.walls[w] {
+                fs += s.force;
+                ts += s.torque_dir;
+            }
+            *f = fs;
+            *t = radius * ts;
+        });
+}

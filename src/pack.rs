@@ -1,0 +1,230 @@
+//! Random packing: place every particle at random without overlap in a
+//! dilute cloud (random sequential addition), let the cloud fall and settle
+//! under gravity until it is at rest, and measure the bed.
+
+use crate::config::{Config, ConfigError};
+use crate::diagnostics::measure;
+use crate::math::{Real, Vec3};
+use crate::neighbor::CellGrid;
+use crate::particles::Particles;
+use crate::step::{scene_of, Instability, Simulation};
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64;
+use std::time::Instant;
+
+/// Why packing failed.
+#[derive(Debug)]
+pub enum PackError {
+    Config(ConfigError),
+    Unstable(Instability),
+    /// Placement or settling could not finish.
+    Failed(String),
+}
+
+impl std::fmt::Display for PackError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PackError::Config(e) => write!(f, "{e}"),
+            PackError::Unstable(e) => write!(f, "packing went unstable: {e}"),
+            PackError::Failed(m) => f.write_str(m),
+        }
+    }
+}
+
+impl std::error::Error for PackError {}
+
+/// What the settled bed looks like.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PackStats {
+    /// Solid fraction in the bulk (centres counted in a central box away
+    /// from the side walls, the hopper and the free surface).
+    pub bulk_fraction: Real,
+    /// Height of the free surface, m (mean top of the highest particle per
+    /// y bin two diameters wide).
+    pub bed_height: Real,
+    /// Mean particle-particle contacts per particle.
+    pub coordination: Real,
+    /// Largest overlap over the diameter.
+    pub max_overlap_d: Real,
+    /// Simulated settling time, s.
+    pub settle_time: Real,
+    /// Wall-clock time of placement and settling, s.
+    pub wall_time: Real,
+    /// Steps taken while settling.
+    pub steps: u64,
+}
+
+/// Random sequential addition of `n` spheres in the bed below `top`,
+/// with `rng`; errors if a sphere finds no free place.
+fn place(cfg: &Config, top: Real, rng: &mut Pcg64) -> Result<Vec<Vec3>, PackError> {
+    let scene = scene_of(cfg).map_err(PackError::Config)?.with_top(top);
+    let r = cfg.radius();
+    let d = 2.0 * r;
+    let n = cfg.particles.count;
+    let (y0, y1, z0) = scene.extent();
+    let grid = CellGrid::new([0.0, y0, z0], [scene.depth, y1, top], d);
+    let dims = grid.dims();
+    let ncell = dims[0] * dims[1] * dims[2];
+    let mut cells: Vec<Vec<u32>> = vec![Vec::new(); ncell];
+    let mut pos: Vec<Vec3> = Vec::with_capacity(n);
+    let max_tries = 100_000;
+    for k in 0..n {
+        let mut placed = false;
+        for _ in 0..max_tries {
+            let p = Vec3::new(
+                rng.random_range(r..scene.depth - r),
+                rng.random_range(y0 + r..y1 - r),
+                rng.random_range(z0 + r..top - r),
+            );
+            if !scene.contains(&p)
+                || scene
+                    .features
+                    .iter()
+                    .any(|&f| scene.distance(f, &p) < r)
+            {
+                continue;
+            }
+            let c = grid.coords(&p);
+            let st = grid.stencil(c);
+            let mut free = true;
+            'search: for cz in st[2].0..=st[2].1 {
+                for cy in st[1].0..=st[1].1 {
+                    for cx in st[0].0..=st[0].1 {
+                        for &j in &cells[grid.index([cx, cy, cz])] {
+                            if (pos[j as usize] - p).norm_squared() < d * d {
+                                free = false;
+                                break 'search;
+                            }
+                        }
+                    }
+                }
+            }
+            if free {
+                cells[grid.index(c)].push(k as u32);
+                pos.push(p);
+                placed = true;
+                break;
+            }
+        }
+        if !placed {
+            return Err(PackError::Failed(format!(
+                "could not place particle {k} of {n} without overlap in {max_tries} tries; lower packing.fill_fraction"
+            )));
+        }
+    }
+    Ok(pos)
+}
+
+/// Height of the particle cloud that holds `count` spheres at the packing's
+/// fill fraction: inside the bed if it fits, else the walls are raised.
+fn cloud_top(cfg: &Config) -> Result<Real, PackError> {
+    let scene = scene_of(cfg).map_err(PackError::Config)?;
+    let r = cfg.radius();
+    let vp = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let need = cfg.particles.count as Real * vp / cfg.packing.fill_fraction / scene.depth;
+    let (y0, y1, _) = scene.extent();
+    let extra = (need - scene.area()).max(0.0) / (y1 - y0);
+    Ok(scene.top() + extra + 2.0 * r)
+}
+
+/// Place and settle a bed. `progress` is called now and then with
+/// (simulated time, mean speed, max speed).
+pub fn pack(
+    cfg: &Config,
+    mut progress: impl FnMut(Real, Real, Real),
+) -> Result<(Simulation, PackStats), PackError> {
+    let wall0 = Instant::now();
+    let mut rng = Pcg64::seed_from_u64(cfg.seed);
+    let top = cloud_top(cfg)?;
+    let pos = place(cfg, top, &mut rng)?;
+    let scene = scene_of(cfg).map_err(PackError::Config)?;
+    let raised = scene.with_top(top);
+    let mut sim = Simulation::new(cfg, raised, Particles::at_rest(pos), cfg.packing.dt);
+    let pk = &cfg.packing;
+    let check_every = ((0.01 / pk.dt).round() as u64).max(1);
+    let mut rest_since: Option<Real> = None;
+    loop {
+        sim.run_steps(check_every).map_err(PackError::Unstable)?;
+        let d = measure(&sim);
+        progress(sim.time, d.mean_speed, d.max_speed);
+        if d.mean_speed < pk.rest_mean_speed && d.max_speed < pk.rest_max_speed {
+            let since = *rest_since.get_or_insert(sim.time);
+            if sim.time - since >= pk.rest_hold_time {
+                break;
+            }
+        } else {
+            rest_since = None;
+        }
+        if sim.time > pk.max_time {
+            return Err(PackError::Failed(format!(
+                "the bed did not come to rest within packing.max_time = {} s (mean speed {:.3e} m/s, max {:.3e} m/s)",
+                pk.max_time, d.mean_speed, d.max_speed
+            )));
+        }
+    }
+    if let Some(k) = sim.particles.pos.iter().position(|p| !scene.contains(p)) {
+        return Err(PackError::Failed(format!(
+            "the settled bed does not fit below the top z = {}: particle id {} rests at z = {:.4}",
+            scene.top(),
+            sim.particles.id[k],
+            sim.particles.pos[k].z
+        )));
+    }
+    let settle_time = sim.time;
+    let steps = sim.step;
+    // Hand the bed over to the real walls, springs and forces as they are.
+    let mut state = sim.snapshot();
+    state.time = 0.0;
+    state.step = 0;
+    let bed = Simulation::resume(cfg, scene, state, cfg.time.dt);
+    let mut stats = bed_stats(&bed);
+    stats.settle_time = settle_time;
+    stats.steps = steps;
+    stats.wall_time = wall0.elapsed().as_secs_f64();
+    Ok((bed, stats))
+}
+
+/// Bulk fraction, surface height, coordination and overlap of a bed.
+pub fn bed_stats(sim: &Simulation) -> PackStats {
+    let d = measure(sim);
+    let p = &sim.particles;
+    let r = sim.kind.radius;
+    let (y0, y1, _) = sim.scene.extent();
+    let nbins = (((y1 - y0) / (4.0 * r)).floor() as usize).max(1);
+    let mut highest = vec![Real::NEG_INFINITY; nbins];
+    for x in &p.pos {
+        let b = (((x.y - y0) / (y1 - y0) * nbins as Real) as usize).min(nbins - 1);
+        highest[b] = highest[b].max(x.z + r);
+    }
+    let filled: Vec<Real> = highest.into_iter().filter(|h| h.is_finite()).collect();
+    let bed_height = filled.iter().sum::<Real>() / filled.len().max(1) as Real;
+    // Central box: a quarter of the width in from each side, from above the
+    // highest profile point below the surface to five diameters under it.
+    let wedge_top = sim
+        .scene
+        .points
+        .iter()
+        .skip(1)
+        .take(sim.scene.points.len() - 2)
+        .map(|q| q[1])
+        .fold(Real::NEG_INFINITY, Real::max);
+    let (ya, yb) = (y0 + 0.25 * (y1 - y0), y1 - 0.25 * (y1 - y0));
+    let (za, zb) = (wedge_top + 4.0 * r, bed_height - 10.0 * r);
+    let mut bulk_fraction = 0.0;
+    if zb > za {
+        let inside = p
+            .pos
+            .iter()
+            .filter(|x| x.y > ya && x.y < yb && x.z > za && x.z < zb)
+            .count();
+        let vp = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        bulk_fraction = inside as Real * vp / ((yb - ya) * (zb - za) * sim.scene.depth);
+    }
+    PackStats {
+        bulk_fraction,
+        bed_height,
+        coordination: 2.0 * d.contacts_pp as Real / p.len().max(1) as Real,
+        max_overlap_d: d.max_overlap_d,
+        ..Default::default()
+    }
+}

@@ -1,0 +1,331 @@
+//! One time step, in one documented stage order (see the crate docs):
+//! half kick and drift; recirculation hook; neighbour rebuild if needed;
+//! pair forces, wall forces, sums; second half kick. Each stage has a timer.
+
+use crate::config::{Config, ConfigError};
+use crate::contact::ContactParams;
+use crate::forces::{accumulate, pair_pass, wall_pass, ForceParams};
+use crate::integrate::{kick, kick_drift};
+use crate::math::{Real, Vec3};
+use crate::neighbor::{History, NeighborLists};
+use crate::particles::{ParticleKind, Particles, PermuteScratch};
+use crate::scene::{build_profile, Scene};
+use rayon::prelude::*;
+use std::time::{Duration, Instant};
+
+/// Wall-clock time spent in each stage since the simulation was created.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimers {
+    pub integrate: Duration,
+    pub neighbor: Duration,
+    pub pairs: Duration,
+    pub walls: Duration,
+    pub sums: Duration,
+}
+
+/// A simulation: the state (particles, springs in the lists, time) plus the
+/// workspace (lists, grid, scratch), and the parameters derived from the input.
+pub struct Simulation {
+    pub scene: Scene,
+    pub kind: ParticleKind,
+    pub params: ForceParams,
+    pub gravity: Vec3,
+    /// Time step, s.
+    pub dt: Real,
+    /// Verlet skin, m.
+    pub skin: Real,
+    /// Reorder along the grid every this many rebuilds (0 = never).
+    pub reorder_every: u32,
+    /// Integrate angular velocity (false when locked or frictionless).
+    pub spin: bool,
+    pub particles: Particles,
+    pub lists: NeighborLists,
+    /// Simulated time, s.
+    pub time: Real,
+    /// Steps taken.
+    pub step: u64,
+    /// Neighbour-list builds so far (sets the reorder cadence).
+    pub rebuilds: u64,
+    pub timers: StageTimers,
+    scratch: PermuteScratch,
+    prev_ids: Vec<u32>,
+    order: Vec<u32>,
+}
+
+/// What a stored state holds beyond the input: everything needed to go on
+/// bit for bit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Resumed {
+    pub particles: Particles,
+    /// Positions the neighbour lists were last built from.
+    pub ref_pos: Vec<Vec3>,
+    /// Springs of the open contacts.
+    pub history: History,
+    pub time: Real,
+    pub step: u64,
+    pub rebuilds: u64,
+}
+
+/// A state that can no longer be integrated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Instability {
+    pub message: String,
+}
+
+impl std::fmt::Display for Instability {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for Instability {}
+
+/// Derived contact parameters of an input.
+pub fn force_params(cfg: &Config) -> ForceParams {
+    let kind = ParticleKind::new(cfg.particles.diameter, cfg.particles.density);
+    let m = &cfg.material;
+    ForceParams {
+        pair: ContactParams::new(
+            m.stiffness,
+            m.restitution,
+            m.poisson_ratio,
+            m.friction,
+            0.5 * kind.mass,
+        ),
+        wall: ContactParams::new(
+            m.stiffness,
+            m.restitution,
+            m.poisson_ratio,
+            cfg.wall_friction(),
+            kind.mass,
+        ),
+        radius: kind.radius,
+    }
+}
+
+/// The walls of an input.
+pub fn scene_of(cfg: &Config) -> Result<Scene, ConfigError> {
+    let (points, orifice) = build_profile(&cfg.geometry)?;
+    Ok(Scene::new(cfg.geometry.depth, points, orifice))
+}
+
+impl Simulation {
+    /// A simulation of `particles` in the scene of `cfg` with time step `dt`,
+    /// lists built and forces evaluated (springs start unstretched).
+    pub fn new(cfg: &Config, scene: Scene, particles: Particles, dt: Real) -> Self {
+        let mut sim = Self::without_lists(cfg, scene, particles, dt);
+        sim.rebuild();
+        sim.evaluate_forces(0.0);
+        sim
+    }
+
+    /// A simulation resumed from stored state: lists rebuilt from the stored
+    /// reference positions and springs, forces as stored (no re-evaluation,
+    /// so no spring advances twice).
+    pub fn resume(cfg: &Config, scene: Scene, state: Resumed, dt: Real) -> Self {
+        let mut sim = Self::without_lists(cfg, scene, state.particles, dt);
+        sim.time = state.time;
+        sim.step = state.step;
+        sim.rebuilds = state.rebuilds;
+        let ids = sim.particles.id.clone();
+        sim.lists
+            .build_from_history(&state.ref_pos, &ids, &sim.scene, &state.history);
+        sim.refresh_slot_forces();
+        sim
+    }
+
+    fn without_lists(cfg: &Config, scene: Scene, particles: Particles, dt: Real) -> Self {
+        let kind = ParticleKind::new(cfg.particles.diameter, cfg.particles.density);
+        let params = force_params(cfg);
+        let skin = cfg.skin();
+        let top = particles
+            .pos
+            .iter()
+            .map(|p| p.z)
+            .fold(scene.top(), Real::max);
+        let lists = NeighborLists::new(&scene, kind.radius, skin, top);
+        let spin =
+            !cfg.particles.lock_rotation && (params.pair.mu > 0.0 || params.wall.mu > 0.0);
+        Simulation {
+            scene,
+            kind,
+            params,
+            gravity: Vec3::from(cfg.gravity),
+            dt,
+            skin,
+            reorder_every: cfg.neighbor.reorder_every,
+            spin,
+            particles,
+            lists,
+            time: 0.0,
+            step: 0,
+            rebuilds: 0,
+            timers: StageTimers::default(),
+            scratch: PermuteScratch::default(),
+            prev_ids: Vec::new(),
+            order: Vec::new(),
+        }
+    }
+
+    /// Rebuild the lists from the current positions, reordering the
+    /// particles along the grid on the reorder cadence.
+    pub fn rebuild(&mut self) {
+        let t0 = Instant::now();
+        self.prev_ids.clear();
+        self.prev_ids.extend_from_slice(&self.particles.id);
+        if self.reorder_every > 0 && self.rebuilds.is_multiple_of(self.reorder_every as u64) {
+            self.lists.grid.bin(&self.particles.pos);
+            self.order.clear();
+            self.order.extend_from_slice(&self.lists.grid.items);
+            self.particles.permute(&self.order, &mut self.scratch);
+        }
+        self.lists.build(
+            &self.particles.pos,
+            &self.particles.id,
+            &self.prev_ids,
+            &self.scene,
+        );
+        self.rebuilds += 1;
+        self.timers.neighbor += t0.elapsed();
+    }
+
+    /// Whether some particle moved more than half the skin since the build
+    /// (NaN positions count as infinitely far).
+    fn needs_rebuild(&self) -> Result<bool, Instability> {
+        let max2 = self
+            .particles
+            .pos
+            .par_iter()
+            .zip(self.lists.ref_pos.par_iter())
+            .with_min_len(1024)
+            .map(|(p, q)| {
+                let d = (p - q).norm_squared();
+                if d.is_nan() {
+                    Real::INFINITY
+                } else {
+                    d
+                }
+            })
+            .reduce(|| 0.0, Real::max);
+        if !max2.is_finite() {
+            return Err(self.first_bad_particle());
+        }
+        let half = 0.5 * self.skin;
+        Ok(max2 > half * half)
+    }
+
+    fn first_bad_particle(&self) -> Instability {
+        let p = &self.particles;
+        let k = (0..p.len())
+            .find(|&k| {
+                !(p.pos[k].iter().all(|v| v.is_finite()) && p.vel[k].iter().all(|v| v.is_finite()))
+            })
+            .unwrap_or(0);
+        Instability {
+            message: format!(
+                "non-finite state at step {} (t = {:.6} s): particle id {} at {:?} with velocity {:?}",
+                self.step,
+                self.time,
+                p.id[k],
+                p.pos[k].as_slice(),
+                p.vel[k].as_slice()
+            ),
+        }
+    }
+
+    /// Pair and wall forces at the current positions, summed per particle.
+    pub fn evaluate_forces(&mut self, spring_dt: Real) {
+        let t0 = Instant::now();
+        pair_pass(
+            &mut self.lists.pairs,
+            &self.particles,
+            &self.params,
+            spring_dt,
+        );
+        let t1 = Instant::now();
+        wall_pass(
+            &mut self.lists.walls,
+            &self.particles,
+            &self.scene,
+            &self.params,
+            spring_dt,
+        );
+        let t2 = Instant::now();
+        accumulate(
+            &self.lists,
+            &mut self.particles.force,
+            &mut self.particles.torque,
+            self.kind.radius,
+        );
+        let t3 = Instant::now();
+        self.timers.pairs += t1 - t0;
+        self.timers.walls += t2 - t1;
+        self.timers.sums += t3 - t2;
+    }
+
+    /// Recompute the slot forces of a resumed state for the diagnostics
+    /// without touching springs or particle forces.
+    fn refresh_slot_forces(&mut self) {
+        let pairs_springs: Vec<Vec3> = self.lists.pairs.iter().map(|s| s.spring).collect();
+        let wall_springs: Vec<Vec3> = self.lists.walls.iter().map(|s| s.spring).collect();
+        let (f, t) = (self.particles.force.clone(), self.particles.torque.clone());
+        self.evaluate_forces(0.0);
+        for (s, k) in self.lists.pairs.iter_mut().zip(pairs_springs) {
+            s.spring = k;
+        }
+        for (s, k) in self.lists.walls.iter_mut().zip(wall_springs) {
+            s.spring = k;
+        }
+        self.particles.force = f;
+        self.particles.torque = t;
+    }
+
+    /// The state to store: everything `resume` needs.
+    pub fn snapshot(&self) -> Resumed {
+        Resumed {
+            particles: self.particles.clone(),
+            ref_pos: self.lists.ref_pos.clone(),
+            history: self.lists.history(&self.particles.id),
+            time: self.time,
+            step: self.step,
+            rebuilds: self.rebuilds,
+        }
+    }
+
+    /// Advance one step of `dt`.
+    pub fn step(&mut self) -> Result<(), Instability> {
+        let t0 = Instant::now();
+        kick_drift(
+            &mut self.particles,
+            &self.kind,
+            self.gravity,
+            self.dt,
+            self.spin,
+        );
+        self.timers.integrate += t0.elapsed();
+        if self.needs_rebuild()? {
+            self.rebuild();
+        }
+        self.evaluate_forces(self.dt);
+        let t1 = Instant::now();
+        kick(
+            &mut self.particles,
+            &self.kind,
+            self.gravity,
+            self.dt,
+            self.spin,
+        );
+        self.step += 1;
+        self.time += self.dt;
+        self.timers.integrate += t1.elapsed();
+        Ok(())
+    }
+
+    /// Advance `n` steps.
+    pub fn run_steps(&mut self, n: u64) -> Result<(), Instability> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+}
