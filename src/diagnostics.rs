@@ -87,6 +87,10 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
         d.potential -= k.mass * g.dot(x);
     }
     d.mean_speed = speed / n;
-    d.ke_rot = p.omega.iter().map(|w| 0.5 * k.inertia * w.norm_squared()).sum();
+    d.ke_rot = p
+        .omega
+        .iter()
+        .map(|w| 0.5 * k.inertia * w.norm_squared())
+        .sum();
     d
 }

@@ -28,12 +28,7 @@ pub struct ForceParams {
 
 /// Pair forces into the pair slots. `spring_dt` is the step the springs
 /// advance by (0 for the very first evaluation of a new state).
-pub fn pair_pass(
-    pairs: &mut [PairSlot],
-    p: &Particles,
-    fp: &ForceParams,
-    spring_dt: Real,
-) {
+pub fn pair_pass(pairs: &mut [PairSlot], p: &Particles, fp: &ForceParams, spring_dt: Real) {
     if fp.pair.mu > 0.0 {
         pair_pass_impl::<true>(pairs, p, fp, spring_dt)
     } else {

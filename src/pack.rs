@@ -76,12 +76,7 @@ fn place(cfg: &Config, top: Real, rng: &mut Pcg64) -> Result<Vec<Vec3>, PackErro
                 rng.random_range(y0 + r..y1 - r),
                 rng.random_range(z0 + r..top - r),
             );
-            if !scene.contains(&p)
-                || scene
-                    .features
-                    .iter()
-                    .any(|&f| scene.distance(f, &p) < r)
-            {
+            if !scene.contains(&p) || scene.features.iter().any(|&f| scene.distance(f, &p) < r) {
                 continue;
             }
             let c = grid.coords(&p);

@@ -144,8 +144,7 @@ impl Simulation {
             .map(|p| p.z)
             .fold(scene.top(), Real::max);
         let lists = NeighborLists::new(&scene, kind.radius, skin, top);
-        let spin =
-            !cfg.particles.lock_rotation && (params.pair.mu > 0.0 || params.wall.mu > 0.0);
+        let spin = !cfg.particles.lock_rotation && (params.pair.mu > 0.0 || params.wall.mu > 0.0);
         Simulation {
             scene,
             kind,

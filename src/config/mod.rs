@@ -366,9 +366,8 @@ impl Config {
 
     /// Read, parse and validate a YAML file; errors name the file.
     pub fn from_file(path: &Path) -> Result<Config, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            ConfigError::new("", format!("cannot read {}: {e}", path.display()))
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ConfigError::new("", format!("cannot read {}: {e}", path.display())))?;
         Config::from_yaml(&text).map_err(|e| ConfigError {
             field: e.field,
             reason: format!("{} (in {})", e.reason, path.display()),
@@ -398,11 +397,15 @@ impl Config {
 
     /// Height of the orifice zone, m (default one diameter).
     pub fn zone_height(&self) -> f64 {
-        self.discharge.zone_height.unwrap_or(self.particles.diameter)
+        self.discharge
+            .zone_height
+            .unwrap_or(self.particles.diameter)
     }
 
     /// Wall friction coefficient.
     pub fn wall_friction(&self) -> f64 {
-        self.material.wall_friction.unwrap_or(self.material.friction)
+        self.material
+            .wall_friction
+            .unwrap_or(self.material.friction)
     }
 }

@@ -29,7 +29,11 @@ pub fn stability_bound(cfg: &Config) -> StabilityBound {
     let nu = cfg.material.poisson_ratio;
     let kt = 2.0 * (1.0 - nu) / (2.0 - nu) * kn;
     let zeta = damping_ratio(cfg.material.restitution);
-    let rot = if cfg.particles.lock_rotation { 1.0 } else { 3.5 };
+    let rot = if cfg.particles.lock_rotation {
+        1.0
+    } else {
+        3.5
+    };
     let mut modes = vec![("normal particle-particle", 2.0 * kn / m)];
     if cfg.material.friction > 0.0 {
         modes.push(("tangential particle-particle", 2.0 * rot * kt / m));
@@ -164,7 +168,10 @@ impl Config {
         positive("output.log_interval", o.log_interval)?;
         positive("output.frame_interval", o.frame_interval)?;
         positive("output.checkpoint_interval", o.checkpoint_interval)?;
-        positive("output.checkpoint_wall_interval", o.checkpoint_wall_interval)?;
+        positive(
+            "output.checkpoint_wall_interval",
+            o.checkpoint_wall_interval,
+        )?;
         if !(o.max_overlap_fraction.is_finite()
             && o.max_overlap_fraction > 0.0
             && o.max_overlap_fraction <= 1.0)

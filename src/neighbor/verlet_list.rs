@@ -185,8 +185,7 @@ impl NeighborLists {
         for s in &self.walls {
             if s.spring != Vec3::zeros() {
                 let id = prev_ids[s.i as usize];
-                self.carried_walls
-                    .push((pair_key(id, s.feature), s.spring));
+                self.carried_walls.push((pair_key(id, s.feature), s.spring));
             }
         }
         self.carried_walls.sort_unstable_by_key(|e| e.0);

@@ -99,7 +99,10 @@ pub fn build_profile(g: &Geometry) -> Result<(Vec<[Real; 2]>, Option<Orifice>), 
             if wedge >= s.height {
                 return Err(ConfigError::new(
                     "geometry.silo.height",
-                    format!("{} does not clear the wedge base ({wedge:.5} m tall)", s.height),
+                    format!(
+                        "{} does not clear the wedge base ({wedge:.5} m tall)",
+                        s.height
+                    ),
                 ));
             }
             let mut p = vec![[0.0, s.height]];
@@ -139,7 +142,10 @@ pub fn build_profile(g: &Geometry) -> Result<(Vec<[Real; 2]>, Option<Orifice>), 
                     {
                         return Err(ConfigError::new(
                             "geometry.orifice",
-                            format!("needs finite y_min < y_max, got {} and {}", o.y_min, o.y_max),
+                            format!(
+                                "needs finite y_min < y_max, got {} and {}",
+                                o.y_min, o.y_max
+                            ),
                         ));
                     }
                     Some(Orifice {

@@ -1,0 +1,57 @@
+//! Shared scene builders for the physics tests.
+#![allow(dead_code)] // each test binary uses a different subset
+
+use silo::config::Config;
+use silo::math::Vec3;
+use silo::particles::Particles;
+use silo::step::{scene_of, Simulation};
+
+/// An input with the paper's material in a box profile [0, w] x [0, h],
+/// depth `depth`, gravity `g`, and `extra` YAML lines appended at top level.
+pub fn box_config(
+    depth: f64,
+    w: f64,
+    h: f64,
+    e: f64,
+    mu: f64,
+    g: [f64; 3],
+    count: usize,
+) -> Config {
+    let text = format!(
+        "geometry:
+  depth: {depth}
+  profile: [[0.0, {h}], [0.0, 0.0], [{w}, 0.0], [{w}, {h}]]
+particles: {{count: {count}, diameter: 0.012, density: 2500}}
+material: {{stiffness: 1.0e4, restitution: {e}, poisson_ratio: 0.3, friction: {mu}}}
+gravity: [{}, {}, {}]
+time: {{dt: 1.0e-5, end_time: 1.0}}
+",
+        g[0], g[1], g[2]
+    );
+    Config::from_yaml(&text).expect("test input is valid")
+}
+
+/// A simulation of particles at `pos` with velocities `vel`.
+pub fn sim_with(cfg: &Config, pos: Vec<Vec3>, vel: Vec<Vec3>) -> Simulation {
+    let mut p = Particles::at_rest(pos);
+    p.vel = vel;
+    let scene = scene_of(cfg).expect("valid scene");
+    Simulation::new(cfg, scene, p, cfg.time.dt)
+}
+
+/// Sum of the normal-force magnitudes acting on particle `k` from walls this step.
+pub fn wall_force_on(sim: &Simulation, k: usize) -> Vec3 {
+    let l = &sim.lists;
+    let (a, b) = (l.wall_start[k] as usize, l.wall_start[k + 1] as usize);
+    l.walls[a..b].iter().map(|s| s.force).sum()
+}
+
+/// Number of wall slots of particle `k` with a non-zero force.
+pub fn active_walls(sim: &Simulation, k: usize) -> usize {
+    let l = &sim.lists;
+    let (a, b) = (l.wall_start[k] as usize, l.wall_start[k + 1] as usize);
+    l.walls[a..b]
+        .iter()
+        .filter(|s| s.force != Vec3::zeros())
+        .count()
+}

@@ -1,0 +1,140 @@
+//! Bad input is refused with an error naming the field and the reason.
+
+use silo::config::Config;
+
+const GOOD: &str = "
+geometry:
+  depth: 0.04
+  silo: {width: 0.3, height: 0.5, hopper_angle_deg: 30, orifice_width: 0.06}
+particles: {count: 2000, diameter: 0.012, density: 2500}
+material: {stiffness: 1.0e4, restitution: 0.9, poisson_ratio: 0.3, friction: 0.3}
+time: {dt: 1.0e-5, end_time: 5.0}
+";
+
+fn refused(text: &str) -> String {
+    match Config::from_yaml(text) {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn the_shipped_inputs_are_valid() {
+    for f in ["inputs/paper.yaml", "inputs/demo.yaml"] {
+        let cfg = Config::from_file(std::path::Path::new(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert!(cfg.warnings().is_empty(), "{f}: {:?}", cfg.warnings());
+    }
+    assert!(Config::from_yaml(GOOD).is_ok());
+}
+
+#[test]
+fn paper_input_has_table_1_values() {
+    let c = Config::from_file(std::path::Path::new("inputs/paper.yaml")).unwrap();
+    let s = c.geometry.silo.as_ref().unwrap();
+    assert_eq!(
+        (s.width, s.height, s.hopper_angle_deg, s.orifice_width),
+        (0.8, 1.0, 30.0, 0.12)
+    );
+    assert_eq!(c.particles.count, 15210);
+    assert_eq!(c.particles.diameter, 0.012);
+    assert_eq!(
+        (
+            c.material.friction,
+            c.material.restitution,
+            c.material.stiffness
+        ),
+        (0.3, 0.9, 1e4)
+    );
+    assert_eq!(
+        (c.material.poisson_ratio, c.time.dt, c.time.end_time),
+        (0.3, 1e-5, 200.0)
+    );
+    // Spec section 6: m = 2.2619e-3 kg.
+    assert!((c.mass() - 2.2619e-3).abs() < 1e-7);
+}
+
+#[test]
+fn unknown_keys_are_rejected() {
+    let e = refused(&GOOD.replace("friction: 0.3}", "friction: 0.3, frict: 1}"));
+    assert!(e.contains("unknown field `frict`"), "{e}");
+    let e = refused(&format!("{GOOD}colour: red\n"));
+    assert!(e.contains("colour"), "{e}");
+}
+
+#[test]
+fn missing_and_bad_numbers_name_the_field() {
+    let e = refused(&GOOD.replace("density: 2500", "density: -2500"));
+    assert!(
+        e.starts_with("particles.density: must be a positive number"),
+        "{e}"
+    );
+    let e = refused(&GOOD.replace("stiffness: 1.0e4", "stiffness: .nan"));
+    assert!(e.starts_with("material.stiffness"), "{e}");
+    let e = refused(&GOOD.replace("restitution: 0.9", "restitution: 1.5"));
+    assert!(
+        e.starts_with("material.restitution: must be in (0, 1]"),
+        "{e}"
+    );
+    let e = refused(&GOOD.replace("time: {dt: 1.0e-5, end_time: 5.0}", "time: {end_time: 5.0}"));
+    assert!(e.contains("missing field `dt`"), "{e}");
+    let e = refused(&GOOD.replace("friction: 0.3}", "friction: -0.1}"));
+    assert!(e.starts_with("material.friction"), "{e}");
+}
+
+#[test]
+fn time_step_above_the_stability_bound_is_refused_with_both_numbers() {
+    let e = refused(&GOOD.replace("dt: 1.0e-5", "dt: 1.0e-3"));
+    assert!(
+        e.starts_with("time.dt: 1e-3 s is above the stability bound 3.8"),
+        "{e}"
+    );
+    let ok = Config::from_yaml(&GOOD.replace("dt: 1.0e-5", "dt: 3.0e-4")).unwrap();
+    let w = ok.warnings();
+    assert!(
+        w.len() == 1 && w[0].contains("near the stability bound"),
+        "{w:?}"
+    );
+}
+
+#[test]
+fn profiles_that_do_not_close_the_bed_are_refused() {
+    let open = GOOD.replace(
+        "silo: {width: 0.3, height: 0.5, hopper_angle_deg: 30, orifice_width: 0.06}",
+        "profile: [[0, 0.5], [0, 0], [0.3, 0], [0.3, 0.4]]",
+    );
+    assert!(refused(&open).contains("does not close the bed"));
+    let crossing = GOOD.replace(
+        "silo: {width: 0.3, height: 0.5, hopper_angle_deg: 30, orifice_width: 0.06}",
+        "profile: [[0, 0.5], [0.3, 0], [0, 0], [0.3, 0.5]]",
+    );
+    assert!(refused(&crossing).contains("cross"));
+    let backwards = GOOD.replace(
+        "silo: {width: 0.3, height: 0.5, hopper_angle_deg: 30, orifice_width: 0.06}",
+        "profile: [[0.3, 0.5], [0.3, 0], [0, 0], [0, 0.5]]",
+    );
+    assert!(refused(&backwards).contains("wrong way round"));
+    let wide = GOOD.replace("orifice_width: 0.06", "orifice_width: 0.4");
+    assert!(refused(&wide).starts_with("geometry.silo.orifice_width"));
+    let both = GOOD.replace(
+        "depth: 0.04",
+        "depth: 0.04\n  profile: [[0, 1], [0, 0], [1, 0], [1, 1]]",
+    );
+    assert!(refused(&both).contains("either"));
+}
+
+#[test]
+fn too_many_particles_are_refused() {
+    let e = refused(&GOOD.replace("count: 2000", "count: 20000"));
+    assert!(e.starts_with("particles.count: 20000 particles"), "{e}");
+    assert!(e.contains("cannot fit"), "{e}");
+}
+
+#[test]
+fn discharge_needs_an_orifice() {
+    let t = GOOD.replace(
+        "silo: {width: 0.3, height: 0.5, hopper_angle_deg: 30, orifice_width: 0.06}",
+        "profile: [[0, 0.5], [0, 0], [0.3, 0], [0.3, 0.5]]",
+    );
+    let e = refused(&format!("{t}discharge: {{rate_per_min: 600}}\n"));
+    assert!(e.starts_with("discharge.rate_per_min"), "{e}");
+}

@@ -1,0 +1,183 @@
+//! Binary and wall impacts against the closed-form answers of the clamped
+//! spring-dashpot (contact::analytic), and an oblique frictional impact
+//! against the rigid-body Coulomb answer.
+
+mod common;
+use common::*;
+use silo::contact::analytic::head_on;
+use silo::math::Vec3;
+
+const R: f64 = 0.006;
+
+struct Measured {
+    restitution: f64,
+    contact_time: f64,
+    max_overlap: f64,
+}
+
+/// Two spheres approaching head-on along y at relative speed v0, no gravity.
+fn binary(e: f64, v0: f64) -> (Measured, silo::contact::ContactParams) {
+    let cfg = box_config(0.1, 0.3, 0.3, e, 0.3, [0.0; 3], 2);
+    let gap = 1e-4;
+    let pos = vec![
+        Vec3::new(0.05, 0.15 - R - gap, 0.15),
+        Vec3::new(0.05, 0.15 + R + gap, 0.15),
+    ];
+    let vel = vec![
+        Vec3::new(0.0, 0.5 * v0, 0.0),
+        Vec3::new(0.0, -0.5 * v0, 0.0),
+    ];
+    let mut sim = sim_with(&cfg, pos, vel);
+    let (mut steps_on, mut max_overlap) = (0usize, 0.0f64);
+    for _ in 0..20_000 {
+        sim.step().unwrap();
+        let d = (sim.particles.pos[1] - sim.particles.pos[0]).norm();
+        max_overlap = max_overlap.max(2.0 * R - d);
+        if sim.lists.pairs.iter().any(|s| s.force != Vec3::zeros()) {
+            steps_on += 1;
+        }
+        if d > 2.0 * R + 2.0 * gap {
+            break;
+        }
+    }
+    let p = &sim.particles;
+    let (a, b) = if p.id[0] == 0 { (0, 1) } else { (1, 0) };
+    let v_rel = (p.vel[b] - p.vel[a]).y;
+    (
+        Measured {
+            restitution: v_rel / v0,
+            contact_time: steps_on as f64 * cfg.time.dt,
+            max_overlap,
+        },
+        sim.params.pair,
+    )
+}
+
+/// A sphere falling head-on onto the floor at speed v0, no gravity.
+fn on_wall(e: f64, v0: f64) -> (Measured, silo::contact::ContactParams) {
+    let cfg = box_config(0.1, 0.3, 0.3, e, 0.3, [0.0; 3], 1);
+    let gap = 1e-4;
+    let mut sim = sim_with(
+        &cfg,
+        vec![Vec3::new(0.05, 0.15, R + gap)],
+        vec![Vec3::new(0.0, 0.0, -v0)],
+    );
+    let (mut steps_on, mut max_overlap) = (0usize, 0.0f64);
+    for _ in 0..20_000 {
+        sim.step().unwrap();
+        let z = sim.particles.pos[0].z;
+        max_overlap = max_overlap.max(R - z);
+        if active_walls(&sim, 0) > 0 {
+            steps_on += 1;
+        }
+        if z > R + 2.0 * gap {
+            break;
+        }
+    }
+    (
+        Measured {
+            restitution: sim.particles.vel[0].z / v0,
+            contact_time: steps_on as f64 * cfg.time.dt,
+            max_overlap,
+        },
+        sim.params.wall,
+    )
+}
+
+fn check(kind: &str, e: f64, v0: f64, m: Measured, p: silo::contact::ContactParams, dt: f64) {
+    let a = head_on(p.kn, p.beta_n, p.m_eff, v0);
+    println!(
+        "{kind} e = {e}: textbook {:.5}, clamped model {:.5}, measured {:.5}; contact {:.4e} s (model {:.4e}); max overlap {:.5e} m (model {:.5e})",
+        a.restitution_unclamped, a.restitution, m.restitution, m.contact_time, a.contact_time, m.max_overlap, a.max_overlap
+    );
+    // Tolerances from the issue: restitution 0.5 %, duration two steps,
+    // overlap 1 %. The dashpot sees the half-step velocity (as in LAMMPS), an
+    // O(dt) lag that lifts e by ~0.1 % at e = 0.9 and ~0.5 % at e = 0.5 at
+    // dt = 1e-5; the accuracy table shows how it shrinks with dt.
+    assert!(
+        (m.restitution / a.restitution - 1.0).abs() < 5e-3,
+        "{kind} e = {e}: restitution {} vs {}",
+        m.restitution,
+        a.restitution
+    );
+    assert!(
+        (m.contact_time - a.contact_time).abs() <= 2.0 * dt,
+        "{kind} e = {e}: contact time {} vs {}",
+        m.contact_time,
+        a.contact_time
+    );
+    assert!(
+        (m.max_overlap / a.max_overlap - 1.0).abs() < 1e-2,
+        "{kind} e = {e}: max overlap {} vs {}",
+        m.max_overlap,
+        a.max_overlap
+    );
+}
+
+#[test]
+fn clamped_model_restitution_rises_as_the_spec_says() {
+    // Spec section 2: the no-attraction rule lifts e by +0.3 % at e = 0.9 and
+    // by about +10 % at e = 0.5.
+    let p9 = silo::contact::ContactParams::new(1e4, 0.9, 0.3, 0.3, 1.131e-3);
+    let c9 = head_on(p9.kn, p9.beta_n, p9.m_eff, 1.0);
+    assert!((c9.restitution_unclamped - 0.9).abs() < 1e-12);
+    let rise9 = c9.restitution / 0.9 - 1.0;
+    assert!((rise9 - 0.003).abs() < 0.001, "rise at 0.9: {rise9}");
+    let p5 = silo::contact::ContactParams::new(1e4, 0.5, 0.3, 0.3, 1.131e-3);
+    let c5 = head_on(p5.kn, p5.beta_n, p5.m_eff, 1.0);
+    let rise5 = c5.restitution / 0.5 - 1.0;
+    assert!((rise5 - 0.10).abs() < 0.02, "rise at 0.5: {rise5}");
+    // Collision time of the spec's derived numbers (section 6): 1.0571e-3 s.
+    assert!((p9.collision_time() - 1.0571e-3).abs() < 1e-7);
+    assert!((p9.beta_n - 0.22544).abs() < 1e-4);
+}
+
+#[test]
+fn binary_normal_impact_matches_clamped_model() {
+    for e in [0.9, 0.5, 1.0] {
+        let (m, p) = binary(e, 0.5);
+        check("pair", e, 0.5, m, p, 1e-5);
+    }
+}
+
+#[test]
+fn wall_normal_impact_matches_clamped_model() {
+    for e in [0.9, 0.5, 1.0] {
+        let (m, p) = on_wall(e, 0.5);
+        check("wall", e, 0.5, m, p, 1e-5);
+    }
+}
+
+#[test]
+fn oblique_wall_impact_in_gross_sliding_matches_coulomb() {
+    // Rigid-body Coulomb answer: in gross sliding the tangential impulse is
+    // mu times the normal one, so dv_t = -mu J_n / m and the spin is
+    // w = r mu J_n / I, whatever the normal law.
+    let (mu, vn, vt) = (0.3, 0.5, 2.0);
+    let cfg = box_config(0.1, 0.5, 0.3, 0.9, mu, [0.0; 3], 1);
+    let gap = 1e-4;
+    let mut sim = sim_with(
+        &cfg,
+        vec![Vec3::new(0.05, 0.1, R + gap)],
+        vec![Vec3::new(0.0, vt, -vn)],
+    );
+    for _ in 0..20_000 {
+        sim.step().unwrap();
+        if sim.particles.pos[0].z > R + 2.0 * gap {
+            break;
+        }
+    }
+    let (m, i) = (sim.kind.mass, sim.kind.inertia);
+    let v = sim.particles.vel[0];
+    let w = sim.particles.omega[0];
+    let jn = m * (v.z + vn);
+    let vt_expected = vt - mu * jn / m;
+    let wx_expected = -R * mu * jn / i;
+    // Still sliding at the end (slip velocity of the contact point > 0).
+    assert!(v.y + R * w.x > 0.0, "not in gross sliding");
+    println!("v_t {} vs {vt_expected}, w_x {} vs {wx_expected}", v.y, w.x);
+    // 0.5 %: only the first contact step, before the limit is reached, differs.
+    assert!((v.y / vt_expected - 1.0).abs() < 5e-3);
+    assert!((w.x / wx_expected - 1.0).abs() < 5e-3);
+    assert!(w.y.abs() < 1e-9 && w.z.abs() < 1e-9);
+}

@@ -1,0 +1,54 @@
+//! A bed settled under gravity with no discharge stays at rest, and packing
+//! is deterministic for a seed.
+
+use silo::config::Config;
+use silo::diagnostics::measure;
+
+fn small_bed(seed: u64) -> Config {
+    let text = format!(
+        "geometry:
+  depth: 0.04
+  silo: {{width: 0.12, height: 0.3, hopper_angle_deg: 30, orifice_width: 0.036}}
+particles: {{count: 400, diameter: 0.012, density: 2500}}
+material: {{stiffness: 1.0e4, restitution: 0.9, friction: 0.3}}
+time: {{dt: 1.0e-5, end_time: 1.0}}
+seed: {seed}
+"
+    );
+    Config::from_yaml(&text).unwrap()
+}
+
+#[test]
+fn settled_bed_stays_at_rest() {
+    let cfg = small_bed(3);
+    let (mut sim, stats) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();
+    println!("{stats:?}");
+    let mut speeds = Vec::new();
+    for _ in 0..30 {
+        sim.run_steps(1000).unwrap();
+        speeds.push(measure(&sim).mean_speed);
+    }
+    println!("mean speeds every 0.01 s: {speeds:?}");
+    // Issue's bound: the mean speed decays below 1e-5 m/s and stays there
+    // (here: over the last 0.15 s of 0.3 s of production steps).
+    assert!(speeds[15..].iter().all(|&v| v < 1e-5), "{speeds:?}");
+    for p in &sim.particles.pos {
+        assert!(sim.scene.contains(p), "particle outside the walls at {p:?}");
+    }
+}
+
+#[test]
+fn packing_is_deterministic_for_a_seed_and_differs_between_seeds() {
+    let a = silo::pack::pack(&small_bed(5), |_, _, _| {}).unwrap().0;
+    let b = silo::pack::pack(&small_bed(5), |_, _, _| {}).unwrap().0;
+    let c = silo::pack::pack(&small_bed(6), |_, _, _| {}).unwrap().0;
+    let bits = |s: &silo::step::Simulation| -> Vec<u64> {
+        s.particles
+            .pos
+            .iter()
+            .flat_map(|p| p.iter().map(|v| v.to_bits()).collect::<Vec<_>>())
+            .collect()
+    };
+    assert_eq!(bits(&a), bits(&b));
+    assert_ne!(bits(&a), bits(&c));
+}
