@@ -16,6 +16,7 @@
 //! The contact law is written once, in [`contact`]. The state (particles,
 //! springs, time, RNG) is apart from the workspace (lists, grid, scratch).
 
+pub mod bench;
 pub mod config;
 pub mod contact;
 pub mod diagnostics;

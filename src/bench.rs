@@ -1,0 +1,80 @@
+//! The step-loop benchmark: particle-steps per second on a settled bed, for
+//! several thread counts, with the time split by stage. Settling happens
+//! before and outside the timed region.
+
+use crate::config::Config;
+use crate::step::{Simulation, StageTimers};
+use crate::threads::with_threads;
+use std::time::Instant;
+
+/// One thread count's result.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchResult {
+    pub threads: usize,
+    /// Median particle-steps per second over the repeats.
+    pub median: f64,
+    /// Every repeat's particle-steps per second.
+    pub samples: Vec<f64>,
+    /// Stage times summed over all repeats, s.
+    pub split: StageTimers,
+    /// Neighbour rebuilds over all repeats.
+    pub rebuilds: u64,
+    pub steps: u64,
+    pub particles: usize,
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    if n == 0 {
+        0.0
+    } else if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+/// Time `steps` steps `repeats` times after `warmup` steps, from a copy of
+/// `bed` on a pool of `threads` threads.
+pub fn time_steps(
+    cfg: &Config,
+    bed: &Simulation,
+    threads: usize,
+    warmup: u64,
+    steps: u64,
+    repeats: usize,
+) -> BenchResult {
+    with_threads(threads, || {
+        let mut sim = Simulation::resume(cfg, bed.scene.clone(), bed.snapshot(), bed.dt);
+        sim.run_steps(warmup).ok();
+        let (t0, r0) = (sim.timers, sim.rebuilds);
+        let mut samples = Vec::with_capacity(repeats);
+        for _ in 0..repeats {
+            let start = Instant::now();
+            // A bed that goes unstable here fails the same way in production.
+            if sim.run_steps(steps).is_err() {
+                break;
+            }
+            let secs = start.elapsed().as_secs_f64();
+            samples.push(sim.particles.len() as f64 * steps as f64 / secs);
+        }
+        let t = sim.timers;
+        BenchResult {
+            threads,
+            median: median(&samples),
+            samples,
+            split: StageTimers {
+                integrate: t.integrate - t0.integrate,
+                neighbor: t.neighbor - t0.neighbor,
+                pairs: t.pairs - t0.pairs,
+                walls: t.walls - t0.walls,
+                sums: t.sums - t0.sums,
+            },
+            rebuilds: sim.rebuilds - r0,
+            steps: steps * repeats as u64,
+            particles: sim.particles.len(),
+        }
+    })
+}
