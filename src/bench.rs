@@ -67,6 +67,7 @@ pub fn time_steps(
             samples,
             split: StageTimers {
                 integrate: t.integrate - t0.integrate,
+                discharge: t.discharge - t0.discharge,
                 neighbor: t.neighbor - t0.neighbor,
                 pairs: t.pairs - t0.pairs,
                 walls: t.walls - t0.walls,

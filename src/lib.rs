@@ -20,6 +20,7 @@ pub mod bench;
 pub mod config;
 pub mod contact;
 pub mod diagnostics;
+pub mod discharge;
 pub mod forces;
 pub mod integrate;
 pub mod math;

@@ -4,6 +4,7 @@
 
 use crate::config::{Config, ConfigError};
 use crate::contact::ContactParams;
+use crate::discharge::{Discharge, DischargeEvents, DischargeGeometry};
 use crate::forces::{accumulate, pair_pass, wall_pass, ForceParams};
 use crate::integrate::{kick, kick_drift};
 use crate::math::{Real, Vec3};
@@ -17,6 +18,7 @@ use std::time::{Duration, Instant};
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StageTimers {
     pub integrate: Duration,
+    pub discharge: Duration,
     pub neighbor: Duration,
     pub pairs: Duration,
     pub walls: Duration,
@@ -47,7 +49,13 @@ pub struct Simulation {
     /// Neighbour-list builds so far (sets the reorder cadence).
     pub rebuilds: u64,
     pub timers: StageTimers,
+    /// Recirculation, when the scene discharges.
+    pub recirculation: Option<(Discharge, DischargeGeometry)>,
+    /// What recirculation did in the last step.
+    pub last_events: DischargeEvents,
     scratch: PermuteScratch,
+    candidates: Vec<u32>,
+    moved: Vec<u32>,
     prev_ids: Vec<u32>,
     order: Vec<u32>,
 }
@@ -160,7 +168,11 @@ impl Simulation {
             step: 0,
             rebuilds: 0,
             timers: StageTimers::default(),
+            recirculation: None,
+            last_events: DischargeEvents::default(),
             scratch: PermuteScratch::default(),
+            candidates: Vec::new(),
+            moved: Vec::new(),
             prev_ids: Vec::new(),
             order: Vec::new(),
         }
@@ -302,7 +314,8 @@ impl Simulation {
             self.spin,
         );
         self.timers.integrate += t0.elapsed();
-        if self.needs_rebuild()? {
+        let forced = self.recirculate();
+        if forced || self.needs_rebuild()? {
             self.rebuild();
         }
         self.evaluate_forces(self.dt);
@@ -317,6 +330,50 @@ impl Simulation {
         self.step += 1;
         self.time += self.dt;
         self.timers.integrate += t1.elapsed();
+        Ok(())
+    }
+
+    /// The recirculation stage; true when particles were moved (their
+    /// springs are dropped and the lists must be rebuilt).
+    fn recirculate(&mut self) -> bool {
+        let Some((state, geo)) = self.recirculation.as_mut() else {
+            return false;
+        };
+        let t0 = Instant::now();
+        self.moved.clear();
+        // The removal due at time t happens in the step that reaches t.
+        let now = self.time + self.dt;
+        self.last_events = state.apply(
+            now,
+            &mut self.particles,
+            geo,
+            &mut self.candidates,
+            &mut self.moved,
+        );
+        for &k in &self.moved {
+            self.lists.clear_history_of(k as usize);
+        }
+        self.timers.discharge += t0.elapsed();
+        self.last_events.moved_particles()
+    }
+
+    /// Switch recirculation on for the scene of `cfg`, from `state` (a new
+    /// schedule when None). Errors when the scene has no orifice.
+    pub fn enable_discharge(
+        &mut self,
+        cfg: &Config,
+        state: Option<Discharge>,
+    ) -> Result<(), ConfigError> {
+        let geo = DischargeGeometry::new(
+            &self.scene,
+            self.kind.radius,
+            cfg.zone_height(),
+            cfg.discharge.insert_tries,
+        )
+        .ok_or_else(|| ConfigError::new("discharge.rate_per_min", "the scene has no orifice"))?;
+        let state = state
+            .unwrap_or_else(|| Discharge::new(cfg.discharge.rate_per_min, self.time, cfg.seed));
+        self.recirculation = Some((state, geo));
         Ok(())
     }
 

@@ -1,0 +1,211 @@
+//! Recirculation (spec section 2): on a fixed schedule, every 60/R_d s, one
+//! particle picked uniformly at random among those resting in the orifice is
+//! removed and the same particle (same id) is put back at the top, at random
+//! (x, y), one radius below the top, at rest, where it overlaps nothing.
+//!
+//! A removal due while the orifice is empty waits for the first particle to
+//! arrive; the schedule itself does not slip (the next removal stays due at
+//! its own time). A particle that finds no free place at the top waits in a
+//! queue, parked far above the bed where it touches nothing, and is tried
+//! again every step: never lost, never overlapping.
+
+use crate::math::{Real, Vec3};
+use crate::particles::Particles;
+use crate::scene::{Orifice, Scene};
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64;
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+
+/// The recirculation state: schedule, counters, queue and random stream.
+/// All of it goes into the checkpoint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Discharge {
+    /// Seconds between removals, 60 / R_d (infinite for a closed bed).
+    pub period: Real,
+    /// Simulated time the next removal is due, s.
+    pub next_due: Real,
+    /// Particles removed so far.
+    pub removed: u64,
+    /// Particles put back so far.
+    pub inserted: u64,
+    /// Ids removed but not yet placed at the top.
+    pub queue: VecDeque<u32>,
+    rng: Pcg64,
+}
+
+/// Where and how particles are removed and put back.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DischargeGeometry {
+    pub orifice: Orifice,
+    /// Height of the removal zone above the orifice floor, m.
+    pub zone_height: Real,
+    /// z of reinsertion (one radius below the top), m.
+    pub insert_z: Real,
+    pub radius: Real,
+    pub depth: Real,
+    /// y range of the walls at the insertion height, m.
+    pub insert_y: (Real, Real),
+    /// Tries per queued particle per step.
+    pub tries: u32,
+}
+
+impl DischargeGeometry {
+    /// For a scene, a particle radius, zone height and tries.
+    pub fn new(scene: &Scene, radius: Real, zone_height: Real, tries: u32) -> Option<Self> {
+        let orifice = scene.orifice?;
+        let insert_z = scene.top() - radius;
+        // Between the tops of the left and the right wall.
+        let (y0, y1) = (scene.points[0][0], scene.points[scene.points.len() - 1][0]);
+        Some(DischargeGeometry {
+            orifice,
+            zone_height,
+            insert_z,
+            radius,
+            depth: scene.depth,
+            insert_y: (y0, y1),
+            tries,
+        })
+    }
+
+    fn parking(&self, slot: usize) -> Vec3 {
+        // Far above the bed, spaced three diameters apart: no contacts.
+        Vec3::new(
+            0.5 * self.depth,
+            self.insert_y.0 + 6.0 * self.radius * slot as Real,
+            self.insert_z + 100.0,
+        )
+    }
+}
+
+/// What a recirculation stage did this step.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DischargeEvents {
+    pub removed: u32,
+    pub inserted: u32,
+}
+
+impl DischargeEvents {
+    /// Whether positions jumped (the neighbour lists must be rebuilt).
+    pub fn moved_particles(&self) -> bool {
+        self.removed + self.inserted > 0
+    }
+}
+
+impl Discharge {
+    /// A schedule at `rate_per_min` starting at `t0`, random stream from `seed`.
+    pub fn new(rate_per_min: Real, t0: Real, seed: u64) -> Self {
+        let period = if rate_per_min > 0.0 {
+            60.0 / rate_per_min
+        } else {
+            Real::INFINITY
+        };
+        Discharge {
+            period,
+            next_due: t0 + period,
+            removed: 0,
+            inserted: 0,
+            queue: VecDeque::new(),
+            // A stream of its own, apart from the packing's.
+            rng: Pcg64::seed_from_u64(seed ^ 0x5EED_D15C_4A26_E000),
+        }
+    }
+
+    /// The whole state as text (for the checkpoint).
+    pub fn to_text(&self) -> String {
+        serde_yaml::to_string(self).unwrap_or_default()
+    }
+
+    /// The state back from `to_text`.
+    pub fn from_text(text: &str) -> Result<Self, String> {
+        serde_yaml::from_str(text).map_err(|e| format!("bad recirculation state: {e}"))
+    }
+
+    /// Remove what is due at `time` and put queued particles back.
+    /// `candidates` is scratch; the indices of moved particles are appended
+    /// to `moved` (their springs are the caller's to clear before it
+    /// rebuilds the lists).
+    pub fn apply(
+        &mut self,
+        time: Real,
+        p: &mut Particles,
+        geo: &DischargeGeometry,
+        candidates: &mut Vec<u32>,
+        moved: &mut Vec<u32>,
+    ) -> DischargeEvents {
+        let mut ev = DischargeEvents::default();
+        if time >= self.next_due {
+            let o = &geo.orifice;
+            candidates.clear();
+            candidates.extend((0..p.len() as u32).filter(|&k| {
+                let x = &p.pos[k as usize];
+                x.y >= o.y_min && x.y <= o.y_max && x.z - o.floor <= geo.zone_height
+            }));
+            if !candidates.is_empty() {
+                let pick = candidates[self.rng.random_range(0..candidates.len())] as usize;
+                self.queue.push_back(p.id[pick]);
+                self.removed += 1;
+                self.next_due += self.period;
+                ev.removed = 1;
+                moved.push(pick as u32);
+                p.passes[pick] += 1;
+                let slot = self.queue.len();
+                p.pos[pick] = geo.parking(slot);
+                p.vel[pick] = Vec3::zeros();
+                p.omega[pick] = Vec3::zeros();
+            }
+        }
+        // Put queued particles back, first come first served.
+        while let Some(&id) = self.queue.front() {
+            let Some(k) = p.id.iter().position(|&x| x == id) else {
+                self.queue.pop_front();
+                continue;
+            };
+            match self.free_spot(p, geo, k) {
+                Some(spot) => {
+                    self.queue.pop_front();
+                    p.pos[k] = spot;
+                    p.vel[k] = Vec3::zeros();
+                    p.omega[k] = Vec3::zeros();
+                    p.force[k] = Vec3::zeros();
+                    p.torque[k] = Vec3::zeros();
+                    self.inserted += 1;
+                    ev.inserted += 1;
+                    moved.push(k as u32);
+                }
+                None => break,
+            }
+        }
+        // Hold the parked ones still, out of reach of everything.
+        for (slot, id) in self.queue.iter().enumerate() {
+            if let Some(k) = p.id.iter().position(|x| x == id) {
+                p.pos[k] = geo.parking(slot + 1);
+                p.vel[k] = Vec3::zeros();
+                p.omega[k] = Vec3::zeros();
+            }
+        }
+        ev
+    }
+
+    fn free_spot(&mut self, p: &Particles, geo: &DischargeGeometry, me: usize) -> Option<Vec3> {
+        let r = geo.radius;
+        let d2 = 4.0 * r * r;
+        for _ in 0..geo.tries {
+            let spot = Vec3::new(
+                self.rng.random_range(r..geo.depth - r),
+                self.rng
+                    .random_range(geo.insert_y.0 + r..geo.insert_y.1 - r),
+                geo.insert_z,
+            );
+            let clear = p
+                .pos
+                .iter()
+                .enumerate()
+                .all(|(k, q)| k == me || (q - spot).norm_squared() >= d2);
+            if clear {
+                return Some(spot);
+            }
+        }
+        None
+    }
+}
