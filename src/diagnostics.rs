@@ -94,3 +94,39 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
         .sum();
     d
 }
+
+/// Per particle, the sum of |F| over its contacts (the frames' `force_sum`).
+pub fn contact_force_sums(sim: &Simulation, out: &mut Vec<Real>) {
+    out.clear();
+    out.resize(sim.particles.len(), 0.0);
+    for s in &sim.lists.pairs {
+        let f = s.force.norm();
+        out[s.i as usize] += f;
+        out[s.j as usize] += f;
+    }
+    for s in &sim.lists.walls {
+        out[s.i as usize] += s.force.norm();
+    }
+}
+
+/// The deepest overlap: (id, partner id or None for a wall, overlap / d).
+pub fn worst_overlap(sim: &Simulation) -> (u32, Option<u32>, Real) {
+    let p = &sim.particles;
+    let r = sim.kind.radius;
+    let mut worst = (0u32, None, 0.0);
+    for s in &sim.lists.pairs {
+        let o = (2.0 * r - (p.pos[s.j as usize] - p.pos[s.i as usize]).norm()) / (2.0 * r);
+        if o > worst.2 {
+            worst = (p.id[s.i as usize], Some(p.id[s.j as usize]), o);
+        }
+    }
+    for s in &sim.lists.walls {
+        let f = sim.scene.features[s.feature as usize];
+        if let Some(t) = sim.scene.touch(f, &p.pos[s.i as usize], r) {
+            if t.delta / (2.0 * r) > worst.2 {
+                worst = (p.id[s.i as usize], None, t.delta / (2.0 * r));
+            }
+        }
+    }
+    worst
+}
