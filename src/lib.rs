@@ -21,6 +21,7 @@ pub mod contact;
 pub mod diagnostics;
 pub mod forces;
 pub mod integrate;
+pub mod io;
 pub mod math;
 pub mod neighbor;
 pub mod pack;

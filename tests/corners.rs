@@ -54,7 +54,7 @@ fn convex_corner_gives_exactly_one_contact_with_the_true_overlap() {
                 continue;
             }
             let truth = distance_to_profile(&scene.points, p.y, p.z);
-            if truth >= R || truth < 1e-4 {
+            if !(1e-4..R).contains(&truth) {
                 continue;
             }
             let touches: Vec<_> = scene.features[2..]

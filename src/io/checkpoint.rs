@@ -1,0 +1,485 @@
+//! The restart checkpoint: everything needed to go on bit for bit, in one
+//! HDF5 file written atomically (temporary file, fsync, rename, fsync of the
+//! directory), and read back with every field checked.
+//!
+//! Layout, units and the schema-version policy: `docs/checkpoint.md`.
+
+use super::h5::{
+    get_attr, get_rows, get_str_attr, get_text, group, open, put_attr, put_data, put_str_attr,
+    put_text,
+};
+use super::{IoError, IoErrorKind};
+use crate::config::Config;
+use crate::math::{Real, Vec3};
+use crate::neighbor::History;
+use crate::pack::PackStats;
+use crate::particles::Particles;
+use crate::step::{scene_of, Resumed};
+use hdf5::types::TypeDescriptor;
+use hdf5::Group;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Value of the root attribute `schema` of a checkpoint.
+pub const SCHEMA: &str = "silo-checkpoint";
+
+/// The checkpoint layout version this code writes and reads. Raised on any
+/// change a reader of the previous version would misread.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// Everything a run needs to continue bit for bit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Checkpoint {
+    /// The full input, as YAML text (`Config::to_yaml`), stored verbatim.
+    pub config_yaml: String,
+    /// Particles, open-contact springs, neighbour reference positions,
+    /// time, step and rebuild count.
+    pub state: Resumed,
+    /// Time step the state was integrated with, s.
+    pub dt: Real,
+    /// Opaque bytes of the random-number generator state (empty when the
+    /// run has drawn nothing yet or has no generator).
+    pub rng_state: Vec<u8>,
+    /// Named real scalars of the discharge schedule (for example the time
+    /// of the next removal, s). Names are unique across both maps.
+    pub extra_f64: BTreeMap<String, f64>,
+    /// Named counters of the discharge schedule (for example removals done).
+    pub extra_u64: BTreeMap<String, u64>,
+    /// How the bed was packed, when this checkpoint comes from `silo pack`.
+    pub pack_stats: Option<PackStats>,
+}
+
+impl Checkpoint {
+    /// A checkpoint of `state` with no RNG, schedule or packing record.
+    pub fn new(config_yaml: String, state: Resumed, dt: Real) -> Self {
+        Checkpoint {
+            config_yaml,
+            state,
+            dt,
+            rng_state: Vec::new(),
+            extra_f64: BTreeMap::new(),
+            extra_u64: BTreeMap::new(),
+            pack_stats: None,
+        }
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.state.particles.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.state.particles.is_empty()
+    }
+}
+
+/// `<path>.tmp`, next to `path` (same directory, so the rename is atomic).
+pub(crate) fn tmp_path(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(".tmp");
+    PathBuf::from(s)
+}
+
+/// Write `ck` to `path` atomically: the data goes to `<path>.tmp`, which is
+/// closed and fsynced, then renamed over `path`, then the directory is
+/// fsynced. Until the rename the previous file under `path` is untouched;
+/// a crash leaves at most a stale `<path>.tmp`, which the next write
+/// replaces. An inconsistent checkpoint is refused before anything is
+/// written.
+pub fn write_checkpoint(path: impl AsRef<Path>, ck: &Checkpoint) -> Result<(), IoError> {
+    let path = path.as_ref();
+    validate(ck).map_err(|m| {
+        IoError::new(
+            path,
+            IoErrorKind::Invalid,
+            format!("refusing to write an inconsistent checkpoint: {m}"),
+        )
+    })?;
+    let fail = |m: String| IoError::new(path, IoErrorKind::Write, m);
+    let tmp = tmp_path(path);
+    // Create the file through the OS first: its error ("No such file or
+    // directory", "Not a directory", ...) is clearer than HDF5's.
+    std::fs::File::create(&tmp)
+        .map_err(|e| fail(format!("cannot create {}: {e}", tmp.display())))?;
+    let result = (|| {
+        hdf5::silence_errors(true);
+        write_h5(&tmp, ck).map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
+        std::fs::File::open(&tmp)
+            .and_then(|f| f.sync_all())
+            .map_err(|e| format!("cannot sync {}: {e}", tmp.display()))?;
+        std::fs::rename(&tmp, path)
+            .map_err(|e| format!("cannot rename {} to it: {e}", tmp.display()))?;
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        std::fs::File::open(dir)
+            .and_then(|d| d.sync_all())
+            .map_err(|e| format!("written, but cannot sync directory {}: {e}", dir.display()))
+    })();
+    if result.is_err() {
+        // Best effort: a stale temporary file is harmless, but untidy.
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(fail)
+}
+
+fn flat(v: &[Vec3]) -> Vec<f64> {
+    v.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
+}
+
+fn vecs(v: &[f64]) -> Vec<Vec3> {
+    v.chunks_exact(3)
+        .map(|c| Vec3::new(c[0], c[1], c[2]))
+        .collect()
+}
+
+fn write_h5(tmp: &Path, ck: &Checkpoint) -> hdf5::Result<()> {
+    let file = hdf5::File::create(tmp)?;
+    {
+        let s = &ck.state;
+        let p = &s.particles;
+        let n = p.len();
+        put_str_attr(&file, "schema", SCHEMA)?;
+        put_attr(&file, "schema_version", &SCHEMA_VERSION)?;
+        put_str_attr(&file, "code_version", env!("CARGO_PKG_VERSION"))?;
+        put_attr(&file, "time", &s.time)?;
+        put_attr(&file, "step", &s.step)?;
+        put_attr(&file, "dt", &ck.dt)?;
+        put_attr(&file, "rebuilds", &s.rebuilds)?;
+        put_text(&file, "input_yaml", &ck.config_yaml, "1")?;
+
+        let g = file.create_group("particles")?;
+        put_data(&g, "id", &p.id, &[n], "1")?;
+        put_data(&g, "position", &flat(&p.pos), &[n, 3], "m")?;
+        put_data(&g, "velocity", &flat(&p.vel), &[n, 3], "m/s")?;
+        put_data(&g, "angular_velocity", &flat(&p.omega), &[n, 3], "rad/s")?;
+        put_data(&g, "force", &flat(&p.force), &[n, 3], "N")?;
+        put_data(&g, "torque", &flat(&p.torque), &[n, 3], "N m")?;
+        put_data(&g, "passes", &p.passes, &[n], "1")?;
+        put_data(&g, "reference_position", &flat(&s.ref_pos), &[n, 3], "m")?;
+
+        let g = file.create_group("contacts")?;
+        let h = &s.history;
+        let ids: Vec<u32> = h.pairs.iter().flat_map(|e| [e.0, e.1]).collect();
+        let spring: Vec<Vec3> = h.pairs.iter().map(|e| e.2).collect();
+        put_data(&g, "pair_ids", &ids, &[h.pairs.len(), 2], "1")?;
+        put_data(&g, "pair_spring", &flat(&spring), &[h.pairs.len(), 3], "m")?;
+        let ids: Vec<u32> = h.walls.iter().flat_map(|e| [e.0, e.1]).collect();
+        let spring: Vec<Vec3> = h.walls.iter().map(|e| e.2).collect();
+        put_data(&g, "wall_ids", &ids, &[h.walls.len(), 2], "1")?;
+        put_data(&g, "wall_spring", &flat(&spring), &[h.walls.len(), 3], "m")?;
+
+        let g = file.create_group("rng")?;
+        put_data(&g, "state", &ck.rng_state, &[ck.rng_state.len()], "1")?;
+
+        let g = file.create_group("discharge")?;
+        for (k, v) in &ck.extra_f64 {
+            put_attr(&g, k, v)?;
+        }
+        for (k, v) in &ck.extra_u64 {
+            put_attr(&g, k, v)?;
+        }
+
+        if let Some(ps) = &ck.pack_stats {
+            let g = file.create_group("pack")?;
+            for (name, value, _) in pack_fields(ps) {
+                put_attr(&g, name, &value)?;
+            }
+            put_attr(&g, "steps", &ps.steps)?;
+            put_str_attr(&g, "units", &pack_units())?;
+        }
+    }
+    file.flush()?;
+    file.close()
+}
+
+/// The real-valued fields of `PackStats`: name, value, unit.
+fn pack_fields(ps: &PackStats) -> [(&'static str, f64, &'static str); 6] {
+    [
+        ("bulk_fraction", ps.bulk_fraction, "1"),
+        ("bed_height", ps.bed_height, "m"),
+        ("coordination", ps.coordination, "1"),
+        ("max_overlap_d", ps.max_overlap_d, "1"),
+        ("settle_time", ps.settle_time, "s"),
+        ("wall_time", ps.wall_time, "s"),
+    ]
+}
+
+fn pack_units() -> String {
+    let mut s: Vec<String> = pack_fields(&PackStats::default())
+        .iter()
+        .map(|(n, _, u)| format!("{n}: {u}"))
+        .collect();
+    s.push("steps: 1".to_owned());
+    s.join(", ")
+}
+
+/// Read and check a checkpoint. Each failure is one line naming the file
+/// and the problem: not HDF5, truncated or damaged, another schema, another
+/// schema version, a missing field, a wrong type or shape, inconsistent
+/// contents (ids not a permutation of 0..N, contacts naming particles that
+/// do not exist, an input that does not parse).
+pub fn read_checkpoint(path: impl AsRef<Path>) -> Result<Checkpoint, IoError> {
+    let path = path.as_ref();
+    let file = open(path)?;
+    check_schema(path, &file, SCHEMA, SCHEMA_VERSION)?;
+    let ck = read_h5(&file).map_err(|m| IoError::new(path, IoErrorKind::Invalid, m))?;
+    validate(&ck).map_err(|m| IoError::new(path, IoErrorKind::Invalid, m))?;
+    Ok(ck)
+}
+
+/// Check the root `schema` and `schema_version` attributes.
+pub(crate) fn check_schema(
+    path: &Path,
+    file: &hdf5::File,
+    schema: &str,
+    version: u32,
+) -> Result<(), IoError> {
+    let found = file.attr_names().unwrap_or_default();
+    if !found.iter().any(|a| a == "schema") {
+        return Err(IoError::new(
+            path,
+            IoErrorKind::Foreign,
+            format!("an HDF5 file but not a {schema} file (no root attribute `schema`)"),
+        ));
+    }
+    let got = get_str_attr(file, "schema").map_err(|m| {
+        IoError::new(
+            path,
+            IoErrorKind::Foreign,
+            format!("not a {schema} file: {m}"),
+        )
+    })?;
+    if got != schema {
+        return Err(IoError::new(
+            path,
+            IoErrorKind::Foreign,
+            format!("a \"{got}\" file, not a {schema} file"),
+        ));
+    }
+    let v: u32 = get_attr(file, "schema_version")
+        .map_err(|m| IoError::new(path, IoErrorKind::Invalid, m))?;
+    if v != version {
+        return Err(IoError::new(
+            path,
+            IoErrorKind::Version,
+            format!(
+                "{schema} schema version {v}; this build of silo {} reads version {version} only",
+                env!("CARGO_PKG_VERSION")
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn read_h5(file: &hdf5::File) -> Result<Checkpoint, String> {
+    let time: f64 = get_attr(file, "time")?;
+    let step: u64 = get_attr(file, "step")?;
+    let dt: f64 = get_attr(file, "dt")?;
+    let rebuilds: u64 = get_attr(file, "rebuilds")?;
+    let config_yaml = get_text(file, "input_yaml")?;
+
+    let g = group(file, "particles")?;
+    let (id, n) = get_rows::<u32>(&g, "id", None, None)?;
+    let v3 = |name: &str| get_rows::<f64>(&g, name, Some(n), Some(3)).map(|(v, _)| vecs(&v));
+    let particles = Particles {
+        pos: v3("position")?,
+        vel: v3("velocity")?,
+        omega: v3("angular_velocity")?,
+        force: v3("force")?,
+        torque: v3("torque")?,
+        passes: get_rows::<u32>(&g, "passes", Some(n), None)?.0,
+        id,
+    };
+    let ref_pos = v3("reference_position")?;
+
+    let g = group(file, "contacts")?;
+    let (ids, np) = get_rows::<u32>(&g, "pair_ids", None, Some(2))?;
+    let (spring, _) = get_rows::<f64>(&g, "pair_spring", Some(np), Some(3))?;
+    let pairs = ids
+        .chunks_exact(2)
+        .zip(vecs(&spring))
+        .map(|(a, s)| (a[0], a[1], s))
+        .collect();
+    let (ids, nw) = get_rows::<u32>(&g, "wall_ids", None, Some(2))?;
+    let (spring, _) = get_rows::<f64>(&g, "wall_spring", Some(nw), Some(3))?;
+    let walls = ids
+        .chunks_exact(2)
+        .zip(vecs(&spring))
+        .map(|(a, s)| (a[0], a[1], s))
+        .collect();
+
+    let g = group(file, "rng")?;
+    let rng_state = get_rows::<u8>(&g, "state", None, None)?.0;
+
+    let g = group(file, "discharge")?;
+    let (extra_f64, extra_u64) = read_scalars(&g)?;
+
+    let pack_stats = if file.link_exists("pack") {
+        let g = group(file, "pack")?;
+        Some(PackStats {
+            bulk_fraction: get_attr(&g, "bulk_fraction")?,
+            bed_height: get_attr(&g, "bed_height")?,
+            coordination: get_attr(&g, "coordination")?,
+            max_overlap_d: get_attr(&g, "max_overlap_d")?,
+            settle_time: get_attr(&g, "settle_time")?,
+            wall_time: get_attr(&g, "wall_time")?,
+            steps: get_attr(&g, "steps")?,
+        })
+    } else {
+        None
+    };
+
+    Ok(Checkpoint {
+        config_yaml,
+        state: Resumed {
+            particles,
+            ref_pos,
+            history: History { pairs, walls },
+            time,
+            step,
+            rebuilds,
+        },
+        dt,
+        rng_state,
+        extra_f64,
+        extra_u64,
+        pack_stats,
+    })
+}
+
+type Scalars = (BTreeMap<String, f64>, BTreeMap<String, u64>);
+
+/// The named scalars of the `discharge` group, split by stored type.
+fn read_scalars(g: &Group) -> Result<Scalars, String> {
+    let mut f = BTreeMap::new();
+    let mut u = BTreeMap::new();
+    let names = g
+        .attr_names()
+        .map_err(|e| format!("cannot list the attributes of /discharge: {e}"))?;
+    for name in names {
+        let ty = g
+            .attr(&name)
+            .and_then(|a| a.dtype())
+            .and_then(|t| t.to_descriptor())
+            .map_err(|e| format!("cannot read attribute `{name}` of /discharge: {e}"))?;
+        match ty {
+            TypeDescriptor::Float(_) => {
+                f.insert(name.clone(), get_attr::<f64>(g, &name)?);
+            }
+            TypeDescriptor::Unsigned(_) => {
+                u.insert(name.clone(), get_attr::<u64>(g, &name)?);
+            }
+            other => {
+                return Err(format!(
+                    "attribute `{name}` of /discharge holds {other}, expected f64 or u64"
+                ))
+            }
+        }
+    }
+    Ok((f, u))
+}
+
+/// Every consistency rule a checkpoint obeys (checked on write and read).
+fn validate(ck: &Checkpoint) -> Result<(), String> {
+    let s = &ck.state;
+    let p = &s.particles;
+    let n = p.len();
+    let lens = [
+        ("position", p.pos.len()),
+        ("velocity", p.vel.len()),
+        ("angular_velocity", p.omega.len()),
+        ("force", p.force.len()),
+        ("torque", p.torque.len()),
+        ("passes", p.passes.len()),
+        ("reference_position", s.ref_pos.len()),
+    ];
+    for (name, len) in lens {
+        if len != n {
+            return Err(format!("{name} has {len} rows for {n} particle ids"));
+        }
+    }
+    let mut seen = vec![false; n];
+    for (k, &id) in p.id.iter().enumerate() {
+        match seen.get_mut(id as usize) {
+            Some(s) if !*s => *s = true,
+            Some(_) => {
+                return Err(format!(
+                    "particle ids are not a permutation of 0..{n}: id {id} appears twice (row {k})"
+                ))
+            }
+            None => return Err(format!(
+                "particle ids are not a permutation of 0..{n}: id {id} at row {k} is out of range"
+            )),
+        }
+    }
+    if !(ck.dt.is_finite() && ck.dt > 0.0) {
+        return Err(format!("dt = {} s is not a positive number", ck.dt));
+    }
+    if !s.time.is_finite() {
+        return Err(format!("time = {} s is not finite", s.time));
+    }
+    let cfg = Config::from_yaml(&ck.config_yaml)
+        .map_err(|e| format!("input_yaml is not a valid input: {e}"))?;
+    if cfg.particles.count != n {
+        return Err(format!(
+            "{n} particles stored, but the input says particles.count = {}",
+            cfg.particles.count
+        ));
+    }
+    let features = scene_of(&cfg)
+        .map_err(|e| format!("input_yaml does not describe a scene: {e}"))?
+        .features
+        .len();
+    let h = &s.history;
+    for (k, w) in h.pairs.windows(2).enumerate() {
+        if (w[0].0, w[0].1) >= (w[1].0, w[1].1) {
+            return Err(format!(
+                "contacts/pair_ids not sorted and unique at row {}",
+                k + 1
+            ));
+        }
+    }
+    if let Some((k, e)) = h
+        .pairs
+        .iter()
+        .enumerate()
+        .find(|(_, e)| !(e.0 < e.1 && (e.1 as usize) < n))
+    {
+        return Err(format!(
+            "contacts/pair_ids row {k} = ({}, {}): ids must be lower, higher, below {n}",
+            e.0, e.1
+        ));
+    }
+    for (k, w) in h.walls.windows(2).enumerate() {
+        if (w[0].0, w[0].1) >= (w[1].0, w[1].1) {
+            return Err(format!(
+                "contacts/wall_ids not sorted and unique at row {}",
+                k + 1
+            ));
+        }
+    }
+    if let Some((k, e)) = h
+        .walls
+        .iter()
+        .enumerate()
+        .find(|(_, e)| !((e.0 as usize) < n && (e.1 as usize) < features))
+    {
+        return Err(format!(
+            "contacts/wall_ids row {k} = ({}, {}): particle id must be below {n} and wall feature below {features}",
+            e.0, e.1
+        ));
+    }
+    for name in ck.extra_f64.keys().chain(ck.extra_u64.keys()) {
+        if name.is_empty() || name.contains(['/', '.']) || name == "units" {
+            return Err(format!("discharge scalar name `{name}` is not allowed"));
+        }
+    }
+    if let Some(name) = ck.extra_f64.keys().find(|k| ck.extra_u64.contains_key(*k)) {
+        return Err(format!(
+            "discharge scalar `{name}` is both a real and a counter"
+        ));
+    }
+    Ok(())
+}

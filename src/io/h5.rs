@@ -1,0 +1,235 @@
+//! Small HDF5 helpers shared by the file formats: opening with a clear
+//! diagnosis of what a bad file is, typed attributes, and datasets of rows
+//! with a `units` attribute whose type and shape are checked on reading.
+
+use super::{IoError, IoErrorKind};
+use hdf5::types::{FloatSize, IntSize, TypeDescriptor, VarLenUnicode};
+use hdf5::{Dataset, Group, H5Type, Location};
+use std::io::Read;
+use std::path::Path;
+
+/// The 8-byte signature that starts an HDF5 superblock.
+const SIGNATURE: [u8; 8] = [0x89, b'H', b'D', b'F', b'\r', b'\n', 0x1a, b'\n'];
+
+/// Whether the file holds an HDF5 signature where the library looks for one
+/// (offset 0, then 512, 1024, 2048, ... for files with a user block).
+fn has_signature(path: &Path) -> std::io::Result<bool> {
+    let mut f = std::fs::File::open(path)?;
+    let mut head = Vec::new();
+    f.by_ref().take(1 << 16).read_to_end(&mut head)?;
+    let mut at = 0usize;
+    while at + 8 <= head.len() {
+        if head[at..at + 8] == SIGNATURE {
+            return Ok(true);
+        }
+        at = if at == 0 { 512 } else { 2 * at };
+    }
+    Ok(false)
+}
+
+/// Open an existing HDF5 file for reading, telling a missing file, a file
+/// that is not HDF5 and a damaged (for example truncated) one apart.
+pub fn open(path: &Path) -> Result<hdf5::File, IoError> {
+    // The library prints its error stack to stderr unless told not to; our
+    // errors carry the message instead.
+    hdf5::silence_errors(true);
+    let meta = std::fs::metadata(path)
+        .map_err(|e| IoError::new(path, IoErrorKind::NotFound, format!("cannot open: {e}")))?;
+    if !meta.is_file() {
+        return Err(IoError::new(
+            path,
+            IoErrorKind::NotFound,
+            "cannot open: not a regular file",
+        ));
+    }
+    if meta.len() == 0 {
+        return Err(IoError::new(
+            path,
+            IoErrorKind::NotHdf5,
+            "not an HDF5 file (empty file)",
+        ));
+    }
+    let signed = has_signature(path)
+        .map_err(|e| IoError::new(path, IoErrorKind::NotFound, format!("cannot read: {e}")))?;
+    if !signed {
+        return Err(IoError::new(
+            path,
+            IoErrorKind::NotHdf5,
+            "not an HDF5 file (no HDF5 signature)",
+        ));
+    }
+    hdf5::File::open(path).map_err(|e| {
+        IoError::new(
+            path,
+            IoErrorKind::Damaged,
+            format!("damaged or truncated HDF5 file ({} bytes): {e}", meta.len()),
+        )
+    })
+}
+
+/// Write a scalar attribute.
+pub fn put_attr<T: H5Type>(loc: &Location, name: &str, value: &T) -> hdf5::Result<()> {
+    loc.new_attr::<T>()
+        .shape(())
+        .create(name)?
+        .write_scalar(value)
+}
+
+/// Write a scalar string attribute (variable-length UTF-8, as h5py writes).
+pub fn put_str_attr(loc: &Location, name: &str, value: &str) -> hdf5::Result<()> {
+    let v: VarLenUnicode = value
+        .parse()
+        .map_err(|e| hdf5::Error::from(format!("attribute {name}: {e}")))?;
+    put_attr(loc, name, &v)
+}
+
+/// Read a scalar attribute; the message names the object and the attribute.
+pub fn get_attr<T: H5Type>(loc: &Location, name: &str) -> Result<T, String> {
+    let a = loc
+        .attr(name)
+        .map_err(|_| format!("{} has no attribute `{name}`", obj_name(loc)))?;
+    if !a.is_scalar() {
+        return Err(format!(
+            "attribute `{name}` of {} is not a scalar (shape {:?})",
+            obj_name(loc),
+            a.shape()
+        ));
+    }
+    a.read_scalar::<T>()
+        .map_err(|e| format!("cannot read attribute `{name}` of {}: {e}", obj_name(loc)))
+}
+
+/// Read a scalar string attribute.
+pub fn get_str_attr(loc: &Location, name: &str) -> Result<String, String> {
+    get_attr::<VarLenUnicode>(loc, name).map(|s| s.as_str().to_owned())
+}
+
+fn obj_name(loc: &Location) -> String {
+    let n = loc.name();
+    if n == "/" {
+        "the root group".to_owned()
+    } else {
+        n
+    }
+}
+
+/// Write `data` as a dataset of shape `shape` (row-major) with a `units`
+/// attribute.
+pub fn put_data<T: H5Type>(
+    g: &Group,
+    name: &str,
+    data: &[T],
+    shape: &[usize],
+    units: &str,
+) -> hdf5::Result<Dataset> {
+    let ds = g.new_dataset::<T>().shape(shape).create(name)?;
+    if !data.is_empty() {
+        ds.write_raw(data)?;
+    }
+    put_str_attr(&ds, "units", units)?;
+    Ok(ds)
+}
+
+/// Write a scalar string dataset with a `units` attribute.
+pub fn put_text(g: &Group, name: &str, text: &str, units: &str) -> hdf5::Result<Dataset> {
+    let v: VarLenUnicode = text
+        .parse()
+        .map_err(|e| hdf5::Error::from(format!("dataset {name}: {e}")))?;
+    let ds = g.new_dataset::<VarLenUnicode>().shape(()).create(name)?;
+    ds.write_scalar(&v)?;
+    put_str_attr(&ds, "units", units)?;
+    Ok(ds)
+}
+
+/// Read a scalar string dataset.
+pub fn get_text(g: &Group, name: &str) -> Result<String, String> {
+    let ds = dataset(g, name)?;
+    if !ds.is_scalar() {
+        return Err(format!(
+            "dataset {} is not a scalar string (shape {:?})",
+            ds.name(),
+            ds.shape()
+        ));
+    }
+    ds.read_scalar::<VarLenUnicode>()
+        .map(|s| s.as_str().to_owned())
+        .map_err(|e| format!("cannot read dataset {} as a string: {e}", ds.name()))
+}
+
+/// Open a dataset; the message names its full path.
+pub fn dataset(g: &Group, name: &str) -> Result<Dataset, String> {
+    g.dataset(name).map_err(|_| {
+        let parent = g.name();
+        let sep = if parent.ends_with('/') { "" } else { "/" };
+        format!("missing dataset {parent}{sep}{name}")
+    })
+}
+
+/// Open a group; the message names it.
+pub fn group(g: &Group, name: &str) -> Result<Group, String> {
+    g.group(name).map_err(|_| format!("missing group /{name}"))
+}
+
+/// The element types this module writes, to check a dataset against.
+pub trait Stored: H5Type + Copy {
+    const DESCRIPTOR: TypeDescriptor;
+    const NAME: &'static str;
+}
+
+impl Stored for f64 {
+    const DESCRIPTOR: TypeDescriptor = TypeDescriptor::Float(FloatSize::U8);
+    const NAME: &'static str = "f64";
+}
+
+impl Stored for u32 {
+    const DESCRIPTOR: TypeDescriptor = TypeDescriptor::Unsigned(IntSize::U4);
+    const NAME: &'static str = "u32";
+}
+
+impl Stored for u8 {
+    const DESCRIPTOR: TypeDescriptor = TypeDescriptor::Unsigned(IntSize::U1);
+    const NAME: &'static str = "u8";
+}
+
+/// Read dataset `name` of `T` (exactly that element type, any byte order:
+/// no lossy conversion) whose shape is `rows` x `cols` (`cols` = None: a
+/// 1-D dataset); `rows` = None accepts any row count. Returns the data in
+/// row-major order and the row count.
+pub fn get_rows<T: Stored>(
+    g: &Group,
+    name: &str,
+    rows: Option<usize>,
+    cols: Option<usize>,
+) -> Result<(Vec<T>, usize), String> {
+    let ds = dataset(g, name)?;
+    let path = ds.name();
+    let dtype = ds
+        .dtype()
+        .and_then(|t| t.to_descriptor())
+        .map_err(|e| format!("cannot read the type of dataset {path}: {e}"))?;
+    if dtype != T::DESCRIPTOR {
+        return Err(format!(
+            "dataset {path} holds {dtype}, expected {}",
+            T::NAME
+        ));
+    }
+    let shape = ds.shape();
+    let want = |r: String| match cols {
+        Some(c) => format!("[{r}, {c}]"),
+        None => format!("[{r}]"),
+    };
+    let ok_rank = shape.len() == if cols.is_some() { 2 } else { 1 };
+    let ok_cols = cols.is_none_or(|c| shape.get(1) == Some(&c));
+    let ok_rows = rows.is_none_or(|r| shape.first() == Some(&r));
+    if !(ok_rank && ok_cols && ok_rows) {
+        let r = rows.map_or("N".to_owned(), |r| r.to_string());
+        return Err(format!(
+            "dataset {path} has shape {shape:?}, expected {}",
+            want(r)
+        ));
+    }
+    let data = ds
+        .read_raw::<T>()
+        .map_err(|e| format!("cannot read dataset {path}: {e}"))?;
+    Ok((data, shape[0]))
+}

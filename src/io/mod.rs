@@ -1,0 +1,69 @@
+//! Files: the restart checkpoint (HDF5), and `describe`, the summary of any
+//! silo HDF5 file that `silo info` prints.
+//!
+//! HDF5 is called from one thread only: the library serialises every call
+//! behind one global lock, so the physics keeps rayon and the output waits.
+//! The file layouts are documented in `docs/checkpoint.md`.
+
+mod checkpoint;
+mod describe;
+mod h5;
+
+pub use checkpoint::{read_checkpoint, write_checkpoint, Checkpoint, SCHEMA, SCHEMA_VERSION};
+pub use describe::{describe, FRAMES_SCHEMA};
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// What went wrong with a file, for callers that react differently
+/// (for example, a missing checkpoint on a first start is not an error).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IoErrorKind {
+    /// The file does not exist or cannot be opened by the OS.
+    NotFound,
+    /// Not an HDF5 file at all (no HDF5 signature).
+    NotHdf5,
+    /// An HDF5 file that the library cannot read: truncated or damaged.
+    Damaged,
+    /// A valid HDF5 file that is not of the expected schema.
+    Foreign,
+    /// The expected schema at a schema version this code does not read.
+    Version,
+    /// Missing fields, wrong types or shapes, inconsistent contents.
+    Invalid,
+    /// Writing failed (the previous file under the final name is untouched).
+    Write,
+}
+
+/// A file error: the file and the problem, displayed as one line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IoError {
+    pub path: PathBuf,
+    pub kind: IoErrorKind,
+    /// The problem, one line, without the file name.
+    pub message: String,
+}
+
+impl IoError {
+    pub(crate) fn new(path: &Path, kind: IoErrorKind, message: impl Into<String>) -> Self {
+        // HDF5 and YAML messages can span lines; the report is one line.
+        let message = message
+            .into()
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" ");
+        IoError {
+            path: path.to_path_buf(),
+            kind,
+            message,
+        }
+    }
+}
+
+impl fmt::Display for IoError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.path.display(), self.message)
+    }
+}
+
+impl std::error::Error for IoError {}

@@ -1,0 +1,625 @@
+//! The checkpoint file: a bit-exact round trip of the whole state, a restart
+//! from the file that continues bit for bit, one clear one-line refusal per
+//! kind of bad file, and atomic writes that never damage the previous file.
+
+use silo::config::Config;
+use silo::io::{describe, read_checkpoint, write_checkpoint, Checkpoint, IoError, IoErrorKind};
+use silo::math::Vec3;
+use silo::pack::{pack, PackStats};
+use silo::step::{scene_of, Resumed, Simulation};
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// The 400-particle bed of tests/settled_bed.rs.
+fn small_bed(seed: u64) -> Config {
+    let text = format!(
+        "geometry:
+  depth: 0.04
+  silo: {{width: 0.12, height: 0.3, hopper_angle_deg: 30, orifice_width: 0.036}}
+particles: {{count: 400, diameter: 0.012, density: 2500}}
+material: {{stiffness: 1.0e4, restitution: 0.9, friction: 0.3}}
+time: {{dt: 1.0e-5, end_time: 1.0}}
+seed: {seed}
+"
+    );
+    Config::from_yaml(&text).unwrap()
+}
+
+/// A fresh, empty directory for one test.
+fn scratch_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("silo-ckpt-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A checkpoint of a packed bed that has run 300 more steps (so velocities,
+/// forces and springs are all non-trivial), with every optional part filled.
+fn packed() -> &'static Checkpoint {
+    static CK: OnceLock<Checkpoint> = OnceLock::new();
+    CK.get_or_init(|| {
+        let cfg = small_bed(3);
+        let (mut sim, stats) = pack(&cfg, |_, _, _| {}).unwrap();
+        sim.run_steps(300).unwrap();
+        let mut ck = Checkpoint::new(cfg.to_yaml(), sim.snapshot(), sim.dt);
+        ck.rng_state = (0..32u8).map(|b| b.wrapping_mul(37)).collect();
+        ck.extra_f64.insert("next_removal_time".into(), 0.1);
+        ck.extra_f64.insert("negative_zero".into(), -0.0);
+        ck.extra_u64.insert("removed".into(), 7);
+        ck.extra_u64.insert("queued".into(), u64::MAX);
+        ck.pack_stats = Some(stats);
+        assert!(!ck.state.history.pairs.is_empty() && !ck.state.history.walls.is_empty());
+        ck
+    })
+}
+
+fn v3bits(v: &[Vec3]) -> Vec<u64> {
+    v.iter()
+        .flat_map(|p| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()])
+        .collect()
+}
+
+/// Every field of a checkpoint as bits, by name.
+fn fields(ck: &Checkpoint) -> Vec<(&'static str, Vec<u64>)> {
+    let s = &ck.state;
+    let p = &s.particles;
+    let h = &s.history;
+    let ids = |e: &[(u32, u32, Vec3)]| -> Vec<u64> {
+        e.iter().flat_map(|e| [e.0 as u64, e.1 as u64]).collect()
+    };
+    let springs =
+        |e: &[(u32, u32, Vec3)]| -> Vec<u64> { v3bits(&e.iter().map(|e| e.2).collect::<Vec<_>>()) };
+    let ps = ck.pack_stats.map(|p| {
+        vec![
+            p.bulk_fraction.to_bits(),
+            p.bed_height.to_bits(),
+            p.coordination.to_bits(),
+            p.max_overlap_d.to_bits(),
+            p.settle_time.to_bits(),
+            p.wall_time.to_bits(),
+            p.steps,
+        ]
+    });
+    vec![
+        (
+            "config_yaml",
+            ck.config_yaml.bytes().map(u64::from).collect(),
+        ),
+        ("time", vec![s.time.to_bits()]),
+        ("step", vec![s.step]),
+        ("rebuilds", vec![s.rebuilds]),
+        ("dt", vec![ck.dt.to_bits()]),
+        ("id", p.id.iter().map(|&v| v as u64).collect()),
+        ("position", v3bits(&p.pos)),
+        ("velocity", v3bits(&p.vel)),
+        ("angular_velocity", v3bits(&p.omega)),
+        ("force", v3bits(&p.force)),
+        ("torque", v3bits(&p.torque)),
+        ("passes", p.passes.iter().map(|&v| v as u64).collect()),
+        ("reference_position", v3bits(&s.ref_pos)),
+        ("pair_ids", ids(&h.pairs)),
+        ("pair_spring", springs(&h.pairs)),
+        ("wall_ids", ids(&h.walls)),
+        ("wall_spring", springs(&h.walls)),
+        (
+            "rng_state",
+            ck.rng_state.iter().map(|&b| b as u64).collect(),
+        ),
+        (
+            "extra_f64",
+            ck.extra_f64
+                .iter()
+                .flat_map(|(k, v)| k.bytes().map(u64::from).chain([v.to_bits()]))
+                .collect(),
+        ),
+        (
+            "extra_u64",
+            ck.extra_u64
+                .iter()
+                .flat_map(|(k, v)| k.bytes().map(u64::from).chain([*v]))
+                .collect(),
+        ),
+        ("pack_stats", ps.unwrap_or_else(|| vec![u64::MAX; 1])),
+    ]
+}
+
+/// Fails naming the first field and element that differ.
+fn assert_same_bits(a: &Checkpoint, b: &Checkpoint) {
+    for ((name, x), (_, y)) in fields(a).into_iter().zip(fields(b)) {
+        assert_eq!(x.len(), y.len(), "field {name}: lengths differ");
+        if let Some(k) = (0..x.len()).find(|&k| x[k] != y[k]) {
+            panic!(
+                "field {name} differs first at element {k}: {:#x} vs {:#x}",
+                x[k], y[k]
+            );
+        }
+    }
+}
+
+#[test]
+fn write_then_read_gives_the_same_bits_of_every_field() {
+    let dir = scratch_dir("roundtrip");
+    let path = dir.join("pack.h5");
+    let ck = packed();
+    let t0 = std::time::Instant::now();
+    write_checkpoint(&path, ck).unwrap();
+    let wrote = t0.elapsed();
+    let size = std::fs::metadata(&path).unwrap().len();
+    println!(
+        "400-particle checkpoint: {size} bytes, written in {:.2} ms",
+        wrote.as_secs_f64() * 1e3
+    );
+    assert!(
+        !dir.join("pack.h5.tmp").exists(),
+        "temporary file left over"
+    );
+    let back = read_checkpoint(&path).unwrap();
+    assert_same_bits(ck, &back);
+    assert_eq!(&back, ck);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_checkpoint_with_no_contacts_rng_or_schedule_round_trips() {
+    // Zero-row datasets (no open contacts, no RNG bytes) must work.
+    let dir = scratch_dir("empty-parts");
+    let cfg = Config::from_yaml(
+        "geometry:
+  depth: 0.04
+  profile: [[0.0, 0.3], [0.0, 0.0], [0.3, 0.0], [0.3, 0.3]]
+particles: {count: 2, diameter: 0.012, density: 2500}
+material: {stiffness: 1.0e4, restitution: 0.9, friction: 0.3}
+time: {dt: 1.0e-5, end_time: 1.0}
+",
+    )
+    .unwrap();
+    let p = silo::particles::Particles::at_rest(vec![
+        Vec3::new(0.02, 0.1, 0.1),
+        Vec3::new(0.02, 0.2, 0.1),
+    ]);
+    let sim = Simulation::new(&cfg, scene_of(&cfg).unwrap(), p, cfg.time.dt);
+    let ck = Checkpoint::new(cfg.to_yaml(), sim.snapshot(), sim.dt);
+    assert!(ck.state.history.pairs.is_empty() && ck.state.history.walls.is_empty());
+    let path = dir.join("c.h5");
+    write_checkpoint(&path, &ck).unwrap();
+    let back = read_checkpoint(&path).unwrap();
+    assert_same_bits(&ck, &back);
+    assert_eq!(back.pack_stats, None);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// First particle and field where two simulations differ, if any.
+fn first_difference(a: &Simulation, b: &Simulation) -> Option<String> {
+    let (p, q) = (&a.particles, &b.particles);
+    for k in 0..p.len() {
+        for (name, x, y) in [
+            ("position", p.pos[k], q.pos[k]),
+            ("velocity", p.vel[k], q.vel[k]),
+            ("angular_velocity", p.omega[k], q.omega[k]),
+            ("force", p.force[k], q.force[k]),
+            ("torque", p.torque[k], q.torque[k]),
+        ] {
+            if v3bits(&[x]) != v3bits(&[y]) || p.id[k] != q.id[k] {
+                return Some(format!(
+                    "particle index {k} (ids {} / {}): {name} {x:?} vs {y:?}",
+                    p.id[k], q.id[k]
+                ));
+            }
+        }
+    }
+    (a.snapshot().history != b.snapshot().history).then(|| "contact springs differ".into())
+}
+
+#[test]
+fn resuming_from_the_file_continues_bit_for_bit() {
+    let dir = scratch_dir("resume");
+    let path = dir.join("checkpoint.h5");
+    let cfg = small_bed(4);
+    let (mut sim, _) = pack(&cfg, |_, _, _| {}).unwrap();
+    // Stir the bed so the continuation has motion, contacts opening and
+    // closing, and neighbour rebuilds to get right.
+    for (k, v) in sim.particles.vel.iter_mut().enumerate() {
+        *v += Vec3::new(0.0, 0.3 * (k as f64).sin(), 0.5);
+    }
+    sim.run_steps(500).unwrap();
+    write_checkpoint(
+        &path,
+        &Checkpoint::new(cfg.to_yaml(), sim.snapshot(), sim.dt),
+    )
+    .unwrap();
+    let ck = read_checkpoint(&path).unwrap();
+    let cfg2 = Config::from_yaml(&ck.config_yaml).unwrap();
+    let mut resumed = Simulation::resume(&cfg2, scene_of(&cfg2).unwrap(), ck.state, ck.dt);
+    let builds = sim.rebuilds;
+    sim.run_steps(2000).unwrap();
+    resumed.run_steps(2000).unwrap();
+    assert!(
+        sim.rebuilds > builds,
+        "the continuation should rebuild lists"
+    );
+    assert_eq!(sim.step, resumed.step);
+    assert_eq!(sim.time.to_bits(), resumed.time.to_bits());
+    assert_eq!(sim.rebuilds, resumed.rebuilds);
+    if let Some(d) = first_difference(&sim, &resumed) {
+        panic!("restart from file diverged after 2000 steps: {d}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Reading `path` fails with `kind`, in one line that names the file and
+/// contains every one of `words`.
+fn assert_refused(path: &Path, kind: IoErrorKind, words: &[&str]) -> IoError {
+    let e = match read_checkpoint(path) {
+        Ok(_) => panic!("{} was accepted", path.display()),
+        Err(e) => e,
+    };
+    let msg = e.to_string();
+    println!("{msg}");
+    assert_eq!(e.kind, kind, "{msg}");
+    assert!(!msg.contains('\n'), "not one line: {msg:?}");
+    assert!(msg.contains(&path.display().to_string()), "{msg}");
+    for w in words {
+        assert!(msg.contains(w), "expected {w:?} in: {msg}");
+    }
+    // `describe` refuses the same file the same way.
+    assert!(describe(path).is_err());
+    e
+}
+
+#[test]
+fn files_that_are_not_hdf5_are_refused() {
+    let dir = scratch_dir("not-hdf5");
+    let text = dir.join("input.yaml");
+    std::fs::write(&text, "geometry:\n  depth: 0.04\n").unwrap();
+    assert_refused(&text, IoErrorKind::NotHdf5, &["not an HDF5 file"]);
+    let noise = dir.join("noise.h5");
+    let mut x: u64 = 0x9e3779b97f4a7c15;
+    let bytes: Vec<u8> = (0..5000)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x as u8
+        })
+        .collect();
+    std::fs::write(&noise, bytes).unwrap();
+    assert_refused(&noise, IoErrorKind::NotHdf5, &["not an HDF5 file"]);
+    let empty = dir.join("empty.h5");
+    std::fs::write(&empty, b"").unwrap();
+    assert_refused(&empty, IoErrorKind::NotHdf5, &["empty"]);
+    let missing = dir.join("missing.h5");
+    assert_refused(&missing, IoErrorKind::NotFound, &["cannot open"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn truncated_checkpoints_are_refused_cleanly() {
+    let dir = scratch_dir("truncated");
+    let good = dir.join("good.h5");
+    write_checkpoint(&good, packed()).unwrap();
+    let bytes = std::fs::read(&good).unwrap();
+    let half = dir.join("half.h5");
+    std::fs::write(&half, &bytes[..bytes.len() / 2]).unwrap();
+    assert_refused(&half, IoErrorKind::Damaged, &["truncated", "bytes"]);
+    // Cut at many other places too: never a panic or an abort, always a
+    // clean error (the cut may leave only the signature, or most of it).
+    for frac in [0.001, 0.01, 0.1, 0.25, 0.4, 0.6, 0.75, 0.9, 0.99, 0.9999] {
+        let cut = dir.join(format!("cut-{frac}.h5"));
+        let len = ((bytes.len() as f64 * frac) as usize).max(1);
+        std::fs::write(&cut, &bytes[..len]).unwrap();
+        let e = read_checkpoint(&cut).expect_err("a cut file was accepted");
+        assert!(e.to_string().contains(&cut.display().to_string()));
+        assert!(!e.to_string().contains('\n'));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Write a good checkpoint to `name` in `dir`, then let `edit` change it
+/// with the HDF5 library directly.
+fn edited(dir: &Path, name: &str, edit: impl FnOnce(&hdf5::File)) -> PathBuf {
+    let path = dir.join(name);
+    write_checkpoint(&path, packed()).unwrap();
+    let f = hdf5::File::open_rw(&path).unwrap();
+    edit(&f);
+    f.close().unwrap();
+    path
+}
+
+fn set_str_attr(f: &hdf5::Location, name: &str, value: &str) {
+    let _ = f.delete_attr(name);
+    let v: hdf5::types::VarLenUnicode = value.parse().unwrap();
+    f.new_attr::<hdf5::types::VarLenUnicode>()
+        .shape(())
+        .create(name)
+        .unwrap()
+        .write_scalar(&v)
+        .unwrap();
+}
+
+#[test]
+fn foreign_hdf5_files_and_other_schema_versions_are_refused() {
+    let dir = scratch_dir("foreign");
+    let plain = dir.join("plain.h5");
+    {
+        let f = hdf5::File::create(&plain).unwrap();
+        f.new_dataset::<f64>().shape(10).create("data").unwrap();
+    }
+    assert_refused(
+        &plain,
+        IoErrorKind::Foreign,
+        &["not a silo-checkpoint file", "schema"],
+    );
+    let other = edited(&dir, "other.h5", |f| {
+        set_str_attr(f, "schema", "something-else")
+    });
+    assert_refused(
+        &other,
+        IoErrorKind::Foreign,
+        &["something-else", "silo-checkpoint"],
+    );
+    let v99 = edited(&dir, "v99.h5", |f| {
+        f.delete_attr("schema_version").unwrap();
+        f.new_attr::<u32>()
+            .shape(())
+            .create("schema_version")
+            .unwrap()
+            .write_scalar(&99u32)
+            .unwrap();
+    });
+    assert_refused(
+        &v99,
+        IoErrorKind::Version,
+        &["version 99", "reads version 1"],
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Replace dataset `name` of group `g` with `data` of `shape`.
+fn replace<T: hdf5::H5Type>(f: &hdf5::File, g: &str, name: &str, data: &[T], shape: &[usize]) {
+    let g = f.group(g).unwrap();
+    g.unlink(name).unwrap();
+    let ds = g.new_dataset::<T>().shape(shape).create(name).unwrap();
+    ds.write_raw(data).unwrap();
+}
+
+#[test]
+fn inconsistent_checkpoints_are_refused_naming_the_problem() {
+    let dir = scratch_dir("inconsistent");
+    let ck = packed();
+    let n = ck.len();
+    let flat = |v: &[Vec3]| -> Vec<f64> { v.iter().flat_map(|p| [p.x, p.y, p.z]).collect() };
+
+    let p = edited(&dir, "pos-nx2.h5", |f| {
+        let pos = flat(&ck.state.particles.pos);
+        replace(f, "particles", "position", &pos[..2 * n], &[n, 2]);
+    });
+    assert_refused(
+        &p,
+        IoErrorKind::Invalid,
+        &["/particles/position", "[400, 2]", "[400, 3]"],
+    );
+
+    let p = edited(&dir, "vel-short.h5", |f| {
+        let v = flat(&ck.state.particles.vel);
+        replace(f, "particles", "velocity", &v[..3 * (n - 1)], &[n - 1, 3]);
+    });
+    assert_refused(
+        &p,
+        IoErrorKind::Invalid,
+        &["/particles/velocity", "[399, 3]"],
+    );
+
+    let p = edited(&dir, "pos-f32.h5", |f| {
+        let pos: Vec<f32> = flat(&ck.state.particles.pos)
+            .iter()
+            .map(|&v| v as f32)
+            .collect();
+        replace(f, "particles", "position", &pos, &[n, 3]);
+    });
+    assert_refused(
+        &p,
+        IoErrorKind::Invalid,
+        &["/particles/position", "expected f64"],
+    );
+
+    let p = edited(&dir, "dup-id.h5", |f| {
+        let mut id = ck.state.particles.id.clone();
+        id[5] = id[6];
+        replace(f, "particles", "id", &id, &[n]);
+    });
+    assert_refused(
+        &p,
+        IoErrorKind::Invalid,
+        &["not a permutation of 0..400", "twice"],
+    );
+
+    let p = edited(&dir, "big-id.h5", |f| {
+        let mut id = ck.state.particles.id.clone();
+        id[0] = 400;
+        replace(f, "particles", "id", &id, &[n]);
+    });
+    assert_refused(
+        &p,
+        IoErrorKind::Invalid,
+        &["not a permutation", "out of range"],
+    );
+
+    let p = edited(&dir, "no-torque.h5", |f| {
+        f.group("particles").unwrap().unlink("torque").unwrap();
+    });
+    assert_refused(
+        &p,
+        IoErrorKind::Invalid,
+        &["missing dataset /particles/torque"],
+    );
+
+    let p = edited(&dir, "spring-rows.h5", |f| {
+        replace(f, "contacts", "pair_spring", &[0.0f64; 3], &[1, 3]);
+    });
+    assert_refused(&p, IoErrorKind::Invalid, &["/contacts/pair_spring"]);
+
+    let p = edited(&dir, "pair-out-of-range.h5", |f| {
+        let h = &ck.state.history;
+        let mut ids: Vec<u32> = h.pairs.iter().flat_map(|e| [e.0, e.1]).collect();
+        let last = ids.len() - 1;
+        ids[last] = 1000;
+        replace(f, "contacts", "pair_ids", &ids, &[h.pairs.len(), 2]);
+    });
+    assert_refused(&p, IoErrorKind::Invalid, &["contacts/pair_ids", "1000"]);
+
+    let p = edited(&dir, "bad-feature.h5", |f| {
+        let h = &ck.state.history;
+        let mut ids: Vec<u32> = h.walls.iter().flat_map(|e| [e.0, e.1]).collect();
+        let last = ids.len() - 1;
+        ids[last] = 77;
+        replace(f, "contacts", "wall_ids", &ids, &[h.walls.len(), 2]);
+    });
+    assert_refused(
+        &p,
+        IoErrorKind::Invalid,
+        &["contacts/wall_ids", "wall feature"],
+    );
+
+    let p = edited(&dir, "bad-yaml.h5", |f| {
+        f.unlink("input_yaml").unwrap();
+        let v: hdf5::types::VarLenUnicode = "particles: {count: -1}".parse().unwrap();
+        f.new_dataset::<hdf5::types::VarLenUnicode>()
+            .shape(())
+            .create("input_yaml")
+            .unwrap()
+            .write_scalar(&v)
+            .unwrap();
+    });
+    assert_refused(
+        &p,
+        IoErrorKind::Invalid,
+        &["input_yaml is not a valid input"],
+    );
+
+    let p = edited(&dir, "no-time.h5", |f| f.delete_attr("time").unwrap());
+    assert_refused(&p, IoErrorKind::Invalid, &["no attribute `time`"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_leftover_temporary_file_from_a_crash_changes_nothing() {
+    let dir = scratch_dir("stale-tmp");
+    let path = dir.join("checkpoint.h5");
+    let tmp = dir.join("checkpoint.h5.tmp");
+    write_checkpoint(&path, packed()).unwrap();
+    // A crash mid-write leaves half a file under the temporary name only.
+    let bytes = std::fs::read(&path).unwrap();
+    std::fs::write(&tmp, &bytes[..bytes.len() / 2]).unwrap();
+    assert_same_bits(packed(), &read_checkpoint(&path).unwrap());
+    // The next write replaces it and leaves nothing behind.
+    let mut later = packed().clone();
+    later.state.step += 1;
+    write_checkpoint(&path, &later).unwrap();
+    assert!(!tmp.exists());
+    assert_eq!(read_checkpoint(&path).unwrap().state.step, later.state.step);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_failed_write_reports_why_and_keeps_the_previous_checkpoint() {
+    let dir = scratch_dir("failed-write");
+    let path = dir.join("checkpoint.h5");
+    write_checkpoint(&path, packed()).unwrap();
+    let before = std::fs::read(&path).unwrap();
+    let mut newer = packed().clone();
+    newer.state.step += 10;
+
+    // The temporary name is blocked (tests run as root, so permissions
+    // would not stop the write): the write fails before touching `path`.
+    let tmp = dir.join("checkpoint.h5.tmp");
+    std::fs::create_dir(&tmp).unwrap();
+    let e = write_checkpoint(&path, &newer).unwrap_err();
+    println!("{e}");
+    assert_eq!(e.kind, IoErrorKind::Write);
+    assert!(e.to_string().contains(&path.display().to_string()), "{e}");
+    assert!(e.to_string().contains("cannot create"), "{e}");
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+    assert_same_bits(packed(), &read_checkpoint(&path).unwrap());
+    std::fs::remove_dir(&tmp).unwrap();
+
+    // An inconsistent state is refused before anything is written.
+    let mut broken = newer.clone();
+    broken.state.particles.vel.pop();
+    let e = write_checkpoint(&path, &broken).unwrap_err();
+    println!("{e}");
+    assert_eq!(e.kind, IoErrorKind::Invalid);
+    assert!(e.to_string().contains("velocity has 399 rows"), "{e}");
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+    assert!(!tmp.exists());
+
+    // A directory that does not exist, and a "directory" that is a file.
+    let nodir = dir.join("no-such-dir").join("checkpoint.h5");
+    let e = write_checkpoint(&nodir, &newer).unwrap_err();
+    println!("{e}");
+    assert!(e.to_string().contains("No such file or directory"), "{e}");
+    assert!(e.to_string().contains(&nodir.display().to_string()), "{e}");
+    let under_file = path.join("checkpoint.h5");
+    let e = write_checkpoint(&under_file, &newer).unwrap_err();
+    println!("{e}");
+    assert!(e.to_string().contains("Not a directory"), "{e}");
+    assert_same_bits(packed(), &read_checkpoint(&path).unwrap());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn describe_summarises_checkpoints_and_frames_files() {
+    let dir = scratch_dir("describe");
+    let path = dir.join("pack.h5");
+    write_checkpoint(&path, packed()).unwrap();
+    let text = describe(&path).unwrap();
+    println!("{text}");
+    for w in [
+        "silo-checkpoint version 1",
+        "particles         400",
+        "particle-particle",
+        "bulk fraction",
+        "next_removal_time = 0.1",
+        "removed = 7",
+    ] {
+        assert!(text.contains(w), "expected {w:?} in:\n{text}");
+    }
+
+    // A frames file as the frames writer lays it out (schema in docs/checkpoint.md).
+    let frames = dir.join("frames.h5");
+    {
+        let f = hdf5::File::create(&frames).unwrap();
+        set_str_attr(&f, "schema", "silo-frames");
+        f.new_attr::<u32>()
+            .shape(())
+            .create("schema_version")
+            .unwrap()
+            .write_scalar(&1u32)
+            .unwrap();
+        for (k, (t, s)) in [(0.1f64, 10_000u64), (0.2, 20_000), (0.3, 30_000)]
+            .into_iter()
+            .enumerate()
+        {
+            let g = f.create_group(&format!("frame_{k:06}")).unwrap();
+            let a = g.new_attr::<f64>().shape(()).create("time").unwrap();
+            a.write_scalar(&t).unwrap();
+            let a = g.new_attr::<u64>().shape(()).create("step").unwrap();
+            a.write_scalar(&s).unwrap();
+            let ds = g.new_dataset::<u32>().shape(5).create("id").unwrap();
+            ds.write_raw(&[0u32, 1, 2, 3, 4]).unwrap();
+        }
+    }
+    let text = describe(&frames).unwrap();
+    println!("{text}");
+    for w in [
+        "silo frames",
+        "frames            3",
+        "t = 0.1 s",
+        "t = 0.3 s",
+        "particles         5",
+    ] {
+        assert!(text.contains(w), "expected {w:?} in:\n{text}");
+    }
+    let _: Option<PackStats> = None;
+    let _: Option<Resumed> = None;
+    std::fs::remove_dir_all(&dir).unwrap();
+}
