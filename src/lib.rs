@@ -23,6 +23,7 @@ pub mod diagnostics;
 pub mod discharge;
 pub mod forces;
 pub mod integrate;
+pub mod io;
 pub mod math;
 pub mod neighbor;
 pub mod pack;
