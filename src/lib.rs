@@ -28,6 +28,7 @@ pub mod math;
 pub mod neighbor;
 pub mod pack;
 pub mod particles;
+pub mod run;
 pub mod scene;
 pub mod step;
 pub mod threads;

@@ -1,10 +1,16 @@
 //! `silo`: pack a bed, run production, benchmark the step loop.
 
 use clap::{Parser, Subcommand};
+use signal_hook::consts::{SIGINT, SIGTERM, SIGUSR1};
 use silo::config::Config;
+use silo::io::{describe, read_checkpoint, write_checkpoint, Checkpoint};
 use silo::pack::{pack, PackStats};
+use silo::run::{run, RunOptions};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 
 #[derive(Parser)]
 #[command(
@@ -33,10 +39,36 @@ enum Command {
         #[arg(long)]
         seed: Option<u64>,
     },
+    /// Production from a checkpoint: recirculation, log, frames, checkpoints.
+    Run {
+        /// Checkpoint to start from (`silo pack` output or a run's checkpoint.h5).
+        #[arg(long)]
+        restart: PathBuf,
+        /// Output directory (default: runs/r<rate>).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
+        /// Discharge rate R_d, particles per minute (default: the input's).
+        #[arg(long)]
+        rate: Option<f64>,
+        /// Simulated time to stop at, s (default: the input's end_time).
+        #[arg(long)]
+        until: Option<f64>,
+        /// Wall-clock limit, s: checkpoint and exit 0 when reached.
+        #[arg(long)]
+        wall_limit: Option<f64>,
+    },
+    /// Print what a checkpoint or frames file holds.
+    Info {
+        /// An HDF5 file written by silo.
+        file: PathBuf,
+    },
     /// Time the step loop on a settled bed: particle-steps per second.
     Bench {
         /// Scene input (YAML); the bed is packed first unless --bed is given.
         input: PathBuf,
+        /// A packed bed (checkpoint) to time instead of packing one.
+        #[arg(long)]
+        bed: Option<PathBuf>,
         /// Steps per timed repeat.
         #[arg(long, default_value_t = 2000)]
         steps: u64,
@@ -82,7 +114,7 @@ fn settle(cfg: &Config) -> Result<(silo::step::Simulation, PackStats), String> {
     .map_err(|e| e.to_string())
 }
 
-fn run(cli: Cli) -> Result<(), String> {
+fn dispatch(cli: Cli) -> Result<(), String> {
     match cli.command {
         Command::Pack {
             input,
@@ -93,25 +125,114 @@ fn run(cli: Cli) -> Result<(), String> {
             if let Some(s) = seed {
                 cfg.seed = s;
             }
-            let (_bed, stats) = silo::threads::with_threads(cli.threads, || settle(&cfg))?;
+            let (bed, stats) = silo::threads::with_threads(cli.threads, || settle(&cfg))?;
             print_stats(&stats);
+            let mut ck = Checkpoint::new(cfg.to_yaml(), bed.snapshot(), bed.dt);
+            ck.pack_stats = Some(stats);
+            write_checkpoint(&output, &ck).map_err(|e| e.to_string())?;
+            println!("wrote {}", output.display());
+            Ok(())
+        }
+        Command::Run {
+            restart,
+            out,
+            rate,
+            until,
+            wall_limit,
+        } => {
+            let out = match out {
+                Some(o) => o,
+                None => {
+                    // A run's own checkpoint continues in its directory.
+                    let is_run_dir = restart.file_name().is_some_and(|f| f == "checkpoint.h5");
+                    match (is_run_dir, restart.parent()) {
+                        (true, Some(dir)) => dir.to_path_buf(),
+                        _ => PathBuf::from(format!(
+                            "runs/r{}",
+                            rate.map(|r| r.to_string())
+                                .unwrap_or_else(|| "input".into())
+                        )),
+                    }
+                }
+            };
+            let stop = Arc::new(AtomicBool::new(false));
+            for sig in [SIGTERM, SIGINT, SIGUSR1] {
+                signal_hook::flag::register(sig, Arc::clone(&stop))
+                    .map_err(|e| format!("cannot install a signal handler: {e}"))?;
+            }
+            let opts = RunOptions {
+                restart: restart.clone(),
+                out,
+                rate,
+                until,
+                wall_limit,
+            };
+            let tty = std::io::stderr().is_terminal();
+            let bar = tty.then(|| {
+                let b = indicatif::ProgressBar::new(1000);
+                b.set_style(
+                    indicatif::ProgressStyle::with_template("{bar:40} t = {msg} eta {eta}")
+                        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                );
+                b
+            });
+            let mut last_line = std::time::Instant::now();
+            let summary = silo::threads::with_threads(cli.threads, || {
+                run(&opts, &stop, |t, until, speed| {
+                    if let Some(b) = &bar {
+                        b.set_position((1000.0 * t / until.max(1e-12)) as u64);
+                        b.set_message(format!("{t:.3} / {until} s, {speed:.3e} particle-steps/s"));
+                    } else if last_line.elapsed().as_secs_f64() >= 10.0 {
+                        eprintln!("t = {t:.3} / {until} s, {speed:.3e} particle-steps/s");
+                        last_line = std::time::Instant::now();
+                    }
+                })
+            });
+            if let Some(b) = &bar {
+                b.finish_and_clear();
+            }
+            let s = summary?;
             println!(
-                "(checkpoint {} not written: HDF5 output lands with the checkpoint module)",
-                output.display()
+                "t = {:.4} s after {} steps at {:.3e} particle-steps/s; checkpoint {}",
+                s.time,
+                s.steps,
+                s.speed,
+                s.checkpoint.display()
             );
+            if s.interrupted {
+                println!(
+                    "stopped early; resume with: silo run --restart {}",
+                    s.checkpoint.display()
+                );
+            }
+            Ok(())
+        }
+        Command::Info { file } => {
+            print!("{}", describe(&file).map_err(|e| e.to_string())?);
             Ok(())
         }
         Command::Bench {
             input,
+            bed,
             steps,
             repeats,
             warmup,
             thread_counts,
         } => {
             let cfg = load(&input)?;
-            eprintln!("packing the bed of {} ...", input.display());
-            let (bed, stats) = silo::threads::with_threads(cli.threads, || settle(&cfg))?;
-            print_stats(&stats);
+            let bed = match bed {
+                Some(path) => {
+                    let ck = read_checkpoint(&path).map_err(|e| e.to_string())?;
+                    let scene = silo::step::scene_of(&cfg).map_err(|e| e.to_string())?;
+                    silo::step::Simulation::resume(&cfg, scene, ck.state, cfg.time.dt)
+                }
+                None => {
+                    eprintln!("packing the bed of {} ...", input.display());
+                    let (bed, stats) = silo::threads::with_threads(cli.threads, || settle(&cfg))?;
+                    print_stats(&stats);
+                    bed
+                }
+            };
             println!("\n{} particles, dt = {:e} s, {steps} steps x {repeats} repeats after {warmup} warm-up steps", bed.particles.len(), bed.dt);
             println!(
                 "{:>7} {:>14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
@@ -158,7 +279,7 @@ fn run(cli: Cli) -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    match run(Cli::parse()) {
+    match dispatch(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("silo: {e}");

@@ -2,16 +2,11 @@
 //! `silo info FILE.h5`. Knows checkpoints and frames files.
 
 use super::checkpoint::{check_schema, read_checkpoint, SCHEMA, SCHEMA_VERSION};
+use super::frames::{FRAMES_SCHEMA, FRAMES_VERSION};
 use super::h5::{get_attr, get_rows, get_str_attr, open};
 use super::{IoError, IoErrorKind};
 use std::fmt::Write;
 use std::path::Path;
-
-/// Value of the root attribute `schema` of a frames file.
-pub const FRAMES_SCHEMA: &str = "silo-frames";
-
-/// The frames layout version this code reads.
-const FRAMES_VERSION: u32 = 1;
 
 /// A summary of a checkpoint (schema, versions, time, step, dt, particles,
 /// contacts, schedule, packing) or of a frames file (frame count, first and
@@ -125,7 +120,7 @@ fn describe_frames(file: &hdf5::File) -> Result<String, String> {
     let (g0, g1) = (open(first)?, open(last)?);
     let (t0, t1): (f64, f64) = (get_attr(&g0, "time")?, get_attr(&g1, "time")?);
     let (s0, s1): (u64, u64) = (get_attr(&g0, "step")?, get_attr(&g1, "step")?);
-    let n = get_rows::<u32>(&g0, "id", None, None)?.1;
+    let n = get_rows::<u64>(&g0, "id", None, None)?.1;
     let _ = writeln!(o, "  first             t = {t0} s (step {s0}, {first})");
     let _ = writeln!(o, "  last              t = {t1} s (step {s1}, {last})");
     let _ = writeln!(o, "  particles         {n}");

@@ -186,6 +186,11 @@ impl Stored for u32 {
     const NAME: &'static str = "u32";
 }
 
+impl Stored for u64 {
+    const DESCRIPTOR: TypeDescriptor = TypeDescriptor::Unsigned(IntSize::U8);
+    const NAME: &'static str = "u64";
+}
+
 impl Stored for u8 {
     const DESCRIPTOR: TypeDescriptor = TypeDescriptor::Unsigned(IntSize::U1);
     const NAME: &'static str = "u8";

@@ -1,4 +1,5 @@
-//! Files: the restart checkpoint (HDF5), and `describe`, the summary of any
+//! Files: the restart checkpoint (HDF5), the frames (HDF5 + XDMF), the
+//! scalar log (CSV), and `describe`, the summary of any
 //! silo HDF5 file that `silo info` prints.
 //!
 //! HDF5 is called from one thread only: the library serialises every call
@@ -7,10 +8,13 @@
 
 mod checkpoint;
 mod describe;
+pub mod frames;
 mod h5;
+pub mod log;
 
 pub use checkpoint::{read_checkpoint, write_checkpoint, Checkpoint, SCHEMA, SCHEMA_VERSION};
-pub use describe::{describe, FRAMES_SCHEMA};
+pub use describe::describe;
+pub use frames::{FRAMES_SCHEMA, FRAMES_VERSION};
 
 use std::fmt;
 use std::path::{Path, PathBuf};

@@ -1,0 +1,164 @@
+//! The scalar log (CSV, spec section 3): one row every `log_interval` of
+//! simulated time, flushed every few seconds of wall time. A restart cuts the
+//! file back to the checkpoint's time and appends, so rows have no gap and
+//! no duplicate.
+
+use crate::diagnostics::Diagnostics;
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, BufWriter, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Column names, in order.
+pub const COLUMNS: [&str; 14] = [
+    "t",
+    "mean_force",
+    "mean_force_pp",
+    "mean_force_wall",
+    "mean_speed",
+    "ke_trans",
+    "ke_rot",
+    "contacts_pp",
+    "contacts_wall",
+    "max_overlap_d",
+    "removed",
+    "inserted",
+    "queued",
+    "rebuilds",
+];
+
+/// Flush at least this often.
+const FLUSH_EVERY: Duration = Duration::from_secs(2);
+
+/// An open scalar log.
+pub struct ScalarLog {
+    path: PathBuf,
+    out: BufWriter<File>,
+    last_flush: Instant,
+}
+
+/// Recirculation and neighbour counters that go with a row.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Counters {
+    pub removed: u64,
+    pub inserted: u64,
+    pub queued: u64,
+    pub rebuilds: u64,
+}
+
+fn err(path: &Path, e: impl std::fmt::Display) -> String {
+    format!("{}: {e}", path.display())
+}
+
+impl ScalarLog {
+    /// Open `path` for a run resuming at time `t_resume`: a new file gets the
+    /// comment lines and the header; an existing one is cut back after its
+    /// last row with t <= t_resume (rows written after the checkpoint the run
+    /// resumes from are dropped, they will be written again).
+    pub fn open(path: &Path, comments: &[String], t_resume: f64) -> Result<ScalarLog, String> {
+        let exists = path.exists();
+        let mut file = OpenOptions::new()
+            .create(true)
+            .read(true)
+            .write(true)
+            .truncate(false)
+            .open(path)
+            .map_err(|e| err(path, e))?;
+        if exists {
+            let mut keep: u64 = 0;
+            let mut header = false;
+            let mut reader = BufReader::new(&mut file);
+            let mut line = String::new();
+            let mut offset: u64 = 0;
+            loop {
+                line.clear();
+                let n = reader.read_line(&mut line).map_err(|e| err(path, e))?;
+                if n == 0 {
+                    break;
+                }
+                offset += n as u64;
+                let text = line.trim_end();
+                if text.starts_with('#') || text.is_empty() {
+                    keep = offset;
+                    continue;
+                }
+                if !header {
+                    if !text.starts_with("t,") {
+                        return Err(err(path, "exists but is not a silo scalar log"));
+                    }
+                    header = true;
+                    keep = offset;
+                    continue;
+                }
+                let t: f64 = match text.split(',').next().and_then(|v| v.parse().ok()) {
+                    Some(t) => t,
+                    None => break, // a row cut by a crash: drop it and what follows
+                };
+                if t > t_resume + 5e-10 || !line.ends_with('\n') {
+                    break;
+                }
+                keep = offset;
+            }
+            drop(reader);
+            file.set_len(keep).map_err(|e| err(path, e))?;
+            file.seek(SeekFrom::End(0)).map_err(|e| err(path, e))?;
+            let mut log = ScalarLog {
+                path: path.to_path_buf(),
+                out: BufWriter::new(file),
+                last_flush: Instant::now(),
+            };
+            if !header {
+                log.write_header(comments)?;
+            }
+            Ok(log)
+        } else {
+            let mut log = ScalarLog {
+                path: path.to_path_buf(),
+                out: BufWriter::new(file),
+                last_flush: Instant::now(),
+            };
+            log.write_header(comments)?;
+            Ok(log)
+        }
+    }
+
+    fn write_header(&mut self, comments: &[String]) -> Result<(), String> {
+        for c in comments {
+            writeln!(self.out, "# {c}").map_err(|e| err(&self.path, e))?;
+        }
+        writeln!(self.out, "{}", COLUMNS.join(",")).map_err(|e| err(&self.path, e))?;
+        self.flush()
+    }
+
+    /// Append one row; flushes when the last flush is a few seconds old.
+    pub fn row(&mut self, t: f64, d: &Diagnostics, c: &Counters) -> Result<(), String> {
+        writeln!(
+            self.out,
+            "{t:.9},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{:e},{},{},{},{}",
+            d.mean_force,
+            d.mean_force_pp,
+            d.mean_force_wall,
+            d.mean_speed,
+            d.ke_trans,
+            d.ke_rot,
+            d.contacts_pp,
+            d.contacts_wall,
+            d.max_overlap_d,
+            c.removed,
+            c.inserted,
+            c.queued,
+            c.rebuilds
+        )
+        .map_err(|e| err(&self.path, e))?;
+        if self.last_flush.elapsed() >= FLUSH_EVERY {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Write everything buffered to the file.
+    pub fn flush(&mut self) -> Result<(), String> {
+        self.last_flush = Instant::now();
+        self.out.flush().map_err(|e| err(&self.path, e))
+    }
+}

@@ -1,0 +1,201 @@
+//! Production: resume from a checkpoint, integrate at the input's fixed dt
+//! with recirculation, write the scalar log, frames and checkpoints, stop
+//! cleanly on a signal or a wall-clock limit, and stop with a diagnostic
+//! (keeping the last good checkpoint) when the state goes bad.
+
+use crate::config::Config;
+use crate::diagnostics::{measure, worst_overlap};
+use crate::discharge::Discharge;
+use crate::io::frames::FrameWriter;
+use crate::io::log::{Counters, ScalarLog};
+use crate::io::{read_checkpoint, write_checkpoint, Checkpoint};
+use crate::step::{scene_of, Simulation};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// What `silo run` was asked to do.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOptions {
+    /// Checkpoint to start from (a pack or an earlier run).
+    pub restart: PathBuf,
+    /// Output directory (log.csv, frames.h5, checkpoint.h5).
+    pub out: PathBuf,
+    /// Discharge rate override, particles per minute.
+    pub rate: Option<f64>,
+    /// Simulated time to stop at (default: the input's end_time).
+    pub until: Option<f64>,
+    /// Wall-clock seconds after which to checkpoint and stop.
+    pub wall_limit: Option<f64>,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSummary {
+    pub time: f64,
+    pub steps: u64,
+    /// True when it stopped early (signal or wall limit) and can be resumed.
+    pub interrupted: bool,
+    pub checkpoint: PathBuf,
+    /// Particle-steps per second of this process.
+    pub speed: f64,
+}
+
+fn steps_of(interval: f64, dt: f64) -> u64 {
+    ((interval / dt).round() as u64).max(1)
+}
+
+/// Write the checkpoint of `sim` atomically.
+pub fn save(path: &Path, cfg: &Config, sim: &Simulation) -> Result<(), String> {
+    let mut ck = Checkpoint::new(cfg.to_yaml(), sim.snapshot(), sim.dt);
+    if let Some((d, _)) = &sim.recirculation {
+        ck.rng_state = d.to_text().into_bytes();
+        ck.extra_u64.insert("removed".into(), d.removed);
+        ck.extra_u64.insert("inserted".into(), d.inserted);
+        ck.extra_u64.insert("queued".into(), d.queue.len() as u64);
+        ck.extra_f64.insert("next_removal_time".into(), d.next_due);
+    }
+    write_checkpoint(path, &ck).map_err(|e| e.to_string())
+}
+
+/// Run production. `stop` is raised by signal handlers; `progress` gets
+/// (simulated time, target time, particle-steps/s) now and then.
+pub fn run(
+    opts: &RunOptions,
+    stop: &AtomicBool,
+    mut progress: impl FnMut(f64, f64, f64),
+) -> Result<RunSummary, String> {
+    let ck = read_checkpoint(&opts.restart).map_err(|e| e.to_string())?;
+    let mut cfg = Config::from_yaml(&ck.config_yaml)
+        .map_err(|e| format!("{}: stored input: {e}", opts.restart.display()))?;
+    let stored = if ck.rng_state.is_empty() {
+        None
+    } else {
+        let text = String::from_utf8_lossy(&ck.rng_state);
+        Some(Discharge::from_text(&text).map_err(|e| format!("{}: {e}", opts.restart.display()))?)
+    };
+    if let Some(r) = opts.rate {
+        if !(r.is_finite() && r >= 0.0) {
+            return Err(format!("--rate must be zero or positive, got {r}"));
+        }
+        if stored.is_some() && r != cfg.discharge.rate_per_min {
+            return Err(format!(
+                "--rate {r} differs from the rate {} this run was started with; start a new run from the packed bed instead",
+                cfg.discharge.rate_per_min
+            ));
+        }
+        cfg.discharge.rate_per_min = r;
+        cfg.validate().map_err(|e| e.to_string())?;
+    }
+    let until = opts.until.unwrap_or(cfg.time.end_time);
+    if !until.is_finite() || until < ck.state.time {
+        return Err(format!(
+            "--until {until} is before the checkpoint's time {} s",
+            ck.state.time
+        ));
+    }
+    let scene = scene_of(&cfg).map_err(|e| e.to_string())?;
+    let mut sim = Simulation::resume(&cfg, scene, ck.state, cfg.time.dt);
+    if cfg.discharge.rate_per_min > 0.0 {
+        sim.enable_discharge(&cfg, stored)
+            .map_err(|e| e.to_string())?;
+    }
+    std::fs::create_dir_all(&opts.out)
+        .map_err(|e| format!("cannot create {}: {e}", opts.out.display()))?;
+    let ck_path = opts.out.join("checkpoint.h5");
+    let comments = vec![
+        format!("silo {}", env!("CARGO_PKG_VERSION")),
+        format!("rate_per_min={}", cfg.discharge.rate_per_min),
+        format!("dt={:e}", cfg.time.dt),
+        format!("particles={}", sim.particles.len()),
+    ];
+    let mut log = ScalarLog::open(&opts.out.join("log.csv"), &comments, sim.time)?;
+    let mut frames = FrameWriter::open(&opts.out.join("frames.h5"), cfg.geometry.depth, sim.time)?;
+    let dt = cfg.time.dt;
+    let (log_every, frame_every, ck_every) = (
+        steps_of(cfg.output.log_interval, dt),
+        steps_of(cfg.output.frame_interval, dt),
+        steps_of(cfg.output.checkpoint_interval, dt),
+    );
+    let limit = cfg.output.max_overlap_fraction;
+    let counters = |s: &Simulation| {
+        let (removed, inserted, queued) = s
+            .recirculation
+            .as_ref()
+            .map(|(d, _)| (d.removed, d.inserted, d.queue.len() as u64))
+            .unwrap_or_default();
+        Counters {
+            removed,
+            inserted,
+            queued,
+            rebuilds: s.rebuilds,
+        }
+    };
+    if sim.step == 0 {
+        log.row(sim.time, &measure(&sim), &counters(&sim))?;
+        frames.write(&sim)?;
+    }
+    let start = Instant::now();
+    let (step0, mut last_ck_wall, mut last_report) = (sim.step, Instant::now(), Instant::now());
+    let end_step = sim.step + ((until - sim.time) / dt).round() as u64;
+    let mut interrupted = false;
+    while sim.step < end_step {
+        sim.step().map_err(|e| {
+            format!(
+                "{e}; stopped, the last good checkpoint {} is kept",
+                ck_path.display()
+            )
+        })?;
+        if sim.step % log_every == 0 {
+            let d = measure(&sim);
+            if d.max_overlap_d > limit {
+                let (a, b, o) = worst_overlap(&sim);
+                let with = b
+                    .map(|b| format!("particle id {b}"))
+                    .unwrap_or("a wall".into());
+                return Err(format!(
+                    "unstable at step {} (t = {:.6} s): particle id {a} overlaps {with} by {o:.4} d, above output.max_overlap_fraction = {limit}; stopped, the last good checkpoint {} is kept",
+                    sim.step,
+                    sim.time,
+                    ck_path.display()
+                ));
+            }
+            log.row(sim.time, &d, &counters(&sim))?;
+        }
+        if sim.step % frame_every == 0 {
+            frames.write(&sim)?;
+        }
+        let wall_due = last_ck_wall.elapsed().as_secs_f64() >= cfg.output.checkpoint_wall_interval;
+        let asked = stop.load(Ordering::Relaxed)
+            || opts
+                .wall_limit
+                .is_some_and(|w| start.elapsed().as_secs_f64() >= w);
+        if sim.step % ck_every == 0 || wall_due || asked {
+            log.flush()?;
+            save(&ck_path, &cfg, &sim)?;
+            last_ck_wall = Instant::now();
+        }
+        if asked {
+            interrupted = true;
+            break;
+        }
+        if last_report.elapsed().as_secs_f64() >= 1.0 {
+            let speed = (sim.step - step0) as f64 * sim.particles.len() as f64
+                / start.elapsed().as_secs_f64();
+            progress(sim.time, until, speed);
+            last_report = Instant::now();
+        }
+    }
+    log.flush()?;
+    if !interrupted {
+        save(&ck_path, &cfg, &sim)?;
+    }
+    let secs = start.elapsed().as_secs_f64().max(1e-9);
+    Ok(RunSummary {
+        time: sim.time,
+        steps: sim.step - step0,
+        interrupted,
+        checkpoint: ck_path,
+        speed: (sim.step - step0) as f64 * sim.particles.len() as f64 / secs,
+    })
+}
