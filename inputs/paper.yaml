@@ -27,7 +27,7 @@ packing:
   dt: 5.0e-5
   fill_fraction: 0.3
   rest_mean_speed: 1.0e-4
-  rest_max_speed: 1.0e-3
+  rest_max_speed: 1.0e-2     # a lone sphere rolling in a cavity on the orifice floor keeps mm/s
   rest_hold_time: 0.05
   max_time: 10.0
 discharge:

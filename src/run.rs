@@ -146,7 +146,7 @@ pub fn run(
                 ck_path.display()
             )
         })?;
-        if sim.step % log_every == 0 {
+        if sim.step.is_multiple_of(log_every) {
             let d = measure(&sim);
             if d.max_overlap_d > limit {
                 let (a, b, o) = worst_overlap(&sim);
@@ -162,7 +162,7 @@ pub fn run(
             }
             log.row(sim.time, &d, &counters(&sim))?;
         }
-        if sim.step % frame_every == 0 {
+        if sim.step.is_multiple_of(frame_every) {
             frames.write(&sim)?;
         }
         let wall_due = last_ck_wall.elapsed().as_secs_f64() >= cfg.output.checkpoint_wall_interval;
@@ -170,7 +170,7 @@ pub fn run(
             || opts
                 .wall_limit
                 .is_some_and(|w| start.elapsed().as_secs_f64() >= w);
-        if sim.step % ck_every == 0 || wall_due || asked {
+        if sim.step.is_multiple_of(ck_every) || wall_due || asked {
             log.flush()?;
             save(&ck_path, &cfg, &sim)?;
             last_ck_wall = Instant::now();

@@ -228,7 +228,9 @@ pub struct PackingSpec {
     /// Settled when the mean speed is below this, m/s. Default 1e-4.
     #[serde(default = "default_mean_speed")]
     pub rest_mean_speed: f64,
-    /// ... and the largest speed is below this, m/s. Default 1e-3.
+    /// ... and the largest speed is below this, m/s. Default 1e-2: without
+    /// rolling resistance a sphere rolling on the flat orifice floor in a
+    /// cavity under an arch keeps a few mm/s for seconds while the bed is at rest.
     #[serde(default = "default_max_speed")]
     pub rest_max_speed: f64,
     /// ... both held for this long, s. Default 0.05.
@@ -249,7 +251,7 @@ fn default_mean_speed() -> f64 {
     1e-4
 }
 fn default_max_speed() -> f64 {
-    1e-3
+    1e-2
 }
 fn default_hold() -> f64 {
     0.05

@@ -1,0 +1,261 @@
+//! `silo run` end to end: restart bit for bit after a signal, SIGKILL during
+//! checkpoint writes, a failed write, and bad arguments.
+
+use silo::io::read_checkpoint;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+const SILO: &str = env!("CARGO_BIN_EXE_silo");
+
+const BED: &str = "geometry:
+  depth: 0.04
+  silo: {width: 0.12, height: 0.3, hopper_angle_deg: 30, orifice_width: 0.036}
+particles: {count: 400, diameter: 0.012, density: 2500}
+material: {stiffness: 1.0e4, restitution: 0.9, friction: 0.3}
+time: {dt: 1.0e-5, end_time: 0.2}
+discharge: {rate_per_min: 6000}
+output: {log_interval: 1.0e-3, frame_interval: 0.05, checkpoint_interval: 0.05}
+seed: 4
+";
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("silo-prod-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// One packed bed shared by the tests of this file.
+fn packed() -> &'static PathBuf {
+    static PACK: OnceLock<PathBuf> = OnceLock::new();
+    PACK.get_or_init(|| {
+        let d = scratch("pack");
+        std::fs::write(d.join("bed.yaml"), BED).unwrap();
+        let out = silo(&[
+            "pack",
+            d.join("bed.yaml").to_str().unwrap(),
+            "-o",
+            d.join("pack.h5").to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        d.join("pack.h5")
+    })
+}
+
+fn silo(args: &[&str]) -> Output {
+    Command::new(SILO).args(args).output().unwrap()
+}
+
+fn run_args<'a>(restart: &'a str, out: &'a str, until: &'a str) -> Vec<&'a str> {
+    vec![
+        "--threads",
+        "1",
+        "run",
+        "--restart",
+        restart,
+        "-o",
+        out,
+        "--until",
+        until,
+    ]
+}
+
+fn assert_same_state(a: &Path, b: &Path) {
+    let (x, y) = (read_checkpoint(a).unwrap(), read_checkpoint(b).unwrap());
+    let (p, q) = (&x.state.particles, &y.state.particles);
+    assert_eq!(x.state.step, y.state.step);
+    assert_eq!(p.id, q.id, "particle order");
+    assert_eq!(p.passes, q.passes, "pass counts");
+    for k in 0..p.len() {
+        for (name, u, v) in [
+            ("position", p.pos[k], q.pos[k]),
+            ("velocity", p.vel[k], q.vel[k]),
+            ("angular velocity", p.omega[k], q.omega[k]),
+        ] {
+            assert_eq!(
+                u.map(f64::to_bits),
+                v.map(f64::to_bits),
+                "{name} of particle id {} differs",
+                p.id[k]
+            );
+        }
+    }
+    assert_eq!(x.state.history, y.state.history, "springs");
+    assert_eq!(x.rng_state, y.rng_state, "recirculation state");
+}
+
+#[test]
+fn restart_after_sigterm_is_bit_identical_with_the_same_log() {
+    let pack = packed().to_str().unwrap().to_owned();
+    let d = scratch("restart");
+    let (a, b) = (d.join("straight"), d.join("stopped"));
+    let out = silo(&run_args(&pack, a.to_str().unwrap(), "0.2"));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let child = Command::new(SILO)
+        .args(run_args(&pack, b.to_str().unwrap(), "0.2"))
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the run is well under way, then ask it to stop.
+    let t0 = Instant::now();
+    while std::fs::read_to_string(b.join("log.csv"))
+        .map(|s| s.lines().count())
+        .unwrap_or(0)
+        < 60
+    {
+        assert!(t0.elapsed() < Duration::from_secs(120));
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let first = child.wait_with_output().unwrap();
+    let said = String::from_utf8_lossy(&first.stdout);
+    assert!(
+        first.status.success(),
+        "a signal must end the run with exit code 0"
+    );
+    assert!(said.contains("resume with: silo run --restart"), "{said}");
+    let ck = b.join("checkpoint.h5");
+    let t_stop = read_checkpoint(&ck).unwrap().state.time;
+    assert!(
+        t_stop < 0.19,
+        "the signal came too late to test a restart (t = {t_stop})"
+    );
+
+    let again = silo(&run_args(ck.to_str().unwrap(), b.to_str().unwrap(), "0.2"));
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    assert_same_state(&a.join("checkpoint.h5"), &ck);
+    let (la, lb) = (
+        std::fs::read_to_string(a.join("log.csv")).unwrap(),
+        std::fs::read_to_string(b.join("log.csv")).unwrap(),
+    );
+    assert_eq!(
+        la.lines().count(),
+        lb.lines().count(),
+        "log rows: gap or duplicate"
+    );
+    assert_eq!(la, lb, "log rows differ");
+    let info = |p: &Path| {
+        String::from_utf8_lossy(&silo(&["info", p.to_str().unwrap()]).stdout).into_owned()
+    };
+    assert_eq!(
+        info(&a.join("frames.h5")),
+        info(&b.join("frames.h5")).replace("stopped", "straight")
+    );
+}
+
+#[test]
+fn sigkill_while_checkpointing_leaves_a_readable_checkpoint() {
+    let d = scratch("kill");
+    // A checkpoint every 2 ms of simulated time: writes all the time.
+    let text = BED.replace("checkpoint_interval: 0.05", "checkpoint_interval: 0.002");
+    std::fs::write(d.join("bed.yaml"), &text).unwrap();
+    let fast = d.join("fast.h5");
+    let out = silo(&[
+        "pack",
+        d.join("bed.yaml").to_str().unwrap(),
+        "-o",
+        fast.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    for (k, delay) in [400u64, 700, 1100].into_iter().enumerate() {
+        let o = d.join(format!("run{k}"));
+        let mut child = Command::new(SILO)
+            .args(run_args(fast.to_str().unwrap(), o.to_str().unwrap(), "0.2"))
+            .stdout(Stdio::null())
+            .spawn()
+            .unwrap();
+        let t0 = Instant::now();
+        while !o.join("checkpoint.h5").exists() {
+            assert!(t0.elapsed() < Duration::from_secs(60));
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        std::thread::sleep(Duration::from_millis(delay));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        let ck = read_checkpoint(o.join("checkpoint.h5"));
+        assert!(ck.is_ok(), "after SIGKILL: {}", ck.unwrap_err());
+    }
+}
+
+#[test]
+fn failed_checkpoint_write_is_reported_and_keeps_the_last_good_one() {
+    let pack = packed().to_str().unwrap().to_owned();
+    let d = scratch("fail");
+    let o = d.join("run");
+    let out = silo(&run_args(&pack, o.to_str().unwrap(), "0.05"));
+    assert!(out.status.success());
+    let ck = o.join("checkpoint.h5");
+    let before = read_checkpoint(&ck).unwrap().state.time;
+    // The temporary file's place is taken by a directory: the write fails as
+    // on a full disk, before anything touches checkpoint.h5.
+    std::fs::create_dir_all(o.join("checkpoint.h5.tmp")).unwrap();
+    let out = silo(&run_args(ck.to_str().unwrap(), o.to_str().unwrap(), "0.1"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err.contains("checkpoint.h5.tmp"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "one-line error: {err}");
+    assert_eq!(
+        read_checkpoint(&ck).unwrap().state.time,
+        before,
+        "the last good checkpoint must stay"
+    );
+}
+
+#[test]
+fn bad_arguments_give_clear_errors() {
+    let pack = packed().to_str().unwrap().to_owned();
+    let d = scratch("args");
+    let o = d.join("x");
+    let out = silo(&[
+        "run",
+        "--restart",
+        "/nonexistent/pack.h5",
+        "-o",
+        o.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/pack.h5"));
+    let out = silo(&[
+        "run",
+        "--restart",
+        &pack,
+        "-o",
+        o.to_str().unwrap(),
+        "--rate=-5",
+    ]);
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--rate must be zero or positive"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = d.join("r");
+    assert!(silo(&run_args(&pack, r.to_str().unwrap(), "0.02"))
+        .status
+        .success());
+    let out = silo(&run_args(
+        r.join("checkpoint.h5").to_str().unwrap(),
+        r.to_str().unwrap(),
+        "0.01",
+    ));
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("before the checkpoint's time"));
+}
