@@ -12,6 +12,7 @@ fn small_bed(seed: u64) -> Config {
 particles: {{count: 400, diameter: 0.012, density: 2500}}
 material: {{stiffness: 1.0e4, restitution: 0.9, friction: 0.3}}
 time: {{dt: 1.0e-5, end_time: 1.0}}
+packing: {{rest_mean_speed: 2.0e-5, rest_max_speed: 1.0e-3}}
 seed: {seed}
 "
     );
@@ -23,6 +24,25 @@ fn settled_bed_stays_at_rest() {
     let cfg = small_bed(3);
     let (mut sim, stats) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();
     println!("{stats:?}");
+    // A random loose-to-dense packing of frictional spheres: solid fraction
+    // between random loose (0.55 less wall loss) and random close (0.64),
+    // 4 to 6 contacts per particle.
+    assert!(
+        stats.bulk_fraction > 0.5 && stats.bulk_fraction < 0.64,
+        "{stats:?}"
+    );
+    assert!(
+        stats.coordination > 3.5 && stats.coordination < 6.0,
+        "{stats:?}"
+    );
+    // Overlaps: with k_n = 1e4 N/m the bed's own weight gives a median near
+    // 0.1 % of d and a tail of force chains at ~10x the median, so 1 % of d
+    // cannot hold at this stiffness; 2 % bounds this 0.16 m bed.
+    assert!(stats.max_overlap_d < 0.02, "{stats:?}");
+    assert!(
+        stats.bed_height > 0.1 && stats.bed_height < 0.2,
+        "{stats:?}"
+    );
     let mut speeds = Vec::new();
     for _ in 0..30 {
         sim.run_steps(1000).unwrap();
