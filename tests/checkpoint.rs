@@ -156,6 +156,10 @@ fn write_then_read_gives_the_same_bits_of_every_field() {
     let back = read_checkpoint(&path).unwrap();
     assert_same_bits(ck, &back);
     assert_eq!(&back, ck);
+    // To look at the file with h5dump or h5py: SILO_TEST_KEEP=DIR.
+    if let Some(keep) = std::env::var_os("SILO_TEST_KEEP") {
+        std::fs::copy(&path, Path::new(&keep).join("pack.h5")).unwrap();
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -621,5 +625,67 @@ fn describe_summarises_checkpoints_and_frames_files() {
     }
     let _: Option<PackStats> = None;
     let _: Option<Resumed> = None;
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Size and write/read time of a checkpoint at the paper's scale (15210
+/// particles, ~3 springs per particle); run with
+/// `cargo test --release --test checkpoint -- --ignored --nocapture`.
+#[test]
+#[ignore = "measurement, not a check"]
+fn paper_scale_checkpoint_size_and_speed() {
+    let dir = scratch_dir("paper-scale");
+    let cfg = Config::from_file(Path::new("inputs/paper.yaml")).unwrap();
+    let n = cfg.particles.count;
+    let pos: Vec<Vec3> = (0..n)
+        .map(|k| {
+            Vec3::new(
+                0.006 + 0.012 * (k % 3) as f64,
+                0.01 * (k % 70) as f64,
+                0.01 * (k / 210) as f64,
+            )
+        })
+        .collect();
+    let mut particles = silo::particles::Particles::at_rest(pos.clone());
+    for (k, v) in particles.vel.iter_mut().enumerate() {
+        *v = Vec3::new(1e-3 * (k as f64).sin(), 1e-3 * (k as f64).cos(), -0.1);
+    }
+    let pairs = (0..n as u32 - 3)
+        .flat_map(|a| {
+            [
+                (a, a + 1, Vec3::new(1e-6, 2e-6, 3e-6)),
+                (a, a + 3, Vec3::new(-1e-6, 0.0, 1e-7)),
+            ]
+        })
+        .collect();
+    let walls = (0..n as u32)
+        .step_by(7)
+        .map(|a| (a, 0, Vec3::new(0.0, 1e-6, 2e-6)))
+        .collect();
+    let state = Resumed {
+        particles,
+        ref_pos: pos,
+        history: silo::neighbor::History { pairs, walls },
+        time: 100.0,
+        step: 10_000_000,
+        rebuilds: 12345,
+    };
+    let ck = Checkpoint::new(cfg.to_yaml(), state, cfg.time.dt);
+    let path = dir.join("paper.h5");
+    let t0 = std::time::Instant::now();
+    write_checkpoint(&path, &ck).unwrap();
+    let wrote = t0.elapsed();
+    let t0 = std::time::Instant::now();
+    let back = read_checkpoint(&path).unwrap();
+    let read = t0.elapsed();
+    assert_same_bits(&ck, &back);
+    println!(
+        "{n} particles, {} pair + {} wall springs: {} bytes, write {:.1} ms (with fsync), read {:.1} ms",
+        ck.state.history.pairs.len(),
+        ck.state.history.walls.len(),
+        std::fs::metadata(&path).unwrap().len(),
+        wrote.as_secs_f64() * 1e3,
+        read.as_secs_f64() * 1e3
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -409,9 +409,11 @@ fn validate(ck: &Checkpoint) -> Result<(), String> {
                     "particle ids are not a permutation of 0..{n}: id {id} appears twice (row {k})"
                 ))
             }
-            None => return Err(format!(
+            None => {
+                return Err(format!(
                 "particle ids are not a permutation of 0..{n}: id {id} at row {k} is out of range"
-            )),
+            ))
+            }
         }
     }
     if !(ck.dt.is_finite() && ck.dt > 0.0) {

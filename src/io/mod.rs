@@ -49,7 +49,9 @@ impl IoError {
         // HDF5 and YAML messages can span lines; the report is one line.
         let message = message
             .into()
-            .split_whitespace()
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty())
             .collect::<Vec<_>>()
             .join(" ");
         IoError {
