@@ -3,7 +3,9 @@
 //! kind of bad file, and atomic writes that never damage the previous file.
 
 use silo::config::Config;
-use silo::io::{describe, read_checkpoint, write_checkpoint, Checkpoint, IoError, IoErrorKind};
+use silo::io::{
+    describe, read_checkpoint, reseal, write_checkpoint, Checkpoint, IoError, IoErrorKind,
+};
 use silo::math::Vec3;
 use silo::pack::{pack, PackStats};
 use silo::step::{scene_of, Resumed, Simulation};
@@ -305,6 +307,16 @@ fn truncated_checkpoints_are_refused_cleanly() {
     let half = dir.join("half.h5");
     std::fs::write(&half, &bytes[..bytes.len() / 2]).unwrap();
     assert_refused(&half, IoErrorKind::Damaged, &["truncated", "bytes"]);
+    // With the seal wiped, the HDF5 library itself notices the truncation.
+    let mut unsealed = bytes[..bytes.len() / 2].to_vec();
+    unsealed[..512].fill(0);
+    let cut = dir.join("unsealed-half.h5");
+    std::fs::write(&cut, &unsealed).unwrap();
+    assert_refused(
+        &cut,
+        IoErrorKind::Damaged,
+        &["damaged or truncated HDF5 file", "truncated"],
+    );
     // Cut at many other places too: never a panic or an abort, always a
     // clean error (the cut may leave only the signature, or most of it).
     for frac in [0.001, 0.01, 0.1, 0.25, 0.4, 0.6, 0.75, 0.9, 0.99, 0.9999] {
@@ -318,6 +330,40 @@ fn truncated_checkpoints_are_refused_cleanly() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+#[test]
+fn damaged_checkpoints_are_refused_before_the_hdf5_library_reads_them() {
+    // Damage to unchecked HDF5 structures (a string's heap entry, say) can
+    // crash the library; the seal's CRC-32 refuses such a file first. Flip
+    // 16 bytes at offsets all through the file: every flip is refused,
+    // except in the seal's first line, which turns the seal off and leaves
+    // the (intact) HDF5 data to be read as it is.
+    let dir = scratch_dir("damaged");
+    let good = dir.join("good.h5");
+    write_checkpoint(&good, packed()).unwrap();
+    let bytes = std::fs::read(&good).unwrap();
+    let bad = dir.join("bad.h5");
+    let mut refused = 0;
+    for at in (0..bytes.len()).step_by(251) {
+        let mut b = bytes.clone();
+        for x in b.iter_mut().skip(at).take(16) {
+            *x ^= 0xa5;
+        }
+        std::fs::write(&bad, &b).unwrap();
+        match read_checkpoint(&bad) {
+            Err(e) => {
+                assert_eq!(e.kind, IoErrorKind::Damaged, "flip at {at}: {e}");
+                refused += 1;
+            }
+            Ok(ck) => {
+                assert!(at < 12, "flip at byte {at} was accepted");
+                assert_same_bits(packed(), &ck);
+            }
+        }
+    }
+    assert!(refused > 100, "{refused}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Write a good checkpoint to `name` in `dir`, then let `edit` change it
 /// with the HDF5 library directly.
 fn edited(dir: &Path, name: &str, edit: impl FnOnce(&hdf5::File)) -> PathBuf {
@@ -326,6 +372,14 @@ fn edited(dir: &Path, name: &str, edit: impl FnOnce(&hdf5::File)) -> PathBuf {
     let f = hdf5::File::open_rw(&path).unwrap();
     edit(&f);
     f.close().unwrap();
+    // Unsealed, the edit is refused as damage before anything else.
+    let e = read_checkpoint(&path).unwrap_err();
+    assert_eq!(e.kind, IoErrorKind::Damaged, "{e}");
+    assert!(
+        e.to_string().contains("changed after it was written"),
+        "{e}"
+    );
+    reseal(&path).unwrap();
     path
 }
 

@@ -5,10 +5,10 @@
 //! Layout, units and the schema-version policy: `docs/checkpoint.md`.
 
 use super::h5::{
-    get_attr, get_rows, get_str_attr, get_text, group, open, put_attr, put_data, put_str_attr,
-    put_text,
+    create, get_attr, get_rows, get_str_attr, get_text, group, open, put_attr, put_data,
+    put_str_attr, put_text,
 };
-use super::{IoError, IoErrorKind};
+use super::{seal, IoError, IoErrorKind};
 use crate::config::Config;
 use crate::math::{Real, Vec3};
 use crate::neighbor::History;
@@ -81,7 +81,7 @@ pub(crate) fn tmp_path(path: &Path) -> PathBuf {
 }
 
 /// Write `ck` to `path` atomically: the data goes to `<path>.tmp`, which is
-/// closed and fsynced, then renamed over `path`, then the directory is
+/// closed, sealed (length and CRC-32 in the user block) and fsynced, then renamed over `path`, then the directory is
 /// fsynced. Until the rename the previous file under `path` is untouched;
 /// a crash leaves at most a stale `<path>.tmp`, which the next write
 /// replaces. An inconsistent checkpoint is refused before anything is
@@ -104,6 +104,7 @@ pub fn write_checkpoint(path: impl AsRef<Path>, ck: &Checkpoint) -> Result<(), I
     let result = (|| {
         hdf5::silence_errors(true);
         write_h5(&tmp, ck).map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
+        seal::seal(&tmp).map_err(|e| format!("cannot seal {}: {e}", tmp.display()))?;
         std::fs::File::open(&tmp)
             .and_then(|f| f.sync_all())
             .map_err(|e| format!("cannot sync {}: {e}", tmp.display()))?;
@@ -124,6 +125,29 @@ pub fn write_checkpoint(path: impl AsRef<Path>, ck: &Checkpoint) -> Result<(), I
     result.map_err(fail)
 }
 
+/// Recompute the seal (length and CRC-32) of a checkpoint after a
+/// deliberate edit with another HDF5 tool (h5py in `r+` mode, for
+/// example); `read_checkpoint` refuses an edited file until then. The
+/// contents are not checked here: read the file afterwards.
+pub fn reseal(path: impl AsRef<Path>) -> Result<(), IoError> {
+    let path = path.as_ref();
+    let fail = |m: String| IoError::new(path, IoErrorKind::Write, m);
+    match seal::check(path) {
+        Ok(seal::Seal::Absent) => {
+            return Err(IoError::new(
+                path,
+                IoErrorKind::Foreign,
+                "has no silo seal to renew (not written by write_checkpoint)",
+            ))
+        }
+        Ok(seal::Seal::Intact) | Err(_) => {}
+    }
+    seal::seal(path).map_err(|e| fail(format!("cannot seal: {e}")))?;
+    std::fs::File::open(path)
+        .and_then(|f| f.sync_all())
+        .map_err(|e| fail(format!("cannot sync: {e}")))
+}
+
 fn flat(v: &[Vec3]) -> Vec<f64> {
     v.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
 }
@@ -135,7 +159,7 @@ fn vecs(v: &[f64]) -> Vec<Vec3> {
 }
 
 fn write_h5(tmp: &Path, ck: &Checkpoint) -> hdf5::Result<()> {
-    let file = hdf5::File::create(tmp)?;
+    let file = create(tmp)?;
     {
         let s = &ck.state;
         let p = &s.particles;

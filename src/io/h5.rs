@@ -2,7 +2,7 @@
 //! diagnosis of what a bad file is, typed attributes, and datasets of rows
 //! with a `units` attribute whose type and shape are checked on reading.
 
-use super::{IoError, IoErrorKind};
+use super::{seal, IoError, IoErrorKind};
 use hdf5::types::{FloatSize, IntSize, TypeDescriptor, VarLenUnicode};
 use hdf5::{Dataset, Group, H5Type, Location};
 use std::io::Read;
@@ -28,7 +28,8 @@ fn has_signature(path: &Path) -> std::io::Result<bool> {
 }
 
 /// Open an existing HDF5 file for reading, telling a missing file, a file
-/// that is not HDF5 and a damaged (for example truncated) one apart.
+/// that is not HDF5 and a damaged (for example truncated) one apart. A
+/// sealed file (a checkpoint) is checked against its seal first.
 pub fn open(path: &Path) -> Result<hdf5::File, IoError> {
     // The library prints its error stack to stderr unless told not to; our
     // errors carry the message instead.
@@ -48,6 +49,10 @@ pub fn open(path: &Path) -> Result<hdf5::File, IoError> {
             IoErrorKind::NotHdf5,
             "not an HDF5 file (empty file)",
         ));
+    }
+    match seal::check(path) {
+        Ok(_) => {}
+        Err(m) => return Err(IoError::new(path, IoErrorKind::Damaged, m)),
     }
     let signed = has_signature(path)
         .map_err(|e| IoError::new(path, IoErrorKind::NotFound, format!("cannot read: {e}")))?;
@@ -112,6 +117,21 @@ fn obj_name(loc: &Location) -> String {
         n
     }
 }
+
+/// Create a new file in the HDF5 1.8 format (metadata blocks carry
+/// checksums, unlike the default earliest format) with a user block of
+/// [`USERBLOCK`] bytes at its start for the seal (see `seal.rs`).
+/// Readable by HDF5 >= 1.8, h5py and h5dump.
+pub fn create(path: &Path) -> hdf5::Result<hdf5::File> {
+    use hdf5::file::LibraryVersion;
+    hdf5::File::with_options()
+        .with_fapl(|p| p.libver_bounds(LibraryVersion::V18, LibraryVersion::V18))
+        .with_fcpl(|p| p.userblock(USERBLOCK as u64))
+        .create(path)
+}
+
+/// Size of the user block that holds the seal, bytes (HDF5's smallest).
+pub const USERBLOCK: usize = 512;
 
 /// Write `data` as a dataset of shape `shape` (row-major) with a `units`
 /// attribute.

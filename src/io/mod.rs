@@ -8,8 +8,11 @@
 mod checkpoint;
 mod describe;
 mod h5;
+mod seal;
 
-pub use checkpoint::{read_checkpoint, write_checkpoint, Checkpoint, SCHEMA, SCHEMA_VERSION};
+pub use checkpoint::{
+    read_checkpoint, reseal, write_checkpoint, Checkpoint, SCHEMA, SCHEMA_VERSION,
+};
 pub use describe::{describe, FRAMES_SCHEMA};
 
 use std::fmt;
