@@ -11,8 +11,11 @@ mod describe;
 pub mod frames;
 mod h5;
 pub mod log;
+mod seal;
 
-pub use checkpoint::{read_checkpoint, write_checkpoint, Checkpoint, SCHEMA, SCHEMA_VERSION};
+pub use checkpoint::{
+    read_checkpoint, reseal, write_checkpoint, Checkpoint, SCHEMA, SCHEMA_VERSION,
+};
 pub use describe::describe;
 pub use frames::{FRAMES_SCHEMA, FRAMES_VERSION};
 
@@ -53,7 +56,9 @@ impl IoError {
         // HDF5 and YAML messages can span lines; the report is one line.
         let message = message
             .into()
-            .split_whitespace()
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty())
             .collect::<Vec<_>>()
             .join(" ");
         IoError {
