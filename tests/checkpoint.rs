@@ -7,7 +7,7 @@ use silo::io::{
     describe, read_checkpoint, reseal, write_checkpoint, Checkpoint, IoError, IoErrorKind,
 };
 use silo::math::Vec3;
-use silo::pack::{pack, PackStats};
+use silo::pack::pack;
 use silo::step::{scene_of, Resumed, Simulation};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -228,14 +228,9 @@ fn resuming_from_the_file_continues_bit_for_bit() {
         *v += Vec3::new(0.0, 0.3 * (k as f64).sin(), 0.5);
     }
     sim.run_steps(500).unwrap();
-    write_checkpoint(
-        &path,
-        &Checkpoint::new(cfg.to_yaml(), sim.snapshot(), sim.dt),
-    )
-    .unwrap();
-    let ck = read_checkpoint(&path).unwrap();
-    let cfg2 = Config::from_yaml(&ck.config_yaml).unwrap();
-    let mut resumed = Simulation::resume(&cfg2, scene_of(&cfg2).unwrap(), ck.state, ck.dt);
+    write_checkpoint(&path, &Checkpoint::from_simulation(&cfg, &sim)).unwrap();
+    let (cfg2, mut resumed) = read_checkpoint(&path).unwrap().resume().unwrap();
+    assert_eq!(cfg2.to_yaml(), cfg.to_yaml());
     let builds = sim.rebuilds;
     sim.run_steps(2000).unwrap();
     resumed.run_steps(2000).unwrap();
@@ -677,8 +672,6 @@ fn describe_summarises_checkpoints_and_frames_files() {
     ] {
         assert!(text.contains(w), "expected {w:?} in:\n{text}");
     }
-    let _: Option<PackStats> = None;
-    let _: Option<Resumed> = None;
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -9,12 +9,12 @@ use super::h5::{
     put_str_attr, put_text,
 };
 use super::{seal, IoError, IoErrorKind};
-use crate::config::Config;
+use crate::config::{Config, ConfigError};
 use crate::math::{Real, Vec3};
 use crate::neighbor::History;
 use crate::pack::PackStats;
 use crate::particles::Particles;
-use crate::step::{scene_of, Resumed};
+use crate::step::{scene_of, Resumed, Simulation};
 use hdf5::types::TypeDescriptor;
 use hdf5::Group;
 use std::collections::BTreeMap;
@@ -61,6 +61,20 @@ impl Checkpoint {
             extra_u64: BTreeMap::new(),
             pack_stats: None,
         }
+    }
+
+    /// A checkpoint of a running simulation of input `cfg`.
+    pub fn from_simulation(cfg: &Config, sim: &Simulation) -> Self {
+        Checkpoint::new(cfg.to_yaml(), sim.snapshot(), sim.dt)
+    }
+
+    /// The stored input and a simulation resumed from the stored state
+    /// (the RNG, schedule and packing record stay with the caller).
+    pub fn resume(self) -> Result<(Config, Simulation), ConfigError> {
+        let cfg = Config::from_yaml(&self.config_yaml)?;
+        let scene = scene_of(&cfg)?;
+        let sim = Simulation::resume(&cfg, scene, self.state, self.dt);
+        Ok((cfg, sim))
     }
 
     /// Number of particles.
