@@ -47,7 +47,7 @@ fn steps_of(interval: f64, dt: f64) -> u64 {
 
 /// Write the checkpoint of `sim` atomically.
 pub fn save(path: &Path, cfg: &Config, sim: &Simulation) -> Result<(), String> {
-    let mut ck = Checkpoint::new(cfg.to_yaml(), sim.snapshot(), sim.dt);
+    let mut ck = Checkpoint::from_simulation(cfg, sim);
     if let Some((d, _)) = &sim.recirculation {
         ck.rng_state = d.to_text().into_bytes();
         ck.extra_u64.insert("removed".into(), d.removed);

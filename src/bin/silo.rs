@@ -127,7 +127,7 @@ fn dispatch(cli: Cli) -> Result<(), String> {
             }
             let (bed, stats) = silo::threads::with_threads(cli.threads, || settle(&cfg))?;
             print_stats(&stats);
-            let mut ck = Checkpoint::new(cfg.to_yaml(), bed.snapshot(), bed.dt);
+            let mut ck = Checkpoint::from_simulation(&cfg, &bed);
             ck.pack_stats = Some(stats);
             write_checkpoint(&output, &ck).map_err(|e| e.to_string())?;
             println!("wrote {}", output.display());
