@@ -1,1 +1,462 @@
-fn main() {}
+//! `silo-tools`: the analysis front end. Parses arguments, calls
+//! `silo::analysis`, prints a table (or JSON) and writes plots; any bad input
+//! ends with a one-line reason and a non-zero exit code.
+
+use clap::{Args, Parser, Subcommand};
+use silo::analysis::events::{find_events, EventSpec};
+use silo::analysis::field::{self, coarse_grain, difference, open_frames, Grid};
+use silo::analysis::plot;
+use silo::analysis::report::{analyse, SpectraAnalysis, SpectraReport, SpectraSpec};
+use silo::analysis::series::{read_log, window, WindowSpec};
+use silo::analysis::spectrum::PeakSpec;
+use silo::analysis::{AnalysisError, Result};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "silo-tools",
+    version,
+    about = "Flow-regime analysis of silo runs (mean force and velocity, spectra, events, velocity fields)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Table 2 correlations, ACF and spectra of <F> and <V>, fundamentals and flow regime of one log.
+    Spectra(SpectraArgs),
+    /// One table with a column per run (Table 2 plus fundamentals and regime).
+    Compare(CompareArgs),
+    /// Impulse events: sudden rises of <F>, their size and the lag to the nearest <V> peak.
+    Events(EventsArgs),
+    /// Particle velocity vectors and coarse-grained y-z velocity fields from a frames file.
+    Field(FieldArgs),
+}
+
+#[derive(Args, Clone)]
+struct WindowArgs {
+    /// Start of the stationary window, s (the paper uses t > 100 s).
+    #[arg(long, default_value_t = 100.0)]
+    from: f64,
+    /// End of the window, s [default: end of the log].
+    #[arg(long)]
+    to: Option<f64>,
+    /// Resample onto a uniform grid of this spacing, s (linear interpolation);
+    /// needed for a non-uniform log, and sets the derivative interval (2 DT).
+    #[arg(long, value_name = "DT")]
+    resample: Option<f64>,
+}
+
+impl WindowArgs {
+    fn spec(&self) -> WindowSpec {
+        WindowSpec {
+            from: self.from,
+            to: self.to,
+            resample: self.resample,
+        }
+    }
+}
+
+#[derive(Args, Clone)]
+struct PeakArgs {
+    /// Lowest frequency searched for a fundamental, Hz [default: 4 bins, i.e. 4 / window length].
+    #[arg(long)]
+    fmin: Option<f64>,
+    /// Highest frequency searched, Hz [default: Nyquist].
+    #[arg(long)]
+    fmax: Option<f64>,
+    /// Prominence (peak over background median) above which a fundamental is
+    /// evident [default: 1 % false-alarm level of white noise over the band].
+    #[arg(long)]
+    min_prominence: Option<f64>,
+    /// |rho(dF/dt, V)| above which the correlation is significant (paper: 0.5).
+    #[arg(long, default_value_t = 0.5)]
+    rho_significant: f64,
+}
+
+impl PeakArgs {
+    fn spec(&self, window: WindowSpec) -> SpectraSpec {
+        SpectraSpec {
+            window,
+            peak: PeakSpec {
+                f_min: self.fmin,
+                f_max: self.fmax,
+                min_prominence: self.min_prominence,
+            },
+            rho_significant: self.rho_significant,
+        }
+    }
+}
+
+#[derive(Args)]
+struct SpectraArgs {
+    /// Scalar log CSV written by `silo run`.
+    log: PathBuf,
+    #[command(flatten)]
+    window: WindowArgs,
+    #[command(flatten)]
+    peak: PeakArgs,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Write fig2/4/5/6.png and acf/psd CSV files into this folder.
+    #[arg(long, value_name = "DIR")]
+    plots: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct CompareArgs {
+    /// Scalar logs, one per run (labelled by a `# rate=...` comment or the path).
+    #[arg(required = true)]
+    logs: Vec<PathBuf>,
+    #[command(flatten)]
+    window: WindowArgs,
+    #[command(flatten)]
+    peak: PeakArgs,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct EventsArgs {
+    /// Scalar log CSV.
+    log: PathBuf,
+    /// Start of the searched window, s (default: the whole log; the paper's
+    /// events at 72.4 and 82.6 s lie before the stationary part).
+    #[arg(long, default_value_t = f64::NEG_INFINITY, hide_default_value = true)]
+    from: f64,
+    /// End of the window, s [default: end of the log].
+    #[arg(long)]
+    to: Option<f64>,
+    /// Resample onto a uniform grid of this spacing, s.
+    #[arg(long, value_name = "DT")]
+    resample: Option<f64>,
+    /// Threshold on d<F>/dt, in standard deviations above its mean.
+    #[arg(long, default_value_t = 5.0)]
+    threshold: f64,
+    /// Exceedances closer than this, s, are merged into one event.
+    #[arg(long, default_value_t = 0.5)]
+    dead_time: f64,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct FieldArgs {
+    /// Frames HDF5 file written by `silo run`.
+    frames: PathBuf,
+    /// Time, s; the nearest frame is used. Repeat for several times; the
+    /// differences of consecutive times are written too.
+    #[arg(long = "time", value_name = "T", required = true)]
+    times: Vec<f64>,
+    /// Gaussian kernel width, m (cut off at 3 widths).
+    #[arg(long, default_value_t = field::DEFAULT_WIDTH)]
+    width: f64,
+    /// Grid cell size, m [default: the kernel width].
+    #[arg(long)]
+    cell: Option<f64>,
+    /// Output folder for CSV and PNG files.
+    #[arg(short = 'o', long = "out", value_name = "OUTDIR")]
+    out: PathBuf,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let r = match cli.command {
+        Command::Spectra(a) => spectra(a),
+        Command::Compare(a) => compare(a),
+        Command::Events(a) => events(a),
+        Command::Field(a) => field_cmd(a),
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("silo-tools: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// A finite, strictly positive number (false for NaN).
+fn positive(x: f64) -> bool {
+    x.is_finite() && x > 0.0
+}
+
+/// One row of the `compare` table: its name and how to get a run's cell.
+type Row<'a> = (&'static str, Box<dyn Fn(&SpectraReport) -> String + 'a>);
+
+fn json<T: serde::Serialize>(v: &T) -> Result<()> {
+    let s = serde_json::to_string_pretty(v)
+        .map_err(|e| AnalysisError::new(format!("cannot encode JSON: {e}")))?;
+    println!("{s}");
+    Ok(())
+}
+
+fn spectra(a: SpectraArgs) -> Result<()> {
+    let log = read_log(&a.log)?;
+    let an = analyse(&log, &a.peak.spec(a.window.spec()))?;
+    if a.json {
+        json(&an.report)?;
+    } else {
+        print!("{}", an.report.to_table());
+    }
+    if let Some(dir) = &a.plots {
+        plot::spectra_plots(&an, dir)?;
+        write_curves(&an, dir)?;
+        eprintln!("plots and curves written to {}", dir.display());
+    }
+    Ok(())
+}
+
+fn write_curves(an: &SpectraAnalysis, dir: &Path) -> Result<()> {
+    let open = |name: &str| {
+        let p = dir.join(name);
+        std::fs::File::create(&p)
+            .map(std::io::BufWriter::new)
+            .map_err(|e| AnalysisError::new(format!("{}: cannot create: {e}", p.display())))
+            .map(|w| (w, p))
+    };
+    let err = |p: &Path, e: std::io::Error| {
+        AnalysisError::new(format!("{}: cannot write: {e}", p.display()))
+    };
+    let (mut w, p) = open("acf.csv")?;
+    writeln!(w, "lag,rho_force,rho_speed").map_err(|e| err(&p, e))?;
+    for k in 0..an.acf_force.len() {
+        writeln!(
+            w,
+            "{:e},{:e},{:e}",
+            k as f64 * an.series.dt,
+            an.acf_force[k],
+            an.acf_speed[k]
+        )
+        .map_err(|e| err(&p, e))?;
+    }
+    w.flush().map_err(|e| err(&p, e))?;
+    let (mut w, p) = open("psd.csv")?;
+    writeln!(w, "f,psd_force,psd_speed").map_err(|e| err(&p, e))?;
+    for k in 0..an.psd_force.power.len() {
+        writeln!(
+            w,
+            "{:e},{:e},{:e}",
+            an.psd_force.freq(k),
+            an.psd_force.power[k],
+            an.psd_speed.power[k]
+        )
+        .map_err(|e| err(&p, e))?;
+    }
+    w.flush().map_err(|e| err(&p, e))
+}
+
+fn compare(a: CompareArgs) -> Result<()> {
+    let spec = a.peak.spec(a.window.spec());
+    let mut reports = Vec::new();
+    for path in &a.logs {
+        let log = read_log(path)?;
+        reports.push(analyse(&log, &spec)?.report);
+    }
+    if a.json {
+        return json(&reports);
+    }
+    let fund = |f: &Option<silo::analysis::spectrum::Fundamental>| match f {
+        Some(f) => format!("{:.4}{}", f.freq, if f.evident { "" } else { " (weak)" }),
+        None => "-".to_string(),
+    };
+    let prom = |f: &Option<silo::analysis::spectrum::Fundamental>| {
+        f.map_or("-".to_string(), |f| {
+            format!("{:.1} / {:.1}", f.prominence, f.threshold)
+        })
+    };
+    let rows: Vec<Row> = vec![
+        ("run", Box::new(|r| r.label.clone())),
+        (
+            "window (s)",
+            Box::new(|r| format!("{:.1}..{:.1}", r.t_from, r.t_to)),
+        ),
+        ("dt (s)", Box::new(|r| format!("{:.3e}", r.dt))),
+        ("<F> mean", Box::new(|r| format!("{:.4}", r.force.mean))),
+        ("<F> std", Box::new(|r| format!("{:.4}", r.force.std))),
+        (
+            "<V> mean (m/s)",
+            Box::new(|r| format!("{:.4e}", r.speed.mean)),
+        ),
+        (
+            "<V> std (m/s)",
+            Box::new(|r| format!("{:.4e}", r.speed.std)),
+        ),
+        ("rho(dF/dt, V)", Box::new(|r| format!("{:+.3}", r.rho_df_v))),
+        (
+            "rho(dF/dt, dV/dt)",
+            Box::new(|r| format!("{:+.3}", r.rho_df_dv)),
+        ),
+        ("f* <F> (Hz)", Box::new(move |r| fund(&r.force_fundamental))),
+        (
+            "prominence <F>",
+            Box::new(move |r| prom(&r.force_fundamental)),
+        ),
+        ("f* <V> (Hz)", Box::new(move |r| fund(&r.speed_fundamental))),
+        (
+            "prominence <V>",
+            Box::new(move |r| prom(&r.speed_fundamental)),
+        ),
+        (
+            "regime",
+            Box::new(|r| format!("{:?}", r.regime.regime).to_lowercase()),
+        ),
+    ];
+    let cells: Vec<Vec<String>> = rows
+        .iter()
+        .map(|(_, f)| reports.iter().map(f).collect())
+        .collect();
+    let width = cells
+        .iter()
+        .flatten()
+        .map(String::len)
+        .max()
+        .unwrap_or(8)
+        .max(10);
+    for ((name, _), row) in rows.iter().zip(&cells) {
+        print!("{name:<20}");
+        for c in row {
+            print!(" {c:>width$}");
+        }
+        println!();
+    }
+    for r in &reports {
+        println!("{}: {}", r.label, r.regime.reason);
+    }
+    Ok(())
+}
+
+fn events(a: EventsArgs) -> Result<()> {
+    let log = read_log(&a.log)?;
+    let s = window(
+        &log,
+        &WindowSpec {
+            from: a.from,
+            to: a.to,
+            resample: a.resample,
+        },
+    )?;
+    if !(positive(a.threshold) && a.dead_time.is_finite() && a.dead_time >= 0.0) {
+        return Err(AnalysisError::new(
+            "--threshold must be > 0 and --dead-time >= 0",
+        ));
+    }
+    let ev = find_events(
+        &s,
+        &EventSpec {
+            threshold: a.threshold,
+            dead_time: a.dead_time,
+        },
+    );
+    if a.json {
+        return json(&ev);
+    }
+    println!(
+        "{}: t = {:.4} .. {:.4} s, dt = {:.3e} s, derivative over 2 dt = {:.3e} s, threshold {} std, dead time {} s: {} events",
+        log.source, s.t0, s.time(s.len() - 1), s.dt, 2.0 * s.dt, a.threshold, a.dead_time, ev.len()
+    );
+    println!(
+        "{:>12} {:>12} {:>8} {:>12} {:>22} {:>14}",
+        "t (s)", "dF/dt (1/s)", "z", "size dF", "rise (s)", "V-peak lag (s)"
+    );
+    for e in &ev {
+        println!(
+            "{:>12.4} {:>12.4e} {:>8.2} {:>12.4e} {:>10.4}..{:<11.4} {:>14}",
+            e.time,
+            e.peak_rate,
+            e.z,
+            e.size,
+            e.rise_from,
+            e.rise_to,
+            e.v_peak_lag.map_or("-".to_string(), |l| format!("{l:+.4}"))
+        );
+    }
+    Ok(())
+}
+
+fn field_cmd(a: FieldArgs) -> Result<()> {
+    if !positive(a.width) {
+        return Err(AnalysisError::new(format!(
+            "--width must be > 0 m, got {}",
+            a.width
+        )));
+    }
+    let cell = a.cell.unwrap_or(a.width);
+    if !positive(cell) {
+        return Err(AnalysisError::new(format!(
+            "--cell must be > 0 m, got {cell}"
+        )));
+    }
+    let ff = open_frames(&a.frames)?;
+    let mut frames = Vec::new();
+    for &t in &a.times {
+        let info = ff.nearest(t).clone();
+        println!(
+            "time {t} s -> {} (t = {} s, step {})",
+            info.name, info.time, info.step
+        );
+        frames.push(ff.read(&info)?);
+    }
+    std::fs::create_dir_all(&a.out)
+        .map_err(|e| AnalysisError::new(format!("{}: cannot create: {e}", a.out.display())))?;
+    let grid = Grid::covering(&frames, cell);
+    let bounds = (
+        grid.y0,
+        grid.y0 + grid.ny as f64 * cell,
+        grid.z0,
+        grid.z0 + grid.nz as f64 * cell,
+    );
+    let mut fields = Vec::new();
+    for f in &frames {
+        let n = &f.info.name;
+        let cf = coarse_grain(f, &grid, a.width);
+        let comment = format!(
+            "{n} t={} width={} cell={cell} depth-averaged over {} m",
+            f.info.time, a.width, ff.depth
+        );
+        field::write_particles_csv(f, &a.out.join(format!("particles_{n}.csv")))?;
+        field::write_field_csv(&cf, &comment, &a.out.join(format!("field_{n}.csv")))?;
+        plot::quiver_plot(
+            f,
+            bounds,
+            2.0 * a.width,
+            &a.out.join(format!("quiver_{n}.png")),
+        )?;
+        plot::speed_map(
+            &cf,
+            &format!("{n} t = {:.4} s coarse speed", f.info.time),
+            &a.out.join(format!("speed_{n}.png")),
+        )?;
+        fields.push(cf);
+    }
+    for k in 1..frames.len() {
+        let (n0, n1) = (&frames[k - 1].info.name, &frames[k].info.name);
+        let d = difference(&fields[k - 1], &fields[k]);
+        let comment = format!(
+            "{n1} minus {n0}: t = {} - {} s",
+            frames[k].info.time,
+            frames[k - 1].info.time
+        );
+        field::write_field_csv(&d, &comment, &a.out.join(format!("diff_{n0}_{n1}.csv")))?;
+        plot::speed_map(
+            &d,
+            &format!("|v({n1}) - v({n0})|"),
+            &a.out.join(format!("diff_{n0}_{n1}.png")),
+        )?;
+    }
+    println!(
+        "grid {} x {} cells of {cell} m, kernel width {} m; written to {}",
+        grid.ny,
+        grid.nz,
+        a.width,
+        a.out.display()
+    );
+    Ok(())
+}

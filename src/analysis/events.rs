@@ -1,0 +1,133 @@
+//! Impulse events: sudden rises of <F>, like t1 = 72.4 s and t2 = 82.6 s of the
+//! paper's Fig. 2A, each with its size and the lag to the nearest <V> peak.
+//!
+//! Definitions (docs/analysis.md repeats them):
+//! - z_k = (dF/dt_k - mean) / std over the window (central differences);
+//! - samples with z_k > `threshold` are candidates; candidates closer than
+//!   `dead_time` to the previous one belong to the same event;
+//! - the event time is that of the largest dF/dt in the event;
+//! - the rise runs from the last sample before the event where dF/dt <= 0 to
+//!   the first sample after it where dF/dt <= 0; size = <F>(end) - <F>(start);
+//! - <V> peaks are the maxima of the runs where <V> > mean + std of <V>; the lag
+//!   is t(V peak) - t(event) for the nearest such peak (negative: V first, the
+//!   paper's "pre-increase of velocity").
+
+use super::series::{central_derivative, Series};
+use super::stats::{mean, std_dev};
+use serde::Serialize;
+
+/// Event detection parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EventSpec {
+    /// Threshold on d<F>/dt in standard deviations above its mean. Default 5:
+    /// Gaussian noise exceeds it with probability 2.9e-7 per sample, so a
+    /// 200 000-sample log of pure noise yields an event only 6 % of the time
+    /// (at 4 it would yield about six).
+    pub threshold: f64,
+    /// Exceedances closer than this, s, are one event. Default 0.5 s, well
+    /// below the paper's 10 s between t1 and t2, above one collision cascade.
+    pub dead_time: f64,
+}
+
+impl Default for EventSpec {
+    fn default() -> Self {
+        Self {
+            threshold: 5.0,
+            dead_time: 0.5,
+        }
+    }
+}
+
+/// One impulse event.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Event {
+    /// Time of the largest d<F>/dt in the event, s.
+    pub time: f64,
+    /// That largest d<F>/dt, 1/s.
+    pub peak_rate: f64,
+    /// Same, in standard deviations above the mean.
+    pub z: f64,
+    /// Rise of <F> from the start to the end of the rise.
+    pub size: f64,
+    /// Start and end of the rise, s.
+    pub rise_from: f64,
+    /// End of the rise, s.
+    pub rise_to: f64,
+    /// t(nearest <V> peak) - t(event), s; `None` if <V> has no peak.
+    pub v_peak_lag: Option<f64>,
+}
+
+/// Finds impulse events in a window.
+pub fn find_events(s: &Series, spec: &EventSpec) -> Vec<Event> {
+    let d = central_derivative(&s.force, s.dt);
+    if d.is_empty() {
+        return Vec::new();
+    }
+    let (m, sd) = (mean(&d), std_dev(&d));
+    if sd <= 0.0 {
+        return Vec::new();
+    }
+    // d[j] is the derivative at sample j + 1.
+    let time_d = |j: usize| s.time(j + 1);
+    let dead = (spec.dead_time / s.dt).round() as usize;
+    let mut groups: Vec<(usize, usize)> = Vec::new();
+    for (j, &v) in d.iter().enumerate() {
+        if (v - m) / sd > spec.threshold {
+            match groups.last_mut() {
+                Some(g) if j - g.1 <= dead => g.1 = j,
+                _ => groups.push((j, j)),
+            }
+        }
+    }
+    let v_peaks = speed_peaks(&s.speed);
+    groups
+        .into_iter()
+        .map(|(a, b)| {
+            let jmax = (a..=b).max_by(|&x, &y| d[x].total_cmp(&d[y])).unwrap_or(a);
+            let mut start = a;
+            while start > 0 && d[start - 1] > 0.0 {
+                start -= 1;
+            }
+            let mut end = b;
+            while end + 1 < d.len() && d[end + 1] > 0.0 {
+                end += 1;
+            }
+            // The rise spans derivative samples start..=end, i.e. series samples
+            // start .. end + 2 (a central difference at j+1 uses j and j+2).
+            let (i0, i1) = (start, end + 2);
+            let time = time_d(jmax);
+            let v_peak_lag = v_peaks
+                .iter()
+                .map(|&k| s.time(k) - time)
+                .min_by(|x, y| x.abs().total_cmp(&y.abs()));
+            Event {
+                time,
+                peak_rate: d[jmax],
+                z: (d[jmax] - m) / sd,
+                size: s.force[i1] - s.force[i0],
+                rise_from: s.time(i0),
+                rise_to: s.time(i1),
+                v_peak_lag,
+            }
+        })
+        .collect()
+}
+
+/// Sample indices of the <V> peaks: the maximum of each run above mean + std.
+pub fn speed_peaks(v: &[f64]) -> Vec<usize> {
+    let level = mean(v) + std_dev(v);
+    let mut peaks = Vec::new();
+    let mut current: Option<usize> = None;
+    for (k, &x) in v.iter().enumerate() {
+        if x > level {
+            current = match current {
+                Some(c) if v[c] >= x => Some(c),
+                _ => Some(k),
+            };
+        } else if let Some(c) = current.take() {
+            peaks.push(c);
+        }
+    }
+    peaks.extend(current);
+    peaks
+}

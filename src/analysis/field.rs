@@ -1,0 +1,415 @@
+//! Velocity fields from the frames file: particle vectors in the y-z plane (as
+//! in the paper's Fig. 3) and a coarse-grained, depth-averaged field on a y-z
+//! grid, plus the difference of two such fields.
+//!
+//! Coarse graining (docs/analysis.md): with a 2-D Gaussian kernel of width w,
+//! cut off at 3 w and renormalised so that it integrates to one,
+//! W(r) = exp(-r^2 / 2w^2) / (2 pi w^2 (1 - e^{-9/2})) for r < 3w,
+//! the areal number density is n(y,z) = sum_i W(|(y,z) - (y_i,z_i)|) and the
+//! velocity v(y,z) = sum_i W_i v_i / sum_i W_i (momentum over mass, all
+//! particles having the same mass). The depth x is averaged out by ignoring x.
+//! A rigid translation therefore gives exactly the translation velocity in
+//! every cell that has particles.
+
+use super::error::{AnalysisError, Result};
+use hdf5::types::{FixedAscii, FixedUnicode, VarLenAscii, VarLenUnicode};
+use std::io::Write;
+use std::path::Path;
+
+/// Value of the root attribute `schema` in a frames file.
+pub const SCHEMA: &str = "silo-frames";
+/// The `schema_version` this reader understands.
+pub const SCHEMA_VERSION: u32 = 1;
+/// Default kernel width, m: one particle diameter of the paper's bed.
+pub const DEFAULT_WIDTH: f64 = 0.012;
+/// Kernel cutoff in widths.
+pub const CUTOFF_WIDTHS: f64 = 3.0;
+
+/// A frame's name, time and step, as listed in the file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameInfo {
+    /// Group name, e.g. `frame_000724`.
+    pub name: String,
+    /// Simulated time, s.
+    pub time: f64,
+    /// Time step number.
+    pub step: u64,
+}
+
+/// An open, validated frames file.
+pub struct FramesFile {
+    path: String,
+    file: hdf5::File,
+    /// Depth of the bed (x extent), m.
+    pub depth: f64,
+    /// Frames in increasing time.
+    pub frames: Vec<FrameInfo>,
+}
+
+/// One frame's particles.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    /// Where it came from.
+    pub info: FrameInfo,
+    /// Particle ids.
+    pub id: Vec<u64>,
+    /// Positions (x, y, z), m.
+    pub position: Vec<[f64; 3]>,
+    /// Velocities, m/s.
+    pub velocity: Vec<[f64; 3]>,
+}
+
+fn h5err(path: &str, what: &str) -> impl Fn(hdf5::Error) -> AnalysisError {
+    let (path, what) = (path.to_string(), what.to_string());
+    move |e| AnalysisError::new(format!("{path}: {what}: {e}"))
+}
+
+/// Reads a string attribute whatever string type the writer chose.
+fn string_attr(loc: &hdf5::Location, name: &str) -> Option<String> {
+    let a = loc.attr(name).ok()?;
+    if let Ok(s) = a.read_scalar::<VarLenUnicode>() {
+        return Some(s.as_str().to_string());
+    }
+    if let Ok(s) = a.read_scalar::<VarLenAscii>() {
+        return Some(s.as_str().to_string());
+    }
+    if let Ok(s) = a.read_scalar::<FixedUnicode<256>>() {
+        return Some(s.as_str().to_string());
+    }
+    a.read_scalar::<FixedAscii<256>>()
+        .ok()
+        .map(|s| s.as_str().to_string())
+}
+
+/// Opens a frames file, checking `schema`, `schema_version` and `depth`, and
+/// lists its frames. A file of another kind gives a one-line error naming it.
+pub fn open_frames(path: &Path) -> Result<FramesFile> {
+    let p = path.display().to_string();
+    if !path.exists() {
+        return Err(AnalysisError::new(format!("{p}: no such file")));
+    }
+    let file =
+        hdf5::File::open(path).map_err(|_| AnalysisError::new(format!("{p}: not an HDF5 file")))?;
+    match string_attr(&file, "schema") {
+        Some(s) if s == SCHEMA => {}
+        Some(s) => {
+            return Err(AnalysisError::new(format!(
+            "{p}: not a silo frames file (root attribute `schema` is `{s}`, expected `{SCHEMA}`)"
+        )))
+        }
+        None => {
+            return Err(AnalysisError::new(format!(
+                "{p}: not a silo frames file (no string root attribute `schema`)"
+            )))
+        }
+    }
+    let version = file
+        .attr("schema_version")
+        .and_then(|a| a.read_scalar::<u32>())
+        .map_err(|_| {
+            AnalysisError::new(format!(
+                "{p}: root attribute `schema_version` missing or not an integer"
+            ))
+        })?;
+    if version != SCHEMA_VERSION {
+        return Err(AnalysisError::new(format!(
+            "{p}: schema_version {version} is not supported (this silo-tools reads {SCHEMA_VERSION})"
+        )));
+    }
+    let depth = file
+        .attr("depth")
+        .and_then(|a| a.read_scalar::<f64>())
+        .map_err(|_| {
+            AnalysisError::new(format!("{p}: root attribute `depth` missing or not f64"))
+        })?;
+    let names = file
+        .member_names()
+        .map_err(h5err(&p, "cannot list the root group"))?;
+    let mut frames = Vec::new();
+    for name in names.into_iter().filter(|n| n.starts_with("frame_")) {
+        let g = file
+            .group(&name)
+            .map_err(h5err(&p, &format!("`{name}` is not a group")))?;
+        let time = g
+            .attr("time")
+            .and_then(|a| a.read_scalar::<f64>())
+            .map_err(|_| {
+                AnalysisError::new(format!("{p}: {name}: attribute `time` missing or not f64"))
+            })?;
+        let step = g
+            .attr("step")
+            .and_then(|a| a.read_scalar::<u64>())
+            .map_err(|_| {
+                AnalysisError::new(format!(
+                    "{p}: {name}: attribute `step` missing or not an integer"
+                ))
+            })?;
+        frames.push(FrameInfo { name, time, step });
+    }
+    if frames.is_empty() {
+        return Err(AnalysisError::new(format!("{p}: holds no frame_* groups")));
+    }
+    frames.sort_by(|a, b| a.time.total_cmp(&b.time));
+    Ok(FramesFile {
+        path: p,
+        file,
+        depth,
+        frames,
+    })
+}
+
+impl FramesFile {
+    /// The file name.
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+
+    /// The frame whose time is nearest `t` (the earlier one on a tie).
+    pub fn nearest(&self, t: f64) -> &FrameInfo {
+        let mut best = &self.frames[0];
+        for f in &self.frames {
+            if (f.time - t).abs() < (best.time - t).abs() {
+                best = f;
+            }
+        }
+        best
+    }
+
+    /// Reads a frame's ids, positions and velocities, checking their shapes.
+    pub fn read(&self, info: &FrameInfo) -> Result<Frame> {
+        let p = &self.path;
+        let n = &info.name;
+        let g = self
+            .file
+            .group(n)
+            .map_err(h5err(p, &format!("cannot open {n}")))?;
+        let ds = |name: &str| {
+            g.dataset(name)
+                .map_err(|_| AnalysisError::new(format!("{p}: {n}: no dataset `{name}`")))
+        };
+        let id = ds("id")?
+            .read_1d::<u64>()
+            .map_err(|_| AnalysisError::new(format!("{p}: {n}/id: not a 1-D integer dataset")))?
+            .to_vec();
+        let count = id.len();
+        let vec3 = |name: &str| -> Result<Vec<[f64; 3]>> {
+            let a = ds(name)?.read_2d::<f64>().map_err(|_| {
+                AnalysisError::new(format!("{p}: {n}/{name}: not a 2-D f64 dataset"))
+            })?;
+            if a.shape() != [count, 3] {
+                return Err(AnalysisError::new(format!(
+                    "{p}: {n}/{name}: shape {:?}, expected [{count}, 3] (N from `id`)",
+                    a.shape()
+                )));
+            }
+            Ok(a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
+        };
+        Ok(Frame {
+            info: info.clone(),
+            id,
+            position: vec3("position")?,
+            velocity: vec3("velocity")?,
+        })
+    }
+}
+
+/// A regular y-z grid of cells; values live at the cell centres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grid {
+    /// Lower y edge, m.
+    pub y0: f64,
+    /// Lower z edge, m.
+    pub z0: f64,
+    /// Cell size, m.
+    pub cell: f64,
+    /// Cells along y.
+    pub ny: usize,
+    /// Cells along z.
+    pub nz: usize,
+}
+
+impl Grid {
+    /// The grid covering all particles of the given frames, edges on multiples of `cell`.
+    pub fn covering(frames: &[Frame], cell: f64) -> Grid {
+        let (mut ylo, mut yhi, mut zlo, mut zhi) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for p in frames.iter().flat_map(|f| &f.position) {
+            ylo = ylo.min(p[1]);
+            yhi = yhi.max(p[1]);
+            zlo = zlo.min(p[2]);
+            zhi = zhi.max(p[2]);
+        }
+        if ylo > yhi {
+            (ylo, yhi, zlo, zhi) = (0.0, cell, 0.0, cell);
+        }
+        let y0 = (ylo / cell).floor() * cell;
+        let z0 = (zlo / cell).floor() * cell;
+        let ny = (((yhi - y0) / cell).floor() as usize + 1).max(1);
+        let nz = (((zhi - z0) / cell).floor() as usize + 1).max(1);
+        Grid {
+            y0,
+            z0,
+            cell,
+            ny,
+            nz,
+        }
+    }
+
+    /// Centre of cell (iy, iz).
+    pub fn centre(&self, iy: usize, iz: usize) -> (f64, f64) {
+        (
+            self.y0 + (iy as f64 + 0.5) * self.cell,
+            self.z0 + (iz as f64 + 0.5) * self.cell,
+        )
+    }
+
+    /// Flat index, z-major (row iz, column iy).
+    pub fn index(&self, iy: usize, iz: usize) -> usize {
+        iz * self.ny + iy
+    }
+}
+
+/// A coarse-grained field on a grid; NaN velocity marks an empty cell.
+#[derive(Debug, Clone)]
+pub struct CoarseField {
+    /// The grid.
+    pub grid: Grid,
+    /// Areal number density n(y, z), 1/m^2 (NaN in a difference field).
+    pub density: Vec<f64>,
+    /// v_y, m/s.
+    pub vy: Vec<f64>,
+    /// v_z, m/s.
+    pub vz: Vec<f64>,
+}
+
+impl CoarseField {
+    /// Speed |(v_y, v_z)| of cell i.
+    pub fn speed(&self, i: usize) -> f64 {
+        self.vy[i].hypot(self.vz[i])
+    }
+}
+
+/// Coarse-grains a frame with a Gaussian of width `width`, m.
+///
+/// A cell counts as empty (NaN velocity) when its density is below 1 % of the
+/// peak density of one isolated particle: there the velocity would be that of
+/// a single particle seen through the far tail of the kernel.
+pub fn coarse_grain(frame: &Frame, grid: &Grid, width: f64) -> CoarseField {
+    let n = grid.ny * grid.nz;
+    let mut w_sum = vec![0.0; n];
+    let mut py = vec![0.0; n];
+    let mut pz = vec![0.0; n];
+    let cut = CUTOFF_WIDTHS * width;
+    let norm = 1.0
+        / (2.0
+            * std::f64::consts::PI
+            * width
+            * width
+            * (1.0 - (-0.5 * CUTOFF_WIDTHS.powi(2)).exp()));
+    let reach = (cut / grid.cell).ceil() as isize + 1;
+    for (p, v) in frame.position.iter().zip(&frame.velocity) {
+        let cy = ((p[1] - grid.y0) / grid.cell).floor() as isize;
+        let cz = ((p[2] - grid.z0) / grid.cell).floor() as isize;
+        for iz in (cz - reach).max(0)..=(cz + reach).min(grid.nz as isize - 1) {
+            for iy in (cy - reach).max(0)..=(cy + reach).min(grid.ny as isize - 1) {
+                let (y, z) = grid.centre(iy as usize, iz as usize);
+                let r2 = (y - p[1]).powi(2) + (z - p[2]).powi(2);
+                if r2 >= cut * cut {
+                    continue;
+                }
+                let w = norm * (-0.5 * r2 / (width * width)).exp();
+                let i = grid.index(iy as usize, iz as usize);
+                w_sum[i] += w;
+                py[i] += w * v[1];
+                pz[i] += w * v[2];
+            }
+        }
+    }
+    let min_density = 0.01 * norm;
+    let (vy, vz) = (0..n)
+        .map(|i| {
+            if w_sum[i] < min_density {
+                (f64::NAN, f64::NAN)
+            } else {
+                (py[i] / w_sum[i], pz[i] / w_sum[i])
+            }
+        })
+        .unzip();
+    CoarseField {
+        grid: *grid,
+        density: w_sum,
+        vy,
+        vz,
+    }
+}
+
+/// later - earlier, cell by cell (NaN where either is empty). Both must share a grid.
+pub fn difference(earlier: &CoarseField, later: &CoarseField) -> CoarseField {
+    let n = earlier.vy.len();
+    CoarseField {
+        grid: earlier.grid,
+        density: vec![f64::NAN; n],
+        vy: (0..n).map(|i| later.vy[i] - earlier.vy[i]).collect(),
+        vz: (0..n).map(|i| later.vz[i] - earlier.vz[i]).collect(),
+    }
+}
+
+fn create(path: &Path) -> Result<std::io::BufWriter<std::fs::File>> {
+    std::fs::File::create(path)
+        .map(std::io::BufWriter::new)
+        .map_err(|e| AnalysisError::new(format!("{}: cannot create: {e}", path.display())))
+}
+
+fn write_err(path: &Path) -> impl Fn(std::io::Error) -> AnalysisError + '_ {
+    move |e| AnalysisError::new(format!("{}: cannot write: {e}", path.display()))
+}
+
+/// Writes a frame's particle vectors in the y-z plane as CSV.
+pub fn write_particles_csv(frame: &Frame, path: &Path) -> Result<()> {
+    let mut w = create(path)?;
+    let e = write_err(path);
+    writeln!(
+        w,
+        "# {} t={} step={}\nid,x,y,z,vx,vy,vz,speed_yz",
+        frame.info.name, frame.info.time, frame.info.step
+    )
+    .map_err(&e)?;
+    for ((id, p), v) in frame.id.iter().zip(&frame.position).zip(&frame.velocity) {
+        writeln!(
+            w,
+            "{id},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+            p[0],
+            p[1],
+            p[2],
+            v[0],
+            v[1],
+            v[2],
+            v[1].hypot(v[2])
+        )
+        .map_err(&e)?;
+    }
+    w.flush().map_err(&e)
+}
+
+/// Writes a coarse field as CSV, one row per cell centre (empty cells as NaN).
+pub fn write_field_csv(field: &CoarseField, comment: &str, path: &Path) -> Result<()> {
+    let mut w = create(path)?;
+    let e = write_err(path);
+    writeln!(w, "# {comment}\ny,z,density,vy,vz,speed").map_err(&e)?;
+    let g = &field.grid;
+    for iz in 0..g.nz {
+        for iy in 0..g.ny {
+            let (y, z) = g.centre(iy, iz);
+            let i = g.index(iy, iz);
+            writeln!(
+                w,
+                "{y:e},{z:e},{:e},{:e},{:e},{:e}",
+                field.density[i],
+                field.vy[i],
+                field.vz[i],
+                field.speed(i)
+            )
+            .map_err(&e)?;
+        }
+    }
+    w.flush().map_err(&e)
+}

@@ -1,0 +1,25 @@
+//! Analysis of silo runs (`silo-tools`): the paper's statistics of mean force
+//! and mean velocity, impulse events, flow regime, and velocity fields.
+//!
+//! - [`series`]: reading the scalar log by column name, the stationary window,
+//!   resampling, central-difference derivatives;
+//! - [`stats`]: mean, standard deviation, Pearson correlation (paper Eq. 6);
+//! - [`spectrum`]: autocorrelation (Eq. 10), power spectrum (Eq. 11), fundamental
+//!   frequency and its prominence, with slow oracles;
+//! - [`report`]: everything `spectra` prints, in one serialisable struct;
+//! - [`regime`]: the kinetic / kinematic classification of the paper;
+//! - [`events`]: sudden rises of <F>;
+//! - [`field`]: frames file reading and coarse-grained y-z velocity fields;
+//! - [`plot`]: PNG figures in the layout of the paper's Figs. 2-6 and 3.
+
+pub mod error;
+pub mod events;
+pub mod field;
+pub mod plot;
+pub mod regime;
+pub mod report;
+pub mod series;
+pub mod spectrum;
+pub mod stats;
+
+pub use error::{AnalysisError, Result};

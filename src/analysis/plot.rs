@@ -1,0 +1,446 @@
+//! PNG figures in the layout of the paper: Fig. 2 (<F> and <V> against t),
+//! Fig. 4 (d<F>/dt and <V> against t), Figs. 5 and 6 (ACF and spectrum of <F>
+//! and of <V>), and for the velocity fields Fig. 3 (particle vectors) plus a
+//! speed map of the coarse field.
+//!
+//! plotters is built without system fonts; DejaVu Sans is embedded from
+//! `assets/` and registered once as "sans-serif".
+
+use super::error::{AnalysisError, Result};
+use super::field::{CoarseField, Frame};
+use super::report::SpectraAnalysis;
+use super::spectrum::{Fundamental, Spectrum};
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+use std::path::Path;
+use std::sync::Once;
+
+type DynResult = std::result::Result<(), Box<dyn std::error::Error>>;
+
+const FONT: &str = "sans-serif";
+static FONT_INIT: Once = Once::new();
+
+fn ensure_font() {
+    FONT_INIT.call_once(|| {
+        // The bytes are a fixed, valid TTF compiled in: failure would be a build defect.
+        let _ = plotters::style::register_font(
+            FONT,
+            FontStyle::Normal,
+            include_bytes!("../../assets/DejaVuSans.ttf"),
+        );
+    });
+}
+
+fn wrap(path: &Path, r: DynResult) -> Result<()> {
+    r.map_err(|e| AnalysisError::new(format!("{}: cannot draw plot: {e}", path.display())))
+}
+
+/// Keeps the minimum and maximum of each of `buckets` consecutive runs, so a
+/// 10^5-point series draws as fast as 10^3 points and looks the same.
+fn decimate(t: impl Fn(usize) -> f64, y: &[f64], buckets: usize) -> Vec<(f64, f64)> {
+    let n = y.len();
+    if n <= 2 * buckets {
+        return (0..n).map(|k| (t(k), y[k])).collect();
+    }
+    let mut out = Vec::with_capacity(2 * buckets);
+    for b in 0..buckets {
+        let (a, e) = (
+            b * n / buckets,
+            ((b + 1) * n / buckets).max(b * n / buckets + 1),
+        );
+        let (mut kmin, mut kmax) = (a, a);
+        for k in a..e {
+            if y[k] < y[kmin] {
+                kmin = k;
+            }
+            if y[k] > y[kmax] {
+                kmax = k;
+            }
+        }
+        let (k1, k2) = if kmin < kmax {
+            (kmin, kmax)
+        } else {
+            (kmax, kmin)
+        };
+        out.push((t(k1), y[k1]));
+        out.push((t(k2), y[k2]));
+    }
+    out
+}
+
+fn range(pts: &[(f64, f64)]) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+    for &(_, y) in pts {
+        if y.is_finite() {
+            lo = lo.min(y);
+            hi = hi.max(y);
+        }
+    }
+    if lo > hi {
+        return (0.0, 1.0);
+    }
+    let pad = 0.05 * (hi - lo).max(1e-12 * hi.abs().max(1.0));
+    (lo - pad, hi + pad)
+}
+
+fn line_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    xdesc: &str,
+    ydesc: &str,
+    pts: &[(f64, f64)],
+    color: RGBColor,
+) -> DynResult
+where
+    DB::ErrorType: 'static,
+{
+    let x0 = pts.first().map_or(0.0, |p| p.0);
+    let x1 = pts.last().map_or(1.0, |p| p.0).max(x0 + 1e-12);
+    let (y0, y1) = range(pts);
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 20))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    chart
+        .configure_mesh()
+        .x_desc(xdesc)
+        .y_desc(ydesc)
+        .label_style((FONT, 14))
+        .draw()?;
+    chart.draw_series(LineSeries::new(pts.iter().copied(), color))?;
+    Ok(())
+}
+
+fn spectrum_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    s: &Spectrum,
+    fund: Option<&Fundamental>,
+) -> DynResult
+where
+    DB::ErrorType: 'static,
+{
+    let var = if s.variance > 0.0 { s.variance } else { 1.0 };
+    let raw: Vec<(f64, f64)> = (1..s.power.len())
+        .map(|k| (s.freq(k), s.power[k] / var))
+        .collect();
+    let pmax = raw.iter().map(|p| p.1).fold(0.0, f64::max).max(1e-300);
+    let floor = pmax * 1e-10;
+    let pts: Vec<(f64, f64)> = raw.into_iter().map(|(f, p)| (f, p.max(floor))).collect();
+    let f0 = s.df;
+    let f1 = s.freq(s.power.len().max(2) - 1).max(2.0 * f0);
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 20))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(80)
+        .build_cartesian_2d((f0..f1).log_scale(), (floor..pmax * 2.0).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc("f (Hz)")
+        .y_desc("S / variance (1/Hz)")
+        .x_label_formatter(&|v| format!("{v:.3}"))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .label_style((FONT, 14))
+        .draw()?;
+    // Decimate on a log axis: bucket by bin index is too coarse at high f, so
+    // keep every bin below 2000 and min/max pairs above.
+    let head = pts.len().min(2000);
+    let mut draw: Vec<(f64, f64)> = pts[..head].to_vec();
+    if pts.len() > head {
+        let tail = &pts[head..];
+        let ys: Vec<f64> = tail.iter().map(|p| p.1).collect();
+        draw.extend(decimate(|k| tail[k].0, &ys, 1000));
+    }
+    chart.draw_series(LineSeries::new(draw, BLUE))?;
+    if let Some(f) = fund {
+        let color = if f.evident {
+            RED
+        } else {
+            RGBColor(150, 150, 150)
+        };
+        let y = s.power[f.bin] / var;
+        chart
+            .draw_series(std::iter::once(Circle::new(
+                (f.freq, y.max(floor)),
+                5,
+                color.filled(),
+            )))?
+            .label(format!(
+                "f* = {:.4} Hz (T* = {:.3} s), prominence {:.1}{}",
+                f.freq,
+                f.period,
+                f.prominence,
+                if f.evident { "" } else { " (not evident)" }
+            ))
+            .legend(move |(x, y)| Circle::new((x, y), 5, color.filled()));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .label_font((FONT, 14))
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()?;
+    }
+    Ok(())
+}
+
+/// Pixel width budget of a time-series panel (min/max pairs per pixel).
+const BUCKETS: usize = 1500;
+
+/// Writes fig2.png, fig4.png, fig5.png and fig6.png into `dir`.
+pub fn spectra_plots(a: &SpectraAnalysis, dir: &Path) -> Result<()> {
+    ensure_font();
+    std::fs::create_dir_all(dir)
+        .map_err(|e| AnalysisError::new(format!("{}: cannot create: {e}", dir.display())))?;
+    let s = &a.series;
+    let label = &a.report.label;
+    let t = |k: usize| s.time(k);
+    let ti = |k: usize| s.time(k + 1);
+
+    let p = dir.join("fig2.png");
+    wrap(&p, {
+        let root = BitMapBackend::new(&p, (1200, 900)).into_drawing_area();
+        (|| -> DynResult {
+            root.fill(&WHITE)?;
+            let (up, down) = root.split_vertically(450);
+            line_panel(
+                &up,
+                &format!("Fig. 2A  mean force, {label}"),
+                "t (s)",
+                "<F> (m g)",
+                &decimate(t, &s.force, BUCKETS),
+                BLUE,
+            )?;
+            line_panel(
+                &down,
+                &format!("Fig. 2B  mean velocity, {label}"),
+                "t (s)",
+                "<V> (m/s)",
+                &decimate(t, &s.speed, BUCKETS),
+                RED,
+            )?;
+            root.present()?;
+            Ok(())
+        })()
+    })?;
+
+    let p = dir.join("fig4.png");
+    wrap(&p, {
+        let root = BitMapBackend::new(&p, (1200, 900)).into_drawing_area();
+        (|| -> DynResult {
+            root.fill(&WHITE)?;
+            let (up, down) = root.split_vertically(450);
+            let dt2 = a.report.derivative_interval;
+            line_panel(
+                &up,
+                &format!("Fig. 4  d<F>/dt (central difference over {dt2:.3e} s), {label}"),
+                "t (s)",
+                "d<F>/dt (1/s)",
+                &decimate(ti, &a.dforce, BUCKETS),
+                BLUE,
+            )?;
+            line_panel(
+                &down,
+                &format!("Fig. 4  mean velocity, {label}"),
+                "t (s)",
+                "<V> (m/s)",
+                &decimate(t, &s.speed, BUCKETS),
+                RED,
+            )?;
+            root.present()?;
+            Ok(())
+        })()
+    })?;
+
+    for (name, what, acf, psd, fund) in [
+        (
+            "fig5.png",
+            "force <F>",
+            &a.acf_force,
+            &a.psd_force,
+            a.report.force_fundamental.as_ref(),
+        ),
+        (
+            "fig6.png",
+            "velocity <V>",
+            &a.acf_speed,
+            &a.psd_speed,
+            a.report.speed_fundamental.as_ref(),
+        ),
+    ] {
+        let p = dir.join(name);
+        let fig = if name == "fig5.png" {
+            "Fig. 5"
+        } else {
+            "Fig. 6"
+        };
+        wrap(&p, {
+            let root = BitMapBackend::new(&p, (1200, 900)).into_drawing_area();
+            (|| -> DynResult {
+                root.fill(&WHITE)?;
+                let (up, down) = root.split_vertically(450);
+                // Lags up to half the window: beyond that the biased ACF rests on too few pairs.
+                let half = &acf[..acf.len().div_ceil(2)];
+                let lag = |k: usize| k as f64 * s.dt;
+                line_panel(
+                    &up,
+                    &format!("{fig}  autocorrelation of mean {what}, {label}"),
+                    "lag (s)",
+                    "rho",
+                    &decimate(lag, half, BUCKETS),
+                    BLUE,
+                )?;
+                spectrum_panel(
+                    &down,
+                    &format!("{fig}  power spectrum of mean {what}"),
+                    psd,
+                    fund,
+                )?;
+                root.present()?;
+                Ok(())
+            })()
+        })?;
+    }
+    Ok(())
+}
+
+/// Colour ramp (dark blue - teal - yellow) for a value in [0, 1].
+fn ramp(x: f64) -> RGBColor {
+    const STOPS: [(f64, f64, f64); 5] = [
+        (40.0, 20.0, 90.0),
+        (50.0, 90.0, 150.0),
+        (30.0, 160.0, 140.0),
+        (150.0, 210.0, 70.0),
+        (250.0, 230.0, 40.0),
+    ];
+    let x = if x.is_finite() {
+        x.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let s = x * (STOPS.len() - 1) as f64;
+    let i = (s.floor() as usize).min(STOPS.len() - 2);
+    let w = s - i as f64;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    let mix = |p: f64, q: f64| (p + w * (q - p)).round() as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+fn pixel_size(y_extent: f64, z_extent: f64) -> (u32, u32) {
+    // Keep the bed's aspect ratio; 900 px for the taller side.
+    let scale = 900.0 / y_extent.max(z_extent).max(1e-9);
+    (
+        (y_extent * scale).round().max(200.0) as u32 + 120,
+        (z_extent * scale).round().max(200.0) as u32 + 80,
+    )
+}
+
+/// Particle velocity vectors in the y-z plane (paper Fig. 3). Arrows are scaled
+/// so that the 99th-percentile speed draws as `arrow_len`, m.
+pub fn quiver_plot(
+    frame: &Frame,
+    grid_bounds: (f64, f64, f64, f64),
+    arrow_len: f64,
+    path: &Path,
+) -> Result<()> {
+    ensure_font();
+    let (y0, y1, z0, z1) = grid_bounds;
+    let mut speeds: Vec<f64> = frame.velocity.iter().map(|v| v[1].hypot(v[2])).collect();
+    speeds.sort_by(|a, b| a.total_cmp(b));
+    let vref = speeds
+        .get(((speeds.len() as f64 * 0.99) as usize).min(speeds.len().saturating_sub(1)))
+        .copied()
+        .unwrap_or(0.0);
+    let scale = if vref > 0.0 { arrow_len / vref } else { 0.0 };
+    let title = format!(
+        "{}  t = {:.4} s: particle velocity (y-z), arrow {:.3} m = {:.3e} m/s",
+        frame.info.name, frame.info.time, arrow_len, vref
+    );
+    wrap(path, {
+        let root = BitMapBackend::new(path, pixel_size(y1 - y0, z1 - z0)).into_drawing_area();
+        (|| -> DynResult {
+            root.fill(&WHITE)?;
+            let mut chart = ChartBuilder::on(&root)
+                .caption(title, (FONT, 16))
+                .margin(10)
+                .x_label_area_size(40)
+                .y_label_area_size(60)
+                .build_cartesian_2d(y0..y1, z0..z1)?;
+            chart
+                .configure_mesh()
+                .x_desc("y (m)")
+                .y_desc("z (m)")
+                .label_style((FONT, 12))
+                .draw()?;
+            chart.draw_series(
+                frame
+                    .position
+                    .iter()
+                    .map(|p| Pixel::new((p[1], p[2]), RGBColor(180, 180, 180))),
+            )?;
+            chart.draw_series(frame.position.iter().zip(&frame.velocity).map(|(p, v)| {
+                let sp = v[1].hypot(v[2]);
+                let c = ramp(if vref > 0.0 { sp / vref } else { 0.0 });
+                PathElement::new(
+                    vec![(p[1], p[2]), (p[1] + scale * v[1], p[2] + scale * v[2])],
+                    c,
+                )
+            }))?;
+            root.present()?;
+            Ok(())
+        })()
+    })
+}
+
+/// Speed map |(v_y, v_z)| of a coarse field (or of a difference field).
+pub fn speed_map(field: &CoarseField, title: &str, path: &Path) -> Result<()> {
+    ensure_font();
+    let g = &field.grid;
+    let (y0, z0) = (g.y0, g.z0);
+    let (y1, z1) = (g.y0 + g.ny as f64 * g.cell, g.z0 + g.nz as f64 * g.cell);
+    let n = g.ny * g.nz;
+    let vmax = (0..n)
+        .map(|i| field.speed(i))
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max);
+    let title = format!("{title}  (max {vmax:.3e} m/s, dark = 0, yellow = max, white = empty)");
+    wrap(path, {
+        let root = BitMapBackend::new(path, pixel_size(y1 - y0, z1 - z0)).into_drawing_area();
+        (|| -> DynResult {
+            root.fill(&WHITE)?;
+            let mut chart = ChartBuilder::on(&root)
+                .caption(title, (FONT, 14))
+                .margin(10)
+                .x_label_area_size(40)
+                .y_label_area_size(60)
+                .build_cartesian_2d(y0..y1, z0..z1)?;
+            chart
+                .configure_mesh()
+                .x_desc("y (m)")
+                .y_desc("z (m)")
+                .label_style((FONT, 12))
+                .draw()?;
+            chart.draw_series(
+                (0..g.nz)
+                    .flat_map(|iz| (0..g.ny).map(move |iy| (iy, iz)))
+                    .filter_map(|(iy, iz)| {
+                        let sp = field.speed(g.index(iy, iz));
+                        if !sp.is_finite() {
+                            return None;
+                        }
+                        let c = ramp(if vmax > 0.0 { sp / vmax } else { 0.0 });
+                        let (ya, za) = (y0 + iy as f64 * g.cell, z0 + iz as f64 * g.cell);
+                        Some(Rectangle::new(
+                            [(ya, za), (ya + g.cell, za + g.cell)],
+                            c.filled(),
+                        ))
+                    }),
+            )?;
+            root.present()?;
+            Ok(())
+        })()
+    })
+}

@@ -1,0 +1,329 @@
+//! The scalar log: reading it (by column name), choosing the stationary window,
+//! resampling onto a uniform grid, and time derivatives.
+//!
+//! The simulation core writes the log as CSV (spec section 3): optional `#`
+//! comment lines, one header line, then rows in increasing `t`. Only `t`,
+//! `mean_force` (paper Eq. 4, already divided by m g) and `mean_speed`
+//! (paper Eq. 5, m/s) are needed here; every other column is ignored, so the
+//! core may add columns without breaking the tools.
+
+use super::error::{AnalysisError, Result};
+use std::path::Path;
+
+/// Column names the analysis reads (everything else in the header is ignored).
+pub const COL_T: &str = "t";
+/// Mean contact force per particle over m g (paper Eq. 4).
+pub const COL_FORCE: &str = "mean_force";
+/// Mean particle speed in m/s (paper Eq. 5).
+pub const COL_SPEED: &str = "mean_speed";
+
+/// Fewest samples a window may hold: below this a spectrum has too few bins to
+/// hold a peak, a background band and a DC bin, and a correlation means little.
+pub const MIN_SAMPLES: usize = 64;
+
+/// The three columns of one log file, as read.
+#[derive(Debug, Clone)]
+pub struct Log {
+    /// File name as given, used in every message about this log.
+    pub source: String,
+    /// Human label: from a `# rate=...` / `# rate_per_min=...` comment, else the path.
+    pub label: String,
+    /// The `#` comment lines, without the leading `#` and surrounding blanks.
+    pub comments: Vec<String>,
+    /// Time, s.
+    pub t: Vec<f64>,
+    /// <F> (paper Eq. 4), dimensionless.
+    pub force: Vec<f64>,
+    /// <V> (paper Eq. 5), m/s.
+    pub speed: Vec<f64>,
+    /// 1-based file line of each row, so later checks can point at the line.
+    pub line: Vec<usize>,
+}
+
+/// Reads a log file; see [`parse_log`].
+pub fn read_log(path: &Path) -> Result<Log> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| AnalysisError::new(format!("{name}: cannot read: {e}")))?;
+    parse_log(&text, &name)
+}
+
+/// Parses log text; `source` names the file in messages.
+///
+/// Errors name the file, the 1-based line and the column: a missing column,
+/// a field that is not a finite number, or a row with too few fields.
+pub fn parse_log(text: &str, source: &str) -> Result<Log> {
+    let mut comments = Vec::new();
+    let mut lines = text.lines().enumerate();
+    let (header_no, header) = loop {
+        match lines.next() {
+            None => {
+                return Err(AnalysisError::new(format!(
+                    "{source}: no header line (expected a line naming the columns, e.g. `t,mean_force,mean_speed`)"
+                )))
+            }
+            Some((_, l)) if l.trim().is_empty() => continue,
+            Some((_, l)) if l.trim_start().starts_with('#') => {
+                comments.push(l.trim_start().trim_start_matches('#').trim().to_string());
+            }
+            Some((i, l)) => break (i + 1, l),
+        }
+    };
+    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let find = |col: &str| -> Result<usize> {
+        names.iter().position(|n| *n == col).ok_or_else(|| {
+            AnalysisError::new(format!(
+                "{source}:{header_no}: header has no column `{col}` (found: {})",
+                names.join(", ")
+            ))
+        })
+    };
+    let cols = [find(COL_T)?, find(COL_FORCE)?, find(COL_SPEED)?];
+    let needed = cols.iter().copied().max().unwrap_or(0) + 1;
+
+    let mut t = Vec::new();
+    let mut force = Vec::new();
+    let mut speed = Vec::new();
+    let mut line = Vec::new();
+    let mut fields: Vec<&str> = Vec::with_capacity(names.len());
+    for (i, l) in lines {
+        let no = i + 1;
+        let trimmed = l.trim();
+        if trimmed.is_empty() || trimmed.starts_with('#') {
+            continue;
+        }
+        fields.clear();
+        fields.extend(l.split(','));
+        if fields.len() < needed {
+            return Err(AnalysisError::new(format!(
+                "{source}:{no}: row has {} fields, the header names {}",
+                fields.len(),
+                names.len()
+            )));
+        }
+        let mut vals = [0.0; 3];
+        for (k, &c) in cols.iter().enumerate() {
+            let raw = fields[c].trim();
+            let v: f64 = raw.parse().map_err(|_| {
+                AnalysisError::new(format!(
+                    "{source}:{no}: column `{}`: `{raw}` is not a number",
+                    names[c]
+                ))
+            })?;
+            if !v.is_finite() {
+                return Err(AnalysisError::new(format!(
+                    "{source}:{no}: column `{}`: `{raw}` is not a finite number",
+                    names[c]
+                )));
+            }
+            vals[k] = v;
+        }
+        t.push(vals[0]);
+        force.push(vals[1]);
+        speed.push(vals[2]);
+        line.push(no);
+    }
+    let label = label_from(&comments).unwrap_or_else(|| source.to_string());
+    Ok(Log {
+        source: source.to_string(),
+        label,
+        comments,
+        t,
+        force,
+        speed,
+        line,
+    })
+}
+
+/// Run label from a `rate=600` or `rate_per_min=600` comment, as "600/min".
+fn label_from(comments: &[String]) -> Option<String> {
+    comments.iter().find_map(|c| {
+        let (k, v) = c.split_once('=')?;
+        let k = k.trim();
+        (k == "rate" || k == "rate_per_min").then(|| format!("{}/min", v.trim()))
+    })
+}
+
+/// Which part of the log to analyse, and on which time grid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WindowSpec {
+    /// Start of the window, s (inclusive). The paper's stationary part is t > 100 s.
+    pub from: f64,
+    /// End of the window, s (inclusive); `None` means the end of the log.
+    pub to: Option<f64>,
+    /// Resample onto a uniform grid with this spacing, s (linear interpolation);
+    /// `None` keeps the logged samples, which must then be uniform.
+    pub resample: Option<f64>,
+}
+
+impl Default for WindowSpec {
+    fn default() -> Self {
+        Self {
+            from: 100.0,
+            to: None,
+            resample: None,
+        }
+    }
+}
+
+/// A window of the log on a uniform time grid t_k = t0 + k dt.
+#[derive(Debug, Clone)]
+pub struct Series {
+    /// Time of the first sample, s.
+    pub t0: f64,
+    /// Sample spacing, s.
+    pub dt: f64,
+    /// Whether the samples were interpolated (`--resample`) rather than logged.
+    pub resampled: bool,
+    /// <F> samples.
+    pub force: Vec<f64>,
+    /// <V> samples, m/s.
+    pub speed: Vec<f64>,
+}
+
+impl Series {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.force.len()
+    }
+
+    /// Whether the window is empty.
+    pub fn is_empty(&self) -> bool {
+        self.force.is_empty()
+    }
+
+    /// Time of sample k, s.
+    pub fn time(&self, k: usize) -> f64 {
+        self.t0 + k as f64 * self.dt
+    }
+
+    /// Duration spanned, (n - 1) dt, s.
+    pub fn duration(&self) -> f64 {
+        self.dt * (self.len().max(1) - 1) as f64
+    }
+}
+
+/// Relative tolerance on the spacing of logged samples: the log writes `t` with
+/// a finite number of digits, so steps of 1e-3 s printed as e.g. `100.001`
+/// scatter by rounding; 1 % is far above that and far below a real gap.
+const SPACING_TOL: f64 = 0.01;
+
+/// Cuts the window out of a log and puts it on a uniform grid.
+///
+/// Times must increase strictly (a duplicated or decreasing time is an error
+/// naming its line). Without `resample`, the logged spacing must be uniform
+/// within 1 %; otherwise the error suggests `--resample`.
+pub fn window(log: &Log, spec: &WindowSpec) -> Result<Series> {
+    let src = &log.source;
+    for k in 1..log.t.len() {
+        if log.t[k] <= log.t[k - 1] {
+            let what = if log.t[k] == log.t[k - 1] {
+                "repeats"
+            } else {
+                "goes back from"
+            };
+            return Err(AnalysisError::new(format!(
+                "{src}:{}: column `t`: {} {what} {} on line {}; times must increase",
+                log.line[k],
+                log.t[k],
+                log.t[k - 1],
+                log.line[k - 1]
+            )));
+        }
+    }
+    let to = spec.to.unwrap_or(f64::INFINITY);
+    if to <= spec.from {
+        return Err(AnalysisError::new(format!(
+            "{src}: empty window: --to {to} is not after --from {}",
+            spec.from
+        )));
+    }
+    let lo = log.t.partition_point(|&t| t < spec.from);
+    let hi = log.t.partition_point(|&t| t <= to);
+    let n = hi.saturating_sub(lo);
+    let too_short = |n: usize| {
+        let span = match (log.t.first(), log.t.last()) {
+            (Some(a), Some(b)) => format!("the log spans t = {a} .. {b} s"),
+            _ => "the log has no rows".to_string(),
+        };
+        AnalysisError::new(format!(
+            "{src}: window t = {} .. {} s holds {n} samples, at least {MIN_SAMPLES} are needed ({span}; set --from/--to)",
+            spec.from,
+            if to.is_finite() { to.to_string() } else { "end".to_string() },
+        ))
+    };
+    if n < 2 {
+        return Err(too_short(n));
+    }
+    let t = &log.t[lo..hi];
+    match spec.resample {
+        None => {
+            let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
+            for k in 1..n {
+                let step = t[k] - t[k - 1];
+                if (step - dt).abs() > SPACING_TOL * dt {
+                    return Err(AnalysisError::new(format!(
+                        "{src}:{}: column `t`: step {step:.6e} s differs from the mean step {dt:.6e} s; the log is not uniformly sampled (use --resample DT)",
+                        log.line[lo + k]
+                    )));
+                }
+            }
+            if n < MIN_SAMPLES {
+                return Err(too_short(n));
+            }
+            Ok(Series {
+                t0: t[0],
+                dt,
+                resampled: false,
+                force: log.force[lo..hi].to_vec(),
+                speed: log.speed[lo..hi].to_vec(),
+            })
+        }
+        Some(step) => {
+            if !(step > 0.0 && step.is_finite()) {
+                return Err(AnalysisError::new(format!(
+                    "--resample must be a positive time step in s, got {step}"
+                )));
+            }
+            let m = ((t[n - 1] - t[0]) / step).floor() as usize + 1;
+            if m < MIN_SAMPLES {
+                return Err(too_short(m));
+            }
+            let f = &log.force[lo..hi];
+            let v = &log.speed[lo..hi];
+            let mut force = Vec::with_capacity(m);
+            let mut speed = Vec::with_capacity(m);
+            let mut j = 0;
+            for k in 0..m {
+                let tk = t[0] + k as f64 * step;
+                while j + 2 < n && t[j + 1] < tk {
+                    j += 1;
+                }
+                // Linear interpolation between the bracketing logged samples.
+                let w = ((tk - t[j]) / (t[j + 1] - t[j])).clamp(0.0, 1.0);
+                force.push(f[j] + w * (f[j + 1] - f[j]));
+                speed.push(v[j] + w * (v[j + 1] - v[j]));
+            }
+            Ok(Series {
+                t0: t[0],
+                dt: step,
+                resampled: true,
+                force,
+                speed,
+            })
+        }
+    }
+}
+
+/// Central-difference derivative (x_{k+1} - x_{k-1}) / (2 dt) at the interior
+/// samples k = 1 .. n-2; the result has n - 2 values, the first at t0 + dt.
+///
+/// The difference spans 2 dt: that interval, not dt alone, sets how much of the
+/// sampling noise the derivative amplifies, so it is reported with the results.
+pub fn central_derivative(x: &[f64], dt: f64) -> Vec<f64> {
+    if x.len() < 3 {
+        return Vec::new();
+    }
+    let inv = 1.0 / (2.0 * dt);
+    x.windows(3).map(|w| (w[2] - w[0]) * inv).collect()
+}

@@ -1,0 +1,235 @@
+//! Autocorrelation (paper Eq. 10), power spectrum (paper Eq. 11), and the
+//! fundamental frequency with a measure of how evident it is.
+//!
+//! Fast paths use RustFFT; [`acf_naive`] and [`periodogram_naive`] are the
+//! slow O(n^2) oracles the tests hold the fast paths to.
+//!
+//! Conventions (docs/analysis.md repeats them):
+//! - The ACF is the biased estimator C(tau_k) = (1/n) sum_i x_i x_{i+k} of the
+//!   mean-removed series, the discrete form of Eq. 10 with its 1/T_s, normalised
+//!   by C(0) (the variance) so that rho(0) = 1.
+//! - The spectrum is the Fourier transform of that two-sided ACF (Eq. 11), which
+//!   by Wiener-Khinchin is the periodogram S(f_k) = dt/n |X_k|^2, one-sided,
+//!   f_k = k / (n dt), k = 0 .. n/2. Dividing S by the variance gives the
+//!   spectrum of the normalised ACF; its integral over all f is 1.
+
+use super::stats::{mean, median};
+use rustfft::{num_complex::Complex, FftPlanner};
+
+/// Normalised autocorrelation rho(tau_k), k = 0 .. n-1, via zero-padded FFT
+/// (padding to at least 2n avoids the circular wrap-around of a plain FFT).
+/// All zeros when the series is constant.
+pub fn acf(x: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let m = mean(x);
+    let len = (2 * n).next_power_of_two();
+    let mut buf: Vec<Complex<f64>> = x
+        .iter()
+        .map(|v| Complex::new(v - m, 0.0))
+        .chain(std::iter::repeat(Complex::new(0.0, 0.0)))
+        .take(len)
+        .collect();
+    let mut planner = FftPlanner::new();
+    planner.plan_fft_forward(len).process(&mut buf);
+    for c in &mut buf {
+        *c = Complex::new(c.norm_sqr(), 0.0);
+    }
+    planner.plan_fft_inverse(len).process(&mut buf);
+    normalise(buf.iter().take(n).map(|c| c.re).collect())
+}
+
+/// Direct-sum oracle for [`acf`]: O(n^2), for tests only.
+pub fn acf_naive(x: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    let m = mean(x);
+    let d: Vec<f64> = x.iter().map(|v| v - m).collect();
+    normalise(
+        (0..n)
+            .map(|k| (0..n - k).map(|i| d[i] * d[i + k]).sum())
+            .collect(),
+    )
+}
+
+fn normalise(mut c: Vec<f64>) -> Vec<f64> {
+    let c0 = c.first().copied().unwrap_or(0.0);
+    if c0 > 0.0 {
+        for v in &mut c {
+            *v /= c0;
+        }
+    } else {
+        c.iter_mut().for_each(|v| *v = 0.0);
+    }
+    c
+}
+
+/// One-sided power spectrum of a uniformly sampled series.
+#[derive(Debug, Clone)]
+pub struct Spectrum {
+    /// Bin spacing 1 / (n dt), Hz.
+    pub df: f64,
+    /// S(f_k) in units of x^2 / Hz, k = 0 .. n/2 (k = 0 is DC, zero after mean removal).
+    pub power: Vec<f64>,
+    /// Variance of the series, so `power / variance` is the spectrum of rho (Eq. 11).
+    pub variance: f64,
+}
+
+impl Spectrum {
+    /// Frequency of bin k, Hz.
+    pub fn freq(&self, k: usize) -> f64 {
+        k as f64 * self.df
+    }
+}
+
+/// Periodogram S(f_k) = dt/n |X_k|^2 of the mean-removed series, by FFT.
+pub fn periodogram(x: &[f64], dt: f64) -> Spectrum {
+    let n = x.len();
+    let m = mean(x);
+    let mut buf: Vec<Complex<f64>> = x.iter().map(|v| Complex::new(v - m, 0.0)).collect();
+    if n > 0 {
+        FftPlanner::new().plan_fft_forward(n).process(&mut buf);
+    }
+    finish(
+        n,
+        dt,
+        buf.iter().take(n / 2 + 1).map(|c| c.norm_sqr()),
+        x,
+        m,
+    )
+}
+
+/// Direct-DFT oracle for [`periodogram`]: O(n^2), for tests only.
+pub fn periodogram_naive(x: &[f64], dt: f64) -> Spectrum {
+    let n = x.len();
+    let m = mean(x);
+    let p = (0..n / 2 + 1).map(|k| {
+        let (mut re, mut im) = (0.0, 0.0);
+        for (i, v) in x.iter().enumerate() {
+            let a = -2.0 * std::f64::consts::PI * (k * i % n) as f64 / n as f64;
+            re += (v - m) * a.cos();
+            im += (v - m) * a.sin();
+        }
+        re * re + im * im
+    });
+    finish(n, dt, p, x, m)
+}
+
+fn finish(n: usize, dt: f64, sq: impl Iterator<Item = f64>, x: &[f64], m: f64) -> Spectrum {
+    let scale = if n > 0 { dt / n as f64 } else { 0.0 };
+    let variance = if n > 0 {
+        x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / n as f64
+    } else {
+        0.0
+    };
+    Spectrum {
+        df: 1.0 / (n as f64 * dt),
+        power: sq.map(|p| p * scale).collect(),
+        variance,
+    }
+}
+
+/// Where to look for a fundamental and when to call it evident.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PeakSpec {
+    /// Lowest frequency searched, Hz; `None` means 4 bins (at least four periods
+    /// in the window, so that a slow drift is not called a fundamental).
+    pub f_min: Option<f64>,
+    /// Highest frequency searched, Hz; `None` means the Nyquist frequency.
+    pub f_max: Option<f64>,
+    /// Prominence above which a peak is evident; `None` means the white-noise
+    /// level for the band searched (see [`white_noise_threshold`]).
+    pub min_prominence: Option<f64>,
+}
+
+/// Bins either side of the peak left out of its background, so that the
+/// leakage of a peak falling between two bins does not lift its own background.
+pub const PEAK_GUARD_BINS: usize = 2;
+
+/// The highest peak of a spectrum in the searched band and how evident it is.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Fundamental {
+    /// Frequency of the highest bin, f*, Hz.
+    pub freq: f64,
+    /// Period T* = 1 / f*, s.
+    pub period: f64,
+    /// Bin index of f*.
+    pub bin: usize,
+    /// S(f*) / background.
+    pub prominence: f64,
+    /// Median of S over the bins in [f*/2, 2 f*] less the peak's guard bins.
+    pub background: f64,
+    /// Threshold the prominence was compared with.
+    pub threshold: f64,
+    /// Whether prominence > threshold: the spectrum has an evident fundamental.
+    pub evident: bool,
+}
+
+/// Prominence that the highest of `bins` bins of a white-noise periodogram
+/// exceeds with 1 % probability.
+///
+/// Periodogram bins of white noise are independent and exponentially
+/// distributed about their mean s; the median is s ln 2, and
+/// P(max > z s) = 1 - (1 - e^-z)^bins ~ bins e^-z, so the 1 % level is
+/// z = ln(100 bins), i.e. ln(100 bins) / ln 2 in units of the median.
+pub fn white_noise_threshold(bins: usize) -> f64 {
+    (100.0 * bins.max(1) as f64).ln() / std::f64::consts::LN_2
+}
+
+/// Finds the fundamental: the highest non-DC bin in the band, with its
+/// prominence over the median of the spectrum in an octave either side.
+///
+/// The octave band [f*/2, 2 f*] follows the local level of a red (falling)
+/// spectrum, which a fixed-width band would not. Returns `None` when the band
+/// holds no bins or the spectrum is all zero.
+pub fn fundamental(s: &Spectrum, spec: &PeakSpec) -> Option<Fundamental> {
+    let nb = s.power.len();
+    if nb < 3 {
+        return None;
+    }
+    let k_lo = match spec.f_min {
+        Some(f) => ((f / s.df).ceil() as usize).max(1),
+        None => 4,
+    };
+    let k_hi = match spec.f_max {
+        Some(f) => ((f / s.df).floor() as usize).min(nb - 1),
+        None => nb - 1,
+    };
+    if k_lo > k_hi {
+        return None;
+    }
+    let (bin, &peak) = s.power[k_lo..=k_hi]
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .map(|(i, p)| (i + k_lo, p))?;
+    if peak <= 0.0 {
+        return None;
+    }
+    let lo = (bin / 2).max(1);
+    let hi = (2 * bin).min(nb - 1);
+    let band: Vec<f64> = (lo..=hi)
+        .filter(|&k| k.abs_diff(bin) > PEAK_GUARD_BINS)
+        .map(|k| s.power[k])
+        .collect();
+    let background = median(&band);
+    let prominence = if background > 0.0 {
+        peak / background
+    } else {
+        f64::INFINITY
+    };
+    let threshold = spec
+        .min_prominence
+        .unwrap_or_else(|| white_noise_threshold(k_hi - k_lo + 1));
+    let freq = s.freq(bin);
+    Some(Fundamental {
+        freq,
+        period: 1.0 / freq,
+        bin,
+        prominence,
+        background,
+        threshold,
+        evident: prominence > threshold,
+    })
+}
