@@ -81,6 +81,29 @@ fn string_attr(loc: &hdf5::Location, name: &str) -> Option<String> {
         .map(|s| s.as_str().to_string())
 }
 
+/// Whether the file carries the HDF5 format signature at offset 0 or at one of
+/// the user-block offsets 512, 1024, 2048, ... that the format allows.
+fn has_hdf5_signature(path: &Path) -> bool {
+    use std::io::{Read, Seek, SeekFrom};
+    const SIG: &[u8; 8] = b"\x89HDF\r\n\x1a\n";
+    let Ok(mut f) = std::fs::File::open(path) else {
+        return false;
+    };
+    let len = f.metadata().map(|m| m.len()).unwrap_or(0);
+    let mut off = 0_u64;
+    while off + 8 <= len {
+        let mut buf = [0_u8; 8];
+        if f.seek(SeekFrom::Start(off)).is_err() || f.read_exact(&mut buf).is_err() {
+            return false;
+        }
+        if &buf == SIG {
+            return true;
+        }
+        off = if off == 0 { 512 } else { off * 2 };
+    }
+    false
+}
+
 /// Opens a frames file, checking `schema`, `schema_version` and `depth`, and
 /// lists its frames. A file of another kind gives a one-line error naming it.
 pub fn open_frames(path: &Path) -> Result<FramesFile> {
@@ -88,8 +111,15 @@ pub fn open_frames(path: &Path) -> Result<FramesFile> {
     if !path.exists() {
         return Err(AnalysisError::new(format!("{p}: no such file")));
     }
-    let file =
-        hdf5::File::open(path).map_err(|_| AnalysisError::new(format!("{p}: not an HDF5 file")))?;
+    let file = hdf5::File::open(path).map_err(|e| {
+        if has_hdf5_signature(path) {
+            // An HDF5 file that will not open: most often locked by a writer
+            // (HDF5_USE_FILE_LOCKING=FALSE lifts that), so show the library's reason.
+            AnalysisError::new(format!("{p}: cannot open HDF5 file: {e}"))
+        } else {
+            AnalysisError::new(format!("{p}: not an HDF5 file"))
+        }
+    })?;
     match string_attr(&file, "schema") {
         Some(s) if s == SCHEMA => {}
         Some(s) => {

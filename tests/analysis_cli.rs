@@ -1,0 +1,198 @@
+//! The `silo-tools` front end: each subcommand on constructed inputs, and a
+//! one-line reason with a non-zero exit code on bad input.
+
+mod analysis_common;
+use analysis_common::{gauss, lattice, log_text, rng, scratch, times, write_frames, TestFrame};
+use std::path::Path;
+use std::process::Command;
+
+/// Serialises child processes against HDF5 writes in this process: the HDF5
+/// C library opens files without close-on-exec, so a child spawned by another
+/// test thread while a frames file is being written inherits its descriptor
+/// and, with it, the file lock, and the reader then cannot open the file.
+static SPAWN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn tools(args: &[&str]) -> (bool, String, String) {
+    let _guard = SPAWN.lock().unwrap_or_else(|e| e.into_inner());
+    let out = Command::new(env!("CARGO_BIN_EXE_silo-tools"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn slow_log(path: &Path, rate: &str, seed: u64) {
+    let n = 200_001;
+    let t = times(n, 1e-3);
+    let mut r = rng(seed);
+    let (nf, nv) = (gauss(&mut r, n), gauss(&mut r, n));
+    let f: Vec<f64> = (0..n)
+        .map(|k| {
+            let step = if t[k] >= 120.0 { 0.05 } else { 0.0 };
+            2.0 + 0.05 * (2.0 * std::f64::consts::PI * 0.122 * t[k]).sin() + step + 0.005 * nf[k]
+        })
+        .collect();
+    let v: Vec<f64> = (0..n).map(|k| 0.002 + 5e-4 * nv[k]).collect();
+    std::fs::write(
+        path,
+        log_text(&["silo 0.1.0", &format!("rate_per_min={rate}")], &t, &f, &v),
+    )
+    .unwrap();
+}
+
+#[test]
+fn spectra_compare_events_on_a_constructed_log() {
+    let dir = scratch("cli_logs");
+    let (a, b) = (dir.join("a.csv"), dir.join("b.csv"));
+    slow_log(&a, "600", 1);
+    slow_log(&b, "1200", 2);
+    let plots = dir.join("plots");
+    let (ok, out, err) = tools(&[
+        "spectra",
+        a.to_str().unwrap(),
+        "--plots",
+        plots.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("rho(dF/dt, V)") && out.contains("kinetic"),
+        "{out}"
+    );
+    assert!(
+        out.contains("central difference over 2 dt = 2.0000e-3 s"),
+        "{out}"
+    );
+    for f in [
+        "fig2.png", "fig4.png", "fig5.png", "fig6.png", "acf.csv", "psd.csv",
+    ] {
+        assert!(
+            plots
+                .join(f)
+                .metadata()
+                .map(|m| m.len() > 100)
+                .unwrap_or(false),
+            "{f} missing"
+        );
+    }
+    let (ok, out, err) = tools(&["spectra", a.to_str().unwrap(), "--json"]);
+    assert!(ok, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(j["label"], "600/min");
+    assert_eq!(j["regime"]["regime"], "kinetic");
+    assert!(j["force_fundamental"]["evident"].as_bool().unwrap());
+
+    let (ok, out, err) = tools(&["compare", a.to_str().unwrap(), b.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let first = out.lines().next().unwrap();
+    assert!(
+        first.contains("600/min") && first.contains("1200/min"),
+        "{out}"
+    );
+    assert!(
+        out.contains("rho(dF/dt, dV/dt)") && out.contains("f* <F> (Hz)"),
+        "{out}"
+    );
+
+    let (ok, out, err) = tools(&["events", a.to_str().unwrap(), "--json"]);
+    assert!(ok, "{err}");
+    let ev: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let ev = ev.as_array().unwrap();
+    assert_eq!(ev.len(), 1, "{out}");
+    // The step is at 120 s; logged to 1e-3 s and found within one sample.
+    assert!(
+        (ev[0]["time"].as_f64().unwrap() - 120.0).abs() <= 1.01e-3,
+        "{out}"
+    );
+}
+
+#[test]
+fn bad_input_exits_non_zero_with_one_line_naming_the_file() {
+    let dir = scratch("cli_bad");
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "t,mean_force,mean_speed\n0,1,1\n0.001,oops,1\n").unwrap();
+    let missing = dir.join("missing.csv");
+    std::fs::write(&missing, "t,mean_force\n0,1\n").unwrap();
+    for (args, needle) in [
+        (
+            vec!["spectra", bad.to_str().unwrap()],
+            "bad.csv:3: column `mean_force`",
+        ),
+        (
+            vec!["spectra", missing.to_str().unwrap()],
+            "missing.csv:1: header has no column `mean_speed`",
+        ),
+        (vec!["events", bad.to_str().unwrap()], "bad.csv:3:"),
+        (vec!["compare", missing.to_str().unwrap()], "missing.csv:1:"),
+        (
+            vec!["spectra", "/nonexistent/log.csv"],
+            "/nonexistent/log.csv: cannot read",
+        ),
+        (
+            vec!["field", "/nonexistent/f.h5", "--time", "1", "-o", "/tmp/x"],
+            "/nonexistent/f.h5: no such file",
+        ),
+    ] {
+        let (ok, out, err) = tools(&args);
+        assert!(!ok, "{args:?} succeeded: {out}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert_eq!(
+            err.trim_end().lines().count(),
+            1,
+            "{args:?}: one line: {err}"
+        );
+    }
+}
+
+#[test]
+fn field_writes_csv_and_png_for_each_time_and_the_difference() {
+    let dir = scratch("cli_field");
+    let h5 = dir.join("frames.h5");
+    let pos = lattice(0.012, (0.0, 0.8), (0.0, 0.8), 9);
+    let frames: Vec<TestFrame> = (0..5)
+        .map(|k| TestFrame {
+            time: 72.2 + 0.1 * k as f64,
+            position: pos.clone(),
+            velocity: pos
+                .iter()
+                .map(|p| [0.0, 0.01 * (p[1] - 0.4), -0.01 * k as f64])
+                .collect(),
+        })
+        .collect();
+    {
+        let _guard = SPAWN.lock().unwrap_or_else(|e| e.into_inner());
+        write_frames(&h5, "silo-frames", 1, &frames);
+    }
+    let out = dir.join("out");
+    let (ok, stdout, err) = tools(&[
+        "field",
+        h5.to_str().unwrap(),
+        "--time",
+        "72.4",
+        "--time",
+        "72.52",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("time 72.4 s -> frame_000002"), "{stdout}");
+    assert!(stdout.contains("time 72.52 s -> frame_000003"), "{stdout}");
+    for f in [
+        "particles_frame_000002.csv",
+        "field_frame_000002.csv",
+        "quiver_frame_000002.png",
+        "speed_frame_000003.png",
+        "diff_frame_000002_frame_000003.csv",
+        "diff_frame_000002_frame_000003.png",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let diff = std::fs::read_to_string(out.join("diff_frame_000002_frame_000003.csv")).unwrap();
+    let row = diff.lines().nth(2).unwrap();
+    let vz: f64 = row.split(',').nth(4).unwrap().parse().unwrap();
+    // Uniform change of v_z by -0.01 m/s between the two frames, exact up to round-off.
+    assert!((vz + 0.01).abs() < 1e-12, "{row}");
+}

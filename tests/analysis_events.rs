@@ -1,0 +1,89 @@
+//! Impulse events on a constructed <F> with an injected step.
+
+mod analysis_common;
+use analysis_common::{gauss, rng};
+use silo::analysis::events::{find_events, speed_peaks, EventSpec};
+use silo::analysis::series::Series;
+
+const DT: f64 = 1e-3;
+const N: usize = 20_000;
+const NOISE: f64 = 0.005;
+
+fn series(step_at: &[(f64, f64)], v_bump_at: Option<f64>, seed: u64) -> Series {
+    let mut r = rng(seed);
+    let nf = gauss(&mut r, N);
+    let nv = gauss(&mut r, N);
+    let t0 = 60.0;
+    let force = (0..N)
+        .map(|k| {
+            let t = t0 + k as f64 * DT;
+            let steps: f64 = step_at
+                .iter()
+                .filter(|s| t >= s.0 - 1e-9)
+                .map(|s| s.1)
+                .sum();
+            2.0 + steps + NOISE * nf[k]
+        })
+        .collect();
+    let speed = (0..N)
+        .map(|k| {
+            let t = t0 + k as f64 * DT;
+            let bump = v_bump_at.map_or(0.0, |tb| 0.01 * (-((t - tb) / 0.02).powi(2)).exp());
+            0.002 + 1e-4 * nv[k] + bump
+        })
+        .collect();
+    Series {
+        t0,
+        dt: DT,
+        resampled: false,
+        force,
+        speed,
+    }
+}
+
+#[test]
+fn injected_step_is_found_at_its_time_with_its_size() {
+    let (t1, h) = (72.4, 0.2);
+    let s = series(&[(t1, h)], Some(t1 - 0.05), 724);
+    let ev = find_events(&s, &EventSpec::default());
+    assert_eq!(ev.len(), 1, "{ev:?}");
+    let e = ev[0];
+    // The two central differences straddling the step both see h/(2 dt): the
+    // event is at the step sample or one before it.
+    assert!((e.time - t1).abs() <= 1.01 * DT, "event at {}", e.time);
+    // Size is F(end) - F(start) of the rise: h plus the difference of two noise
+    // samples (std NOISE sqrt 2 = 0.007); 0.035 is 5 of those.
+    assert!((e.size - h).abs() < 0.035, "size {}", e.size);
+    // The <V> bump peaks 0.05 s before the step (the paper's pre-increase of V).
+    let lag = e.v_peak_lag.expect("V has a peak");
+    assert!((lag + 0.05).abs() <= 2.0 * DT, "lag {lag}");
+}
+
+#[test]
+fn dead_time_merges_close_rises_and_keeps_distant_ones() {
+    let s = series(&[(62.0, 0.2), (62.2, 0.2), (72.4, 0.3)], None, 725);
+    let ev = find_events(&s, &EventSpec::default());
+    assert_eq!(ev.len(), 2, "0.2 s apart merge within 0.5 s: {ev:?}");
+    assert!((ev[1].time - 72.4).abs() <= 1.01 * DT);
+    let ev = find_events(
+        &s,
+        &EventSpec {
+            dead_time: 0.1,
+            ..EventSpec::default()
+        },
+    );
+    assert_eq!(ev.len(), 3, "with 0.1 s dead time they separate: {ev:?}");
+}
+
+#[test]
+fn pure_noise_gives_no_event_at_the_default_threshold() {
+    // 5 standard deviations: 2e4 Gaussian samples exceed it with probability 0.6 %.
+    let s = series(&[], None, 726);
+    assert!(find_events(&s, &EventSpec::default()).is_empty());
+}
+
+#[test]
+fn speed_peaks_are_maxima_of_runs_above_mean_plus_std() {
+    let v = [0.0, 0.0, 5.0, 6.0, 5.5, 0.0, 0.0, 0.0, 7.0, 0.0];
+    assert_eq!(speed_peaks(&v), vec![3, 8]);
+}

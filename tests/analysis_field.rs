@@ -1,0 +1,141 @@
+//! Frames reading and coarse-grained velocity fields.
+
+mod analysis_common;
+use analysis_common::{lattice, scratch, write_frames, TestFrame};
+use silo::analysis::field::{coarse_grain, difference, open_frames, Grid};
+
+#[test]
+fn rigid_translation_gives_a_uniform_coarse_field() {
+    let dir = scratch("field_rigid");
+    let path = dir.join("frames.h5");
+    let pos = lattice(0.006, (0.1, 0.3), (0.05, 0.35), 3);
+    let u1 = [0.1, -0.02, 0.03];
+    let u2 = [0.0, 0.01, -0.05];
+    let frames = [
+        TestFrame {
+            time: 72.4,
+            position: pos.clone(),
+            velocity: vec![u1; pos.len()],
+        },
+        TestFrame {
+            time: 72.5,
+            position: pos
+                .iter()
+                .map(|p| [p[0], p[1] + 0.001, p[2] - 0.002])
+                .collect(),
+            velocity: vec![u2; pos.len()],
+        },
+    ];
+    write_frames(&path, "silo-frames", 1, &frames);
+    let ff = open_frames(&path).unwrap();
+    assert_eq!(ff.depth, 0.04);
+    assert_eq!(ff.frames.len(), 2);
+    let a = ff.read(ff.nearest(72.41)).unwrap();
+    let b = ff.read(ff.nearest(72.49)).unwrap();
+    assert_eq!(a.info.name, "frame_000000");
+    assert_eq!(b.info.name, "frame_000001");
+    let width = 0.012;
+    let grid = Grid::covering(&[a.clone(), b.clone()], width);
+    let (fa, fb) = (
+        coarse_grain(&a, &grid, width),
+        coarse_grain(&b, &grid, width),
+    );
+    let mut filled = 0;
+    for i in 0..fa.vy.len() {
+        if fa.vy[i].is_nan() {
+            continue;
+        }
+        filled += 1;
+        // v = sum W v_i / sum W: with equal v_i this is v to round-off.
+        assert!(
+            (fa.vy[i] - u1[1]).abs() < 1e-14 && (fa.vz[i] - u1[2]).abs() < 1e-14,
+            "cell {i}"
+        );
+    }
+    assert!(filled > 300, "the bed covers most cells: {filled}");
+    let d = difference(&fa, &fb);
+    for i in 0..d.vy.len() {
+        if d.vy[i].is_finite() {
+            assert!((d.vy[i] - (u2[1] - u1[1])).abs() < 1e-14, "cell {i}");
+            assert!((d.vz[i] - (u2[2] - u1[2])).abs() < 1e-14, "cell {i}");
+        }
+    }
+    // Interior density equals the lattice's 1/a^2 particles per m^2: the
+    // kernel sum over a lattice 2 w / a = 4 points per width is a converged
+    // quadrature of a unit integral; 1 % allows for the cutoff at 3 widths.
+    let (iy, iz) = (
+        ((0.2 - grid.y0) / width) as usize,
+        ((0.2 - grid.z0) / width) as usize,
+    );
+    let rho = fa.density[grid.index(iy, iz)];
+    let expected = 1.0 / (0.006 * 0.006);
+    assert!(
+        (rho / expected - 1.0).abs() < 0.01,
+        "density {rho} vs {expected}"
+    );
+}
+
+#[test]
+fn foreign_or_malformed_frames_files_give_one_line_errors() {
+    let dir = scratch("field_foreign");
+    let frame = || TestFrame {
+        time: 1.0,
+        position: vec![[0.0; 3]; 4],
+        velocity: vec![[0.0; 3]; 4],
+    };
+    let p = dir.join("checkpoint.h5");
+    write_frames(&p, "silo-checkpoint", 1, &[frame()]);
+    let m = open_frames(&p).err().unwrap().to_string();
+    assert!(
+        m.contains("checkpoint.h5") && m.contains("silo-checkpoint") && !m.contains('\n'),
+        "{m}"
+    );
+    let p = dir.join("v2.h5");
+    write_frames(&p, "silo-frames", 2, &[frame()]);
+    let m = open_frames(&p).err().unwrap().to_string();
+    assert!(m.contains("v2.h5") && m.contains("schema_version 2"), "{m}");
+    let p = dir.join("text.h5");
+    std::fs::write(&p, "not hdf5").unwrap();
+    let m = open_frames(&p).err().unwrap().to_string();
+    assert!(
+        m.contains("text.h5") && m.contains("not an HDF5 file"),
+        "{m}"
+    );
+    let m = open_frames(&dir.join("absent.h5"))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(m.contains("absent.h5") && m.contains("no such file"), "{m}");
+}
+
+#[test]
+fn wrong_dataset_shape_is_named() {
+    let dir = scratch("field_shape");
+    let p = dir.join("frames.h5");
+    write_frames(
+        &p,
+        "silo-frames",
+        1,
+        &[TestFrame {
+            time: 0.0,
+            position: vec![[0.0; 3]; 4],
+            velocity: vec![[0.0; 3]; 4],
+        }],
+    );
+    {
+        // Replace `velocity` by an N x 2 dataset.
+        let f = hdf5::File::open_rw(&p).unwrap();
+        let g = f.group("frame_000000").unwrap();
+        g.unlink("velocity").unwrap();
+        g.new_dataset_builder()
+            .with_data(&ndarray::Array2::<f64>::zeros((4, 2)))
+            .create("velocity")
+            .unwrap();
+    }
+    let ff = open_frames(&p).unwrap();
+    let m = ff.read(&ff.frames[0]).err().unwrap().to_string();
+    assert!(
+        m.contains("frame_000000/velocity") && m.contains("[4, 2]"),
+        "{m}"
+    );
+}

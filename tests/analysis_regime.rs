@@ -1,0 +1,109 @@
+//! The flow-regime rule, on its own and end to end on constructed slow
+//! (kinetic) and fast (kinematic) logs.
+
+mod analysis_common;
+use analysis_common::{gauss, log_text, rng, times};
+use silo::analysis::regime::{classify, Regime, RHO_SIGNIFICANT};
+use silo::analysis::report::{analyse, SpectraSpec};
+use silo::analysis::series::parse_log;
+use silo::analysis::spectrum::Fundamental;
+
+fn fund(evident: bool) -> Fundamental {
+    Fundamental {
+        freq: 0.122,
+        period: 8.2,
+        bin: 12,
+        prominence: if evident { 100.0 } else { 5.0 },
+        background: 1.0,
+        threshold: 20.0,
+        evident,
+    }
+}
+
+#[test]
+fn rule_on_the_paper_table_values() {
+    let (y, n) = (fund(true), fund(false));
+    // 6000/min: rho 0.70 and a velocity fundamental.
+    assert_eq!(
+        classify(0.70, Some(&n), Some(&y), RHO_SIGNIFICANT).regime,
+        Regime::Kinematic
+    );
+    // 600/min: rho 0.49 and a force fundamental.
+    let c = classify(0.49, Some(&y), Some(&n), RHO_SIGNIFICANT);
+    assert_eq!(c.regime, Regime::Kinetic);
+    assert!(
+        c.reason.contains("0.490") && c.reason.contains("<F>"),
+        "{}",
+        c.reason
+    );
+    // Significant correlation but no velocity fundamental, or neither: no call.
+    assert_eq!(
+        classify(0.70, Some(&n), Some(&n), RHO_SIGNIFICANT).regime,
+        Regime::Indeterminate
+    );
+    assert_eq!(
+        classify(0.40, None, None, RHO_SIGNIFICANT).regime,
+        Regime::Indeterminate
+    );
+    // |rho| as in the paper's "0.5 < |rho| < 0.8".
+    assert_eq!(
+        classify(-0.7, None, Some(&y), RHO_SIGNIFICANT).regime,
+        Regime::Kinematic
+    );
+}
+
+#[test]
+fn constructed_slow_flow_is_kinetic() {
+    // <F> with an 8.2 s period (paper 600/min), <V> independent noise.
+    let dt = 1e-3;
+    let n = 200_001;
+    let mut r = rng(600);
+    let (nf, nv) = (gauss(&mut r, n), gauss(&mut r, n));
+    let t = times(n, dt);
+    let f: Vec<f64> = (0..n)
+        .map(|k| 2.0 + 0.05 * (2.0 * std::f64::consts::PI * 0.122 * t[k]).sin() + 0.01 * nf[k])
+        .collect();
+    let v: Vec<f64> = (0..n).map(|k| 0.002 + 5e-4 * nv[k]).collect();
+    let log = parse_log(&log_text(&["rate_per_min=600"], &t, &f, &v), "slow.csv").unwrap();
+    let a = analyse(&log, &SpectraSpec::default()).unwrap();
+    let rep = &a.report;
+    assert_eq!(rep.samples, 100_001, "window t >= 100 s");
+    assert_eq!(rep.regime.regime, Regime::Kinetic, "{}", rep.regime.reason);
+    let ff = rep.force_fundamental.unwrap();
+    assert!((ff.freq - 0.122).abs() <= rep.df, "f* {}", ff.freq);
+    // Independent series: |rho| ~ 1/sqrt(n) = 0.003.
+    assert!(rep.rho_df_v.abs() < 0.02, "rho {}", rep.rho_df_v);
+}
+
+#[test]
+fn constructed_fast_flow_is_kinematic() {
+    // <V> with a 0.3 s period (paper 6000/min) plus noise; <F> integrates <V>
+    // (paper Eq. 7, dF/dt ~ k V), so dF/dt follows V.
+    let dt = 5e-3;
+    let n = 40_001;
+    let mut r = rng(6000);
+    let (nf, nv) = (gauss(&mut r, n), gauss(&mut r, n));
+    let t = times(n, dt);
+    let v: Vec<f64> = (0..n)
+        .map(|k| 0.01 + 0.002 * (2.0 * std::f64::consts::PI * 3.333 * t[k]).sin() + 1e-3 * nv[k])
+        .collect();
+    let mut f = vec![0.0; n];
+    let mut acc = 2.0;
+    for k in 0..n {
+        acc += 10.0 * (v[k] - 0.01) * dt;
+        f[k] = acc + 1e-5 * nf[k];
+    }
+    let log = parse_log(&log_text(&["rate_per_min=6000"], &t, &f, &v), "fast.csv").unwrap();
+    let a = analyse(&log, &SpectraSpec::default()).unwrap();
+    let rep = &a.report;
+    assert_eq!(
+        rep.regime.regime,
+        Regime::Kinematic,
+        "{}",
+        rep.regime.reason
+    );
+    let vf = rep.speed_fundamental.unwrap();
+    assert!((vf.freq - 3.333).abs() <= rep.df, "f* {}", vf.freq);
+    assert!(rep.rho_df_v > 0.5, "rho {}", rep.rho_df_v);
+    assert_eq!(rep.derivative_interval, 2.0 * dt);
+}
