@@ -158,7 +158,14 @@ fn field_writes_csv_and_png_for_each_time_and_the_difference() {
             position: pos.clone(),
             velocity: pos
                 .iter()
-                .map(|p| [0.0, 0.01 * (p[1] - 0.4), -0.01 * k as f64])
+                .map(|p| {
+                    // Flow converging on an orifice at (0.4, 0), fading with distance,
+                    // plus a uniform v_z that changes by -0.01 m/s per frame.
+                    let (dy, dz) = (0.4 - p[1], -p[2]);
+                    let r = dy.hypot(dz).max(1e-3);
+                    let s = 0.05 * (-r / 0.2).exp() / r;
+                    [0.0, s * dy, s * dz - 0.01 * k as f64]
+                })
                 .collect(),
         })
         .collect();

@@ -373,17 +373,23 @@ pub fn quiver_plot(
                 .configure_mesh()
                 .x_desc("y (m)")
                 .y_desc("z (m)")
+                .light_line_style(TRANSPARENT)
                 .label_style((FONT, 12))
                 .draw()?;
             chart.draw_series(
                 frame
                     .position
                     .iter()
-                    .map(|p| Pixel::new((p[1], p[2]), RGBColor(180, 180, 180))),
+                    .map(|p| Circle::new((p[1], p[2]), 2, RGBColor(190, 190, 190).filled())),
             )?;
             chart.draw_series(frame.position.iter().zip(&frame.velocity).map(|(p, v)| {
                 let sp = v[1].hypot(v[2]);
-                let c = ramp(if vref > 0.0 { sp / vref } else { 0.0 });
+                // Dark arrows (paper Fig. 3), darker for faster particles.
+                let c = ramp(if vref > 0.0 {
+                    0.6 * (1.0 - sp / vref).max(0.0)
+                } else {
+                    0.6
+                });
                 PathElement::new(
                     vec![(p[1], p[2]), (p[1] + scale * v[1], p[2] + scale * v[2])],
                     c,
@@ -406,12 +412,33 @@ pub fn speed_map(field: &CoarseField, title: &str, path: &Path) -> Result<()> {
         .map(|i| field.speed(i))
         .filter(|v| v.is_finite())
         .fold(0.0, f64::max);
-    let title = format!("{title}  (max {vmax:.3e} m/s, dark = 0, yellow = max, white = empty)");
+    let title = format!("{title}  (white = no particles)");
+    let (w, h) = pixel_size(y1 - y0, z1 - z0);
     wrap(path, {
-        let root = BitMapBackend::new(path, pixel_size(y1 - y0, z1 - z0)).into_drawing_area();
+        let root = BitMapBackend::new(path, (w + 150, h)).into_drawing_area();
         (|| -> DynResult {
             root.fill(&WHITE)?;
-            let mut chart = ChartBuilder::on(&root)
+            let (main, bar) = root.split_horizontally(w);
+            let top = vmax.max(1e-300);
+            let mut cb = ChartBuilder::on(&bar)
+                .margin_top(40)
+                .margin_bottom(50)
+                .margin_right(20)
+                .y_label_area_size(100)
+                .build_cartesian_2d(0.0..1.0, 0.0..top)?;
+            cb.configure_mesh()
+                .disable_x_mesh()
+                .disable_x_axis()
+                .light_line_style(TRANSPARENT)
+                .y_desc("speed (m/s)")
+                .y_label_formatter(&|v| format!("{v:.2e}"))
+                .label_style((FONT, 12))
+                .draw()?;
+            cb.draw_series((0..100).map(|k| {
+                let (a, b) = (k as f64 / 100.0, (k + 1) as f64 / 100.0);
+                Rectangle::new([(0.0, a * top), (1.0, b * top)], ramp(a).filled())
+            }))?;
+            let mut chart = ChartBuilder::on(&main)
                 .caption(title, (FONT, 14))
                 .margin(10)
                 .x_label_area_size(40)
@@ -421,6 +448,7 @@ pub fn speed_map(field: &CoarseField, title: &str, path: &Path) -> Result<()> {
                 .configure_mesh()
                 .x_desc("y (m)")
                 .y_desc("z (m)")
+                .light_line_style(TRANSPARENT)
                 .label_style((FONT, 12))
                 .draw()?;
             chart.draw_series(

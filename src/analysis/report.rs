@@ -217,6 +217,13 @@ impl SpectraReport {
         line("fundamental <F>", fund_text(&self.force_fundamental));
         line("fundamental <V>", fund_text(&self.speed_fundamental));
         line(
+            "prominence",
+            format!(
+                "S(f*) / median S over [f*/2, 2 f*] without f* +-{} bins",
+                super::spectrum::PEAK_GUARD_BINS
+            ),
+        );
+        line(
             "regime",
             format!("{}: {}", self.regime.regime.describe(), self.regime.reason),
         );

@@ -167,7 +167,26 @@ struct FieldArgs {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        // --help and --version print and exit 0; usage errors become one line.
+        Err(e)
+            if !e.use_stderr()
+                || e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand =>
+        {
+            e.exit()
+        }
+        Err(e) => {
+            let text = e.to_string();
+            // The reason is clap's first paragraph (it may list several
+            // missing arguments on following lines); the usage block is left out.
+            let para = text.split("\n\n").next().unwrap_or("bad arguments");
+            let joined = para.split_whitespace().collect::<Vec<_>>().join(" ");
+            let reason = joined.trim_start_matches("error: ");
+            eprintln!("silo-tools: {reason} (see silo-tools --help)");
+            return ExitCode::from(2);
+        }
+    };
     let r = match cli.command {
         Command::Spectra(a) => spectra(a),
         Command::Compare(a) => compare(a),
@@ -334,6 +353,11 @@ fn compare(a: CompareArgs) -> Result<()> {
 }
 
 fn events(a: EventsArgs) -> Result<()> {
+    if !(positive(a.threshold) && a.dead_time.is_finite() && a.dead_time >= 0.0) {
+        return Err(AnalysisError::new(
+            "--threshold must be > 0 and --dead-time >= 0",
+        ));
+    }
     let log = read_log(&a.log)?;
     let s = window(
         &log,
@@ -343,11 +367,6 @@ fn events(a: EventsArgs) -> Result<()> {
             resample: a.resample,
         },
     )?;
-    if !(positive(a.threshold) && a.dead_time.is_finite() && a.dead_time >= 0.0) {
-        return Err(AnalysisError::new(
-            "--threshold must be > 0 and --dead-time >= 0",
-        ));
-    }
     let ev = find_events(
         &s,
         &EventSpec {
