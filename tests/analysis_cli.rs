@@ -197,6 +197,24 @@ fn field_writes_csv_and_png_for_each_time_and_the_difference() {
     ] {
         assert!(out.join(f).exists(), "{f} missing");
     }
+    // The HDF5 copy: one group per frame and per difference, nz x ny datasets.
+    {
+        let _guard = SPAWN.lock().unwrap_or_else(|e| e.into_inner());
+        let f = hdf5::File::open(out.join("fields.h5")).unwrap();
+        let ny = f.dataset("y").unwrap().shape()[0];
+        let nz = f.dataset("z").unwrap().shape()[0];
+        let vz = f
+            .dataset("diff_frame_000002_frame_000003/vz")
+            .unwrap()
+            .read_2d::<f64>()
+            .unwrap();
+        assert_eq!(vz.shape(), [nz, ny]);
+        assert!(
+            vz.iter().all(|v| (v + 0.01).abs() < 1e-12),
+            "uniform change of v_z"
+        );
+        assert!(f.group("frame_000002").is_ok() && f.group("frame_000003").is_ok());
+    }
     let diff = std::fs::read_to_string(out.join("diff_frame_000002_frame_000003.csv")).unwrap();
     let row = diff.lines().nth(2).unwrap();
     let vz: f64 = row.split(',').nth(4).unwrap().parse().unwrap();

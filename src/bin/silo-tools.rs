@@ -455,6 +455,7 @@ fn field_cmd(a: FieldArgs) -> Result<()> {
         )?;
         fields.push(cf);
     }
+    let mut diffs = Vec::new();
     for k in 1..frames.len() {
         let (n0, n1) = (&frames[k - 1].info.name, &frames[k].info.name);
         let d = difference(&fields[k - 1], &fields[k]);
@@ -469,7 +470,32 @@ fn field_cmd(a: FieldArgs) -> Result<()> {
             &format!("|v({n1}) - v({n0})|"),
             &a.out.join(format!("diff_{n0}_{n1}.png")),
         )?;
+        diffs.push(d);
     }
+    let mut named: Vec<(String, String, &field::CoarseField)> = frames
+        .iter()
+        .zip(&fields)
+        .map(|(f, cf)| {
+            let d = format!("{} t={} s step={}", f.info.name, f.info.time, f.info.step);
+            (f.info.name.clone(), d, cf)
+        })
+        .collect();
+    for (k, d) in diffs.iter().enumerate() {
+        let (a0, a1) = (&frames[k].info, &frames[k + 1].info);
+        named.push((
+            format!("diff_{}_{}", a0.name, a1.name),
+            format!(
+                "v({}) - v({}), t = {} - {} s",
+                a1.name, a0.name, a1.time, a0.time
+            ),
+            d,
+        ));
+    }
+    let refs: Vec<(&str, &str, &field::CoarseField)> = named
+        .iter()
+        .map(|(n, d, f)| (n.as_str(), d.as_str(), *f))
+        .collect();
+    field::write_fields_h5(&a.out.join("fields.h5"), a.width, &refs)?;
     println!(
         "grid {} x {} cells of {cell} m, kernel width {} m; written to {}",
         grid.ny,
