@@ -107,3 +107,29 @@ fn constructed_fast_flow_is_kinematic() {
     assert!(rep.rho_df_v > 0.5, "rho {}", rep.rho_df_v);
     assert_eq!(rep.derivative_interval, 2.0 * dt);
 }
+
+#[test]
+fn a_line_at_the_discharge_frequency_is_recognised_as_the_schedule() {
+    use silo::analysis::report::discharge_harmonic;
+    let at = |freq: f64| Fundamental {
+        freq,
+        period: 1.0 / freq,
+        ..fund(true)
+    };
+    // 6000/min: f_d = 100 Hz; bins of 0.01 Hz (100 s window).
+    let fd = Some(100.0);
+    assert_eq!(discharge_harmonic(&at(100.0), fd, 0.01), Some(1));
+    assert_eq!(discharge_harmonic(&at(200.005), fd, 0.01), Some(2));
+    assert_eq!(
+        discharge_harmonic(&at(3.333), fd, 0.01),
+        None,
+        "the paper's velocity f*"
+    );
+    assert_eq!(
+        discharge_harmonic(&at(100.0), None, 0.01),
+        None,
+        "rate unknown"
+    );
+    let log = parse_log("# rate_per_min=6000\nt,mean_force,mean_speed\n0,1,1\n", "a").unwrap();
+    assert_eq!(log.rate_per_min, Some(6000.0));
+}

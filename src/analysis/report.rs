@@ -80,6 +80,10 @@ pub struct SpectraReport {
     pub rho_df_dv: f64,
     /// Spectral bin width, Hz.
     pub df: f64,
+    /// Discharge frequency f_d = R_d / 60, Hz, when the log states the rate.
+    /// Periodic removal puts lines at f_d and its harmonics; a fundamental
+    /// there is the schedule, not the flow (the paper's T_d = 0.1 s at 600/min).
+    pub discharge_frequency: Option<f64>,
     /// Fundamental of <F>.
     pub force_fundamental: Option<Fundamental>,
     /// Fundamental of <V>.
@@ -148,6 +152,7 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
         rho_df_v,
         rho_df_dv,
         df: psd_force.df,
+        discharge_frequency: log.rate_per_min.map(|r| r / 60.0),
         force_fundamental: ff,
         speed_fundamental: vf,
         regime,
@@ -164,21 +169,39 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
     })
 }
 
-fn fund_text(f: &Option<Fundamental>) -> String {
+/// Which harmonic n of the discharge frequency f* sits on (within one bin), if any.
+pub fn discharge_harmonic(f: &Fundamental, f_d: Option<f64>, df: f64) -> Option<u32> {
+    let f_d = f_d?;
+    let n = (f.freq / f_d).round();
+    (n >= 1.0 && (f.freq - n * f_d).abs() <= df).then_some(n as u32)
+}
+
+fn fund_text(f: &Option<Fundamental>, f_d: Option<f64>, df: f64) -> String {
     match f {
         None => "none (empty band)".to_string(),
-        Some(f) => format!(
-            "{} f* = {:.4} Hz, T* = {:.3} s, prominence {:.1} (threshold {:.1})",
-            if f.evident {
-                "evident:"
-            } else {
-                "not evident:"
-            },
-            f.freq,
-            f.period,
-            f.prominence,
-            f.threshold
-        ),
+        Some(f) => {
+            let note = match discharge_harmonic(f, f_d, df) {
+                Some(1) => {
+                    " = discharge frequency R_d/60 (use --fmax to look below it)".to_string()
+                }
+                Some(n) => {
+                    format!(" = {n} x discharge frequency R_d/60 (use --fmax to look below it)")
+                }
+                None => String::new(),
+            };
+            format!(
+                "{} f* = {:.4} Hz, T* = {:.3} s, prominence {:.1} (threshold {:.1}){note}",
+                if f.evident {
+                    "evident:"
+                } else {
+                    "not evident:"
+                },
+                f.freq,
+                f.period,
+                f.prominence,
+                f.threshold
+            )
+        }
     }
 }
 
@@ -214,8 +237,18 @@ impl SpectraReport {
         line("rho(dF/dt, V)", format!("{:+.3}", self.rho_df_v));
         line("rho(dF/dt, dV/dt)", format!("{:+.3}", self.rho_df_dv));
         line("spectral bin", format!("{:.4e} Hz", self.df));
-        line("fundamental <F>", fund_text(&self.force_fundamental));
-        line("fundamental <V>", fund_text(&self.speed_fundamental));
+        if let Some(fd) = self.discharge_frequency {
+            line("discharge frequency", format!("{fd:.4} Hz (R_d / 60)"));
+        }
+        let (fd, df) = (self.discharge_frequency, self.df);
+        line(
+            "fundamental <F>",
+            fund_text(&self.force_fundamental, fd, df),
+        );
+        line(
+            "fundamental <V>",
+            fund_text(&self.speed_fundamental, fd, df),
+        );
         line(
             "prominence",
             format!(

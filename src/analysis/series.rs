@@ -28,6 +28,8 @@ pub struct Log {
     pub source: String,
     /// Human label: from a `# rate=...` / `# rate_per_min=...` comment, else the path.
     pub label: String,
+    /// Discharge rate R_d in particles per minute, when a rate comment gives a number.
+    pub rate_per_min: Option<f64>,
     /// The `#` comment lines, without the leading `#` and surrounding blanks.
     pub comments: Vec<String>,
     /// Time, s.
@@ -123,10 +125,18 @@ pub fn parse_log(text: &str, source: &str) -> Result<Log> {
         speed.push(vals[2]);
         line.push(no);
     }
-    let label = label_from(&comments).unwrap_or_else(|| source.to_string());
+    let rate = rate_from(&comments);
+    let label = rate
+        .as_ref()
+        .map(|r| format!("{r}/min"))
+        .unwrap_or_else(|| source.to_string());
+    let rate_per_min = rate
+        .and_then(|r| r.parse::<f64>().ok())
+        .filter(|r| *r > 0.0);
     Ok(Log {
         source: source.to_string(),
         label,
+        rate_per_min,
         comments,
         t,
         force,
@@ -135,12 +145,12 @@ pub fn parse_log(text: &str, source: &str) -> Result<Log> {
     })
 }
 
-/// Run label from a `rate=600` or `rate_per_min=600` comment, as "600/min".
-fn label_from(comments: &[String]) -> Option<String> {
+/// The value of a `rate=600` or `rate_per_min=600` comment, as written.
+fn rate_from(comments: &[String]) -> Option<String> {
     comments.iter().find_map(|c| {
         let (k, v) = c.split_once('=')?;
         let k = k.trim();
-        (k == "rate" || k == "rate_per_min").then(|| format!("{}/min", v.trim()))
+        (k == "rate" || k == "rate_per_min").then(|| v.trim().to_string())
     })
 }
 
