@@ -7,8 +7,9 @@ use silo::analysis::events::{find_events, EventSpec};
 use silo::analysis::field::{self, coarse_grain, difference, open_frames, Grid};
 use silo::analysis::plot;
 use silo::analysis::report::{analyse, SpectraAnalysis, SpectraReport, SpectraSpec};
-use silo::analysis::series::{read_log, window, WindowSpec};
+use silo::analysis::series::{central_derivative, read_log, window, WindowSpec};
 use silo::analysis::spectrum::PeakSpec;
+use silo::analysis::stats::{mean, std_dev};
 use silo::analysis::{AnalysisError, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -377,9 +378,23 @@ fn events(a: EventsArgs) -> Result<()> {
     if a.json {
         return json(&ev);
     }
+    let d = central_derivative(&s.force, s.dt);
+    let (dm, ds) = (mean(&d), std_dev(&d));
     println!(
-        "{}: t = {:.4} .. {:.4} s, dt = {:.3e} s, derivative over 2 dt = {:.3e} s, threshold {} std, dead time {} s: {} events",
-        log.source, s.t0, s.time(s.len() - 1), s.dt, 2.0 * s.dt, a.threshold, a.dead_time, ev.len()
+        "{}: t = {:.4} .. {:.4} s, dt = {:.3e} s{}, derivative over 2 dt = {:.3e} s",
+        log.source,
+        s.t0,
+        s.time(s.len() - 1),
+        s.dt,
+        if s.resampled { " (resampled)" } else { "" },
+        2.0 * s.dt
+    );
+    println!(
+        "d<F>/dt mean {dm:.4e} std {ds:.4e} 1/s; threshold {} std = {:.4e} 1/s; dead time {} s: {} events",
+        a.threshold,
+        dm + a.threshold * ds,
+        a.dead_time,
+        ev.len()
     );
     println!(
         "{:>12} {:>12} {:>8} {:>12} {:>22} {:>14}",
