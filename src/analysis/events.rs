@@ -1,5 +1,5 @@
-//! Impulse events: sudden rises of <F>, like t1 = 72.4 s and t2 = 82.6 s of the
-//! paper's Fig. 2A, each with its size and the lag to the nearest <V> peak.
+//! Impulse events: sudden rises of `<F>`, like t1 = 72.4 s and t2 = 82.6 s of the
+//! paper's Fig. 2A, each with its size and the lag to the nearest `<V>` peak.
 //!
 //! Definitions (docs/analysis.md repeats them):
 //! - z_k = (dF/dt_k - mean) / std over the window (central differences);
@@ -7,8 +7,8 @@
 //!   `dead_time` to the previous one belong to the same event;
 //! - the event time is that of the largest dF/dt in the event;
 //! - the rise runs from the last sample before the event where dF/dt <= 0 to
-//!   the first sample after it where dF/dt <= 0; size = <F>(end) - <F>(start);
-//! - <V> peaks are the maxima of the runs where <V> > mean + std of <V>; the lag
+//!   the first sample after it where dF/dt <= 0; size = `<F>`(end) - `<F>`(start);
+//! - `<V>` peaks are the maxima of the runs where `<V>` > mean + std of `<V>`; the lag
 //!   is t(V peak) - t(event) for the nearest such peak (negative: V first, the
 //!   paper's "pre-increase of velocity").
 
@@ -19,7 +19,7 @@ use serde::Serialize;
 /// Event detection parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EventSpec {
-    /// Threshold on d<F>/dt in standard deviations above its mean. Default 5:
+    /// Threshold on `d<F>/dt` in standard deviations above its mean. Default 5:
     /// Gaussian noise exceeds it with probability 2.9e-7 per sample, so a
     /// 200 000-sample log of pure noise yields an event only 6 % of the time
     /// (at 4 it would yield about six).
@@ -41,19 +41,19 @@ impl Default for EventSpec {
 /// One impulse event.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Event {
-    /// Time of the largest d<F>/dt in the event, s.
+    /// Time of the largest `d<F>/dt` in the event, s.
     pub time: f64,
-    /// That largest d<F>/dt, 1/s.
+    /// That largest `d<F>/dt`, 1/s.
     pub peak_rate: f64,
     /// Same, in standard deviations above the mean.
     pub z: f64,
-    /// Rise of <F> from the start to the end of the rise.
+    /// Rise of `<F>` from the start to the end of the rise.
     pub size: f64,
     /// Start and end of the rise, s.
     pub rise_from: f64,
     /// End of the rise, s.
     pub rise_to: f64,
-    /// t(nearest <V> peak) - t(event), s; `None` if <V> has no peak.
+    /// t(nearest `<V>` peak) - t(event), s; `None` if `<V>` has no peak.
     pub v_peak_lag: Option<f64>,
 }
 
@@ -113,7 +113,7 @@ pub fn find_events(s: &Series, spec: &EventSpec) -> Vec<Event> {
         .collect()
 }
 
-/// Sample indices of the <V> peaks: the maximum of each run above mean + std.
+/// Sample indices of the `<V>` peaks: the maximum of each run above mean + std.
 pub fn speed_peaks(v: &[f64]) -> Vec<usize> {
     let level = mean(v) + std_dev(v);
     let mut peaks = Vec::new();

@@ -8,7 +8,7 @@
 //!   frequency and its prominence, with slow oracles;
 //! - [`report`]: everything `spectra` prints, in one serialisable struct;
 //! - [`regime`]: the kinetic / kinematic classification of the paper;
-//! - [`events`]: sudden rises of <F>;
+//! - [`events`]: sudden rises of `<F>`;
 //! - [`field`]: frames file reading and coarse-grained y-z velocity fields;
 //! - [`plot`]: PNG figures in the layout of the paper's Figs. 2-6 and 3.
 

@@ -1,6 +1,6 @@
-//! PNG figures in the layout of the paper: Fig. 2 (<F> and <V> against t),
-//! Fig. 4 (d<F>/dt and <V> against t), Figs. 5 and 6 (ACF and spectrum of <F>
-//! and of <V>), and for the velocity fields Fig. 3 (particle vectors) plus a
+//! PNG figures in the layout of the paper: Fig. 2 (`<F>` and `<V>` against t),
+//! Fig. 4 (`d<F>/dt` and `<V>` against t), Figs. 5 and 6 (ACF and spectrum of `<F>`
+//! and of `<V>`), and for the velocity fields Fig. 3 (particle vectors) plus a
 //! speed map of the coarse field.
 //!
 //! plotters is built without system fonts; DejaVu Sans is embedded from

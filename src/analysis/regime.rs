@@ -1,10 +1,10 @@
 //! The flow-regime rule of the paper's conclusion (section "Further discussion
 //! of kinetic regime and kinematic flow regimes", and the Summary):
 //!
-//! - kinematic (fast dense flow): <dF/dt> and <V> significantly correlated,
+//! - kinematic (fast dense flow): `<dF/dt>` and `<V>` significantly correlated,
 //!   |rho(dF/dt, V)| > 0.5 (the paper's "0.5 < |rho| < 0.8 is significant"),
-//!   and an evident fundamental of <V>;
-//! - kinetic (slow, intermittent flow): an evident fundamental of <F> and a low
+//!   and an evident fundamental of `<V>`;
+//! - kinetic (slow, intermittent flow): an evident fundamental of `<F>` and a low
 //!   correlation, |rho(dF/dt, V)| <= 0.5;
 //! - anything else (both, or neither, signature) is reported as indeterminate,
 //!   with the reason, rather than forced into one of the two.
@@ -49,15 +49,15 @@ pub struct Classification {
     pub rho_significant: f64,
     /// Whether |rho| > threshold.
     pub correlated: bool,
-    /// Whether <F> has an evident fundamental.
+    /// Whether `<F>` has an evident fundamental.
     pub force_fundamental: bool,
-    /// Whether <V> has an evident fundamental.
+    /// Whether `<V>` has an evident fundamental.
     pub speed_fundamental: bool,
     /// One sentence giving the reason.
     pub reason: String,
 }
 
-/// Applies the rule; `force` and `speed` are the fundamentals of <F> and <V>.
+/// Applies the rule; `force` and `speed` are the fundamentals of `<F>` and `<V>`.
 pub fn classify(
     rho_df_v: f64,
     force: Option<&Fundamental>,

@@ -66,13 +66,13 @@ pub struct SpectraReport {
     pub resampled: bool,
     /// Interval spanned by one central difference, 2 dt, s.
     pub derivative_interval: f64,
-    /// <F>.
+    /// `<F>`.
     pub force: Moments,
-    /// <V>, m/s.
+    /// `<V>`, m/s.
     pub speed: Moments,
-    /// d<F>/dt, 1/s.
+    /// `d<F>/dt`, 1/s.
     pub dforce_dt: Moments,
-    /// d<V>/dt, m/s^2.
+    /// `d<V>/dt`, m/s^2.
     pub dspeed_dt: Moments,
     /// rho(dF/dt, V), paper Eq. 6 / Table 2.
     pub rho_df_v: f64,
@@ -84,9 +84,9 @@ pub struct SpectraReport {
     /// Periodic removal puts lines at f_d and its harmonics; a fundamental
     /// there is the schedule, not the flow (the paper's T_d = 0.1 s at 600/min).
     pub discharge_frequency: Option<f64>,
-    /// Fundamental of <F>.
+    /// Fundamental of `<F>`.
     pub force_fundamental: Option<Fundamental>,
-    /// Fundamental of <V>.
+    /// Fundamental of `<V>`.
     pub speed_fundamental: Option<Fundamental>,
     /// Flow regime and the reason.
     pub regime: Classification,
@@ -99,17 +99,17 @@ pub struct SpectraAnalysis {
     pub report: SpectraReport,
     /// The window.
     pub series: Series,
-    /// d<F>/dt at samples 1 .. n-2.
+    /// `d<F>/dt` at samples 1 .. n-2.
     pub dforce: Vec<f64>,
-    /// d<V>/dt at samples 1 .. n-2.
+    /// `d<V>/dt` at samples 1 .. n-2.
     pub dspeed: Vec<f64>,
-    /// Normalised ACF of <F>, lags k dt.
+    /// Normalised ACF of `<F>`, lags k dt.
     pub acf_force: Vec<f64>,
-    /// Normalised ACF of <V>.
+    /// Normalised ACF of `<V>`.
     pub acf_speed: Vec<f64>,
-    /// Power spectrum of <F>.
+    /// Power spectrum of `<F>`.
     pub psd_force: Spectrum,
-    /// Power spectrum of <V>.
+    /// Power spectrum of `<V>`.
     pub psd_speed: Spectrum,
 }
 

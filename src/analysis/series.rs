@@ -34,9 +34,9 @@ pub struct Log {
     pub comments: Vec<String>,
     /// Time, s.
     pub t: Vec<f64>,
-    /// <F> (paper Eq. 4), dimensionless.
+    /// `<F>` (paper Eq. 4), dimensionless.
     pub force: Vec<f64>,
-    /// <V> (paper Eq. 5), m/s.
+    /// `<V>` (paper Eq. 5), m/s.
     pub speed: Vec<f64>,
     /// 1-based file line of each row, so later checks can point at the line.
     pub line: Vec<usize>,
@@ -185,9 +185,9 @@ pub struct Series {
     pub dt: f64,
     /// Whether the samples were interpolated (`--resample`) rather than logged.
     pub resampled: bool,
-    /// <F> samples.
+    /// `<F>` samples.
     pub force: Vec<f64>,
-    /// <V> samples, m/s.
+    /// `<V>` samples, m/s.
     pub speed: Vec<f64>,
 }
 
