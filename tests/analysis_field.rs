@@ -2,7 +2,10 @@
 
 mod analysis_common;
 use analysis_common::{lattice, scratch, write_frames, TestFrame};
-use silo::analysis::field::{coarse_grain, difference, open_frames, Grid};
+use rand::RngExt;
+use silo::analysis::field::{
+    coarse_grain, coarse_grain_naive, difference, open_frames, Frame, FrameInfo, Grid,
+};
 
 #[test]
 fn rigid_translation_gives_a_uniform_coarse_field() {
@@ -138,4 +141,66 @@ fn wrong_dataset_shape_is_named() {
         m.contains("frame_000000/velocity") && m.contains("[4, 2]"),
         "{m}"
     );
+}
+
+#[test]
+fn coarse_grain_matches_the_all_pairs_oracle() {
+    // Random particles and velocities; grid cell smaller than, equal to and
+    // larger than the kernel width, so the cell-reach bound is exercised.
+    let mut r = analysis_common::rng(31);
+    let n = 400;
+    let position: Vec<[f64; 3]> = (0..n)
+        .map(|_| {
+            [
+                0.04 * r.random::<f64>(),
+                0.3 * r.random::<f64>(),
+                0.2 * r.random::<f64>(),
+            ]
+        })
+        .collect();
+    let velocity: Vec<[f64; 3]> = (0..n)
+        .map(|_| {
+            [
+                r.random::<f64>() - 0.5,
+                r.random::<f64>() - 0.5,
+                r.random::<f64>() - 0.5,
+            ]
+        })
+        .collect();
+    let frame = Frame {
+        info: FrameInfo {
+            name: "frame_000000".into(),
+            time: 0.0,
+            step: 0,
+        },
+        id: (0..n as u64).collect(),
+        position,
+        velocity,
+    };
+    for (cell, width) in [(0.005, 0.012), (0.012, 0.012), (0.03, 0.012), (0.01, 0.004)] {
+        let grid = Grid::covering(std::slice::from_ref(&frame), cell);
+        let (a, b) = (
+            coarse_grain(&frame, &grid, width),
+            coarse_grain_naive(&frame, &grid, width),
+        );
+        for i in 0..a.vy.len() {
+            // Same terms summed in a different order: round-off only.
+            let tol = 1e-9 * b.density[i].max(1.0);
+            assert!(
+                (a.density[i] - b.density[i]).abs() < tol,
+                "cell {cell} width {width} i {i}"
+            );
+            assert_eq!(
+                a.vy[i].is_nan(),
+                b.vy[i].is_nan(),
+                "emptiness differs at {i}"
+            );
+            if a.vy[i].is_finite() {
+                assert!(
+                    (a.vy[i] - b.vy[i]).abs() < 1e-9 && (a.vz[i] - b.vz[i]).abs() < 1e-9,
+                    "i {i}"
+                );
+            }
+        }
+    }
 }

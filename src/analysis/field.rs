@@ -372,6 +372,47 @@ pub fn coarse_grain(frame: &Frame, grid: &Grid, width: f64) -> CoarseField {
     }
 }
 
+/// Brute-force oracle for [`coarse_grain`]: every particle against every cell,
+/// O(cells x particles), for tests only.
+pub fn coarse_grain_naive(frame: &Frame, grid: &Grid, width: f64) -> CoarseField {
+    let n = grid.ny * grid.nz;
+    let cut2 = (CUTOFF_WIDTHS * width).powi(2);
+    let norm = 1.0
+        / (2.0
+            * std::f64::consts::PI
+            * width
+            * width
+            * (1.0 - (-0.5 * CUTOFF_WIDTHS.powi(2)).exp()));
+    let mut out = CoarseField {
+        grid: *grid,
+        density: vec![0.0; n],
+        vy: vec![f64::NAN; n],
+        vz: vec![f64::NAN; n],
+    };
+    for iz in 0..grid.nz {
+        for iy in 0..grid.ny {
+            let (y, z) = grid.centre(iy, iz);
+            let (mut w_sum, mut py, mut pz) = (0.0, 0.0, 0.0);
+            for (p, v) in frame.position.iter().zip(&frame.velocity) {
+                let r2 = (y - p[1]).powi(2) + (z - p[2]).powi(2);
+                if r2 < cut2 {
+                    let w = norm * (-0.5 * r2 / (width * width)).exp();
+                    w_sum += w;
+                    py += w * v[1];
+                    pz += w * v[2];
+                }
+            }
+            let i = grid.index(iy, iz);
+            out.density[i] = w_sum;
+            if w_sum >= 0.01 * norm {
+                out.vy[i] = py / w_sum;
+                out.vz[i] = pz / w_sum;
+            }
+        }
+    }
+    out
+}
+
 /// later - earlier, cell by cell (NaN where either is empty). Both must share a grid.
 pub fn difference(earlier: &CoarseField, later: &CoarseField) -> CoarseField {
     let n = earlier.vy.len();
