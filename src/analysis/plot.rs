@@ -9,6 +9,7 @@
 use super::error::{AnalysisError, Result};
 use super::field::{CoarseField, Frame};
 use super::report::SpectraAnalysis;
+use super::series::Log;
 use super::spectrum::{Fundamental, Spectrum};
 use plotters::prelude::*;
 use plotters::style::FontStyle;
@@ -90,6 +91,7 @@ fn line_panel<DB: DrawingBackend>(
     ydesc: &str,
     pts: &[(f64, f64)],
     color: RGBColor,
+    shade: Option<(f64, f64)>,
 ) -> DynResult
 where
     DB::ErrorType: 'static,
@@ -109,6 +111,12 @@ where
         .y_desc(ydesc)
         .label_style((FONT, 14))
         .draw()?;
+    if let Some((a, b)) = shade {
+        chart.draw_series(std::iter::once(Rectangle::new(
+            [(a.max(x0), y0), (b.min(x1), y1)],
+            RGBColor(255, 235, 200).filled(),
+        )))?;
+    }
     chart.draw_series(LineSeries::new(pts.iter().copied(), color))?;
     Ok(())
 }
@@ -190,8 +198,10 @@ where
 /// Pixel width budget of a time-series panel (min/max pairs per pixel).
 const BUCKETS: usize = 1500;
 
-/// Writes fig2.png, fig4.png, fig5.png and fig6.png into `dir`.
-pub fn spectra_plots(a: &SpectraAnalysis, dir: &Path) -> Result<()> {
+/// Writes fig2.png, fig4.png, fig5.png and fig6.png into `dir`. Fig. 2 shows
+/// the whole log (as the paper's Fig. 2 shows the transient and the impulses
+/// before t = 100 s) with the analysis window shaded; the others the window.
+pub fn spectra_plots(a: &SpectraAnalysis, log: &Log, dir: &Path) -> Result<()> {
     ensure_font();
     std::fs::create_dir_all(dir)
         .map_err(|e| AnalysisError::new(format!("{}: cannot create: {e}", dir.display())))?;
@@ -199,6 +209,8 @@ pub fn spectra_plots(a: &SpectraAnalysis, dir: &Path) -> Result<()> {
     let label = &a.report.label;
     let t = |k: usize| s.time(k);
     let ti = |k: usize| s.time(k + 1);
+    let tl = |k: usize| log.t[k];
+    let window = Some((a.report.t_from, a.report.t_to));
 
     let p = dir.join("fig2.png");
     wrap(&p, {
@@ -208,19 +220,21 @@ pub fn spectra_plots(a: &SpectraAnalysis, dir: &Path) -> Result<()> {
             let (up, down) = root.split_vertically(450);
             line_panel(
                 &up,
-                &format!("Fig. 2A  mean force, {label}"),
+                &format!("Fig. 2A  mean force, {label} (shaded: analysis window)"),
                 "t (s)",
                 "<F> (m g)",
-                &decimate(t, &s.force, BUCKETS),
+                &decimate(tl, &log.force, BUCKETS),
                 BLUE,
+                window,
             )?;
             line_panel(
                 &down,
                 &format!("Fig. 2B  mean velocity, {label}"),
                 "t (s)",
                 "<V> (m/s)",
-                &decimate(t, &s.speed, BUCKETS),
+                &decimate(tl, &log.speed, BUCKETS),
                 RED,
+                window,
             )?;
             root.present()?;
             Ok(())
@@ -241,6 +255,7 @@ pub fn spectra_plots(a: &SpectraAnalysis, dir: &Path) -> Result<()> {
                 "d<F>/dt (1/s)",
                 &decimate(ti, &a.dforce, BUCKETS),
                 BLUE,
+                None,
             )?;
             line_panel(
                 &down,
@@ -249,6 +264,7 @@ pub fn spectra_plots(a: &SpectraAnalysis, dir: &Path) -> Result<()> {
                 "<V> (m/s)",
                 &decimate(t, &s.speed, BUCKETS),
                 RED,
+                None,
             )?;
             root.present()?;
             Ok(())
@@ -292,6 +308,7 @@ pub fn spectra_plots(a: &SpectraAnalysis, dir: &Path) -> Result<()> {
                     "rho",
                     &decimate(lag, half, BUCKETS),
                     BLUE,
+                    None,
                 )?;
                 spectrum_panel(
                     &down,

@@ -227,7 +227,7 @@ fn spectra(a: SpectraArgs) -> Result<()> {
         print!("{}", an.report.to_table());
     }
     if let Some(dir) = &a.plots {
-        plot::spectra_plots(&an, dir)?;
+        plot::spectra_plots(&an, &log, dir)?;
         write_curves(&an, dir)?;
         eprintln!("plots and curves written to {}", dir.display());
     }
