@@ -299,6 +299,10 @@ fn compare(a: CompareArgs) -> Result<()> {
             Box::new(|r| format!("{:.1}..{:.1}", r.t_from, r.t_to)),
         ),
         ("dt (s)", Box::new(|r| format!("{:.3e}", r.dt))),
+        (
+            "d/dt over (s)",
+            Box::new(|r| format!("{:.3e}", r.derivative_interval)),
+        ),
         ("<F> mean", Box::new(|r| format!("{:.4}", r.force.mean))),
         ("<F> std", Box::new(|r| format!("{:.4}", r.force.std))),
         (
