@@ -157,3 +157,62 @@ fn band_limits_are_respected() {
     assert!(f.freq >= 1.0, "f* = {} below f_min", f.freq);
     assert!(!f.evident, "noise above 1 Hz should hold no fundamental");
 }
+
+#[test]
+fn steep_red_spectrum_without_a_line_has_no_evident_fundamental() {
+    // Twice-integrated white noise has S ~ 1/f^4 with no line. The highest bin
+    // in the band is then at its low edge; a background taken only above it
+    // would make that edge look like a peak. Several seeds, since this guards
+    // a systematic bias rather than a rare fluctuation.
+    for seed in [40_u64, 41, 42, 43] {
+        let w = gauss(&mut rng(seed), N);
+        let (mut a, mut b) = (0.0, 0.0);
+        let x: Vec<f64> = w
+            .iter()
+            .map(|v| {
+                a += v;
+                b += a;
+                b
+            })
+            .collect();
+        let s = periodogram(&x, DT);
+        for f_min in [None, Some(0.5), Some(5.0)] {
+            // A band starting on the slope puts the highest bin at its edge.
+            let spec = PeakSpec {
+                f_min,
+                ..PeakSpec::default()
+            };
+            let f = fundamental(&s, &spec).expect("band is not empty");
+            assert!(
+                !f.evident,
+                "seed {seed} f_min {f_min:?}: f* {} prominence {} > {}",
+                f.freq, f.prominence, f.threshold
+            );
+            // The left side is the higher one on a falling spectrum: prominence ~ 1 or less,
+            // far below any threshold, rather than merely below 22.
+            assert!(
+                f.prominence < 5.0,
+                "seed {seed} f_min {f_min:?}: prominence {}",
+                f.prominence
+            );
+        }
+    }
+}
+
+#[test]
+fn background_sides_are_the_octave_medians_less_the_guard_bins() {
+    use silo::analysis::spectrum::{background_sides, Spectrum};
+    // S_k = k makes each median the middle bin index of its side.
+    let s = Spectrum {
+        df: 0.01,
+        power: (0..100).map(|k| k as f64).collect(),
+        variance: 1.0,
+    };
+    // k = 20: left bins 10..=17 (median 13.5), right 23..=40 (median 31.5).
+    assert_eq!(background_sides(&s, 20), (Some(13.5), Some(31.5)));
+    // k = 6: left min(3, 1) = 1 ..= 3 (median 2), right 9 ..= 12 (median 10.5).
+    assert_eq!(background_sides(&s, 6), (Some(2.0), Some(10.5)));
+    // k = 2: no room on the left; k = 98: the right side would start at bin 101, past bin 99.
+    assert_eq!(background_sides(&s, 2).0, None);
+    assert_eq!(background_sides(&s, 98).1, None);
+}

@@ -252,7 +252,7 @@ impl SpectraReport {
         line(
             "prominence",
             format!(
-                "S(f*) / median S over [f*/2, 2 f*] without f* +-{} bins",
+                "S(f*) / max(median S on [f*/2, f*), median S on (f*, 2 f*]), f* +-{} bins left out",
                 super::spectrum::PEAK_GUARD_BINS
             ),
         );

@@ -133,8 +133,9 @@ fn finish(n: usize, dt: f64, sq: impl Iterator<Item = f64>, x: &[f64], m: f64) -
 /// Where to look for a fundamental and when to call it evident.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PeakSpec {
-    /// Lowest frequency searched, Hz; `None` means 4 bins (at least four periods
-    /// in the window, so that a slow drift is not called a fundamental).
+    /// Lowest frequency searched, Hz; `None` means bin [`DEFAULT_MIN_BIN`] (six
+    /// periods in the window, so a slow drift is not called a fundamental and
+    /// the peak keeps three bins of background below its guard bins).
     pub f_min: Option<f64>,
     /// Highest frequency searched, Hz; `None` means the Nyquist frequency.
     pub f_max: Option<f64>,
@@ -142,6 +143,10 @@ pub struct PeakSpec {
     /// level for the band searched (see [`white_noise_threshold`]).
     pub min_prominence: Option<f64>,
 }
+
+/// Lowest bin searched by default: the guard bins plus three background bins
+/// below the peak, i.e. at least six periods of f* in the window.
+pub const DEFAULT_MIN_BIN: usize = PEAK_GUARD_BINS + 4;
 
 /// Bins either side of the peak left out of its background, so that the
 /// leakage of a peak falling between two bins does not lift its own background.
@@ -158,7 +163,8 @@ pub struct Fundamental {
     pub bin: usize,
     /// S(f*) / background.
     pub prominence: f64,
-    /// Median of S over the bins in [f*/2, 2 f*] less the peak's guard bins.
+    /// The larger of the medians of S on the left side [f*/2, f*) and the right
+    /// side (f*, 2 f*], less the peak's guard bins (see [`background_sides`]).
     pub background: f64,
     /// Threshold the prominence was compared with.
     pub threshold: f64,
@@ -177,12 +183,34 @@ pub fn white_noise_threshold(bins: usize) -> f64 {
     (100.0 * bins.max(1) as f64).ln() / std::f64::consts::LN_2
 }
 
-/// Finds the fundamental: the highest non-DC bin in the band, with its
-/// prominence over the median of the spectrum in an octave either side.
+/// Medians of S in an octave below and an octave above bin k, leaving out the
+/// guard bins; each side spans at least 3 bins where the spectrum allows (so a
+/// peak at a low bin still has a left background) and is `None` when empty.
 ///
-/// The octave band [f*/2, 2 f*] follows the local level of a red (falling)
-/// spectrum, which a fixed-width band would not. Returns `None` when the band
-/// holds no bins or the spectrum is all zero.
+/// Left: bins [min(k/2, k-G-3), k-G-1] (from bin 1 at least); right: bins
+/// [k+G+1, max(2k, k+G+3)] (to the last bin at most), with G = [`PEAK_GUARD_BINS`].
+pub fn background_sides(s: &Spectrum, k: usize) -> (Option<f64>, Option<f64>) {
+    let g = PEAK_GUARD_BINS;
+    let last = s.power.len().saturating_sub(1);
+    let side = |lo: usize, hi: usize| {
+        (lo <= hi && hi <= last && lo >= 1).then(|| median(&s.power[lo..=hi]))
+    };
+    let left_lo = (k / 2).min(k.saturating_sub(g + 3)).max(1);
+    let left = match k.checked_sub(g + 1) {
+        Some(hi) => side(left_lo, hi),
+        None => None,
+    };
+    let right = side(k + g + 1, (2 * k).max(k + g + 3).min(last));
+    (left, right)
+}
+
+/// Finds the fundamental: the highest non-DC bin in the band, with its
+/// prominence over the background of the spectrum an octave either side.
+///
+/// Octave bands [f*/2, f*) and (f*, 2 f*] follow the local level of a red
+/// (falling) spectrum, which fixed-width bands would not; a median ignores the
+/// peak's own skirt and other lines. Returns `None` when the band holds no
+/// bins or the spectrum is all zero.
 pub fn fundamental(s: &Spectrum, spec: &PeakSpec) -> Option<Fundamental> {
     let nb = s.power.len();
     if nb < 3 {
@@ -190,7 +218,7 @@ pub fn fundamental(s: &Spectrum, spec: &PeakSpec) -> Option<Fundamental> {
     }
     let k_lo = match spec.f_min {
         Some(f) => ((f / s.df).ceil() as usize).max(1),
-        None => 4,
+        None => DEFAULT_MIN_BIN,
     };
     let k_hi = match spec.f_max {
         Some(f) => ((f / s.df).floor() as usize).min(nb - 1),
@@ -207,17 +235,20 @@ pub fn fundamental(s: &Spectrum, spec: &PeakSpec) -> Option<Fundamental> {
     if peak <= 0.0 {
         return None;
     }
-    let lo = (bin / 2).max(1);
-    let hi = (2 * bin).min(nb - 1);
-    let band: Vec<f64> = (lo..=hi)
-        .filter(|&k| k.abs_diff(bin) > PEAK_GUARD_BINS)
-        .map(|k| s.power[k])
-        .collect();
-    let background = median(&band);
+    let (left, right) = background_sides(s, bin);
+    // The higher side: a peak must stand above the spectrum on both sides, so
+    // the low-frequency edge of a falling spectrum is not taken for a line.
+    let background = match (left, right) {
+        (Some(l), Some(r)) => l.max(r),
+        (Some(x), None) | (None, Some(x)) => x,
+        (None, None) => f64::NAN,
+    };
     let prominence = if background > 0.0 {
         peak / background
-    } else {
+    } else if background == 0.0 {
         f64::INFINITY
+    } else {
+        f64::NAN
     };
     let threshold = spec
         .min_prominence

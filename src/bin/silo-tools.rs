@@ -64,7 +64,7 @@ impl WindowArgs {
 
 #[derive(Args, Clone)]
 struct PeakArgs {
-    /// Lowest frequency searched for a fundamental, Hz [default: 4 bins, i.e. 4 / window length].
+    /// Lowest frequency searched for a fundamental, Hz [default: 6 bins, i.e. 6 / window length].
     #[arg(long)]
     fmin: Option<f64>,
     /// Highest frequency searched, Hz [default: Nyquist].
