@@ -205,6 +205,16 @@ impl FramesFile {
         best
     }
 
+    /// Median time between consecutive frames, s; `None` with a single frame.
+    pub fn median_spacing(&self) -> Option<f64> {
+        let d: Vec<f64> = self
+            .frames
+            .windows(2)
+            .map(|w| w[1].time - w[0].time)
+            .collect();
+        (!d.is_empty()).then(|| super::stats::median(&d))
+    }
+
     /// Reads a frame's ids, positions and velocities, checking their shapes.
     pub fn read(&self, info: &FrameInfo) -> Result<Frame> {
         let p = &self.path;

@@ -436,8 +436,17 @@ fn field_cmd(a: FieldArgs) -> Result<()> {
     let mut frames = Vec::new();
     for &t in &a.times {
         let info = ff.nearest(t).clone();
+        // Say how far off the frame is when that exceeds the frame spacing:
+        // a time outside the run silently mapped to its last frame would mislead.
+        let spacing = ff.median_spacing().unwrap_or(f64::INFINITY);
+        let off = info.time - t;
+        let note = if off.abs() > spacing {
+            format!(", {off:+.4} s from the requested time: outside the frames' range?")
+        } else {
+            String::new()
+        };
         println!(
-            "time {t} s -> {} (t = {} s, step {})",
+            "time {t} s -> {} (t = {} s, step {}{note})",
             info.name, info.time, info.step
         );
         frames.push(ff.read(&info)?);
