@@ -13,9 +13,11 @@
 //! 7. second half kick ([`integrate::kick`]);
 //! 8. diagnostics and output, by the caller, on their own cadence.
 //!
-//! The contact law is written once, in [`contact`]. The state (particles,
+//! The contact law is written once, in [`contact`]; the analysis of the
+//! logs and frames (silo-tools) is in [`analysis`]. The state (particles,
 //! springs, time, RNG) is apart from the workspace (lists, grid, scratch).
 
+pub mod analysis;
 pub mod bench;
 pub mod config;
 pub mod contact;
