@@ -281,6 +281,14 @@ impl NeighborLists {
 
         self.ref_pos.clear();
         self.ref_pos.extend_from_slice(pos);
+        // Headroom, so that the next builds of a bed whose contact count
+        // fluctuates reuse these buffers instead of growing them.
+        let spare = |len: usize| len / 4 + 16;
+        self.pairs.reserve(spare(self.pairs.len()));
+        self.rev.reserve(spare(self.rev.len()));
+        self.walls.reserve(spare(self.walls.len()));
+        self.carried.reserve(spare(self.pairs.len()));
+        self.carried_walls.reserve(spare(self.walls.len()));
     }
 
     /// Forget every spring of particle `k` (a reinserted particle starts

@@ -1,0 +1,64 @@
+//! The time-step loop allocates nothing once warm, neighbour rebuilds,
+//! reorders, removals and reinsertions included: a counting global
+//! allocator watches a stretch of production steps.
+
+use silo::config::Config;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: forwards to the system allocator unchanged, only counting calls.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+#[test]
+fn production_steps_allocate_nothing() {
+    let cfg = Config::from_yaml(
+        "geometry:
+  depth: 0.04
+  silo: {width: 0.12, height: 0.3, hopper_angle_deg: 30, orifice_width: 0.036}
+particles: {count: 400, diameter: 0.012, density: 2500}
+material: {stiffness: 1.0e4, restitution: 0.9, friction: 0.3}
+time: {dt: 1.0e-5, end_time: 1.0}
+neighbor: {reorder_every: 2}
+discharge: {rate_per_min: 6000}
+",
+    )
+    .unwrap();
+    silo::threads::with_threads(1, || {
+        let (mut sim, _) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();
+        sim.enable_discharge(&cfg, None).unwrap();
+        // Warm up: buffers reach their working sizes.
+        sim.run_steps(5000).unwrap();
+        let (a0, r0) = (ALLOCS.load(Ordering::Relaxed), sim.rebuilds);
+        let removed0 = sim.recirculation.as_ref().unwrap().0.removed;
+        sim.run_steps(5000).unwrap();
+        let (a1, r1) = (ALLOCS.load(Ordering::Relaxed), sim.rebuilds);
+        let removed = sim.recirculation.as_ref().unwrap().0.removed - removed0;
+        assert!(
+            r1 > r0 + 2,
+            "the stretch must include rebuilds and reorders ({r0} -> {r1})"
+        );
+        assert!(
+            removed >= 4,
+            "the stretch must include removals ({removed})"
+        );
+        assert_eq!(a1 - a0, 0, "{} allocations in 5000 steps", a1 - a0);
+    });
+}
