@@ -6,6 +6,7 @@
 //! count (see `neighbor::verlet_list`).
 
 use crate::contact::{contact_force, ContactParams};
+use crate::integrate::HalfKick;
 use crate::math::{Real, Vec3};
 use crate::neighbor::{NeighborLists, PairSlot, WallSlot};
 use crate::particles::Particles;
@@ -130,14 +131,17 @@ fn wall_pass_impl<const FRICTION: bool>(
     });
 }
 
-/// Sum the slots into each particle's force and torque, in list order.
-pub fn accumulate(lists: &NeighborLists, force: &mut [Vec3], torque: &mut [Vec3], radius: Real) {
-    force
+/// Sum the slots into each particle's force and torque, in list order, and
+/// apply the second half kick with them when `kick` is given.
+pub fn accumulate(lists: &NeighborLists, p: &mut Particles, radius: Real, kick: Option<HalfKick>) {
+    p.force
         .par_iter_mut()
-        .zip(torque.par_iter_mut())
+        .zip(p.torque.par_iter_mut())
+        .zip(p.vel.par_iter_mut())
+        .zip(p.omega.par_iter_mut())
         .enumerate()
         .with_min_len(256)
-        .for_each(|(k, (f, t))| {
+        .for_each(|(k, (((f, t), v), om))| {
             let mut fs = Vec3::zeros();
             let mut ts = Vec3::zeros();
             let own = lists.pair_start[k] as usize..lists.pair_start[k + 1] as usize;
@@ -158,5 +162,9 @@ pub fn accumulate(lists: &NeighborLists, force: &mut [Vec3], torque: &mut [Vec3]
             }
             *f = fs;
             *t = radius * ts;
+            if let Some(h) = kick {
+                *v += h.per_mass * fs + h.gravity;
+                *om += h.per_inertia * *t;
+            }
         });
 }

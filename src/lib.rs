@@ -10,7 +10,7 @@
 //! 4. particle-pair forces into the pair slots ([`forces::pair_pass`]);
 //! 5. particle-wall forces into the wall slots ([`forces::wall_pass`]);
 //! 6. per-particle sums in canonical order ([`forces::accumulate`]);
-//! 7. second half kick ([`integrate::kick`]);
+//! 7. second half kick, applied as the sums are made ([`integrate::HalfKick`]);
 //! 8. diagnostics and output, by the caller, on their own cadence.
 //!
 //! The contact law is written once, in [`contact`]; the analysis of the

@@ -6,12 +6,11 @@ use crate::config::{Config, ConfigError};
 use crate::contact::ContactParams;
 use crate::discharge::{Discharge, DischargeEvents, DischargeGeometry};
 use crate::forces::{accumulate, pair_pass, wall_pass, ForceParams};
-use crate::integrate::{kick, kick_drift};
+use crate::integrate::{kick_drift, HalfKick};
 use crate::math::{Real, Vec3};
 use crate::neighbor::{History, NeighborLists};
 use crate::particles::{ParticleKind, Particles, PermuteScratch};
 use crate::scene::{build_profile, Scene};
-use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
 /// Wall-clock time spent in each stage since the simulation was created.
@@ -200,31 +199,6 @@ impl Simulation {
         self.timers.neighbor += t0.elapsed();
     }
 
-    /// Whether some particle moved more than half the skin since the build
-    /// (NaN positions count as infinitely far).
-    fn needs_rebuild(&self) -> Result<bool, Instability> {
-        let max2 = self
-            .particles
-            .pos
-            .par_iter()
-            .zip(self.lists.ref_pos.par_iter())
-            .with_min_len(1024)
-            .map(|(p, q)| {
-                let d = (p - q).norm_squared();
-                if d.is_nan() {
-                    Real::INFINITY
-                } else {
-                    d
-                }
-            })
-            .reduce(|| 0.0, Real::max);
-        if !max2.is_finite() {
-            return Err(self.first_bad_particle());
-        }
-        let half = 0.5 * self.skin;
-        Ok(max2 > half * half)
-    }
-
     fn first_bad_particle(&self) -> Instability {
         let p = &self.particles;
         let k = (0..p.len())
@@ -244,8 +218,13 @@ impl Simulation {
         }
     }
 
-    /// Pair and wall forces at the current positions, summed per particle.
+    /// Pair and wall forces at the current positions, summed per particle
+    /// (without moving anything).
     pub fn evaluate_forces(&mut self, spring_dt: Real) {
+        self.forces_and_kick(spring_dt, None);
+    }
+
+    fn forces_and_kick(&mut self, spring_dt: Real, kick: Option<HalfKick>) {
         let t0 = Instant::now();
         pair_pass(
             &mut self.lists.pairs,
@@ -262,12 +241,7 @@ impl Simulation {
             spring_dt,
         );
         let t2 = Instant::now();
-        accumulate(
-            &self.lists,
-            &mut self.particles.force,
-            &mut self.particles.torque,
-            self.kind.radius,
-        );
+        accumulate(&self.lists, &mut self.particles, self.kind.radius, kick);
         let t3 = Instant::now();
         self.timers.pairs += t1 - t0;
         self.timers.walls += t2 - t1;
@@ -306,30 +280,29 @@ impl Simulation {
     /// Advance one step of `dt`.
     pub fn step(&mut self) -> Result<(), Instability> {
         let t0 = Instant::now();
-        kick_drift(
+        let max2 = kick_drift(
             &mut self.particles,
+            &self.lists.ref_pos,
             &self.kind,
             self.gravity,
             self.dt,
             self.spin,
         );
         self.timers.integrate += t0.elapsed();
+        if !max2.is_finite() {
+            return Err(self.first_bad_particle());
+        }
+        // Moved particles (recirculation) force a rebuild; otherwise the
+        // half-skin rule on the displacement just measured decides.
         let forced = self.recirculate();
-        if forced || self.needs_rebuild()? {
+        let half = 0.5 * self.skin;
+        if forced || max2 > half * half {
             self.rebuild();
         }
-        self.evaluate_forces(self.dt);
-        let t1 = Instant::now();
-        kick(
-            &mut self.particles,
-            &self.kind,
-            self.gravity,
-            self.dt,
-            self.spin,
-        );
+        let kick = HalfKick::new(&self.kind, self.gravity, self.dt, self.spin);
+        self.forces_and_kick(self.dt, Some(kick));
         self.step += 1;
         self.time += self.dt;
-        self.timers.integrate += t1.elapsed();
         Ok(())
     }
 
