@@ -53,7 +53,7 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
     let unit = k.mass * if gnorm > 0.0 { gnorm } else { 1.0 };
     let mut d = Diagnostics::default();
     let mut f_pp = 0.0;
-    for s in &sim.lists.pairs {
+    for (s, f) in sim.lists.pairs.iter().zip(&sim.lists.pair_force) {
         let dist = (p.pos[s.j as usize] - p.pos[s.i as usize]).norm();
         if dist < 2.0 * r {
             let delta = 2.0 * r - dist;
@@ -62,10 +62,10 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
             d.elastic += 0.5 * sim.params.pair.kn * delta * delta
                 + 0.5 * sim.params.pair.kt * s.spring.norm_squared();
         }
-        f_pp += 2.0 * s.force.norm();
+        f_pp += 2.0 * f.force.norm();
     }
     let mut f_w = 0.0;
-    for s in &sim.lists.walls {
+    for (s, f) in sim.lists.walls.iter().zip(&sim.lists.wall_force) {
         let feature = sim.scene.features[s.feature as usize];
         if let Some(t) = sim.scene.touch(feature, &p.pos[s.i as usize], r) {
             d.contacts_wall += 1;
@@ -73,7 +73,7 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
             d.elastic += 0.5 * sim.params.wall.kn * t.delta * t.delta
                 + 0.5 * sim.params.wall.kt * s.spring.norm_squared();
         }
-        f_w += s.force.norm();
+        f_w += f.force.norm();
     }
     d.mean_force_pp = f_pp / n / unit;
     d.mean_force_wall = f_w / n / unit;
@@ -99,13 +99,13 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
 pub fn contact_force_sums(sim: &Simulation, out: &mut Vec<Real>) {
     out.clear();
     out.resize(sim.particles.len(), 0.0);
-    for s in &sim.lists.pairs {
-        let f = s.force.norm();
+    for (s, f) in sim.lists.pairs.iter().zip(&sim.lists.pair_force) {
+        let f = f.force.norm();
         out[s.i as usize] += f;
         out[s.j as usize] += f;
     }
-    for s in &sim.lists.walls {
-        out[s.i as usize] += s.force.norm();
+    for (s, f) in sim.lists.walls.iter().zip(&sim.lists.wall_force) {
+        out[s.i as usize] += f.force.norm();
     }
 }
 

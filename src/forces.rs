@@ -8,7 +8,7 @@
 use crate::contact::{contact_force, ContactParams};
 use crate::integrate::HalfKick;
 use crate::math::{Real, Vec3};
-use crate::neighbor::{NeighborLists, PairSlot, WallSlot};
+use crate::neighbor::{NeighborLists, PairSlot, SlotForce, WallSlot};
 use crate::particles::Particles;
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -29,106 +29,123 @@ pub struct ForceParams {
 
 /// Pair forces into the pair slots. `spring_dt` is the step the springs
 /// advance by (0 for the very first evaluation of a new state).
-pub fn pair_pass(pairs: &mut [PairSlot], p: &Particles, fp: &ForceParams, spring_dt: Real) {
+pub fn pair_pass(
+    pairs: &mut [PairSlot],
+    out: &mut [SlotForce],
+    p: &Particles,
+    fp: &ForceParams,
+    spring_dt: Real,
+) {
     if fp.pair.mu > 0.0 {
-        pair_pass_impl::<true>(pairs, p, fp, spring_dt)
+        pair_pass_impl::<true>(pairs, out, p, fp, spring_dt)
     } else {
-        pair_pass_impl::<false>(pairs, p, fp, spring_dt)
+        pair_pass_impl::<false>(pairs, out, p, fp, spring_dt)
     }
 }
 
 fn pair_pass_impl<const FRICTION: bool>(
     pairs: &mut [PairSlot],
+    out: &mut [SlotForce],
     p: &Particles,
     fp: &ForceParams,
     spring_dt: Real,
 ) {
     let r = fp.radius;
     let touch2 = 4.0 * r * r;
-    pairs.par_chunks_mut(CHUNK).for_each(|chunk| {
-        for s in chunk {
-            let (i, j) = (s.i as usize, s.j as usize);
-            let d = p.pos[j] - p.pos[i];
-            let dist2 = d.norm_squared();
-            if dist2 >= touch2 {
-                s.spring = Vec3::zeros();
-                s.force = Vec3::zeros();
-                s.torque_dir = Vec3::zeros();
-                continue;
+    pairs
+        .par_chunks_mut(CHUNK)
+        .zip(out.par_chunks_mut(CHUNK))
+        .for_each(|(chunk, out)| {
+            for (s, o) in chunk.iter_mut().zip(out) {
+                let (i, j) = (s.i as usize, s.j as usize);
+                let d = p.pos[j] - p.pos[i];
+                let dist2 = d.norm_squared();
+                if dist2 >= touch2 {
+                    s.spring = Vec3::zeros();
+                    *o = SlotForce::default();
+                    continue;
+                }
+                let dist = dist2.sqrt();
+                let n = d / dist;
+                let mut v_rel = p.vel[i] - p.vel[j];
+                if FRICTION {
+                    v_rel += (r * (p.omega[i] + p.omega[j])).cross(&n);
+                }
+                let c = contact_force::<FRICTION>(
+                    &fp.pair,
+                    2.0 * r - dist,
+                    &n,
+                    &v_rel,
+                    &mut s.spring,
+                    spring_dt,
+                );
+                *o = SlotForce {
+                    force: c.force,
+                    torque_dir: c.torque_dir,
+                };
             }
-            let dist = dist2.sqrt();
-            let n = d / dist;
-            let mut v_rel = p.vel[i] - p.vel[j];
-            if FRICTION {
-                v_rel += (r * (p.omega[i] + p.omega[j])).cross(&n);
-            }
-            let c = contact_force::<FRICTION>(
-                &fp.pair,
-                2.0 * r - dist,
-                &n,
-                &v_rel,
-                &mut s.spring,
-                spring_dt,
-            );
-            s.force = c.force;
-            s.torque_dir = c.torque_dir;
-        }
-    });
+        });
 }
 
 /// Wall forces into the wall slots.
 pub fn wall_pass(
     walls: &mut [WallSlot],
+    out: &mut [SlotForce],
     p: &Particles,
     scene: &Scene,
     fp: &ForceParams,
     spring_dt: Real,
 ) {
     if fp.wall.mu > 0.0 {
-        wall_pass_impl::<true>(walls, p, scene, fp, spring_dt)
+        wall_pass_impl::<true>(walls, out, p, scene, fp, spring_dt)
     } else {
-        wall_pass_impl::<false>(walls, p, scene, fp, spring_dt)
+        wall_pass_impl::<false>(walls, out, p, scene, fp, spring_dt)
     }
 }
 
 fn wall_pass_impl<const FRICTION: bool>(
     walls: &mut [WallSlot],
+    out: &mut [SlotForce],
     p: &Particles,
     scene: &Scene,
     fp: &ForceParams,
     spring_dt: Real,
 ) {
     let r = fp.radius;
-    walls.par_chunks_mut(CHUNK).for_each(|chunk| {
-        for s in chunk {
-            let i = s.i as usize;
-            match scene.touch(scene.features[s.feature as usize], &p.pos[i], r) {
-                None => {
-                    s.spring = Vec3::zeros();
-                    s.force = Vec3::zeros();
-                    s.torque_dir = Vec3::zeros();
-                }
-                Some(t) => {
-                    // Normal from the particle towards the wall.
-                    let n = -t.normal;
-                    let mut v_rel = p.vel[i];
-                    if FRICTION {
-                        v_rel += (r * p.omega[i]).cross(&n);
+    walls
+        .par_chunks_mut(CHUNK)
+        .zip(out.par_chunks_mut(CHUNK))
+        .for_each(|(chunk, out)| {
+            for (s, o) in chunk.iter_mut().zip(out) {
+                let i = s.i as usize;
+                match scene.touch(scene.features[s.feature as usize], &p.pos[i], r) {
+                    None => {
+                        s.spring = Vec3::zeros();
+                        *o = SlotForce::default();
                     }
-                    let c = contact_force::<FRICTION>(
-                        &fp.wall,
-                        t.delta,
-                        &n,
-                        &v_rel,
-                        &mut s.spring,
-                        spring_dt,
-                    );
-                    s.force = c.force;
-                    s.torque_dir = c.torque_dir;
+                    Some(t) => {
+                        // Normal from the particle towards the wall.
+                        let n = -t.normal;
+                        let mut v_rel = p.vel[i];
+                        if FRICTION {
+                            v_rel += (r * p.omega[i]).cross(&n);
+                        }
+                        let c = contact_force::<FRICTION>(
+                            &fp.wall,
+                            t.delta,
+                            &n,
+                            &v_rel,
+                            &mut s.spring,
+                            spring_dt,
+                        );
+                        *o = SlotForce {
+                            force: c.force,
+                            torque_dir: c.torque_dir,
+                        };
+                    }
                 }
             }
-        }
-    });
+        });
 }
 
 /// Sum the slots into each particle's force and torque, in list order, and
@@ -145,18 +162,18 @@ pub fn accumulate(lists: &NeighborLists, p: &mut Particles, radius: Real, kick: 
             let mut fs = Vec3::zeros();
             let mut ts = Vec3::zeros();
             let own = lists.pair_start[k] as usize..lists.pair_start[k + 1] as usize;
-            for s in &lists.pairs[own] {
+            for s in &lists.pair_force[own] {
                 fs += s.force;
                 ts += s.torque_dir;
             }
             let rev = lists.rev_start[k] as usize..lists.rev_start[k + 1] as usize;
             for &slot in &lists.rev[rev] {
-                let s = &lists.pairs[slot as usize];
+                let s = &lists.pair_force[slot as usize];
                 fs -= s.force;
                 ts += s.torque_dir;
             }
             let w = lists.wall_start[k] as usize..lists.wall_start[k + 1] as usize;
-            for s in &lists.walls[w] {
+            for s in &lists.wall_force[w] {
                 fs += s.force;
                 ts += s.torque_dir;
             }

@@ -228,6 +228,7 @@ impl Simulation {
         let t0 = Instant::now();
         pair_pass(
             &mut self.lists.pairs,
+            &mut self.lists.pair_force,
             &self.particles,
             &self.params,
             spring_dt,
@@ -235,6 +236,7 @@ impl Simulation {
         let t1 = Instant::now();
         wall_pass(
             &mut self.lists.walls,
+            &mut self.lists.wall_force,
             &self.particles,
             &self.scene,
             &self.params,

@@ -33,7 +33,12 @@ fn binary(e: f64, v0: f64) -> (Measured, silo::contact::ContactParams) {
         sim.step().unwrap();
         let d = (sim.particles.pos[1] - sim.particles.pos[0]).norm();
         max_overlap = max_overlap.max(2.0 * R - d);
-        if sim.lists.pairs.iter().any(|s| s.force != Vec3::zeros()) {
+        if sim
+            .lists
+            .pair_force
+            .iter()
+            .any(|s| s.force != Vec3::zeros())
+        {
             steps_on += 1;
         }
         if d > 2.0 * R + 2.0 * gap {

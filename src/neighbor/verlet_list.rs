@@ -19,9 +19,15 @@ pub struct PairSlot {
     pub j: u32,
     /// Tangential spring: displacement of i relative to j, m. Zero when open.
     pub spring: Vec3,
-    /// Last force on i, N (j gets minus this).
+}
+
+/// What a listed contact did in the last force evaluation. Kept apart from
+/// the slots so that the per-particle sums read only these 48 bytes.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SlotForce {
+    /// Force on the slot's particle i, N (a pair's j gets minus this).
     pub force: Vec3,
-    /// Last n x F_t, N (see `contact::ContactForce::torque_dir`).
+    /// n x F_t, N (see `contact::ContactForce::torque_dir`).
     pub torque_dir: Vec3,
 }
 
@@ -34,10 +40,6 @@ pub struct WallSlot {
     pub feature: u32,
     /// Tangential spring of the particle relative to the wall, m.
     pub spring: Vec3,
-    /// Last force on the particle, N.
-    pub force: Vec3,
-    /// Last n x F_t, N.
-    pub torque_dir: Vec3,
 }
 
 /// Pair and wall lists with their reference positions.
@@ -45,6 +47,8 @@ pub struct WallSlot {
 pub struct NeighborLists {
     /// Listed pairs, grouped by `i`, each group sorted by `j`.
     pub pairs: Vec<PairSlot>,
+    /// Last forces of the pairs, slot by slot.
+    pub pair_force: Vec<SlotForce>,
     /// Particle i's own pairs are `pairs[pair_start[i]..pair_start[i + 1]]`.
     pub pair_start: Vec<u32>,
     /// Slots where particle k is `j` are `rev[rev_start[k]..rev_start[k + 1]]`.
@@ -52,6 +56,8 @@ pub struct NeighborLists {
     pub rev: Vec<u32>,
     /// Listed wall features, grouped by particle.
     pub walls: Vec<WallSlot>,
+    /// Last forces of the wall contacts, slot by slot.
+    pub wall_force: Vec<SlotForce>,
     /// Particle i's wall slots are `walls[wall_start[i]..wall_start[i + 1]]`.
     pub wall_start: Vec<u32>,
     /// Positions the lists were built from.
@@ -232,8 +238,6 @@ impl NeighborLists {
                     i: i as u32,
                     j,
                     spring,
-                    force: Vec3::zeros(),
-                    torque_dir: Vec3::zeros(),
                 });
             }
             self.pair_start.push(self.pairs.len() as u32);
@@ -271,14 +275,18 @@ impl NeighborLists {
                         i: i as u32,
                         feature: f as u32,
                         spring,
-                        force: Vec3::zeros(),
-                        torque_dir: Vec3::zeros(),
                     });
                 }
             }
             self.wall_start.push(self.walls.len() as u32);
         }
 
+        self.pair_force.clear();
+        self.pair_force
+            .resize(self.pairs.len(), SlotForce::default());
+        self.wall_force.clear();
+        self.wall_force
+            .resize(self.walls.len(), SlotForce::default());
         self.ref_pos.clear();
         self.ref_pos.extend_from_slice(pos);
         // Headroom, so that the next builds of a bed whose contact count
@@ -287,6 +295,8 @@ impl NeighborLists {
         self.pairs.reserve(spare(self.pairs.len()));
         self.rev.reserve(spare(self.rev.len()));
         self.walls.reserve(spare(self.walls.len()));
+        self.pair_force.reserve(spare(self.pairs.len()));
+        self.wall_force.reserve(spare(self.walls.len()));
         self.carried.reserve(spare(self.pairs.len()));
         self.carried_walls.reserve(spare(self.walls.len()));
     }

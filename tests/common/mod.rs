@@ -43,7 +43,7 @@ pub fn sim_with(cfg: &Config, pos: Vec<Vec3>, vel: Vec<Vec3>) -> Simulation {
 pub fn wall_force_on(sim: &Simulation, k: usize) -> Vec3 {
     let l = &sim.lists;
     let (a, b) = (l.wall_start[k] as usize, l.wall_start[k + 1] as usize);
-    l.walls[a..b].iter().map(|s| s.force).sum()
+    l.wall_force[a..b].iter().map(|s| s.force).sum()
 }
 
 /// Number of wall slots of particle `k` with a non-zero force.
