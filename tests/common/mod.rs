@@ -1,5 +1,5 @@
 //! Shared scene builders for the physics tests.
-#![allow(dead_code)] // each test binary uses a different subset
+#![allow(dead_code)] // each test binary uses a different subset of the helpers
 
 use silo::config::Config;
 use silo::math::Vec3;
@@ -39,18 +39,11 @@ pub fn sim_with(cfg: &Config, pos: Vec<Vec3>, vel: Vec<Vec3>) -> Simulation {
     Simulation::new(cfg, scene, p, cfg.time.dt)
 }
 
-/// Sum of the normal-force magnitudes acting on particle `k` from walls this step.
-pub fn wall_force_on(sim: &Simulation, k: usize) -> Vec3 {
-    let l = &sim.lists;
-    let (a, b) = (l.wall_start[k] as usize, l.wall_start[k + 1] as usize);
-    l.wall_force[a..b].iter().map(|s| s.force).sum()
-}
-
 /// Number of wall slots of particle `k` with a non-zero force.
 pub fn active_walls(sim: &Simulation, k: usize) -> usize {
     let l = &sim.lists;
     let (a, b) = (l.wall_start[k] as usize, l.wall_start[k + 1] as usize);
-    l.walls[a..b]
+    l.wall_force[a..b]
         .iter()
         .filter(|s| s.force != Vec3::zeros())
         .count()
