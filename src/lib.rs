@@ -17,6 +17,7 @@
 //! logs and frames (silo-tools) is in [`analysis`]. The state (particles,
 //! springs, time, RNG) is apart from the workspace (lists, grid, scratch).
 
+pub mod accuracy;
 pub mod analysis;
 pub mod bench;
 pub mod config;

@@ -1,0 +1,207 @@
+//! Speed against error: the same scene at several time steps (and skins),
+//! each measured against a small-step reference, with its particle-steps/s.
+//!
+//! Three probes (spec section 5): (a) a head-on binary impact at the
+//! input's material (restitution, contact time, largest overlap); (b) the
+//! settled random packing (bulk solid fraction, mean force, largest
+//! overlap); (c) a short production run with recirculation from one common
+//! packed bed (means and standard deviations of <F> and <V>). And the
+//! stability bound: computed from the contact law, and found by running a
+//! dense bed at steps around it.
+
+use crate::config::{stability_bound, Config};
+use crate::diagnostics::measure;
+use crate::math::{Real, Vec3};
+use crate::pack::{pack, PackError};
+use crate::particles::Particles;
+use crate::step::{scene_of, Simulation};
+use std::time::Instant;
+
+/// The binary-impact probe at one dt.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Impact {
+    pub restitution: Real,
+    pub contact_time: Real,
+    pub max_overlap: Real,
+}
+
+/// The packing probe at one dt.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Packing {
+    pub bulk_fraction: Real,
+    pub mean_force: Real,
+    pub max_overlap_d: Real,
+}
+
+/// The production probe at one setting.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Production {
+    pub force_mean: Real,
+    pub force_std: Real,
+    pub speed_mean: Real,
+    pub speed_std: Real,
+    /// Particle-steps per second of the steps (sampling excluded).
+    pub speed: Real,
+}
+
+/// Head-on impact of two spheres at relative speed `v0`, no gravity, far
+/// from walls, with the input's material and time step `dt`.
+pub fn impact(cfg: &Config, dt: Real, v0: Real) -> Impact {
+    let mut c = cfg.clone();
+    c.gravity = [0.0; 3];
+    c.discharge.rate_per_min = 0.0;
+    let scene = scene_of(&c).expect("validated input");
+    let r = c.radius();
+    let (y0, y1, _) = scene.extent();
+    let mid = Vec3::new(0.5 * scene.depth, 0.5 * (y0 + y1), 0.5 * scene.top());
+    let gap = 0.01 * r;
+    let mut p = Particles::at_rest(vec![
+        mid - Vec3::new(0.0, r + gap, 0.0),
+        mid + Vec3::new(0.0, r + gap, 0.0),
+    ]);
+    p.vel[0].y = 0.5 * v0;
+    p.vel[1].y = -0.5 * v0;
+    let mut sim = Simulation::new(&c, scene, p, dt);
+    let (mut on, mut max_overlap) = (0u64, 0.0f64);
+    let limit = (1.0 / dt) as u64; // 1 s: far beyond any contact time
+    for _ in 0..limit {
+        if sim.step().is_err() {
+            break;
+        }
+        let d = (sim.particles.pos[1] - sim.particles.pos[0]).norm();
+        max_overlap = max_overlap.max(2.0 * r - d);
+        if sim
+            .lists
+            .pair_force
+            .iter()
+            .any(|f| f.force != Vec3::zeros())
+        {
+            on += 1;
+        }
+        if d > 2.0 * (r + gap) {
+            break;
+        }
+    }
+    let p = &sim.particles;
+    let (a, b) = if p.id[0] == 0 { (0, 1) } else { (1, 0) };
+    Impact {
+        restitution: (p.vel[b] - p.vel[a]).y / v0,
+        contact_time: on as Real * dt,
+        max_overlap,
+    }
+}
+
+/// Pack the input's bed with packing step `dt`.
+pub fn packing(cfg: &Config, dt: Real) -> Result<(Simulation, Packing), PackError> {
+    let mut c = cfg.clone();
+    c.packing.dt = dt;
+    let (bed, stats) = pack(&c, |_, _, _| {})?;
+    let d = measure(&bed);
+    Ok((
+        bed,
+        Packing {
+            bulk_fraction: stats.bulk_fraction,
+            mean_force: d.mean_force,
+            max_overlap_d: stats.max_overlap_d,
+        },
+    ))
+}
+
+fn mean_std(v: &[Real]) -> (Real, Real) {
+    let n = v.len().max(1) as Real;
+    let m = v.iter().sum::<Real>() / n;
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<Real>() / n;
+    (m, var.sqrt())
+}
+
+/// Run `duration` s of recirculation from `bed` at step `dt` and skin
+/// `skin`, sampling <F> and <V> every `sample` s after `settle` s.
+pub fn production(
+    cfg: &Config,
+    bed: &Simulation,
+    dt: Real,
+    skin: Real,
+    settle: Real,
+    duration: Real,
+    sample: Real,
+) -> Production {
+    let mut c = cfg.clone();
+    c.neighbor.skin = Some(skin);
+    let mut sim = Simulation::resume(&c, bed.scene.clone(), bed.snapshot(), dt);
+    if c.discharge.rate_per_min > 0.0 {
+        // The scene has an orifice when the input asks for discharge.
+        let _ = sim.enable_discharge(&c, None);
+    }
+    let every = ((sample / dt).round() as u64).max(1);
+    let total = ((settle + duration) / dt).round() as u64;
+    let first = (settle / dt).round() as u64;
+    let (mut f, mut v) = (Vec::new(), Vec::new());
+    let mut stepping = 0.0;
+    for k in 1..=total {
+        let t0 = Instant::now();
+        let ok = sim.step().is_ok();
+        stepping += t0.elapsed().as_secs_f64();
+        if !ok {
+            break;
+        }
+        if k >= first && k % every == 0 {
+            let d = measure(&sim);
+            f.push(d.mean_force);
+            v.push(d.mean_speed);
+        }
+    }
+    let secs = stepping.max(1e-9);
+    let (force_mean, force_std) = mean_std(&f);
+    let (speed_mean, speed_std) = mean_std(&v);
+    Production {
+        force_mean,
+        force_std,
+        speed_mean,
+        speed_std,
+        speed: sim.step as Real * sim.particles.len() as Real / secs,
+    }
+}
+
+/// The largest step at which a dense bed stays stable, found by bisection
+/// on multiples of the computed bound: stable means no non-finite state and
+/// no overlap above 10 % of d over `steps` steps.
+pub fn stable_dt_found(cfg: &Config, bed: &Simulation, steps: u64) -> Real {
+    let bound = stability_bound(cfg).dt_max;
+    let stable = |dt: Real| {
+        let mut sim = Simulation::resume(cfg, bed.scene.clone(), bed.snapshot(), dt);
+        for k in 0..steps {
+            if sim.step().is_err() {
+                return false;
+            }
+            if k % 50 == 0 && measure(&sim).max_overlap_d > 0.1 {
+                return false;
+            }
+        }
+        measure(&sim).max_overlap_d <= 0.1
+    };
+    let (mut lo, mut hi) = (0.05 * bound, 2.0 * bound);
+    if !stable(lo) {
+        return 0.0;
+    }
+    if stable(hi) {
+        return hi;
+    }
+    for _ in 0..8 {
+        let mid = 0.5 * (lo + hi);
+        if stable(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+/// Relative error of `x` against `reference`.
+pub fn rel(x: Real, reference: Real) -> Real {
+    if reference == 0.0 {
+        x.abs()
+    } else {
+        (x - reference) / reference
+    }
+}
