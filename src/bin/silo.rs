@@ -81,6 +81,20 @@ enum Command {
         #[arg(long, default_value_t = 2.0)]
         duration: f64,
     },
+    /// Import a bed settled by LIGGGHTS/LAMMPS (text dump with id x y z),
+    /// relax it briefly under this code's contact law, write a checkpoint.
+    Import {
+        /// Scene input (YAML) with the same geometry as the dump's.
+        input: PathBuf,
+        /// The dump file.
+        dump: PathBuf,
+        /// Checkpoint to write.
+        #[arg(short, long, default_value = "imported.h5")]
+        output: PathBuf,
+        /// Steps at the input's dt to relax the springs before writing.
+        #[arg(long, default_value_t = 2000)]
+        relax: u64,
+    },
     /// Print what a checkpoint or frames file holds.
     Info {
         /// An HDF5 file written by silo.
@@ -244,6 +258,49 @@ fn dispatch(cli: Cli) -> Result<(), String> {
             silo::threads::with_threads(cli.threads, || {
                 accuracy_report(&cfg, &input, &dts, reference, &skins, v0, settle, duration)
             })
+        }
+        Command::Import {
+            input,
+            dump,
+            output,
+            relax,
+        } => {
+            let cfg = load(&input)?;
+            let (pos, vel) = silo::io::dump::read_dump(&dump)?;
+            if pos.len() != cfg.particles.count {
+                return Err(format!(
+                    "{}: {} particles, but {} expects {}",
+                    dump.display(),
+                    pos.len(),
+                    input.display(),
+                    cfg.particles.count
+                ));
+            }
+            let scene = silo::step::scene_of(&cfg).map_err(|e| e.to_string())?;
+            if let Some(k) = pos.iter().position(|p| !scene.contains(p)) {
+                return Err(format!(
+                    "{}: particle {k} at {:?} is outside the walls of {}",
+                    dump.display(),
+                    pos[k].as_slice(),
+                    input.display()
+                ));
+            }
+            let mut particles = silo::particles::Particles::at_rest(pos);
+            particles.vel = vel;
+            let bed = silo::threads::with_threads(cli.threads, || {
+                let mut sim = silo::step::Simulation::new(&cfg, scene, particles, cfg.time.dt);
+                sim.run_steps(relax).map(|_| sim)
+            })
+            .map_err(|e| e.to_string())?;
+            let mut state = bed.snapshot();
+            state.time = 0.0;
+            state.step = 0;
+            let ck = Checkpoint::new(cfg.to_yaml(), state, cfg.time.dt);
+            write_checkpoint(&output, &ck).map_err(|e| e.to_string())?;
+            let s = silo::pack::bed_stats(&bed);
+            println!("imported {} particles: bulk fraction {:.4}, bed height {:.4} m, coordination {:.3}, max overlap {:.3e} d; wrote {}",
+                bed.particles.len(), s.bulk_fraction, s.bed_height, s.coordination, s.max_overlap_d, output.display());
+            Ok(())
         }
         Command::Info { file } => {
             print!("{}", describe(&file).map_err(|e| e.to_string())?);

@@ -8,6 +8,7 @@
 
 mod checkpoint;
 mod describe;
+pub mod dump;
 pub mod frames;
 mod h5;
 pub mod log;
