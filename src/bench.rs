@@ -37,7 +37,8 @@ fn median(v: &[f64]) -> f64 {
 }
 
 /// Time `steps` steps `repeats` times after `warmup` steps, from a copy of
-/// `bed` on a pool of `threads` threads.
+/// `bed` on a pool of `threads` threads, with recirculation at the input's
+/// rate when it is above zero.
 pub fn time_steps(
     cfg: &Config,
     bed: &Simulation,
@@ -48,6 +49,10 @@ pub fn time_steps(
 ) -> BenchResult {
     with_threads(threads, || {
         let mut sim = Simulation::resume(cfg, bed.scene.clone(), bed.snapshot(), bed.dt);
+        if cfg.discharge.rate_per_min > 0.0 {
+            // Validation guarantees an orifice when the rate is above zero.
+            sim.enable_discharge(cfg, None).ok();
+        }
         sim.run_steps(warmup).ok();
         let (t0, r0) = (sim.timers, sim.rebuilds);
         let mut samples = Vec::with_capacity(repeats);

@@ -16,7 +16,11 @@ fn atoms_come_back_ordered_by_id_with_velocities() {
     );
     let (pos, vel) = read_dump(&p).unwrap();
     assert_eq!(pos.len(), 2);
-    assert_eq!((pos[0].x, pos[0].y, pos[0].z), (0.02, 0.4, 0.1), "id 3 first");
+    assert_eq!(
+        (pos[0].x, pos[0].y, pos[0].z),
+        (0.02, 0.4, 0.1),
+        "id 3 first"
+    );
     assert_eq!(vel[0].y, -1.0);
     assert_eq!(vel[1].x, 0.5);
 }
@@ -24,10 +28,17 @@ fn atoms_come_back_ordered_by_id_with_velocities() {
 #[test]
 fn bad_dumps_name_the_file_and_line() {
     let p = write("nohdr", "hello\n");
-    assert!(read_dump(&p).unwrap_err().contains("not a LAMMPS/LIGGGHTS dump"));
+    assert!(read_dump(&p)
+        .unwrap_err()
+        .contains("not a LAMMPS/LIGGGHTS dump"));
     let p = write("text", "ITEM: ATOMS id x y z\n1 0.1 abc 0.3\n");
     let e = read_dump(&p).unwrap_err();
-    assert!(e.contains("line 2") && e.contains("`abc`") && e.contains(p.to_str().unwrap()), "{e}");
+    assert!(
+        e.contains("line 2") && e.contains("`abc`") && e.contains(p.to_str().unwrap()),
+        "{e}"
+    );
     let p = write("cols", "ITEM: ATOMS id x z\n1 0.1 0.3\n");
-    assert!(read_dump(&p).unwrap_err().contains("lack one of id, x, y, z"));
+    assert!(read_dump(&p)
+        .unwrap_err()
+        .contains("lack one of id, x, y, z"));
 }

@@ -116,6 +116,10 @@ enum Command {
         /// Untimed steps before timing.
         #[arg(long, default_value_t = 200)]
         warmup: u64,
+        /// Recirculation rate during the timing, particles/min (default: the
+        /// input's; 0 times a closed, static bed).
+        #[arg(long)]
+        rate: Option<f64>,
         /// Thread counts to time, comma separated.
         #[arg(long, value_delimiter = ',', default_values_t = vec![1usize, 2])]
         thread_counts: Vec<usize>,
@@ -309,12 +313,20 @@ fn dispatch(cli: Cli) -> Result<(), String> {
         Command::Bench {
             input,
             bed,
+            rate,
             steps,
             repeats,
             warmup,
             thread_counts,
         } => {
-            let cfg = load(&input)?;
+            let mut cfg = load(&input)?;
+            if let Some(r) = rate {
+                if !(r.is_finite() && r >= 0.0) {
+                    return Err(format!("--rate must be zero or positive, got {r}"));
+                }
+                cfg.discharge.rate_per_min = r;
+                cfg.validate().map_err(|e| e.to_string())?;
+            }
             let bed = match bed {
                 Some(path) => {
                     let ck = read_checkpoint(&path).map_err(|e| e.to_string())?;
@@ -328,9 +340,14 @@ fn dispatch(cli: Cli) -> Result<(), String> {
                     bed
                 }
             };
-            println!("\n{} particles, dt = {:e} s, {steps} steps x {repeats} repeats after {warmup} warm-up steps", bed.particles.len(), bed.dt);
             println!(
-                "{:>7} {:>14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+                "\n{} particles, dt = {:e} s, recirculation {} /min, {steps} steps x {repeats} repeats after {warmup} warm-up steps",
+                bed.particles.len(),
+                bed.dt,
+                cfg.discharge.rate_per_min
+            );
+            println!(
+                "{:>7} {:>14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
                 "threads",
                 "p-steps/s",
                 "pairs %",
@@ -338,18 +355,19 @@ fn dispatch(cli: Cli) -> Result<(), String> {
                 "sums %",
                 "integr %",
                 "neigh %",
+                "recirc %",
                 "rebuilds"
             );
             let mut base = None;
             for &t in &thread_counts {
                 let r = silo::bench::time_steps(&cfg, &bed, t, warmup, steps, repeats);
                 let s = r.split;
-                let total = (s.pairs + s.walls + s.sums + s.integrate + s.neighbor)
+                let total = (s.pairs + s.walls + s.sums + s.integrate + s.neighbor + s.discharge)
                     .as_secs_f64()
                     .max(1e-12);
                 let pc = |d: std::time::Duration| 100.0 * d.as_secs_f64() / total;
                 println!(
-                    "{:>7} {:>14.4e} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9}",
+                    "{:>7} {:>14.4e} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9}",
                     t,
                     r.median,
                     pc(s.pairs),
@@ -357,6 +375,7 @@ fn dispatch(cli: Cli) -> Result<(), String> {
                     pc(s.sums),
                     pc(s.integrate),
                     pc(s.neighbor),
+                    pc(s.discharge),
                     r.rebuilds
                 );
                 let b = *base.get_or_insert(r.median);
