@@ -1,0 +1,60 @@
+//! Criterion benches of the step's kernels on a small packed bed (400
+//! spheres, packed once outside the timing): a whole step, the force
+//! evaluation alone, and a neighbour rebuild.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use silo::config::Config;
+use silo::step::Simulation;
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+fn bed() -> (Config, Simulation) {
+    let cfg = Config::from_yaml(
+        "geometry:
+  depth: 0.04
+  silo: {width: 0.12, height: 0.3, hopper_angle_deg: 30, orifice_width: 0.036}
+particles: {count: 400, diameter: 0.012, density: 2500}
+material: {stiffness: 1.0e4, restitution: 0.9, friction: 0.3}
+time: {dt: 1.0e-5, end_time: 1.0}
+",
+    )
+    .expect("bench input is valid");
+    let (sim, _) = silo::pack::pack(&cfg, |_, _, _| {}).expect("the bench bed packs");
+    (cfg, sim)
+}
+
+/// Time `iters` calls of `f` on a one-thread pool (the loop runs inside the
+/// pool, as the time loop of `silo` does).
+fn on_one_thread(pool: &rayon::ThreadPool, iters: u64, mut f: impl FnMut() + Send) -> Duration {
+    pool.install(|| {
+        let t0 = Instant::now();
+        for _ in 0..iters {
+            f();
+        }
+        t0.elapsed()
+    })
+}
+
+fn kernels(c: &mut Criterion) {
+    let (cfg, packed) = bed();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a one-thread pool");
+    let fresh = || Simulation::resume(&cfg, packed.scene.clone(), packed.snapshot(), cfg.time.dt);
+    let mut sim = fresh();
+    c.bench_function("step (400 settled spheres, 1 thread)", |b| {
+        b.iter_custom(|n| on_one_thread(&pool, n, || sim.step().expect("stable")))
+    });
+    let mut sim = fresh();
+    c.bench_function("forces: pairs + walls + sums", |b| {
+        b.iter_custom(|n| on_one_thread(&pool, n, || sim.evaluate_forces(black_box(0.0))))
+    });
+    let mut sim = fresh();
+    c.bench_function("neighbour rebuild (grid, pairs, walls, springs)", |b| {
+        b.iter_custom(|n| on_one_thread(&pool, n, || sim.rebuild()))
+    });
+}
+
+criterion_group!(benches, kernels);
+criterion_main!(benches);
