@@ -2,6 +2,8 @@
 //! from the file that continues bit for bit, one clear one-line refusal per
 //! kind of bad file, and atomic writes that never damage the previous file.
 
+mod common;
+
 use silo::config::Config;
 use silo::io::{
     describe, read_checkpoint, reseal, write_checkpoint, Checkpoint, IoError, IoErrorKind,
@@ -14,17 +16,7 @@ use std::sync::OnceLock;
 
 /// The 400-particle bed of tests/settled_bed.rs.
 fn small_bed(seed: u64) -> Config {
-    let text = format!(
-        "geometry:
-  depth: 0.04
-  silo: {{width: 0.12, height: 0.3, hopper_angle_deg: 30, orifice_width: 0.036}}
-particles: {{count: 400, diameter: 0.012, density: 2500}}
-material: {{stiffness: 1.0e4, restitution: 0.9, friction: 0.3}}
-time: {{dt: 1.0e-5, end_time: 1.0}}
-seed: {seed}
-"
-    );
-    Config::from_yaml(&text).unwrap()
+    common::silo_config(common::SMALL_SILO, 400, &format!("seed: {seed}\n"))
 }
 
 /// A fresh, empty directory for one test.

@@ -1,21 +1,11 @@
 //! Recirculation: the schedule's count of removals, a constant particle
 //! count, the same ids put back without overlap, and pass counts.
 
-use silo::config::Config;
+mod common;
 
 fn bed(rate: f64) -> silo::step::Simulation {
-    let text = format!(
-        "geometry:
-  depth: 0.04
-  silo: {{width: 0.12, height: 0.3, hopper_angle_deg: 30, orifice_width: 0.036}}
-particles: {{count: 400, diameter: 0.012, density: 2500}}
-material: {{stiffness: 1.0e4, restitution: 0.9, friction: 0.3}}
-time: {{dt: 1.0e-5, end_time: 1.0}}
-discharge: {{rate_per_min: {rate}}}
-seed: 9
-"
-    );
-    let cfg = Config::from_yaml(&text).unwrap();
+    let extra = format!("discharge: {{rate_per_min: {rate}}}\nseed: 9\n");
+    let cfg = common::silo_config(common::SMALL_SILO, 400, &extra);
     let (mut sim, _) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();
     sim.enable_discharge(&cfg, None).unwrap();
     sim

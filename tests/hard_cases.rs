@@ -13,16 +13,7 @@ use silo::step::Simulation;
 const R: f64 = 0.006;
 
 fn bed(extra: &str, silo: &str, count: usize) -> Config {
-    Config::from_yaml(&format!(
-        "geometry:
-  depth: 0.04
-  silo: {silo}
-particles: {{count: {count}, diameter: 0.012, density: 2500}}
-material: {{stiffness: 1.0e4, restitution: 0.9, friction: 0.3}}
-time: {{dt: 1.0e-5, end_time: 1.0}}
-{extra}"
-    ))
-    .unwrap()
+    silo_config(silo, count, extra)
 }
 
 #[test]

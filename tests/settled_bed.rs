@@ -1,22 +1,16 @@
 //! A bed settled under gravity with no discharge stays at rest, and packing
 //! is deterministic for a seed.
 
-use silo::config::Config;
+mod common;
+
 use silo::diagnostics::measure;
 
-fn small_bed(seed: u64) -> Config {
-    let text = format!(
-        "geometry:
-  depth: 0.04
-  silo: {{width: 0.12, height: 0.3, hopper_angle_deg: 30, orifice_width: 0.036}}
-particles: {{count: 400, diameter: 0.012, density: 2500}}
-material: {{stiffness: 1.0e4, restitution: 0.9, friction: 0.3}}
-time: {{dt: 1.0e-5, end_time: 1.0}}
-packing: {{rest_mean_speed: 2.0e-5, rest_max_speed: 1.0e-3}}
-seed: {seed}
-"
-    );
-    Config::from_yaml(&text).unwrap()
+fn small_bed(seed: u64) -> silo::config::Config {
+    common::silo_config(
+        common::SMALL_SILO,
+        400,
+        &format!("packing: {{rest_mean_speed: 2.0e-5, rest_max_speed: 1.0e-3}}\nseed: {seed}\n"),
+    )
 }
 
 #[test]

@@ -48,3 +48,22 @@ pub fn active_walls(sim: &Simulation, k: usize) -> usize {
         .filter(|s| s.force != Vec3::zeros())
         .count()
 }
+
+/// The small silo most bed tests use: 0.12 m wide, 0.3 m tall, 3 d slot.
+pub const SMALL_SILO: &str =
+    "{width: 0.12, height: 0.3, hopper_angle_deg: 30, orifice_width: 0.036}";
+
+/// The paper's material in the silo `silo` (YAML flow mapping) with `count`
+/// particles at dt = 1e-5 s; `extra` YAML lines are appended at top level.
+pub fn silo_config(silo: &str, count: usize, extra: &str) -> Config {
+    Config::from_yaml(&format!(
+        "geometry:
+  depth: 0.04
+  silo: {silo}
+particles: {{count: {count}, diameter: 0.012, density: 2500}}
+material: {{stiffness: 1.0e4, restitution: 0.9, friction: 0.3}}
+time: {{dt: 1.0e-5, end_time: 1.0}}
+{extra}"
+    ))
+    .expect("test input is valid")
+}
