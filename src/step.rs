@@ -225,28 +225,41 @@ impl Simulation {
     }
 
     fn forces_and_kick(&mut self, spring_dt: Real, kick: Option<HalfKick>) {
-        let t0 = Instant::now();
-        pair_pass(
-            &mut self.lists.pairs,
-            &mut self.lists.pair_force,
-            &self.particles,
-            &self.params,
-            spring_dt,
-        );
-        let t1 = Instant::now();
-        wall_pass(
-            &mut self.lists.walls,
-            &mut self.lists.wall_force,
-            &self.particles,
-            &self.scene,
-            &self.params,
-            spring_dt,
+        let lists = &mut self.lists;
+        let (particles, scene, params) = (&self.particles, &self.scene, &self.params);
+        // Pairs and walls write disjoint slots: one parallel region for both,
+        // so that a thread done with its pairs picks up walls. Each side
+        // times itself (their sum exceeds the wall time on several threads).
+        let (t_pairs, t_walls) = rayon::join(
+            || {
+                let t0 = Instant::now();
+                pair_pass(
+                    &mut lists.pairs,
+                    &mut lists.pair_force,
+                    particles,
+                    params,
+                    spring_dt,
+                );
+                t0.elapsed()
+            },
+            || {
+                let t0 = Instant::now();
+                wall_pass(
+                    &mut lists.walls,
+                    &mut lists.wall_force,
+                    particles,
+                    scene,
+                    params,
+                    spring_dt,
+                );
+                t0.elapsed()
+            },
         );
         let t2 = Instant::now();
         accumulate(&self.lists, &mut self.particles, self.kind.radius, kick);
         let t3 = Instant::now();
-        self.timers.pairs += t1 - t0;
-        self.timers.walls += t2 - t1;
+        self.timers.pairs += t_pairs;
+        self.timers.walls += t_walls;
         self.timers.sums += t3 - t2;
     }
 
