@@ -109,8 +109,16 @@ pub fn run(
         format!("dt={:e}", cfg.time.dt),
         format!("particles={}", sim.particles.len()),
     ];
-    let mut log = ScalarLog::open(&opts.out.join("log.csv"), &comments, sim.time)?;
-    let mut frames = FrameWriter::open(&opts.out.join("frames.h5"), cfg.geometry.depth, sim.time)?;
+    // A run from step 0 (a packed bed) starts its outputs afresh, rows at
+    // t = 0 included; a resumed one keeps what came before its checkpoint.
+    let keep_until = if sim.step == 0 {
+        f64::NEG_INFINITY
+    } else {
+        sim.time
+    };
+    let mut log = ScalarLog::open(&opts.out.join("log.csv"), &comments, keep_until)?;
+    let mut frames =
+        FrameWriter::open(&opts.out.join("frames.h5"), cfg.geometry.depth, keep_until)?;
     let dt = cfg.time.dt;
     let (log_every, frame_every, ck_every) = (
         steps_of(cfg.output.log_interval, dt),

@@ -162,6 +162,26 @@ fn restart_after_sigterm_is_bit_identical_with_the_same_log() {
 }
 
 #[test]
+fn a_new_run_into_an_old_directory_starts_its_outputs_afresh() {
+    let pack = packed().to_str().unwrap().to_owned();
+    let d = scratch("again");
+    let o = d.join("run");
+    assert!(silo(&run_args(&pack, o.to_str().unwrap(), "0.02"))
+        .status
+        .success());
+    let first = std::fs::read_to_string(o.join("log.csv")).unwrap();
+    assert!(silo(&run_args(&pack, o.to_str().unwrap(), "0.02"))
+        .status
+        .success());
+    let second = std::fs::read_to_string(o.join("log.csv")).unwrap();
+    assert_eq!(first, second, "the t = 0 row (or others) written twice");
+    let info =
+        String::from_utf8_lossy(&silo(&["info", o.join("frames.h5").to_str().unwrap()]).stdout)
+            .into_owned();
+    assert!(info.contains("frames            1"), "{info}");
+}
+
+#[test]
 fn sigkill_while_checkpointing_leaves_a_readable_checkpoint() {
     let d = scratch("kill");
     // A checkpoint every 2 ms of simulated time: writes all the time.
