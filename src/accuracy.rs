@@ -5,7 +5,7 @@
 //! input's material (restitution, contact time, largest overlap); (b) the
 //! settled random packing (bulk solid fraction, mean force, largest
 //! overlap); (c) a short production run with recirculation from one common
-//! packed bed (means and standard deviations of <F> and <V>). And the
+//! packed bed (means and standard deviations of `<F>` and `<V>`). And the
 //! stability bound: computed from the contact law, and found by running a
 //! dense bed at steps around it.
 
@@ -115,7 +115,7 @@ fn mean_std(v: &[Real]) -> (Real, Real) {
 }
 
 /// Run `duration` s of recirculation from `bed` at step `dt` and skin
-/// `skin`, sampling <F> and <V> every `sample` s after `settle` s.
+/// `skin`, sampling `<F>` and `<V>` every `sample` s after `settle` s.
 pub fn production(
     cfg: &Config,
     bed: &Simulation,

@@ -2,13 +2,15 @@
 //! pebble beds, with the flow-regime analysis of the reference study built in.
 //!
 //! One time step ([`step::Simulation::step`]), in this order:
-//! 1. half kick with the old forces and drift ([`integrate::kick_drift`]);
+//! 1. half kick with the old forces and drift, measuring the largest
+//!    displacement since the last neighbour build ([`integrate::kick_drift`]);
 //! 2. recirculation: scheduled removal at the orifice, reinsertion at the top
 //!    (forces a neighbour rebuild);
 //! 3. neighbour rebuild when a particle moved more than half the skin since
 //!    the last build, with a spatial reorder every few rebuilds ([`neighbor`]);
-//! 4. particle-pair forces into the pair slots ([`forces::pair_pass`]);
-//! 5. particle-wall forces into the wall slots ([`forces::wall_pass`]);
+//! 4. particle-pair forces into the pair slots ([`forces::pair_pass`]) and
+//! 5. particle-wall forces into the wall slots ([`forces::wall_pass`]),
+//!    both in one parallel region;
 //! 6. per-particle sums in canonical order ([`forces::accumulate`]);
 //! 7. second half kick, applied as the sums are made ([`integrate::HalfKick`]);
 //! 8. diagnostics and output, by the caller, on their own cadence.

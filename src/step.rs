@@ -1,6 +1,8 @@
-//! One time step, in one documented stage order (see the crate docs):
-//! half kick and drift; recirculation hook; neighbour rebuild if needed;
-//! pair forces, wall forces, sums; second half kick. Each stage has a timer.
+//! One time step, in one documented stage order (see the crate docs): half
+//! kick and drift, measuring the displacement since the last build;
+//! recirculation; neighbour rebuild if needed; pair and wall forces (one
+//! parallel region); per-particle sums with the second half kick. Each
+//! stage has a timer.
 
 use crate::config::{Config, ConfigError};
 use crate::contact::ContactParams;

@@ -2,7 +2,7 @@
 //!
 //! Every field is documented here and in docs/input.md (meaning, unit,
 //! default). Unknown keys are rejected by serde; values are checked by
-//! [`validate`], whose errors name the field and the reason.
+//! [`Config::validate`], whose errors name the field and the reason.
 
 mod validate;
 
