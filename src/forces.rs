@@ -66,7 +66,8 @@ fn pair_pass_impl<const FRICTION: bool>(
                     continue;
                 }
                 let dist = dist2.sqrt();
-                let n = d / dist;
+                // One division, not three: n = d / |d|.
+                let n = d * (1.0 / dist);
                 let mut v_rel = p.vel[i] - p.vel[j];
                 if FRICTION {
                     v_rel += (r * (p.omega[i] + p.omega[j])).cross(&n);
