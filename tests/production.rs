@@ -182,6 +182,49 @@ fn a_new_run_into_an_old_directory_starts_its_outputs_afresh() {
 }
 
 #[test]
+fn frames_of_a_running_job_can_be_read() {
+    let pack = packed().to_str().unwrap().to_owned();
+    let d = scratch("live");
+    let o = d.join("run");
+    let mut child = Command::new(SILO)
+        .args(run_args(&pack, o.to_str().unwrap(), "5"))
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let frames = o.join("frames.h5");
+    let t0 = Instant::now();
+    while !String::from_utf8_lossy(&silo(&["info", frames.to_str().unwrap()]).stdout)
+        .contains("frames            2")
+    {
+        assert!(t0.elapsed() < Duration::from_secs(60), "no second frame");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_silo-tools"))
+        .args([
+            "field",
+            frames.to_str().unwrap(),
+            "--time",
+            "0.05",
+            "-o",
+            d.join("field").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let running = child.try_wait().unwrap().is_none();
+    child.kill().ok();
+    child.wait().ok();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        running,
+        "the job ended before the frames were read: nothing tested"
+    );
+}
+
+#[test]
 fn sigkill_while_checkpointing_leaves_a_readable_checkpoint() {
     let d = scratch("kill");
     // A checkpoint every 2 ms of simulated time: writes all the time.

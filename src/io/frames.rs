@@ -12,9 +12,11 @@ use std::path::{Path, PathBuf};
 pub const FRAMES_SCHEMA: &str = "silo-frames";
 pub const FRAMES_VERSION: u32 = 1;
 
-/// An open frames file.
+/// A frames file being appended to. The HDF5 file is opened for each frame
+/// and closed after it: between frames it holds no lock (so `silo-tools
+/// field` can read a running job's frames) and a crash cannot leave it open
+/// mid-write except during that one frame.
 pub struct FrameWriter {
-    file: hdf5::File,
     path: PathBuf,
     /// (group name, time, particles) of every frame in the file.
     frames: Vec<(String, f64, usize)>,
@@ -30,7 +32,7 @@ impl FrameWriter {
     /// Create `path`, or open it and drop the frames later than `t_resume`.
     pub fn open(path: &Path, depth: f64, t_resume: f64) -> Result<FrameWriter, String> {
         let mut frames = Vec::new();
-        let file = if path.exists() {
+        if path.exists() {
             let file = hdf5::File::open_rw(path).map_err(|e| err(path, e))?;
             let schema = get_str_attr(&file, "schema").map_err(|e| err(path, e))?;
             let version: u32 = get_attr(&file, "schema_version").map_err(|e| err(path, e))?;
@@ -54,16 +56,13 @@ impl FrameWriter {
                     frames.push((name, t, n));
                 }
             }
-            file
         } else {
             let file = hdf5::File::create(path).map_err(|e| err(path, e))?;
             put_str_attr(&file, "schema", FRAMES_SCHEMA).map_err(|e| err(path, e))?;
             put_attr(&file, "schema_version", &FRAMES_VERSION).map_err(|e| err(path, e))?;
             put_attr(&file, "depth", &depth).map_err(|e| err(path, e))?;
-            file
-        };
+        }
         Ok(FrameWriter {
-            file,
             path: path.to_path_buf(),
             frames,
             sums: Vec::new(),
@@ -76,7 +75,8 @@ impl FrameWriter {
         let path = self.path.clone();
         let e = |x: hdf5::Error| err(&path, x);
         let name = format!("frame_{:06}", self.frames.len());
-        let g = self.file.create_group(&name).map_err(e)?;
+        let file = hdf5::File::open_rw(&path).map_err(e)?;
+        let g = file.create_group(&name).map_err(e)?;
         put_attr(&g, "time", &sim.time).map_err(e)?;
         put_attr(&g, "step", &sim.step).map_err(e)?;
         let p = &sim.particles;
@@ -94,7 +94,8 @@ impl FrameWriter {
         }
         contact_force_sums(sim, &mut self.sums);
         put_data(&g, "force_sum", &self.sums, &[n], "N").map_err(e)?;
-        self.file.flush().map_err(e)?;
+        drop(g);
+        file.close().map_err(e)?;
         self.frames.push((name, sim.time, n));
         self.write_xdmf()
     }
