@@ -72,18 +72,15 @@ fn pair_pass_impl<const FRICTION: bool>(
                 if FRICTION {
                     v_rel += (r * (p.omega[i] + p.omega[j])).cross(&n);
                 }
-                let c = contact_force::<FRICTION>(
+                *o = contact_force::<FRICTION>(
                     &fp.pair,
                     2.0 * r - dist,
                     &n,
                     &v_rel,
                     &mut s.spring,
                     spring_dt,
-                );
-                *o = SlotForce {
-                    force: c.force,
-                    torque_dir: c.torque_dir,
-                };
+                )
+                .into();
             }
         });
 }
@@ -131,18 +128,15 @@ fn wall_pass_impl<const FRICTION: bool>(
                         if FRICTION {
                             v_rel += (r * p.omega[i]).cross(&n);
                         }
-                        let c = contact_force::<FRICTION>(
+                        *o = contact_force::<FRICTION>(
                             &fp.wall,
                             t.delta,
                             &n,
                             &v_rel,
                             &mut s.spring,
                             spring_dt,
-                        );
-                        *o = SlotForce {
-                            force: c.force,
-                            torque_dir: c.torque_dir,
-                        };
+                        )
+                        .into();
                     }
                 }
             }

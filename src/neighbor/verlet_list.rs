@@ -31,6 +31,15 @@ pub struct SlotForce {
     pub torque_dir: Vec3,
 }
 
+impl From<crate::contact::ContactForce> for SlotForce {
+    fn from(c: crate::contact::ContactForce) -> Self {
+        SlotForce {
+            force: c.force,
+            torque_dir: c.torque_dir,
+        }
+    }
+}
+
 /// One listed particle-wall feature pair and its contact state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WallSlot {
