@@ -18,6 +18,36 @@ use std::sync::Once;
 
 type DynResult = std::result::Result<(), Box<dyn std::error::Error>>;
 
+type YzChart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// A chart of the bed's y-z plane with its axes drawn, shared by the
+/// particle-vector and the coarse-field plots.
+fn yz_chart<'a, 'b>(
+    area: &'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>,
+    title: &str,
+    title_size: u32,
+    (y, z): (std::ops::Range<f64>, std::ops::Range<f64>),
+) -> std::result::Result<YzChart<'a, 'b>, Box<dyn std::error::Error>> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, title_size))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(y, z)?;
+    chart
+        .configure_mesh()
+        .x_desc("y (m)")
+        .y_desc("z (m)")
+        .light_line_style(TRANSPARENT)
+        .label_style((FONT, 12))
+        .draw()?;
+    Ok(chart)
+}
+
 const FONT: &str = "sans-serif";
 static FONT_INIT: Once = Once::new();
 
@@ -380,19 +410,7 @@ pub fn quiver_plot(
         let root = BitMapBackend::new(path, pixel_size(y1 - y0, z1 - z0)).into_drawing_area();
         (|| -> DynResult {
             root.fill(&WHITE)?;
-            let mut chart = ChartBuilder::on(&root)
-                .caption(title, (FONT, 16))
-                .margin(10)
-                .x_label_area_size(40)
-                .y_label_area_size(60)
-                .build_cartesian_2d(y0..y1, z0..z1)?;
-            chart
-                .configure_mesh()
-                .x_desc("y (m)")
-                .y_desc("z (m)")
-                .light_line_style(TRANSPARENT)
-                .label_style((FONT, 12))
-                .draw()?;
+            let mut chart = yz_chart(&root, &title, 16, (y0..y1, z0..z1))?;
             chart.draw_series(
                 frame
                     .position
@@ -455,19 +473,7 @@ pub fn speed_map(field: &CoarseField, title: &str, path: &Path) -> Result<()> {
                 let (a, b) = (k as f64 / 100.0, (k + 1) as f64 / 100.0);
                 Rectangle::new([(0.0, a * top), (1.0, b * top)], ramp(a).filled())
             }))?;
-            let mut chart = ChartBuilder::on(&main)
-                .caption(title, (FONT, 14))
-                .margin(10)
-                .x_label_area_size(40)
-                .y_label_area_size(60)
-                .build_cartesian_2d(y0..y1, z0..z1)?;
-            chart
-                .configure_mesh()
-                .x_desc("y (m)")
-                .y_desc("z (m)")
-                .light_line_style(TRANSPARENT)
-                .label_style((FONT, 12))
-                .draw()?;
+            let mut chart = yz_chart(&main, &title, 14, (y0..y1, z0..z1))?;
             chart.draw_series(
                 (0..g.nz)
                     .flat_map(|iz| (0..g.ny).map(move |iy| (iy, iz)))
