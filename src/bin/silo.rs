@@ -341,10 +341,11 @@ fn dispatch(cli: Cli) -> Result<(), String> {
                 }
             };
             println!(
-                "\n{} particles, dt = {:e} s, recirculation {} /min, {steps} steps x {repeats} repeats after {warmup} warm-up steps",
+                "\n{} particles, dt = {:e} s, recirculation {} /min, {steps} steps x {repeats} repeats after {warmup} warm-up steps, {} pair kernel",
                 bed.particles.len(),
                 bed.dt,
-                cfg.discharge.rate_per_min
+                cfg.discharge.rate_per_min,
+                silo::forces::Kernel::detect().name()
             );
             println!(
                 "{:>7} {:>14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",

@@ -73,6 +73,18 @@ pub struct ContactForce {
     pub normal: Real,
 }
 
+/// x when x > 0, else +0 (also for -0 and NaN). Written as a select rather
+/// than `f64::max`, whose sign of a zero result is unspecified, so that the
+/// lane kernel (`forces::pair_lanes`) gives the same bits.
+#[inline(always)]
+pub fn positive_part(x: Real) -> Real {
+    if x > 0.0 {
+        x
+    } else {
+        0.0
+    }
+}
+
 /// The contact law. `n` is the unit normal from `i` towards the other body,
 /// `delta` > 0 the overlap, `v_rel` the velocity of `i`'s contact point
 /// relative to the other's, `spring` the stored tangential displacement of
@@ -89,7 +101,7 @@ pub fn contact_force<const FRICTION: bool>(
 ) -> ContactForce {
     let vn = v_rel.dot(n);
     // Approaching (vn > 0) adds to the repulsion; never attractive.
-    let fn_mag = (p.kn * delta + p.beta_n * vn).max(0.0);
+    let fn_mag = positive_part(p.kn * delta + p.beta_n * vn);
     let mut force = -fn_mag * n;
     let mut torque_dir = Vec3::zeros();
     if FRICTION {

@@ -10,8 +10,10 @@ use super::cell_grid::CellGrid;
 use crate::math::{Real, Vec3};
 use crate::scene::Scene;
 
-/// One listed particle pair and its contact state.
+/// One listed particle pair and its contact state. `repr(C)`: the SIMD pair
+/// kernel addresses the spring at word 1 (after i and j).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub struct PairSlot {
     /// Lower index of the pair.
     pub i: u32,
@@ -24,6 +26,7 @@ pub struct PairSlot {
 /// What a listed contact did in the last force evaluation. Kept apart from
 /// the slots so that the per-particle sums read only these 48 bytes.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(C)]
 pub struct SlotForce {
     /// Force on the slot's particle i, N (a pair's j gets minus this).
     pub force: Vec3,

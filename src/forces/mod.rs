@@ -5,6 +5,11 @@
 //! canonical list order, which makes the result independent of the thread
 //! count (see `neighbor::verlet_list`).
 
+mod pair_simd;
+
+use pair_simd::CHUNK;
+pub use pair_simd::{Kernel, LANES};
+
 use crate::contact::{contact_force, ContactParams};
 use crate::integrate::HalfKick;
 use crate::math::{Real, Vec3};
@@ -12,9 +17,6 @@ use crate::neighbor::{NeighborLists, PairSlot, SlotForce, WallSlot};
 use crate::particles::Particles;
 use crate::scene::Scene;
 use rayon::prelude::*;
-
-/// Slots per rayon task: large enough to amortise scheduling.
-const CHUNK: usize = 2048;
 
 /// Contact parameters of a scene.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,39 +52,57 @@ fn pair_pass_impl<const FRICTION: bool>(
     fp: &ForceParams,
     spring_dt: Real,
 ) {
-    let r = fp.radius;
-    let touch2 = 4.0 * r * r;
+    let kernel = Kernel::detect();
     pairs
         .par_chunks_mut(CHUNK)
         .zip(out.par_chunks_mut(CHUNK))
         .for_each(|(chunk, out)| {
-            for (s, o) in chunk.iter_mut().zip(out) {
-                let (i, j) = (s.i as usize, s.j as usize);
-                let d = p.pos[j] - p.pos[i];
-                let dist2 = d.norm_squared();
-                if dist2 >= touch2 {
-                    s.spring = Vec3::zeros();
-                    *o = SlotForce::default();
-                    continue;
-                }
-                let dist = dist2.sqrt();
-                // One division, not three: n = d / |d|.
-                let n = d * (1.0 / dist);
-                let mut v_rel = p.vel[i] - p.vel[j];
-                if FRICTION {
-                    v_rel += (r * (p.omega[i] + p.omega[j])).cross(&n);
-                }
-                *o = contact_force::<FRICTION>(
-                    &fp.pair,
-                    2.0 * r - dist,
-                    &n,
-                    &v_rel,
-                    &mut s.spring,
-                    spring_dt,
-                )
-                .into();
-            }
+            pair_simd::pair_chunk::<FRICTION>(kernel, chunk, out, p, &fp.pair, fp.radius, spring_dt)
         });
+}
+
+/// The pair pass with a given kernel, serial: for the tests and benchmarks
+/// that compare kernels (they give the same bits).
+pub fn pair_pass_with(
+    kernel: Kernel,
+    pairs: &mut [PairSlot],
+    out: &mut [SlotForce],
+    p: &Particles,
+    fp: &ForceParams,
+    spring_dt: Real,
+) {
+    let (c, r) = (&fp.pair, fp.radius);
+    if c.mu > 0.0 {
+        pair_simd::pair_chunk::<true>(kernel, pairs, out, p, c, r, spring_dt)
+    } else {
+        pair_simd::pair_chunk::<false>(kernel, pairs, out, p, c, r, spring_dt)
+    }
+}
+
+/// One pair slot: the contact law if the spheres touch, else an open slot.
+#[inline(always)]
+fn pair_slot<const FRICTION: bool>(
+    s: &mut PairSlot,
+    p: &Particles,
+    c: &ContactParams,
+    r: Real,
+    spring_dt: Real,
+) -> SlotForce {
+    let (i, j) = (s.i as usize, s.j as usize);
+    let d = p.pos[j] - p.pos[i];
+    let dist2 = d.norm_squared();
+    if dist2 >= 4.0 * r * r {
+        s.spring = Vec3::zeros();
+        return SlotForce::default();
+    }
+    let dist = dist2.sqrt();
+    // One division, not three: n = d / |d|.
+    let n = d * (1.0 / dist);
+    let mut v_rel = p.vel[i] - p.vel[j];
+    if FRICTION {
+        v_rel += (r * (p.omega[i] + p.omega[j])).cross(&n);
+    }
+    contact_force::<FRICTION>(c, 2.0 * r - dist, &n, &v_rel, &mut s.spring, spring_dt).into()
 }
 
 /// Wall forces into the wall slots.

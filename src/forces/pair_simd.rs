@@ -1,0 +1,407 @@
+//! The pair kernel over 8 list slots at once with AVX-512.
+//!
+//! The scalar pair loop spends its time in the contact law's arithmetic (two
+//! square roots, two divisions and about 120 flops per touching pair) and in
+//! the unpredictable "touching or not" branch. Here a block of 8 slots runs
+//! the same straight-line code in the 8 f64 lanes of a 512-bit register; the
+//! scalar branches become masks.
+//!
+//! Bit-identical to [`super::pair_slot`]: each lane performs the same IEEE
+//! operations in the same order (no fused multiply-add, no reassociation; a
+//! product's operands may be swapped, which is exact), and a mask picks
+//! exactly what the scalar branch would have computed. `tests/pair_simd.rs`
+//! checks this on random states. The instruction set is detected at run
+//! time: a CPU without AVX-512 runs the scalar loop, with the same bits.
+//! (Plain Rust over lane arrays left to the auto-vectoriser came out mostly
+//! scalar and 25 % slower than the scalar loop; hence the intrinsics.)
+
+use super::pair_slot;
+use crate::contact::ContactParams;
+use crate::math::Real;
+use crate::neighbor::{PairSlot, SlotForce};
+use crate::particles::Particles;
+
+/// Slots per block: the f64 lanes of one AVX-512 register.
+pub const LANES: usize = 8;
+
+/// Slots per rayon task and per packing pass (the packed buffers live on
+/// the stack): large enough to amortise scheduling.
+pub const CHUNK: usize = 2048;
+
+/// The kernel variants a CPU can run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kernel {
+    /// One slot at a time (any CPU).
+    Scalar,
+    /// Blocks of 8 slots in AVX-512 registers.
+    Avx512,
+}
+
+impl Kernel {
+    /// The fastest kernel this CPU runs. `SILO_KERNEL=scalar` in the
+    /// environment forces the scalar loop (for comparisons).
+    pub fn detect() -> Kernel {
+        static KERNEL: std::sync::OnceLock<Kernel> = std::sync::OnceLock::new();
+        *KERNEL.get_or_init(|| {
+            if std::env::var("SILO_KERNEL").is_ok_and(|v| v == "scalar") {
+                return Kernel::Scalar;
+            }
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512vl")
+            {
+                return Kernel::Avx512;
+            }
+            Kernel::Scalar
+        })
+    }
+
+    /// The kernels this CPU can run (for tests and benchmarks).
+    pub fn available() -> Vec<Kernel> {
+        let mut v = vec![Kernel::Scalar];
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+        {
+            v.push(Kernel::Avx512);
+        }
+        v
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::Scalar => "scalar",
+            Kernel::Avx512 => "avx512",
+        }
+    }
+}
+
+/// Pair forces of one chunk of slots with `kernel` (same bits whichever).
+pub fn pair_chunk<const FRICTION: bool>(
+    kernel: Kernel,
+    slots: &mut [PairSlot],
+    out: &mut [SlotForce],
+    p: &Particles,
+    c: &ContactParams,
+    r: Real,
+    spring_dt: Real,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if kernel == Kernel::Avx512 {
+        for (s, o) in slots.chunks_mut(CHUNK).zip(out.chunks_mut(CHUNK)) {
+            // SAFETY: Kernel::Avx512 is only chosen when the CPU has
+            // AVX-512F and VL; chunks_mut keeps each under CHUNK.
+            unsafe { avx512::chunk::<FRICTION>(s, o, p, c, r, spring_dt) };
+        }
+        return;
+    }
+    for (s, o) in slots.iter_mut().zip(out) {
+        *o = pair_slot::<FRICTION>(s, p, c, r, spring_dt);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::{pair_slot, CHUNK, LANES};
+    use crate::contact::ContactParams;
+    use crate::math::Real;
+    use crate::neighbor::{PairSlot, SlotForce};
+    use crate::particles::Particles;
+    use std::arch::x86_64::*;
+
+    /// f64 words per `PairSlot` (i and j share the first, the spring follows).
+    const SLOT_WORDS: i32 = (std::mem::size_of::<PairSlot>() / 8) as i32;
+    /// f64 words per `SlotForce` (force, then torque_dir).
+    const FORCE_WORDS: i32 = (std::mem::size_of::<SlotForce>() / 8) as i32;
+    const _: () = assert!(SLOT_WORDS == 4 && FORCE_WORDS == 6);
+    const _: () = assert!(std::mem::offset_of!(PairSlot, spring) == 8);
+    const _: () = assert!(std::mem::offset_of!(SlotForce, torque_dir) == 24);
+
+    /// A 3-vector per lane.
+    #[derive(Clone, Copy)]
+    struct V3 {
+        x: __m512d,
+        y: __m512d,
+        z: __m512d,
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn add(a: V3, b: V3) -> V3 {
+        V3 {
+            x: _mm512_add_pd(a.x, b.x),
+            y: _mm512_add_pd(a.y, b.y),
+            z: _mm512_add_pd(a.z, b.z),
+        }
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn sub(a: V3, b: V3) -> V3 {
+        V3 {
+            x: _mm512_sub_pd(a.x, b.x),
+            y: _mm512_sub_pd(a.y, b.y),
+            z: _mm512_sub_pd(a.z, b.z),
+        }
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn scale(s: __m512d, a: V3) -> V3 {
+        V3 {
+            x: _mm512_mul_pd(s, a.x),
+            y: _mm512_mul_pd(s, a.y),
+            z: _mm512_mul_pd(s, a.z),
+        }
+    }
+
+    /// (a.x b.x + a.y b.y) + a.z b.z, nalgebra's order for a 3-vector.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn dot(a: V3, b: V3) -> __m512d {
+        _mm512_add_pd(
+            _mm512_add_pd(_mm512_mul_pd(a.x, b.x), _mm512_mul_pd(a.y, b.y)),
+            _mm512_mul_pd(a.z, b.z),
+        )
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn cross(a: V3, b: V3) -> V3 {
+        V3 {
+            x: _mm512_sub_pd(_mm512_mul_pd(a.y, b.z), _mm512_mul_pd(a.z, b.y)),
+            y: _mm512_sub_pd(_mm512_mul_pd(a.z, b.x), _mm512_mul_pd(a.x, b.z)),
+            z: _mm512_sub_pd(_mm512_mul_pd(a.x, b.y), _mm512_mul_pd(a.y, b.x)),
+        }
+    }
+
+    /// `yes` where the mask is set, else `no`.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn select(m: __mmask8, yes: V3, no: V3) -> V3 {
+        V3 {
+            x: _mm512_mask_blend_pd(m, no.x, yes.x),
+            y: _mm512_mask_blend_pd(m, no.y, yes.y),
+            z: _mm512_mask_blend_pd(m, no.z, yes.z),
+        }
+    }
+
+    /// Components of the 3-vectors at f64 word offsets `idx` (+0, +1, +2).
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn gather(base: *const f64, idx: __m256i) -> V3 {
+        let one = _mm256_set1_epi32(1);
+        let idy = _mm256_add_epi32(idx, one);
+        let idz = _mm256_add_epi32(idy, one);
+        V3 {
+            x: _mm512_i32gather_pd::<8>(idx, base),
+            y: _mm512_i32gather_pd::<8>(idy, base),
+            z: _mm512_i32gather_pd::<8>(idz, base),
+        }
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn scatter_masked(base: *mut f64, m: __mmask8, idx: __m256i, v: V3) {
+        let one = _mm256_set1_epi32(1);
+        let idy = _mm256_add_epi32(idx, one);
+        let idz = _mm256_add_epi32(idy, one);
+        _mm512_mask_i32scatter_pd::<8>(base, m, idx, v.x);
+        _mm512_mask_i32scatter_pd::<8>(base, m, idy, v.y);
+        _mm512_mask_i32scatter_pd::<8>(base, m, idz, v.z);
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn scatter(base: *mut f64, idx: __m256i, v: V3) {
+        let one = _mm256_set1_epi32(1);
+        let idy = _mm256_add_epi32(idx, one);
+        let idz = _mm256_add_epi32(idy, one);
+        _mm512_i32scatter_pd::<8>(base, idx, v.x);
+        _mm512_i32scatter_pd::<8>(base, idy, v.y);
+        _mm512_i32scatter_pd::<8>(base, idz, v.z);
+    }
+
+    /// One chunk of slots in two passes: first the distance of every slot,
+    /// closing the open ones and packing the touching ones (their slot
+    /// offsets and separations) into buffers; then the contact law over the
+    /// packed touching pairs, 8 at a time, so that the costly lanes (square
+    /// roots and divisions) are all busy.
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F and AVX-512VL, and `slots.len() <= CHUNK`.
+    #[target_feature(enable = "avx512f,avx512vl")]
+    pub unsafe fn chunk<const FRICTION: bool>(
+        slots: &mut [PairSlot],
+        out: &mut [SlotForce],
+        p: &Particles,
+        c: &ContactParams,
+        r: Real,
+        spring_dt: Real,
+    ) {
+        assert!(slots.len() <= CHUNK && slots.len() == out.len());
+        let n = p.pos.len();
+        assert!(p.vel.len() == n && p.omega.len() == n && 3 * n < i32::MAX as usize);
+        let pos = p.pos.as_ptr() as *const f64;
+        let vel = p.vel.as_ptr() as *const f64;
+        let omega = p.omega.as_ptr() as *const f64;
+        let sbase = slots.as_mut_ptr() as *mut f64;
+        let obase = out.as_mut_ptr() as *mut f64;
+        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let zero = _mm512_setzero_pd();
+        let v3zero = V3 {
+            x: zero,
+            y: zero,
+            z: zero,
+        };
+        let touch2 = _mm512_set1_pd(4.0 * r * r);
+
+        // Pass 1: distances; open slots closed, touching ones packed.
+        let mut packed = [0i32; CHUNK];
+        let mut sep = [[0.0f64; CHUNK]; 3];
+        let mut count = 0usize;
+        let full = slots.len() / LANES * LANES;
+        for b in (0..full).step_by(LANES) {
+            let mut ii = [0i32; LANES];
+            let mut jj = [0i32; LANES];
+            for l in 0..LANES {
+                let s = &slots[b + l];
+                let (i, j) = (s.i as usize, s.j as usize);
+                assert!(i < n && j < n, "pair slot indexes a particle");
+                ii[l] = 3 * i as i32;
+                jj[l] = 3 * j as i32;
+            }
+            let ii = _mm256_loadu_si256(ii.as_ptr() as *const __m256i);
+            let jj = _mm256_loadu_si256(jj.as_ptr() as *const __m256i);
+            let d = sub(gather(pos, jj), gather(pos, ii));
+            let dist2 = dot(d, d);
+            // !(dist2 >= touch2), as the scalar test (a NaN "touches").
+            let touch = _mm512_cmp_pd_mask::<_CMP_NGE_UQ>(dist2, touch2);
+            let slot = _mm256_add_epi32(lane, _mm256_set1_epi32(b as i32));
+            let open = !touch;
+            if open != 0 {
+                let spring_idx = _mm256_add_epi32(
+                    _mm256_mullo_epi32(slot, _mm256_set1_epi32(SLOT_WORDS)),
+                    _mm256_set1_epi32(1),
+                );
+                let force_idx = _mm256_mullo_epi32(slot, _mm256_set1_epi32(FORCE_WORDS));
+                let torque_idx = _mm256_add_epi32(force_idx, _mm256_set1_epi32(3));
+                scatter_masked(sbase, open, spring_idx, v3zero);
+                scatter_masked(obase, open, force_idx, v3zero);
+                scatter_masked(obase, open, torque_idx, v3zero);
+            }
+            if touch != 0 {
+                let at = packed.as_mut_ptr().add(count);
+                _mm256_mask_compressstoreu_epi32(at, touch, slot);
+                _mm512_mask_compressstoreu_pd(sep[0].as_mut_ptr().add(count), touch, d.x);
+                _mm512_mask_compressstoreu_pd(sep[1].as_mut_ptr().add(count), touch, d.y);
+                _mm512_mask_compressstoreu_pd(sep[2].as_mut_ptr().add(count), touch, d.z);
+                count += touch.count_ones() as usize;
+            }
+        }
+        for (s, o) in slots[full..].iter_mut().zip(&mut out[full..]) {
+            *o = pair_slot::<FRICTION>(s, p, c, r, spring_dt);
+        }
+
+        // Pass 2: the contact law over the packed touching pairs.
+        let minus_one = _mm512_set1_pd(-1.0);
+        let rr = _mm512_set1_pd(r);
+        let two_r = _mm512_set1_pd(2.0 * r);
+        let kn = _mm512_set1_pd(c.kn);
+        let beta_n = _mm512_set1_pd(c.beta_n);
+        let neg_kt = _mm512_set1_pd(-c.kt);
+        let kt = _mm512_set1_pd(c.kt);
+        let beta_t = _mm512_set1_pd(c.beta_t);
+        let mu = _mm512_set1_pd(c.mu);
+        let step = _mm512_set1_pd(spring_dt);
+        let unit = _mm512_set1_pd(1.0);
+        let words = slots.as_ptr() as *const i32;
+        let packed_full = count / LANES * LANES;
+        for b in (0..packed_full).step_by(LANES) {
+            let slot = _mm256_loadu_si256(packed.as_ptr().add(b) as *const __m256i);
+            // i and j are the first two 32-bit words of a slot.
+            let word = _mm256_mullo_epi32(slot, _mm256_set1_epi32(2 * SLOT_WORDS));
+            let three = _mm256_set1_epi32(3);
+            let ii = _mm256_mullo_epi32(_mm256_i32gather_epi32::<4>(words, word), three);
+            let jj = _mm256_mullo_epi32(
+                _mm256_i32gather_epi32::<4>(words, _mm256_add_epi32(word, _mm256_set1_epi32(1))),
+                three,
+            );
+            let spring_idx = _mm256_add_epi32(
+                _mm256_mullo_epi32(slot, _mm256_set1_epi32(SLOT_WORDS)),
+                _mm256_set1_epi32(1),
+            );
+            let force_idx = _mm256_mullo_epi32(slot, _mm256_set1_epi32(FORCE_WORDS));
+            let torque_idx = _mm256_add_epi32(force_idx, _mm256_set1_epi32(3));
+
+            let d = V3 {
+                x: _mm512_loadu_pd(sep[0].as_ptr().add(b)),
+                y: _mm512_loadu_pd(sep[1].as_ptr().add(b)),
+                z: _mm512_loadu_pd(sep[2].as_ptr().add(b)),
+            };
+            let dist2 = dot(d, d);
+            let dist = _mm512_sqrt_pd(dist2);
+            let inv = _mm512_div_pd(unit, dist);
+            let nrm = scale(inv, d);
+            let mut v_rel = sub(gather(vel, ii), gather(vel, jj));
+            if FRICTION {
+                let w = scale(rr, add(gather(omega, ii), gather(omega, jj)));
+                v_rel = add(v_rel, cross(w, nrm));
+            }
+            let delta = _mm512_sub_pd(two_r, dist);
+
+            // Normal part, never attractive.
+            let vn = dot(v_rel, nrm);
+            let f = _mm512_add_pd(_mm512_mul_pd(kn, delta), _mm512_mul_pd(beta_n, vn));
+            let fn_mag = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(f, zero), f);
+            let mut force = scale(_mm512_mul_pd(minus_one, fn_mag), nrm);
+            let mut torque = v3zero;
+
+            if FRICTION {
+                let sp_old = gather(sbase, spring_idx);
+                let vt = sub(v_rel, scale(vn, nrm));
+                // Turn the stored spring into the tangent plane, keeping its length.
+                let old2 = dot(sp_old, sp_old);
+                let sd = dot(sp_old, nrm);
+                let turned = sub(sp_old, scale(sd, nrm));
+                let new2 = dot(turned, turned);
+                let k = _mm512_sqrt_pd(_mm512_div_pd(old2, new2));
+                let turned = select(
+                    _mm512_cmp_pd_mask::<_CMP_GT_OQ>(new2, zero),
+                    scale(k, turned),
+                    turned,
+                );
+                let mut sp = select(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(old2, zero), turned, sp_old);
+                sp = add(sp, scale(step, vt));
+
+                let bvt = scale(beta_t, vt);
+                let mut ft = sub(scale(neg_kt, sp), bvt);
+                let limit = _mm512_mul_pd(mu, fn_mag);
+                let ft2 = dot(ft, ft);
+                let slip = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(ft2, _mm512_mul_pd(limit, limit));
+                if slip != 0 {
+                    // Gross slip: force on the Coulomb limit, spring to match.
+                    let ft_slip = scale(_mm512_div_pd(limit, _mm512_sqrt_pd(ft2)), ft);
+                    let b = scale(minus_one, add(ft_slip, bvt));
+                    let sp_slip = V3 {
+                        x: _mm512_div_pd(b.x, kt),
+                        y: _mm512_div_pd(b.y, kt),
+                        z: _mm512_div_pd(b.z, kt),
+                    };
+                    ft = select(slip, ft_slip, ft);
+                    sp = select(slip, sp_slip, sp);
+                }
+                force = add(force, ft);
+                torque = cross(nrm, ft);
+                // Without friction the law leaves the spring as it is.
+                scatter(sbase, spring_idx, sp);
+            }
+            scatter(obase, force_idx, force);
+            scatter(obase, torque_idx, torque);
+        }
+        for &k in &packed[packed_full..count] {
+            let k = k as usize;
+            out[k] = pair_slot::<FRICTION>(&mut slots[k], p, c, r, spring_dt);
+        }
+    }
+}

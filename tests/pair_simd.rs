@@ -1,0 +1,155 @@
+//! Every pair kernel this CPU runs (AVX-512 blocks, the scalar loop) and
+//! the parallel pass give the same bits as the scalar contact law,
+//! slot by slot: touching and open pairs, sticking and slipping springs,
+//! springs along the normal, with and without friction.
+
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64;
+use silo::contact::ContactParams;
+use silo::forces::{pair_pass, pair_pass_with, ForceParams, Kernel};
+use silo::math::Vec3;
+use silo::neighbor::{PairSlot, SlotForce};
+use silo::particles::Particles;
+
+const R: f64 = 0.006;
+
+fn random_vec(rng: &mut Pcg64, scale: f64) -> Vec3 {
+    Vec3::new(
+        rng.random_range(-scale..scale),
+        rng.random_range(-scale..scale),
+        rng.random_range(-scale..scale),
+    )
+}
+
+/// A dense random cloud, all pairs within 2.5 r listed, random springs:
+/// zero, small (sticking), large (slipping) and along the normal.
+fn random_state(seed: u64, n: usize) -> (Particles, Vec<PairSlot>) {
+    let mut rng = Pcg64::seed_from_u64(seed);
+    let side = 0.05;
+    let pos: Vec<Vec3> = (0..n)
+        .map(|_| {
+            Vec3::new(
+                rng.random_range(0.0..side),
+                rng.random_range(0.0..side),
+                rng.random_range(0.0..side),
+            )
+        })
+        .collect();
+    let mut p = Particles::at_rest(pos);
+    for k in 0..n {
+        p.vel[k] = random_vec(&mut rng, 0.5);
+        p.omega[k] = random_vec(&mut rng, 50.0);
+    }
+    let mut pairs = Vec::new();
+    for i in 0..n {
+        for j in i + 1..n {
+            let d = p.pos[j] - p.pos[i];
+            if d.norm() < 2.5 * R {
+                let spring = match rng.random_range(0..4) {
+                    0 => Vec3::zeros(),
+                    1 => random_vec(&mut rng, 1e-6),
+                    2 => random_vec(&mut rng, 1e-3),
+                    _ => d * rng.random_range(-1e-3..1e-3),
+                };
+                pairs.push(PairSlot {
+                    i: i as u32,
+                    j: j as u32,
+                    spring,
+                });
+            }
+        }
+    }
+    (p, pairs)
+}
+
+fn params(mu: f64) -> ForceParams {
+    let m = 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
+    ForceParams {
+        pair: ContactParams::new(1e4, 0.9, 0.3, mu, 0.5 * m),
+        wall: ContactParams::new(1e4, 0.9, 0.3, mu, m),
+        radius: R,
+    }
+}
+
+fn bits(v: &Vec3) -> [u64; 3] {
+    [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]
+}
+
+fn check(seed: u64, n: usize, mu: f64, dt: f64) {
+    let (p, pairs) = random_state(seed, n);
+    let fp = params(mu);
+    let mut b = pairs.clone();
+    let mut fb = vec![SlotForce::default(); pairs.len()];
+    pair_pass_with(Kernel::Scalar, &mut b, &mut fb, &p, &fp, dt);
+    let touching = fb.iter().filter(|f| f.force != Vec3::zeros()).count();
+    let slipping = (0..pairs.len())
+        .filter(|&k| fb[k].force != Vec3::zeros() && b[k].spring.norm() > 0.0)
+        .filter(|&k| {
+            // |n x F_t| = |F_t|, and |F|^2 = F_n^2 + F_t^2.
+            let ft = fb[k].torque_dir.norm();
+            let f_n = (fb[k].force.norm_squared() - ft * ft).max(0.0).sqrt();
+            ft > 0.0 && (ft - mu * f_n).abs() < 1e-6 * ft
+        })
+        .count();
+    assert!(touching > 100, "the state has touching pairs ({touching})");
+    let mut runs = Vec::new();
+    for kernel in Kernel::available() {
+        let mut a = pairs.clone();
+        let mut fa = vec![SlotForce::default(); pairs.len()];
+        pair_pass_with(kernel, &mut a, &mut fa, &p, &fp, dt);
+        runs.push((kernel.name(), a, fa));
+    }
+    let mut a = pairs.clone();
+    let mut fa = vec![SlotForce::default(); pairs.len()];
+    pair_pass(&mut a, &mut fa, &p, &fp, dt);
+    runs.push(("parallel pass", a, fa));
+    for (name, a, fa) in &runs {
+        for k in 0..pairs.len() {
+            assert_eq!(
+                bits(&a[k].spring),
+                bits(&b[k].spring),
+                "{name}: spring of slot {k}"
+            );
+            assert_eq!(
+                bits(&fa[k].force),
+                bits(&fb[k].force),
+                "{name}: force of slot {k}"
+            );
+            assert_eq!(
+                bits(&fa[k].torque_dir),
+                bits(&fb[k].torque_dir),
+                "{name}: torque of slot {k}"
+            );
+        }
+    }
+    if mu > 0.0 {
+        assert!(slipping > 0 || touching == 0, "some pairs slip");
+    }
+}
+
+#[test]
+fn lanes_match_the_scalar_law_with_friction() {
+    eprintln!("kernels on this CPU: {:?}", Kernel::available());
+    for seed in 0..4 {
+        check(seed, 600, 0.3, 1e-5);
+    }
+}
+
+#[test]
+fn lanes_match_the_scalar_law_without_friction() {
+    check(7, 600, 0.0, 1e-5);
+}
+
+#[test]
+fn lanes_match_on_the_first_evaluation() {
+    // spring_dt = 0: the very first evaluation of a new state.
+    check(11, 500, 0.3, 0.0);
+}
+
+#[test]
+fn blocks_with_a_remainder_and_few_pairs() {
+    // 203 particles: a slot count that is not a multiple of the block size.
+    for seed in 20..24 {
+        check(seed, 450 + seed as usize, 0.3, 1e-5);
+    }
+}
