@@ -4,14 +4,18 @@
 //! One time step ([`step::Simulation::step`]), in this order:
 //! 1. half kick with the old forces and drift, measuring the largest
 //!    displacement since the last neighbour build ([`integrate::kick_drift`]);
-//! 2. recirculation: scheduled removal at the orifice, reinsertion at the top
-//!    (forces a neighbour rebuild);
-//! 3. neighbour rebuild when a particle moved more than half the skin since
-//!    the last build, with a spatial reorder every few rebuilds ([`neighbor`]);
-//! 4. particle-pair forces into the pair slots ([`forces::pair_pass`]) and
+//! 2. recirculation: scheduled removal at the orifice, reinsertion at the top;
+//! 3. neighbours: particles that moved more than half the skin since the last
+//!    build (or were moved by recirculation) are fast, and the cell grid is
+//!    searched around each of them for contacts the list lacks (extra slots,
+//!    [`neighbor`]'s `fast` module); when they are more than
+//!    [`step::fast_limit`], the whole list is rebuilt instead, with a spatial
+//!    reorder every few rebuilds;
+//! 4. particle-pair forces into the pair slots, SIMD where the CPU has
+//!    AVX-512 ([`forces::pair_pass`]) and
 //! 5. particle-wall forces into the wall slots ([`forces::wall_pass`]),
 //!    both in one parallel region;
-//! 6. per-particle sums in canonical order ([`forces::accumulate`]);
+//! 6. per-particle sums in canonical order, extra slots last ([`forces::accumulate`]);
 //! 7. second half kick, applied as the sums are made ([`integrate::HalfKick`]);
 //! 8. diagnostics and output, by the caller, on their own cadence.
 //!

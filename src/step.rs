@@ -59,6 +59,17 @@ pub struct Simulation {
     moved: Vec<u32>,
     prev_ids: Vec<u32>,
     order: Vec<u32>,
+    /// Fast particles of this step (ascending), see `neighbor::fast`.
+    fast: Vec<u32>,
+    /// Sum over steps of the number of fast particles searched.
+    pub fast_particle_steps: u64,
+}
+
+/// Most fast particles searched each step before the whole list is rebuilt:
+/// searching one costs about a particle's share of a rebuild, so a few
+/// dozen a step stay well under one rebuild per hundred steps.
+pub fn fast_limit(n: usize) -> usize {
+    (n / 256).max(32)
 }
 
 /// What a stored state holds beyond the input: everything needed to go on
@@ -153,6 +164,7 @@ impl Simulation {
             .map(|p| p.z)
             .fold(scene.top(), Real::max);
         let lists = NeighborLists::new(&scene, kind.radius, skin, top);
+        let n = particles.len();
         let spin = !cfg.particles.lock_rotation && (params.pair.mu > 0.0 || params.wall.mu > 0.0);
         Simulation {
             scene,
@@ -176,6 +188,8 @@ impl Simulation {
             moved: Vec::new(),
             prev_ids: Vec::new(),
             order: Vec::new(),
+            fast: Vec::with_capacity(fast_limit(n) + 1),
+            fast_particle_steps: 0,
         }
     }
 
@@ -309,12 +323,24 @@ impl Simulation {
         if !max2.is_finite() {
             return Err(self.first_bad_particle());
         }
-        // Moved particles (recirculation) force a rebuild; otherwise the
-        // half-skin rule on the displacement just measured decides.
-        let forced = self.recirculate();
+        // Particles beyond half the skin (or moved by recirculation) are
+        // fast: searched each step for contacts the list lacks, until they
+        // are too many for that and the whole list is rebuilt.
+        let moved = self.recirculate();
         let half = 0.5 * self.skin;
-        if forced || max2 > half * half {
+        self.find_fast(moved || max2 > half * half);
+        if self.fast.len() > fast_limit(self.particles.len()) {
             self.rebuild();
+        } else if !self.fast.is_empty() || self.lists.has_extras() {
+            let t0 = Instant::now();
+            self.lists.update_extras(
+                &self.particles.pos,
+                &self.fast,
+                &self.scene,
+                self.kind.radius,
+            );
+            self.fast_particle_steps += self.fast.len() as u64;
+            self.timers.neighbor += t0.elapsed();
         }
         let kick = HalfKick::new(&self.kind, self.gravity, self.dt, self.spin);
         self.forces_and_kick(self.dt, Some(kick));
@@ -323,8 +349,30 @@ impl Simulation {
         Ok(())
     }
 
+    /// Collect the fast particles (moved more than half the skin since the
+    /// build) when `any` says there may be some.
+    fn find_fast(&mut self, any: bool) {
+        self.fast.clear();
+        if !any {
+            return;
+        }
+        let half = 0.5 * self.skin;
+        let half2 = half * half;
+        let limit = fast_limit(self.particles.len());
+        let p = &self.particles.pos;
+        for (k, (x, r)) in p.iter().zip(&self.lists.ref_pos).enumerate() {
+            if (x - r).norm_squared() > half2 {
+                self.fast.push(k as u32);
+                if self.fast.len() > limit {
+                    // Too many: the list will be rebuilt; stop counting.
+                    break;
+                }
+            }
+        }
+    }
+
     /// The recirculation stage; true when particles were moved (their
-    /// springs are dropped and the lists must be rebuilt).
+    /// springs are dropped; they are fast from now on).
     fn recirculate(&mut self) -> bool {
         let Some((state, geo)) = self.recirculation.as_mut() else {
             return false;

@@ -1,4 +1,5 @@
-//! The time-step loop allocates nothing once warm, neighbour rebuilds,
+//! The time-step loop allocates nothing once warm, fast-particle searches,
+//! neighbour rebuilds,
 //! reorders, removals and reinsertions included: a counting global
 //! allocator watches a stretch of production steps.
 
@@ -27,6 +28,9 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static A: Counting = Counting;
 
+/// Steps watched: long enough for removals, fast particles and rebuilds.
+const STRETCH: u64 = 20000;
+
 #[test]
 fn production_steps_allocate_nothing() {
     let cfg = Config::from_yaml(
@@ -44,12 +48,22 @@ discharge: {rate_per_min: 6000}
     silo::threads::with_threads(1, || {
         let (mut sim, _) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();
         sim.enable_discharge(&cfg, None).unwrap();
-        // Warm up: buffers reach their working sizes.
-        sim.run_steps(5000).unwrap();
+        // Warm up: buffers reach their working sizes (reorders included).
+        sim.run_steps(STRETCH).unwrap();
         let (a0, r0) = (ALLOCS.load(Ordering::Relaxed), sim.rebuilds);
+        let fast0 = sim.fast_particle_steps;
         let removed0 = sim.recirculation.as_ref().unwrap().0.removed;
-        sim.run_steps(5000).unwrap();
+        sim.run_steps(STRETCH).unwrap();
         let (a1, r1) = (ALLOCS.load(Ordering::Relaxed), sim.rebuilds);
+        eprintln!(
+            "{} rebuilds, {} fast particle-steps in {STRETCH} steps",
+            r1 - r0,
+            sim.fast_particle_steps - fast0
+        );
+        assert!(
+            sim.fast_particle_steps > fast0 + 1000,
+            "the stretch must search fast particles"
+        );
         let removed = sim.recirculation.as_ref().unwrap().0.removed - removed0;
         assert!(
             r1 > r0 + 2,
@@ -59,6 +73,6 @@ discharge: {rate_per_min: 6000}
             removed >= 4,
             "the stretch must include removals ({removed})"
         );
-        assert_eq!(a1 - a0, 0, "{} allocations in 5000 steps", a1 - a0);
+        assert_eq!(a1 - a0, 0, "{} allocations in {STRETCH} steps", a1 - a0);
     });
 }

@@ -28,7 +28,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Table 2 correlations, ACF and spectra of <F> and <V>, fundamentals and flow regime of one log.
+    /// Table 2 correlations, ACF and spectra of `<F>` and `<V>`, fundamentals and flow regime of one log.
     Spectra(SpectraArgs),
     /// One table with a column per run (Table 2 plus fundamentals and regime).
     Compare(CompareArgs),

@@ -164,8 +164,11 @@ fn wall_pass_impl<const FRICTION: bool>(
 }
 
 /// Sum the slots into each particle's force and torque, in list order, and
-/// apply the second half kick with them when `kick` is given.
+/// apply the second half kick with them when `kick` is given. Particles with
+/// extra slots (fast particles and their partners, `neighbor::fast`) get
+/// those added after the listed slots, in slot order, before their kick.
 pub fn accumulate(lists: &NeighborLists, p: &mut Particles, radius: Real, kick: Option<HalfKick>) {
+    let marks = &lists.extra_mark;
     p.force
         .par_iter_mut()
         .zip(p.torque.par_iter_mut())
@@ -192,6 +195,12 @@ pub fn accumulate(lists: &NeighborLists, p: &mut Particles, radius: Real, kick: 
                 fs += s.force;
                 ts += s.torque_dir;
             }
+            if marks[k] {
+                // Partial sums; `add_extras` finishes this particle.
+                *f = fs;
+                *t = ts;
+                return;
+            }
             *f = fs;
             *t = radius * ts;
             if let Some(h) = kick {
@@ -199,4 +208,41 @@ pub fn accumulate(lists: &NeighborLists, p: &mut Particles, radius: Real, kick: 
                 *om += h.per_inertia * *t;
             }
         });
+    add_extras(lists, p, radius, kick);
+}
+
+/// The extra slots' share of the sums, serial (they are few), then the
+/// torque and the kick of the particles that have them.
+fn add_extras(lists: &NeighborLists, p: &mut Particles, radius: Real, kick: Option<HalfKick>) {
+    if lists.extra_particles.is_empty() {
+        return;
+    }
+    let (listed, listed_w) = (lists.listed_pairs(), lists.listed_walls());
+    for (s, f) in lists.pairs[listed..]
+        .iter()
+        .zip(&lists.pair_force[listed..])
+    {
+        let (i, j) = (s.i as usize, s.j as usize);
+        p.force[i] += f.force;
+        p.torque[i] += f.torque_dir;
+        p.force[j] -= f.force;
+        p.torque[j] += f.torque_dir;
+    }
+    for (s, f) in lists.walls[listed_w..]
+        .iter()
+        .zip(&lists.wall_force[listed_w..])
+    {
+        let i = s.i as usize;
+        p.force[i] += f.force;
+        p.torque[i] += f.torque_dir;
+    }
+    for &k in &lists.extra_particles {
+        let k = k as usize;
+        let fs = p.force[k];
+        p.torque[k] *= radius;
+        if let Some(h) = kick {
+            p.vel[k] += h.per_mass * fs + h.gravity;
+            p.omega[k] += h.per_inertia * p.torque[k];
+        }
+    }
 }

@@ -108,6 +108,7 @@ mod avx512 {
     use crate::neighbor::{PairSlot, SlotForce};
     use crate::particles::Particles;
     use std::arch::x86_64::*;
+    use std::mem::MaybeUninit;
 
     /// f64 words per `PairSlot` (i and j share the first, the spring follows).
     const SLOT_WORDS: i32 = (std::mem::size_of::<PairSlot>() / 8) as i32;
@@ -257,8 +258,13 @@ mod avx512 {
         let touch2 = _mm512_set1_pd(4.0 * r * r);
 
         // Pass 1: distances; open slots closed, touching ones packed.
-        let mut packed = [0i32; CHUNK];
-        let mut sep = [[0.0f64; CHUNK]; 3];
+        // Uninitialised: only the packed prefix [0, count) is ever read
+        // (zeroing 56 KB a chunk cost 1.5 % of a step).
+        let mut packed_buf = [const { MaybeUninit::<i32>::uninit() }; CHUNK];
+        let mut sep_buf = [const { MaybeUninit::<f64>::uninit() }; 3 * CHUNK];
+        let packed = packed_buf.as_mut_ptr() as *mut i32;
+        let sep = sep_buf.as_mut_ptr() as *mut f64;
+        let sep = [sep, sep.add(CHUNK), sep.add(2 * CHUNK)];
         let mut count = 0usize;
         let full = slots.len() / LANES * LANES;
         for b in (0..full).step_by(LANES) {
@@ -291,11 +297,11 @@ mod avx512 {
                 scatter_masked(obase, open, torque_idx, v3zero);
             }
             if touch != 0 {
-                let at = packed.as_mut_ptr().add(count);
+                let at = packed.add(count);
                 _mm256_mask_compressstoreu_epi32(at, touch, slot);
-                _mm512_mask_compressstoreu_pd(sep[0].as_mut_ptr().add(count), touch, d.x);
-                _mm512_mask_compressstoreu_pd(sep[1].as_mut_ptr().add(count), touch, d.y);
-                _mm512_mask_compressstoreu_pd(sep[2].as_mut_ptr().add(count), touch, d.z);
+                _mm512_mask_compressstoreu_pd(sep[0].add(count), touch, d.x);
+                _mm512_mask_compressstoreu_pd(sep[1].add(count), touch, d.y);
+                _mm512_mask_compressstoreu_pd(sep[2].add(count), touch, d.z);
                 count += touch.count_ones() as usize;
             }
         }
@@ -318,7 +324,7 @@ mod avx512 {
         let words = slots.as_ptr() as *const i32;
         let packed_full = count / LANES * LANES;
         for b in (0..packed_full).step_by(LANES) {
-            let slot = _mm256_loadu_si256(packed.as_ptr().add(b) as *const __m256i);
+            let slot = _mm256_loadu_si256(packed.add(b) as *const __m256i);
             // i and j are the first two 32-bit words of a slot.
             let word = _mm256_mullo_epi32(slot, _mm256_set1_epi32(2 * SLOT_WORDS));
             let three = _mm256_set1_epi32(3);
@@ -335,9 +341,9 @@ mod avx512 {
             let torque_idx = _mm256_add_epi32(force_idx, _mm256_set1_epi32(3));
 
             let d = V3 {
-                x: _mm512_loadu_pd(sep[0].as_ptr().add(b)),
-                y: _mm512_loadu_pd(sep[1].as_ptr().add(b)),
-                z: _mm512_loadu_pd(sep[2].as_ptr().add(b)),
+                x: _mm512_loadu_pd(sep[0].add(b)),
+                y: _mm512_loadu_pd(sep[1].add(b)),
+                z: _mm512_loadu_pd(sep[2].add(b)),
             };
             let dist2 = dot(d, d);
             let dist = _mm512_sqrt_pd(dist2);
@@ -399,8 +405,8 @@ mod avx512 {
             scatter(obase, force_idx, force);
             scatter(obase, torque_idx, torque);
         }
-        for &k in &packed[packed_full..count] {
-            let k = k as usize;
+        for b in packed_full..count {
+            let k = *packed.add(b) as usize;
             out[k] = pair_slot::<FRICTION>(&mut slots[k], p, c, r, spring_dt);
         }
     }

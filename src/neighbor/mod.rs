@@ -8,6 +8,7 @@
 
 mod brute_force;
 mod cell_grid;
+mod fast;
 mod verlet_list;
 
 pub use brute_force::brute_force_pairs;

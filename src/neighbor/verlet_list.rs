@@ -80,10 +80,17 @@ pub struct NeighborLists {
     pub wall_reach: Real,
     pub grid: CellGrid,
     // Scratch reused by every build (no allocation once warm).
-    carried: Vec<(u64, Vec3)>,
-    carried_walls: Vec<(u64, Vec3)>,
+    pub(super) carried: Vec<(u64, Vec3)>,
+    pub(super) carried_walls: Vec<(u64, Vec3)>,
     row: Vec<u32>,
     rev_cursor: Vec<u32>,
+    pub(super) extra_keys: Vec<u64>,
+    pub(super) extra_scratch: Vec<PairSlot>,
+    pub(super) extra_wall_scratch: Vec<WallSlot>,
+    /// Particles with extra slots (see `neighbor::fast`), ascending.
+    pub extra_particles: Vec<u32>,
+    /// `extra_mark[k]`: particle k has extra slots.
+    pub extra_mark: Vec<bool>,
 }
 
 /// The open contacts' springs by particle id, as a checkpoint stores them:
@@ -96,7 +103,7 @@ pub struct History {
 }
 
 #[inline]
-fn pair_key(a: u32, b: u32) -> u64 {
+pub(super) fn pair_key(a: u32, b: u32) -> u64 {
     ((a as u64) << 32) | b as u64
 }
 
@@ -182,6 +189,7 @@ impl NeighborLists {
             .extend(history.walls.iter().map(|&(a, f, s)| (pair_key(a, f), s)));
         self.carried_walls.sort_unstable_by_key(|e| e.0);
         self.build_lists(pos, ids, scene);
+        self.restore_extras(ids);
     }
 
     fn collect_history(&mut self, prev_ids: &[u32]) {
@@ -311,6 +319,12 @@ impl NeighborLists {
         self.wall_force.reserve(spare(self.walls.len()));
         self.carried.reserve(spare(self.pairs.len()));
         self.carried_walls.reserve(spare(self.walls.len()));
+        let fast_room = 64 * (n / 64 + 16);
+        self.extra_keys.reserve(fast_room);
+        self.extra_scratch.reserve(fast_room);
+        self.extra_wall_scratch.reserve(fast_room);
+        self.extra_particles.reserve(2 * fast_room);
+        self.mark_extras();
     }
 
     /// Forget every spring of particle `k` (a reinserted particle starts
@@ -327,6 +341,18 @@ impl NeighborLists {
         let (a, b) = (self.wall_start[k] as usize, self.wall_start[k + 1] as usize);
         for s in &mut self.walls[a..b] {
             s.spring = Vec3::zeros();
+        }
+        let (listed, listed_w) = (self.listed_pairs(), self.listed_walls());
+        let k = k as u32;
+        for s in &mut self.pairs[listed..] {
+            if s.i == k || s.j == k {
+                s.spring = Vec3::zeros();
+            }
+        }
+        for s in &mut self.walls[listed_w..] {
+            if s.i == k {
+                s.spring = Vec3::zeros();
+            }
         }
     }
 }
