@@ -32,7 +32,7 @@ enum Command {
     Spectra(SpectraArgs),
     /// One table with a column per run (Table 2 plus fundamentals and regime).
     Compare(CompareArgs),
-    /// Impulse events: sudden rises of <F>, their size and the lag to the nearest <V> peak.
+    /// Impulse events: sudden rises of `<F>`, their size and the lag to the nearest `<V>` peak.
     Events(EventsArgs),
     /// Particle velocity vectors and coarse-grained y-z velocity fields from a frames file.
     Field(FieldArgs),
@@ -137,7 +137,7 @@ struct EventsArgs {
     /// Resample onto a uniform grid of this spacing, s.
     #[arg(long, value_name = "DT")]
     resample: Option<f64>,
-    /// Threshold on d<F>/dt, in standard deviations above its mean.
+    /// Threshold on `d<F>/dt`, in standard deviations above its mean.
     #[arg(long, default_value_t = 5.0)]
     threshold: f64,
     /// Exceedances closer than this, s, are merged into one event.

@@ -5,10 +5,10 @@
 //! canonical list order, which makes the result independent of the thread
 //! count (see `neighbor::verlet_list`).
 
-mod pair_simd;
+mod simd;
 
-use pair_simd::CHUNK;
-pub use pair_simd::{Kernel, LANES};
+use simd::CHUNK;
+pub use simd::{Kernel, LANES};
 
 use crate::contact::{contact_force, ContactParams};
 use crate::integrate::HalfKick;
@@ -57,7 +57,7 @@ fn pair_pass_impl<const FRICTION: bool>(
         .par_chunks_mut(CHUNK)
         .zip(out.par_chunks_mut(CHUNK))
         .for_each(|(chunk, out)| {
-            pair_simd::pair_chunk::<FRICTION>(kernel, chunk, out, p, &fp.pair, fp.radius, spring_dt)
+            simd::pair_chunk::<FRICTION>(kernel, chunk, out, p, &fp.pair, fp.radius, spring_dt)
         });
 }
 
@@ -73,9 +73,9 @@ pub fn pair_pass_with(
 ) {
     let (c, r) = (&fp.pair, fp.radius);
     if c.mu > 0.0 {
-        pair_simd::pair_chunk::<true>(kernel, pairs, out, p, c, r, spring_dt)
+        simd::pair_chunk::<true>(kernel, pairs, out, p, c, r, spring_dt)
     } else {
-        pair_simd::pair_chunk::<false>(kernel, pairs, out, p, c, r, spring_dt)
+        simd::pair_chunk::<false>(kernel, pairs, out, p, c, r, spring_dt)
     }
 }
 
@@ -129,38 +129,61 @@ fn wall_pass_impl<const FRICTION: bool>(
     fp: &ForceParams,
     spring_dt: Real,
 ) {
-    let r = fp.radius;
+    let kernel = Kernel::detect();
     walls
         .par_chunks_mut(CHUNK)
         .zip(out.par_chunks_mut(CHUNK))
         .for_each(|(chunk, out)| {
-            for (s, o) in chunk.iter_mut().zip(out) {
-                let i = s.i as usize;
-                match scene.touch(scene.features[s.feature as usize], &p.pos[i], r) {
-                    None => {
-                        s.spring = Vec3::zeros();
-                        *o = SlotForce::default();
-                    }
-                    Some(t) => {
-                        // Normal from the particle towards the wall.
-                        let n = -t.normal;
-                        let mut v_rel = p.vel[i];
-                        if FRICTION {
-                            v_rel += (r * p.omega[i]).cross(&n);
-                        }
-                        *o = contact_force::<FRICTION>(
-                            &fp.wall,
-                            t.delta,
-                            &n,
-                            &v_rel,
-                            &mut s.spring,
-                            spring_dt,
-                        )
-                        .into();
-                    }
-                }
-            }
+            simd::wall_chunk::<FRICTION>(kernel, chunk, out, p, scene, fp, spring_dt)
         });
+}
+
+/// The wall pass with a given kernel, serial: for the tests that compare
+/// kernels (they give the same bits).
+pub fn wall_pass_with(
+    kernel: Kernel,
+    walls: &mut [WallSlot],
+    out: &mut [SlotForce],
+    p: &Particles,
+    scene: &Scene,
+    fp: &ForceParams,
+    spring_dt: Real,
+) {
+    if fp.wall.mu > 0.0 {
+        simd::wall_chunk::<true>(kernel, walls, out, p, scene, fp, spring_dt)
+    } else {
+        simd::wall_chunk::<false>(kernel, walls, out, p, scene, fp, spring_dt)
+    }
+}
+
+/// One wall slot: the contact law if the sphere touches the feature, else
+/// an open slot.
+#[inline(always)]
+fn wall_slot<const FRICTION: bool>(
+    s: &mut WallSlot,
+    p: &Particles,
+    scene: &Scene,
+    fp: &ForceParams,
+    spring_dt: Real,
+) -> SlotForce {
+    let r = fp.radius;
+    let i = s.i as usize;
+    match scene.touch(scene.features[s.feature as usize], &p.pos[i], r) {
+        None => {
+            s.spring = Vec3::zeros();
+            SlotForce::default()
+        }
+        Some(t) => {
+            // Normal from the particle towards the wall.
+            let n = -t.normal;
+            let mut v_rel = p.vel[i];
+            if FRICTION {
+                v_rel += (r * p.omega[i]).cross(&n);
+            }
+            contact_force::<FRICTION>(&fp.wall, t.delta, &n, &v_rel, &mut s.spring, spring_dt)
+                .into()
+        }
+    }
 }
 
 /// Sum the slots into each particle's force and torque, in list order, and

@@ -43,8 +43,10 @@ impl From<crate::contact::ContactForce> for SlotForce {
     }
 }
 
-/// One listed particle-wall feature pair and its contact state.
+/// One listed particle-wall feature pair and its contact state. `repr(C)`:
+/// the SIMD wall kernel addresses the spring at word 1.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub struct WallSlot {
     /// Particle index.
     pub i: u32,

@@ -1,4 +1,4 @@
-//! The pair kernel over 8 list slots at once with AVX-512.
+//! The pair and wall kernels over 8 list slots at once with AVX-512.
 //!
 //! The scalar pair loop spends its time in the contact law's arithmetic (two
 //! square roots, two divisions and about 120 flops per touching pair) and in
@@ -9,17 +9,22 @@
 //! Bit-identical to [`super::pair_slot`]: each lane performs the same IEEE
 //! operations in the same order (no fused multiply-add, no reassociation; a
 //! product's operands may be swapped, which is exact), and a mask picks
-//! exactly what the scalar branch would have computed. `tests/pair_simd.rs`
+//! exactly what the scalar branch would have computed. `tests/simd_kernels.rs`
 //! checks this on random states. The instruction set is detected at run
 //! time: a CPU without AVX-512 runs the scalar loop, with the same bits.
 //! (Plain Rust over lane arrays left to the auto-vectoriser came out mostly
 //! scalar and 25 % slower than the scalar loop; hence the intrinsics.)
+//!
+//! Walls work the same way: the feature geometry (a different test for each
+//! kind of feature) slot by slot, then the contact law, shared with the
+//! pairs ([`avx512`]'s `Law`), over the packed touching contacts.
 
-use super::pair_slot;
+use super::{pair_slot, wall_slot, ForceParams};
 use crate::contact::ContactParams;
 use crate::math::Real;
-use crate::neighbor::{PairSlot, SlotForce};
+use crate::neighbor::{PairSlot, SlotForce, WallSlot};
 use crate::particles::Particles;
+use crate::scene::Scene;
 
 /// Slots per block: the f64 lanes of one AVX-512 register.
 pub const LANES: usize = 8;
@@ -100,13 +105,37 @@ pub fn pair_chunk<const FRICTION: bool>(
     }
 }
 
+/// Wall forces of a run of wall slots with `kernel` (same bits whichever).
+pub fn wall_chunk<const FRICTION: bool>(
+    kernel: Kernel,
+    walls: &mut [WallSlot],
+    out: &mut [SlotForce],
+    p: &Particles,
+    scene: &Scene,
+    fp: &ForceParams,
+    spring_dt: Real,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if kernel == Kernel::Avx512 {
+        for (s, o) in walls.chunks_mut(CHUNK).zip(out.chunks_mut(CHUNK)) {
+            // SAFETY: as in pair_chunk.
+            unsafe { avx512::wall_chunk::<FRICTION>(s, o, p, scene, fp, spring_dt) };
+        }
+        return;
+    }
+    for (s, o) in walls.iter_mut().zip(out) {
+        *o = wall_slot::<FRICTION>(s, p, scene, fp, spring_dt);
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
-    use super::{pair_slot, CHUNK, LANES};
+    use super::{pair_slot, wall_slot, ForceParams, CHUNK, LANES};
     use crate::contact::ContactParams;
     use crate::math::Real;
-    use crate::neighbor::{PairSlot, SlotForce};
+    use crate::neighbor::{PairSlot, SlotForce, WallSlot};
     use crate::particles::Particles;
+    use crate::scene::Scene;
     use std::arch::x86_64::*;
     use std::mem::MaybeUninit;
 
@@ -223,6 +252,114 @@ mod avx512 {
         _mm512_i32scatter_pd::<8>(base, idz, v.z);
     }
 
+    /// The contact law's constants, one per lane.
+    struct Law {
+        zero: __m512d,
+        minus_one: __m512d,
+        kn: __m512d,
+        beta_n: __m512d,
+        neg_kt: __m512d,
+        kt: __m512d,
+        beta_t: __m512d,
+        mu: __m512d,
+        step: __m512d,
+    }
+
+    impl Law {
+        #[inline]
+        #[target_feature(enable = "avx512f")]
+        fn new(c: &ContactParams, spring_dt: Real) -> Law {
+            Law {
+                zero: _mm512_setzero_pd(),
+                minus_one: _mm512_set1_pd(-1.0),
+                kn: _mm512_set1_pd(c.kn),
+                beta_n: _mm512_set1_pd(c.beta_n),
+                neg_kt: _mm512_set1_pd(-c.kt),
+                kt: _mm512_set1_pd(c.kt),
+                beta_t: _mm512_set1_pd(c.beta_t),
+                mu: _mm512_set1_pd(c.mu),
+                step: _mm512_set1_pd(spring_dt),
+            }
+        }
+
+        /// `contact::contact_force` in lanes: unit normal `nrm` from the
+        /// particle to the other body, overlap `delta`, contact-point
+        /// velocity `v_rel`, stored spring `sp_old`. Returns force, n x F_t
+        /// and the new spring (`sp_old` itself without friction).
+        #[inline]
+        #[target_feature(enable = "avx512f")]
+        fn apply<const FRICTION: bool>(
+            &self,
+            nrm: V3,
+            delta: __m512d,
+            v_rel: V3,
+            sp_old: V3,
+        ) -> (V3, V3, V3) {
+            let Law {
+                zero,
+                minus_one,
+                kn,
+                beta_n,
+                neg_kt,
+                kt,
+                beta_t,
+                mu,
+                step,
+            } = *self;
+            let v3zero = V3 {
+                x: zero,
+                y: zero,
+                z: zero,
+            };
+            // Normal part, never attractive.
+            let vn = dot(v_rel, nrm);
+            let f = _mm512_add_pd(_mm512_mul_pd(kn, delta), _mm512_mul_pd(beta_n, vn));
+            let fn_mag = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(f, zero), f);
+            let mut force = scale(_mm512_mul_pd(minus_one, fn_mag), nrm);
+            let mut torque = v3zero;
+            let mut spring = sp_old;
+
+            if FRICTION {
+                let vt = sub(v_rel, scale(vn, nrm));
+                // Turn the stored spring into the tangent plane, keeping its length.
+                let old2 = dot(sp_old, sp_old);
+                let sd = dot(sp_old, nrm);
+                let turned = sub(sp_old, scale(sd, nrm));
+                let new2 = dot(turned, turned);
+                let k = _mm512_sqrt_pd(_mm512_div_pd(old2, new2));
+                let turned = select(
+                    _mm512_cmp_pd_mask::<_CMP_GT_OQ>(new2, zero),
+                    scale(k, turned),
+                    turned,
+                );
+                let mut sp = select(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(old2, zero), turned, sp_old);
+                sp = add(sp, scale(step, vt));
+
+                let bvt = scale(beta_t, vt);
+                let mut ft = sub(scale(neg_kt, sp), bvt);
+                let limit = _mm512_mul_pd(mu, fn_mag);
+                let ft2 = dot(ft, ft);
+                let slip = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(ft2, _mm512_mul_pd(limit, limit));
+                if slip != 0 {
+                    // Gross slip: force on the Coulomb limit, spring to match.
+                    let ft_slip = scale(_mm512_div_pd(limit, _mm512_sqrt_pd(ft2)), ft);
+                    let b = scale(minus_one, add(ft_slip, bvt));
+                    let sp_slip = V3 {
+                        x: _mm512_div_pd(b.x, kt),
+                        y: _mm512_div_pd(b.y, kt),
+                        z: _mm512_div_pd(b.z, kt),
+                    };
+                    ft = select(slip, ft_slip, ft);
+                    sp = select(slip, sp_slip, sp);
+                }
+                force = add(force, ft);
+                torque = cross(nrm, ft);
+                spring = sp;
+            }
+            (force, torque, spring)
+        }
+    }
+
     /// One chunk of slots in two passes: first the distance of every slot,
     /// closing the open ones and packing the touching ones (their slot
     /// offsets and separations) into buffers; then the contact law over the
@@ -310,16 +447,9 @@ mod avx512 {
         }
 
         // Pass 2: the contact law over the packed touching pairs.
-        let minus_one = _mm512_set1_pd(-1.0);
+        let law = Law::new(c, spring_dt);
         let rr = _mm512_set1_pd(r);
         let two_r = _mm512_set1_pd(2.0 * r);
-        let kn = _mm512_set1_pd(c.kn);
-        let beta_n = _mm512_set1_pd(c.beta_n);
-        let neg_kt = _mm512_set1_pd(-c.kt);
-        let kt = _mm512_set1_pd(c.kt);
-        let beta_t = _mm512_set1_pd(c.beta_t);
-        let mu = _mm512_set1_pd(c.mu);
-        let step = _mm512_set1_pd(spring_dt);
         let unit = _mm512_set1_pd(1.0);
         let words = slots.as_ptr() as *const i32;
         let packed_full = count / LANES * LANES;
@@ -356,49 +486,13 @@ mod avx512 {
             }
             let delta = _mm512_sub_pd(two_r, dist);
 
-            // Normal part, never attractive.
-            let vn = dot(v_rel, nrm);
-            let f = _mm512_add_pd(_mm512_mul_pd(kn, delta), _mm512_mul_pd(beta_n, vn));
-            let fn_mag = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(f, zero), f);
-            let mut force = scale(_mm512_mul_pd(minus_one, fn_mag), nrm);
-            let mut torque = v3zero;
-
+            let sp_old = if FRICTION {
+                gather(sbase, spring_idx)
+            } else {
+                v3zero
+            };
+            let (force, torque, sp) = law.apply::<FRICTION>(nrm, delta, v_rel, sp_old);
             if FRICTION {
-                let sp_old = gather(sbase, spring_idx);
-                let vt = sub(v_rel, scale(vn, nrm));
-                // Turn the stored spring into the tangent plane, keeping its length.
-                let old2 = dot(sp_old, sp_old);
-                let sd = dot(sp_old, nrm);
-                let turned = sub(sp_old, scale(sd, nrm));
-                let new2 = dot(turned, turned);
-                let k = _mm512_sqrt_pd(_mm512_div_pd(old2, new2));
-                let turned = select(
-                    _mm512_cmp_pd_mask::<_CMP_GT_OQ>(new2, zero),
-                    scale(k, turned),
-                    turned,
-                );
-                let mut sp = select(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(old2, zero), turned, sp_old);
-                sp = add(sp, scale(step, vt));
-
-                let bvt = scale(beta_t, vt);
-                let mut ft = sub(scale(neg_kt, sp), bvt);
-                let limit = _mm512_mul_pd(mu, fn_mag);
-                let ft2 = dot(ft, ft);
-                let slip = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(ft2, _mm512_mul_pd(limit, limit));
-                if slip != 0 {
-                    // Gross slip: force on the Coulomb limit, spring to match.
-                    let ft_slip = scale(_mm512_div_pd(limit, _mm512_sqrt_pd(ft2)), ft);
-                    let b = scale(minus_one, add(ft_slip, bvt));
-                    let sp_slip = V3 {
-                        x: _mm512_div_pd(b.x, kt),
-                        y: _mm512_div_pd(b.y, kt),
-                        z: _mm512_div_pd(b.z, kt),
-                    };
-                    ft = select(slip, ft_slip, ft);
-                    sp = select(slip, sp_slip, sp);
-                }
-                force = add(force, ft);
-                torque = cross(nrm, ft);
                 // Without friction the law leaves the spring as it is.
                 scatter(sbase, spring_idx, sp);
             }
@@ -408,6 +502,111 @@ mod avx512 {
         for b in packed_full..count {
             let k = *packed.add(b) as usize;
             out[k] = pair_slot::<FRICTION>(&mut slots[k], p, c, r, spring_dt);
+        }
+    }
+
+    /// f64 words per `WallSlot` (i and feature share the first).
+    const WALL_WORDS: i32 = (std::mem::size_of::<WallSlot>() / 8) as i32;
+    const _: () = assert!(WALL_WORDS == 4);
+    const _: () = assert!(std::mem::offset_of!(WallSlot, spring) == 8);
+
+    /// One chunk of wall slots in two passes: the feature geometry slot by
+    /// slot (each kind of feature has its own test), open slots closed and
+    /// touching ones packed with their overlap and normal; then the contact
+    /// law over the packed contacts in lanes.
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F and AVX-512VL, and `walls.len() <= CHUNK`.
+    #[target_feature(enable = "avx512f,avx512vl")]
+    pub unsafe fn wall_chunk<const FRICTION: bool>(
+        walls: &mut [WallSlot],
+        out: &mut [SlotForce],
+        p: &Particles,
+        scene: &Scene,
+        fp: &ForceParams,
+        spring_dt: Real,
+    ) {
+        assert!(walls.len() <= CHUNK && walls.len() == out.len());
+        let n = p.pos.len();
+        assert!(p.vel.len() == n && p.omega.len() == n && 3 * n < i32::MAX as usize);
+        let r = fp.radius;
+        // Uninitialised: only the packed prefix [0, count) is read.
+        let mut slot_buf = [const { MaybeUninit::<i32>::uninit() }; CHUNK];
+        let mut part_buf = [const { MaybeUninit::<i32>::uninit() }; CHUNK];
+        let mut geo_buf = [const { MaybeUninit::<f64>::uninit() }; 4 * CHUNK];
+        let slot_of = slot_buf.as_mut_ptr() as *mut i32;
+        let part_of = part_buf.as_mut_ptr() as *mut i32;
+        let geo = geo_buf.as_mut_ptr() as *mut f64;
+        let (delta_of, nx, ny, nz) = (geo, geo.add(CHUNK), geo.add(2 * CHUNK), geo.add(3 * CHUNK));
+        let mut count = 0usize;
+        for (k, s) in walls.iter_mut().enumerate() {
+            let i = s.i as usize;
+            assert!(i < n, "wall slot indexes a particle");
+            match scene.touch(scene.features[s.feature as usize], &p.pos[i], r) {
+                None => {
+                    s.spring = crate::math::ZERO;
+                    out[k] = SlotForce::default();
+                }
+                Some(t) => {
+                    *slot_of.add(count) = k as i32;
+                    *part_of.add(count) = 3 * i as i32;
+                    *delta_of.add(count) = t.delta;
+                    // Normal from the particle towards the wall.
+                    *nx.add(count) = -t.normal.x;
+                    *ny.add(count) = -t.normal.y;
+                    *nz.add(count) = -t.normal.z;
+                    count += 1;
+                }
+            }
+        }
+
+        let law = Law::new(&fp.wall, spring_dt);
+        let rr = _mm512_set1_pd(r);
+        let zero = _mm512_setzero_pd();
+        let v3zero = V3 {
+            x: zero,
+            y: zero,
+            z: zero,
+        };
+        let vel = p.vel.as_ptr() as *const f64;
+        let omega = p.omega.as_ptr() as *const f64;
+        let sbase = walls.as_mut_ptr() as *mut f64;
+        let obase = out.as_mut_ptr() as *mut f64;
+        let full = count / LANES * LANES;
+        for b in (0..full).step_by(LANES) {
+            let slot = _mm256_loadu_si256(slot_of.add(b) as *const __m256i);
+            let ii = _mm256_loadu_si256(part_of.add(b) as *const __m256i);
+            let spring_idx = _mm256_add_epi32(
+                _mm256_mullo_epi32(slot, _mm256_set1_epi32(WALL_WORDS)),
+                _mm256_set1_epi32(1),
+            );
+            let force_idx = _mm256_mullo_epi32(slot, _mm256_set1_epi32(FORCE_WORDS));
+            let torque_idx = _mm256_add_epi32(force_idx, _mm256_set1_epi32(3));
+            let nrm = V3 {
+                x: _mm512_loadu_pd(nx.add(b)),
+                y: _mm512_loadu_pd(ny.add(b)),
+                z: _mm512_loadu_pd(nz.add(b)),
+            };
+            let delta = _mm512_loadu_pd(delta_of.add(b));
+            let mut v_rel = gather(vel, ii);
+            if FRICTION {
+                v_rel = add(v_rel, cross(scale(rr, gather(omega, ii)), nrm));
+            }
+            let sp_old = if FRICTION {
+                gather(sbase, spring_idx)
+            } else {
+                v3zero
+            };
+            let (force, torque, sp) = law.apply::<FRICTION>(nrm, delta, v_rel, sp_old);
+            if FRICTION {
+                scatter(sbase, spring_idx, sp);
+            }
+            scatter(obase, force_idx, force);
+            scatter(obase, torque_idx, torque);
+        }
+        for b in full..count {
+            let k = *slot_of.add(b) as usize;
+            out[k] = wall_slot::<FRICTION>(&mut walls[k], p, scene, fp, spring_dt);
         }
     }
 }

@@ -1,15 +1,17 @@
-//! Every pair kernel this CPU runs (AVX-512 blocks, the scalar loop) and
-//! the parallel pass give the same bits as the scalar contact law,
+//! Every pair and wall kernel this CPU runs (AVX-512 blocks, the scalar
+//! loop) and the parallel passes give the same bits as the scalar contact law,
 //! slot by slot: touching and open pairs, sticking and slipping springs,
 //! springs along the normal, with and without friction.
 
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use silo::contact::ContactParams;
-use silo::forces::{pair_pass, pair_pass_with, ForceParams, Kernel};
+use silo::forces::{pair_pass, pair_pass_with, wall_pass, wall_pass_with, ForceParams, Kernel};
 use silo::math::Vec3;
-use silo::neighbor::{PairSlot, SlotForce};
+use silo::neighbor::{PairSlot, SlotForce, WallSlot};
 use silo::particles::Particles;
+
+mod common;
 
 const R: f64 = 0.006;
 
@@ -151,5 +153,93 @@ fn blocks_with_a_remainder_and_few_pairs() {
     // 203 particles: a slot count that is not a multiple of the block size.
     for seed in 20..24 {
         check(seed, 450 + seed as usize, 0.3, 1e-5);
+    }
+}
+
+/// Wall slots of random particles near the walls of the small silo (planes,
+/// hopper segments, orifice lips) with random springs, and the scene.
+fn random_wall_state(seed: u64, n: usize) -> (Particles, Vec<WallSlot>, silo::scene::Scene) {
+    let cfg = common::silo_config(common::SMALL_SILO, 10, "");
+    let scene = silo::step::scene_of(&cfg).unwrap();
+    let (y0, y1, z0) = scene.extent();
+    let mut rng = Pcg64::seed_from_u64(seed);
+    let pos: Vec<Vec3> = (0..n)
+        .map(|_| {
+            Vec3::new(
+                rng.random_range(-0.2 * R..scene.depth + 0.2 * R),
+                rng.random_range(y0 - R..y1 + R),
+                rng.random_range(z0 - R..z0 + 0.15),
+            )
+        })
+        .collect();
+    let mut p = Particles::at_rest(pos);
+    for k in 0..n {
+        p.vel[k] = random_vec(&mut rng, 0.5);
+        p.omega[k] = random_vec(&mut rng, 50.0);
+    }
+    let mut walls = Vec::new();
+    for k in 0..n {
+        for (f, &feature) in scene.features.iter().enumerate() {
+            if scene.distance(feature, &p.pos[k]) < 1.5 * R {
+                let spring = match rng.random_range(0..3) {
+                    0 => Vec3::zeros(),
+                    1 => random_vec(&mut rng, 1e-6),
+                    _ => random_vec(&mut rng, 1e-3),
+                };
+                walls.push(WallSlot {
+                    i: k as u32,
+                    feature: f as u32,
+                    spring,
+                });
+            }
+        }
+    }
+    (p, walls, scene)
+}
+
+#[test]
+fn wall_kernels_match_the_scalar_law() {
+    for (seed, mu) in [(31, 0.3), (32, 0.3), (33, 0.0)] {
+        let (p, walls, scene) = random_wall_state(seed, 3000);
+        let fp = params(mu);
+        let mut b = walls.clone();
+        let mut fb = vec![SlotForce::default(); walls.len()];
+        wall_pass_with(Kernel::Scalar, &mut b, &mut fb, &p, &scene, &fp, 1e-5);
+        let touching = fb.iter().filter(|f| f.force != Vec3::zeros()).count();
+        assert!(
+            touching > 200,
+            "the state has wall contacts ({touching} of {})",
+            walls.len()
+        );
+        let mut runs = Vec::new();
+        for kernel in Kernel::available() {
+            let mut a = walls.clone();
+            let mut fa = vec![SlotForce::default(); walls.len()];
+            wall_pass_with(kernel, &mut a, &mut fa, &p, &scene, &fp, 1e-5);
+            runs.push((kernel.name(), a, fa));
+        }
+        let mut a = walls.clone();
+        let mut fa = vec![SlotForce::default(); walls.len()];
+        wall_pass(&mut a, &mut fa, &p, &scene, &fp, 1e-5);
+        runs.push(("parallel pass", a, fa));
+        for (name, a, fa) in &runs {
+            for k in 0..walls.len() {
+                assert_eq!(
+                    bits(&a[k].spring),
+                    bits(&b[k].spring),
+                    "{name}: spring of wall slot {k}"
+                );
+                assert_eq!(
+                    bits(&fa[k].force),
+                    bits(&fb[k].force),
+                    "{name}: force of wall slot {k}"
+                );
+                assert_eq!(
+                    bits(&fa[k].torque_dir),
+                    bits(&fb[k].torque_dir),
+                    "{name}: torque of wall slot {k}"
+                );
+            }
+        }
     }
 }
