@@ -13,7 +13,7 @@ pub use simd::{Kernel, LANES};
 use crate::contact::{contact_force, ContactParams};
 use crate::integrate::HalfKick;
 use crate::math::{Real, Vec3};
-use crate::neighbor::{NeighborLists, PairSlot, SlotForce, WallSlot};
+use crate::neighbor::{NeighborLists, PairSlot, SlotForce, WallSlot, REVERSE};
 use crate::particles::Particles;
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -202,15 +202,13 @@ pub fn accumulate(lists: &NeighborLists, p: &mut Particles, radius: Real, kick: 
         .for_each(|(k, (((f, t), v), om))| {
             let mut fs = Vec3::zeros();
             let mut ts = Vec3::zeros();
-            let own = lists.pair_start[k] as usize..lists.pair_start[k + 1] as usize;
-            for s in &lists.pair_force[own] {
-                fs += s.force;
-                ts += s.torque_dir;
-            }
-            let rev = lists.rev_start[k] as usize..lists.rev_start[k + 1] as usize;
-            for &slot in &lists.rev[rev] {
-                let s = &lists.pair_force[slot as usize];
-                fs -= s.force;
+            // Own slots, then those where k is j, in one loop (fs + (-f)
+            // is fs - f exactly); then walls.
+            let slots = lists.sum_start[k] as usize..lists.sum_start[k + 1] as usize;
+            for &e in &lists.sum_slots[slots] {
+                let s = &lists.pair_force[(e & !REVERSE) as usize];
+                let sign = if e & REVERSE != 0 { -1.0 } else { 1.0 };
+                fs += sign * s.force;
                 ts += s.torque_dir;
             }
             let w = lists.wall_start[k] as usize..lists.wall_start[k + 1] as usize;

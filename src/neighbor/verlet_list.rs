@@ -10,6 +10,10 @@ use super::cell_grid::CellGrid;
 use crate::math::{Real, Vec3};
 use crate::scene::Scene;
 
+/// Flag of a `sum_slots` entry: the particle is the pair's j (it gets minus
+/// the slot's force).
+pub const REVERSE: u32 = 1 << 31;
+
 /// One listed particle pair and its contact state. `repr(C)`: the SIMD pair
 /// kernel addresses the spring at word 1 (after i and j).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -68,6 +72,12 @@ pub struct NeighborLists {
     /// Slots where particle k is `j` are `rev[rev_start[k]..rev_start[k + 1]]`.
     pub rev_start: Vec<u32>,
     pub rev: Vec<u32>,
+    /// Particle k's pair slots in summing order, own then those where it is
+    /// j (flagged [`REVERSE`]): `sum_slots[sum_start[k]..sum_start[k + 1]]`.
+    /// One loop per particle instead of two: each loop's exit is a branch the
+    /// CPU mispredicts (the counts vary from particle to particle).
+    pub sum_start: Vec<u32>,
+    pub sum_slots: Vec<u32>,
     /// Listed wall features, grouped by particle.
     pub walls: Vec<WallSlot>,
     /// Last forces of the wall contacts, slot by slot.
@@ -303,6 +313,22 @@ impl NeighborLists {
             self.wall_start.push(self.walls.len() as u32);
         }
 
+        assert!(
+            self.pairs.len() < REVERSE as usize,
+            "slot indices fit below the flag bit"
+        );
+        self.sum_start.clear();
+        self.sum_slots.clear();
+        self.sum_start.push(0);
+        for k in 0..n {
+            self.sum_slots
+                .extend(self.pair_start[k]..self.pair_start[k + 1]);
+            let rev = self.rev_start[k] as usize..self.rev_start[k + 1] as usize;
+            self.sum_slots
+                .extend(self.rev[rev].iter().map(|&slot| slot | REVERSE));
+            self.sum_start.push(self.sum_slots.len() as u32);
+        }
+
         self.pair_force.clear();
         self.pair_force
             .resize(self.pairs.len(), SlotForce::default());
@@ -316,6 +342,7 @@ impl NeighborLists {
         let spare = |len: usize| len / 4 + 16;
         self.pairs.reserve(spare(self.pairs.len()));
         self.rev.reserve(spare(self.rev.len()));
+        self.sum_slots.reserve(spare(self.sum_slots.len()));
         self.walls.reserve(spare(self.walls.len()));
         self.pair_force.reserve(spare(self.pairs.len()));
         self.wall_force.reserve(spare(self.walls.len()));
