@@ -186,47 +186,55 @@ fn wall_slot<const FRICTION: bool>(
     }
 }
 
+/// Particles per rayon task of the sums.
+const SUM_CHUNK: usize = 256;
+
 /// Sum the slots into each particle's force and torque, in list order, and
 /// apply the second half kick with them when `kick` is given. Particles with
 /// extra slots (fast particles and their partners, `neighbor::fast`) get
 /// those added after the listed slots, in slot order, before their kick.
 pub fn accumulate(lists: &NeighborLists, p: &mut Particles, radius: Real, kick: Option<HalfKick>) {
     let marks = &lists.extra_mark;
+    // Chunks with a plain inner loop: a closure per particle was a call
+    // per particle.
     p.force
-        .par_iter_mut()
-        .zip(p.torque.par_iter_mut())
-        .zip(p.vel.par_iter_mut())
-        .zip(p.omega.par_iter_mut())
+        .par_chunks_mut(SUM_CHUNK)
+        .zip(p.torque.par_chunks_mut(SUM_CHUNK))
+        .zip(p.vel.par_chunks_mut(SUM_CHUNK))
+        .zip(p.omega.par_chunks_mut(SUM_CHUNK))
         .enumerate()
-        .with_min_len(256)
-        .for_each(|(k, (((f, t), v), om))| {
-            let mut fs = Vec3::zeros();
-            let mut ts = Vec3::zeros();
-            // Own slots, then those where k is j, in one loop (fs + (-f)
-            // is fs - f exactly); then walls.
-            let slots = lists.sum_start[k] as usize..lists.sum_start[k + 1] as usize;
-            for &e in &lists.sum_slots[slots] {
-                let s = &lists.pair_force[(e & !REVERSE) as usize];
-                let sign = if e & REVERSE != 0 { -1.0 } else { 1.0 };
-                fs += sign * s.force;
-                ts += s.torque_dir;
-            }
-            let w = lists.wall_start[k] as usize..lists.wall_start[k + 1] as usize;
-            for s in &lists.wall_force[w] {
-                fs += s.force;
-                ts += s.torque_dir;
-            }
-            if marks[k] {
-                // Partial sums; `add_extras` finishes this particle.
-                *f = fs;
-                *t = ts;
-                return;
-            }
-            *f = fs;
-            *t = radius * ts;
-            if let Some(h) = kick {
-                *v += h.per_mass * fs + h.gravity;
-                *om += h.per_inertia * *t;
+        .for_each(|(c, (((f, t), v), om))| {
+            let first = c * SUM_CHUNK;
+            for o in 0..f.len() {
+                let k = first + o;
+                let mut fs = Vec3::zeros();
+                let mut ts = Vec3::zeros();
+                // Own slots, then those where k is j, in one loop (fs + (-f)
+                // is fs - f exactly); then walls.
+                let slots = lists.sum_start[k] as usize..lists.sum_start[k + 1] as usize;
+                for &e in &lists.sum_slots[slots] {
+                    let s = &lists.pair_force[(e & !REVERSE) as usize];
+                    let sign = if e & REVERSE != 0 { -1.0 } else { 1.0 };
+                    fs += sign * s.force;
+                    ts += s.torque_dir;
+                }
+                let w = lists.wall_start[k] as usize..lists.wall_start[k + 1] as usize;
+                for s in &lists.wall_force[w] {
+                    fs += s.force;
+                    ts += s.torque_dir;
+                }
+                f[o] = fs;
+                if marks[k] {
+                    // Partial sums; `add_extras` finishes this particle.
+                    t[o] = ts;
+                    continue;
+                }
+                let tq = radius * ts;
+                t[o] = tq;
+                if let Some(h) = kick {
+                    v[o] += h.per_mass * fs + h.gravity;
+                    om[o] += h.per_inertia * tq;
+                }
             }
         });
     add_extras(lists, p, radius, kick);
