@@ -230,15 +230,19 @@ mod avx512 {
         }
     }
 
+    /// Like `gather`, loading only the lanes of `m` (the others are 0).
     #[inline]
     #[target_feature(enable = "avx512f")]
-    unsafe fn scatter_masked(base: *mut f64, m: __mmask8, idx: __m256i, v: V3) {
+    unsafe fn gather_masked(base: *const f64, m: __mmask8, idx: __m256i) -> V3 {
         let one = _mm256_set1_epi32(1);
         let idy = _mm256_add_epi32(idx, one);
         let idz = _mm256_add_epi32(idy, one);
-        _mm512_mask_i32scatter_pd::<8>(base, m, idx, v.x);
-        _mm512_mask_i32scatter_pd::<8>(base, m, idy, v.y);
-        _mm512_mask_i32scatter_pd::<8>(base, m, idz, v.z);
+        let z = _mm512_setzero_pd();
+        V3 {
+            x: _mm512_mask_i32gather_pd::<8>(z, m, idx, base),
+            y: _mm512_mask_i32gather_pd::<8>(z, m, idy, base),
+            z: _mm512_mask_i32gather_pd::<8>(z, m, idz, base),
+        }
     }
 
     #[inline]
@@ -361,8 +365,8 @@ mod avx512 {
     }
 
     /// One chunk of slots in two passes: first the distance of every slot,
-    /// closing the open ones and packing the touching ones (their slot
-    /// offsets and separations) into buffers; then the contact law over the
+    /// packing the touching ones (their slot offsets, separations and
+    /// springs) into buffers and closing all with plain stores; then the contact law over the
     /// packed touching pairs, 8 at a time, so that the costly lanes (square
     /// roots and divisions) are all busy.
     ///
@@ -387,21 +391,24 @@ mod avx512 {
         let obase = out.as_mut_ptr() as *mut f64;
         let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
         let zero = _mm512_setzero_pd();
-        let v3zero = V3 {
-            x: zero,
-            y: zero,
-            z: zero,
-        };
         let touch2 = _mm512_set1_pd(4.0 * r * r);
 
         // Pass 1: distances; open slots closed, touching ones packed.
         // Uninitialised: only the packed prefix [0, count) is ever read
         // (zeroing 56 KB a chunk cost 1.5 % of a step).
         let mut packed_buf = [const { MaybeUninit::<i32>::uninit() }; CHUNK];
-        let mut sep_buf = [const { MaybeUninit::<f64>::uninit() }; 3 * CHUNK];
+        let mut sep_buf = [const { MaybeUninit::<f64>::uninit() }; 6 * CHUNK];
         let packed = packed_buf.as_mut_ptr() as *mut i32;
         let sep = sep_buf.as_mut_ptr() as *mut f64;
+        // Separations, then the stored springs, of the packed pairs.
         let sep = [sep, sep.add(CHUNK), sep.add(2 * CHUNK)];
+        let old = [
+            sep[0].add(3 * CHUNK),
+            sep[0].add(4 * CHUNK),
+            sep[0].add(5 * CHUNK),
+        ];
+        // The spring words of two slots in one register (i and j are word 0).
+        const SPRING_WORDS: __mmask8 = 0b1110_1110;
         let mut count = 0usize;
         let full = slots.len() / LANES * LANES;
         for b in (0..full).step_by(LANES) {
@@ -421,25 +428,31 @@ mod avx512 {
             // !(dist2 >= touch2), as the scalar test (a NaN "touches").
             let touch = _mm512_cmp_pd_mask::<_CMP_NGE_UQ>(dist2, touch2);
             let slot = _mm256_add_epi32(lane, _mm256_set1_epi32(b as i32));
-            let open = !touch;
-            if open != 0 {
+            if touch != 0 {
+                // Pack the touching slots with their separation and spring.
                 let spring_idx = _mm256_add_epi32(
                     _mm256_mullo_epi32(slot, _mm256_set1_epi32(SLOT_WORDS)),
                     _mm256_set1_epi32(1),
                 );
-                let force_idx = _mm256_mullo_epi32(slot, _mm256_set1_epi32(FORCE_WORDS));
-                let torque_idx = _mm256_add_epi32(force_idx, _mm256_set1_epi32(3));
-                scatter_masked(sbase, open, spring_idx, v3zero);
-                scatter_masked(obase, open, force_idx, v3zero);
-                scatter_masked(obase, open, torque_idx, v3zero);
-            }
-            if touch != 0 {
-                let at = packed.add(count);
-                _mm256_mask_compressstoreu_epi32(at, touch, slot);
+                let sp = gather_masked(sbase, touch, spring_idx);
+                _mm256_mask_compressstoreu_epi32(packed.add(count), touch, slot);
                 _mm512_mask_compressstoreu_pd(sep[0].add(count), touch, d.x);
                 _mm512_mask_compressstoreu_pd(sep[1].add(count), touch, d.y);
                 _mm512_mask_compressstoreu_pd(sep[2].add(count), touch, d.z);
+                _mm512_mask_compressstoreu_pd(old[0].add(count), touch, sp.x);
+                _mm512_mask_compressstoreu_pd(old[1].add(count), touch, sp.y);
+                _mm512_mask_compressstoreu_pd(old[2].add(count), touch, sp.z);
                 count += touch.count_ones() as usize;
+            }
+            // Close the whole block with plain stores (cheaper than masked
+            // scatters); pass 2 writes the touching slots again.
+            let springs = sbase.add(b * SLOT_WORDS as usize);
+            for w in 0..4 {
+                _mm512_mask_storeu_pd(springs.add(8 * w), SPRING_WORDS, zero);
+            }
+            let forces = obase.add(b * FORCE_WORDS as usize);
+            for w in 0..6 {
+                _mm512_storeu_pd(forces.add(8 * w), zero);
             }
         }
         for (s, o) in slots[full..].iter_mut().zip(&mut out[full..]) {
@@ -486,21 +499,22 @@ mod avx512 {
             }
             let delta = _mm512_sub_pd(two_r, dist);
 
-            let sp_old = if FRICTION {
-                gather(sbase, spring_idx)
-            } else {
-                v3zero
+            let sp_old = V3 {
+                x: _mm512_loadu_pd(old[0].add(b)),
+                y: _mm512_loadu_pd(old[1].add(b)),
+                z: _mm512_loadu_pd(old[2].add(b)),
             };
             let (force, torque, sp) = law.apply::<FRICTION>(nrm, delta, v_rel, sp_old);
-            if FRICTION {
-                // Without friction the law leaves the spring as it is.
-                scatter(sbase, spring_idx, sp);
-            }
+            // Without friction `sp` is the stored spring, put back as it was.
+            scatter(sbase, spring_idx, sp);
             scatter(obase, force_idx, force);
             scatter(obase, torque_idx, torque);
         }
         for b in packed_full..count {
             let k = *packed.add(b) as usize;
+            // Pass 1 closed the slot: its spring comes back from the buffer.
+            slots[k].spring =
+                crate::math::Vec3::new(*old[0].add(b), *old[1].add(b), *old[2].add(b));
             out[k] = pair_slot::<FRICTION>(&mut slots[k], p, c, r, spring_dt);
         }
     }
