@@ -32,7 +32,9 @@ impl HalfKick {
 
 /// First half: v += (F/m + g) dt/2, w += T/I dt/2, x += v dt. Returns the
 /// largest squared displacement from `reference` (the positions of the last
-/// neighbour build), infinite when a position is not finite.
+/// neighbour build), infinite when a position is not finite, and sets
+/// `beyond[k]` when particle k's squared displacement exceeds `limit2`.
+#[allow(clippy::too_many_arguments)]
 pub fn kick_drift(
     p: &mut Particles,
     reference: &[Vec3],
@@ -40,6 +42,8 @@ pub fn kick_drift(
     g: Vec3,
     dt: Real,
     spin: bool,
+    limit2: Real,
+    beyond: &mut [bool],
 ) -> Real {
     let (hm, hi) = (0.5 * dt / kind.mass, 0.5 * dt / kind.inertia);
     let hg = 0.5 * dt * g;
@@ -49,11 +53,13 @@ pub fn kick_drift(
         .zip(p.vel.par_iter_mut())
         .zip(p.force.par_iter())
         .zip(reference.par_iter())
+        .zip(beyond.par_iter_mut())
         .with_min_len(512)
-        .map(|(((x, v), f), r)| {
+        .map(|((((x, v), f), r), b)| {
             *v += hm * f + hg;
             *x += dt * *v;
             let d2 = (*x - r).norm_squared();
+            *b = d2 > limit2;
             if d2.is_nan() {
                 Real::INFINITY
             } else {

@@ -61,13 +61,17 @@ pub struct Simulation {
     order: Vec<u32>,
     /// Fast particles of this step (ascending), see `neighbor::fast`.
     fast: Vec<u32>,
+    /// Set by the drift: particle k moved more than half the skin.
+    beyond: Vec<bool>,
     /// Sum over steps of the number of fast particles searched.
     pub fast_particle_steps: u64,
 }
 
-/// Most fast particles searched each step before the whole list is rebuilt:
-/// searching one costs about a particle's share of a rebuild, so a few
-/// dozen a step stay well under one rebuild per hundred steps.
+/// Most fast particles searched each step before the whole list is rebuilt.
+/// A search is one particle's share of a rebuild (one 27-cell stencil), paid
+/// every step: N/256 of them cost a full rebuild every 256 steps, about what
+/// the half-skin rule spent with spheres falling at 600/min (one rebuild per
+/// 217 steps), and fewer cost less.
 pub fn fast_limit(n: usize) -> usize {
     (n / 256).max(32)
 }
@@ -188,7 +192,8 @@ impl Simulation {
             moved: Vec::new(),
             prev_ids: Vec::new(),
             order: Vec::new(),
-            fast: Vec::with_capacity(fast_limit(n) + 1),
+            fast: Vec::with_capacity(fast_limit(n) + 16),
+            beyond: vec![false; n],
             fast_particle_steps: 0,
         }
     }
@@ -311,6 +316,8 @@ impl Simulation {
     /// Advance one step of `dt`.
     pub fn step(&mut self) -> Result<(), Instability> {
         let t0 = Instant::now();
+        let half = 0.5 * self.skin;
+        self.beyond.resize(self.particles.len(), false);
         let max2 = kick_drift(
             &mut self.particles,
             &self.lists.ref_pos,
@@ -318,6 +325,8 @@ impl Simulation {
             self.gravity,
             self.dt,
             self.spin,
+            half * half,
+            &mut self.beyond,
         );
         self.timers.integrate += t0.elapsed();
         if !max2.is_finite() {
@@ -327,8 +336,9 @@ impl Simulation {
         // fast: searched each step for contacts the list lacks, until they
         // are too many for that and the whole list is rebuilt.
         let moved = self.recirculate();
-        let half = 0.5 * self.skin;
+        let t0 = Instant::now();
         self.find_fast(moved || max2 > half * half);
+        self.timers.neighbor += t0.elapsed();
         if self.fast.len() > fast_limit(self.particles.len()) {
             self.rebuild();
         } else if !self.fast.is_empty() || self.lists.has_extras() {
@@ -349,25 +359,40 @@ impl Simulation {
         Ok(())
     }
 
-    /// Collect the fast particles (moved more than half the skin since the
-    /// build) when `any` says there may be some.
+    /// Collect the fast particles when `any` says there may be some: those
+    /// the drift flagged (moved more than half the skin since the build),
+    /// and those recirculation moved since.
     fn find_fast(&mut self, any: bool) {
         self.fast.clear();
         if !any {
             return;
         }
-        let half = 0.5 * self.skin;
-        let half2 = half * half;
         let limit = fast_limit(self.particles.len());
-        let p = &self.particles.pos;
-        for (k, (x, r)) in p.iter().zip(&self.lists.ref_pos).enumerate() {
-            if (x - r).norm_squared() > half2 {
-                self.fast.push(k as u32);
-                if self.fast.len() > limit {
-                    // Too many: the list will be rebuilt; stop counting.
-                    break;
+        // Eight flags at a time: nearly all are false.
+        for (c, word) in self.beyond.chunks(8).enumerate() {
+            if !word.iter().any(|&b| b) {
+                continue;
+            }
+            for (o, &b) in word.iter().enumerate() {
+                if b {
+                    self.fast.push((8 * c + o) as u32);
                 }
             }
+            if self.fast.len() > limit {
+                return; // too many: the list will be rebuilt
+            }
+        }
+        for &k in &self.moved {
+            if !self.beyond[k as usize] {
+                self.fast.push(k);
+                if self.fast.len() > limit {
+                    return;
+                }
+            }
+        }
+        if !self.moved.is_empty() {
+            self.fast.sort_unstable();
+            self.fast.dedup();
         }
     }
 
