@@ -411,23 +411,27 @@ mod avx512 {
         const SPRING_WORDS: __mmask8 = 0b1110_1110;
         let mut count = 0usize;
         let full = slots.len() / LANES * LANES;
+        // Reads and writes of the slots go through one raw pointer (the
+        // scalar tail below uses the slices only after the last of them).
+        let words = sbase as *const i32;
+        let count_n = _mm256_set1_epi32(n as i32);
+        let three = _mm256_set1_epi32(3);
         for b in (0..full).step_by(LANES) {
-            let mut ii = [0i32; LANES];
-            let mut jj = [0i32; LANES];
-            for l in 0..LANES {
-                let s = &slots[b + l];
-                let (i, j) = (s.i as usize, s.j as usize);
-                assert!(i < n && j < n, "pair slot indexes a particle");
-                ii[l] = 3 * i as i32;
-                jj[l] = 3 * j as i32;
-            }
-            let ii = _mm256_loadu_si256(ii.as_ptr() as *const __m256i);
-            let jj = _mm256_loadu_si256(jj.as_ptr() as *const __m256i);
+            // i and j are the first two 32-bit words of a slot.
+            let slot = _mm256_add_epi32(lane, _mm256_set1_epi32(b as i32));
+            let word = _mm256_mullo_epi32(slot, _mm256_set1_epi32(2 * SLOT_WORDS));
+            let i = _mm256_i32gather_epi32::<4>(words, word);
+            let j =
+                _mm256_i32gather_epi32::<4>(words, _mm256_add_epi32(word, _mm256_set1_epi32(1)));
+            assert!(
+                _mm256_cmpge_epu32_mask(_mm256_max_epu32(i, j), count_n) == 0,
+                "pair slot indexes a particle"
+            );
+            let (ii, jj) = (_mm256_mullo_epi32(i, three), _mm256_mullo_epi32(j, three));
             let d = sub(gather(pos, jj), gather(pos, ii));
             let dist2 = dot(d, d);
             // !(dist2 >= touch2), as the scalar test (a NaN "touches").
             let touch = _mm512_cmp_pd_mask::<_CMP_NGE_UQ>(dist2, touch2);
-            let slot = _mm256_add_epi32(lane, _mm256_set1_epi32(b as i32));
             if touch != 0 {
                 // Pack the touching slots with their separation and spring.
                 let spring_idx = _mm256_add_epi32(
@@ -459,12 +463,15 @@ mod avx512 {
             *o = pair_slot::<FRICTION>(s, p, c, r, spring_dt);
         }
 
-        // Pass 2: the contact law over the packed touching pairs.
+        // Pass 2: the contact law over the packed touching pairs, through
+        // pointers taken again after the tail's use of the slices.
+        let sbase = slots.as_mut_ptr() as *mut f64;
+        let obase = out.as_mut_ptr() as *mut f64;
+        let words = sbase as *const i32;
         let law = Law::new(c, spring_dt);
         let rr = _mm512_set1_pd(r);
         let two_r = _mm512_set1_pd(2.0 * r);
         let unit = _mm512_set1_pd(1.0);
-        let words = slots.as_ptr() as *const i32;
         let packed_full = count / LANES * LANES;
         for b in (0..packed_full).step_by(LANES) {
             let slot = _mm256_loadu_si256(packed.add(b) as *const __m256i);
