@@ -29,23 +29,10 @@ pub struct ForceParams {
     pub radius: Real,
 }
 
-/// Pair forces into the pair slots. `spring_dt` is the step the springs
-/// advance by (0 for the very first evaluation of a new state).
+/// Pair forces into the pair slots, in parallel chunks. `spring_dt` is the
+/// step the springs advance by (0 for the very first evaluation of a new
+/// state).
 pub fn pair_pass(
-    pairs: &mut [PairSlot],
-    out: &mut [SlotForce],
-    p: &Particles,
-    fp: &ForceParams,
-    spring_dt: Real,
-) {
-    if fp.pair.mu > 0.0 {
-        pair_pass_impl::<true>(pairs, out, p, fp, spring_dt)
-    } else {
-        pair_pass_impl::<false>(pairs, out, p, fp, spring_dt)
-    }
-}
-
-fn pair_pass_impl<const FRICTION: bool>(
     pairs: &mut [PairSlot],
     out: &mut [SlotForce],
     p: &Particles,
@@ -56,13 +43,11 @@ fn pair_pass_impl<const FRICTION: bool>(
     pairs
         .par_chunks_mut(CHUNK)
         .zip(out.par_chunks_mut(CHUNK))
-        .for_each(|(chunk, out)| {
-            simd::pair_chunk::<FRICTION>(kernel, chunk, out, p, &fp.pair, fp.radius, spring_dt)
-        });
+        .for_each(|(chunk, out)| pair_pass_with(kernel, chunk, out, p, fp, spring_dt));
 }
 
-/// The pair pass with a given kernel, serial: for the tests and benchmarks
-/// that compare kernels (they give the same bits).
+/// The pair pass with a given kernel, serial (one chunk of the parallel
+/// pass; the tests compare kernels with it: they give the same bits).
 pub fn pair_pass_with(
     kernel: Kernel,
     pairs: &mut [PairSlot],
@@ -105,23 +90,8 @@ fn pair_slot<const FRICTION: bool>(
     contact_force::<FRICTION>(c, 2.0 * r - dist, &n, &v_rel, &mut s.spring, spring_dt).into()
 }
 
-/// Wall forces into the wall slots.
+/// Wall forces into the wall slots, in parallel chunks.
 pub fn wall_pass(
-    walls: &mut [WallSlot],
-    out: &mut [SlotForce],
-    p: &Particles,
-    scene: &Scene,
-    fp: &ForceParams,
-    spring_dt: Real,
-) {
-    if fp.wall.mu > 0.0 {
-        wall_pass_impl::<true>(walls, out, p, scene, fp, spring_dt)
-    } else {
-        wall_pass_impl::<false>(walls, out, p, scene, fp, spring_dt)
-    }
-}
-
-fn wall_pass_impl<const FRICTION: bool>(
     walls: &mut [WallSlot],
     out: &mut [SlotForce],
     p: &Particles,
@@ -133,13 +103,11 @@ fn wall_pass_impl<const FRICTION: bool>(
     walls
         .par_chunks_mut(CHUNK)
         .zip(out.par_chunks_mut(CHUNK))
-        .for_each(|(chunk, out)| {
-            simd::wall_chunk::<FRICTION>(kernel, chunk, out, p, scene, fp, spring_dt)
-        });
+        .for_each(|(chunk, out)| wall_pass_with(kernel, chunk, out, p, scene, fp, spring_dt));
 }
 
-/// The wall pass with a given kernel, serial: for the tests that compare
-/// kernels (they give the same bits).
+/// The wall pass with a given kernel, serial (one chunk of the parallel
+/// pass, and what the tests compare kernels with).
 pub fn wall_pass_with(
     kernel: Kernel,
     walls: &mut [WallSlot],

@@ -42,32 +42,38 @@ pub enum Kernel {
     Avx512,
 }
 
+/// Does this CPU (and OS) run the AVX-512 kernels?
+fn has_avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 impl Kernel {
     /// The fastest kernel this CPU runs. `SILO_KERNEL=scalar` in the
     /// environment forces the scalar loop (for comparisons).
     pub fn detect() -> Kernel {
         static KERNEL: std::sync::OnceLock<Kernel> = std::sync::OnceLock::new();
         *KERNEL.get_or_init(|| {
-            if std::env::var("SILO_KERNEL").is_ok_and(|v| v == "scalar") {
-                return Kernel::Scalar;
+            let forced_scalar = std::env::var("SILO_KERNEL").is_ok_and(|v| v == "scalar");
+            if has_avx512() && !forced_scalar {
+                Kernel::Avx512
+            } else {
+                Kernel::Scalar
             }
-            #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("avx512vl")
-            {
-                return Kernel::Avx512;
-            }
-            Kernel::Scalar
         })
     }
 
     /// The kernels this CPU can run (for tests and benchmarks).
     pub fn available() -> Vec<Kernel> {
         let mut v = vec![Kernel::Scalar];
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx512f")
-            && std::arch::is_x86_feature_detected!("avx512vl")
-        {
+        if has_avx512() {
             v.push(Kernel::Avx512);
         }
         v
