@@ -49,6 +49,8 @@ pub fn time_steps(
 ) -> BenchResult {
     with_threads(threads, || {
         let mut sim = Simulation::resume(cfg, bed.scene.clone(), bed.snapshot(), bed.dt);
+        // Slot forces on production's output cadence.
+        sim.record_every = crate::run::record_cadence(cfg);
         if cfg.discharge.rate_per_min > 0.0 {
             // Validation guarantees an orifice when the rate is above zero.
             sim.enable_discharge(cfg, None).ok();

@@ -42,8 +42,15 @@ impl Diagnostics {
     }
 }
 
-/// Measure the bed now. Uses the slot forces of the last force evaluation.
+/// Measure the bed now. Uses the slot forces of the last force evaluation,
+/// which must have recorded them (`Simulation::record_every`).
 pub fn measure(sim: &Simulation) -> Diagnostics {
+    assert!(
+        sim.slot_forces_current(),
+        "the diagnostics need the slot forces of step {} (record_every = {})",
+        sim.step,
+        sim.record_every
+    );
     let p = &sim.particles;
     let k = &sim.kind;
     let n = p.len().max(1) as Real;
@@ -97,6 +104,11 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
 
 /// Per particle, the sum of |F| over its contacts (the frames' `force_sum`).
 pub fn contact_force_sums(sim: &Simulation, out: &mut Vec<Real>) {
+    assert!(
+        sim.slot_forces_current(),
+        "the force sums need the slot forces of step {}",
+        sim.step
+    );
     out.clear();
     out.resize(sim.particles.len(), 0.0);
     for (s, f) in sim.lists.pairs.iter().zip(&sim.lists.pair_force) {

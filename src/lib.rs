@@ -11,11 +11,12 @@
 //!    [`neighbor`]'s `fast` module); when they are more than
 //!    [`step::fast_limit`], the whole list is rebuilt instead, with a spatial
 //!    reorder every few rebuilds;
-//! 4. particle-pair forces into the pair slots, SIMD where the CPU has
-//!    AVX-512 ([`forces::pair_pass`]) and
+//! 4. particle-pair forces, SIMD where the CPU has AVX-512, summed per
+//!    chunk of list slots ([`forces::pair_pass`]), and
 //! 5. particle-wall forces into the wall slots ([`forces::wall_pass`]),
 //!    both in one parallel region;
-//! 6. per-particle sums in canonical order, extra slots last ([`forces::accumulate`]);
+//! 6. per-particle sums: the chunks' sums in chunk order, then walls, then
+//!    extra slots ([`forces::accumulate`]);
 //! 7. second half kick, applied as the sums are made ([`integrate::HalfKick`]);
 //! 8. diagnostics and output, by the caller, on their own cadence.
 //!

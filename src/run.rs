@@ -41,8 +41,26 @@ pub struct RunSummary {
     pub speed: f64,
 }
 
+fn gcd(a: u64, b: u64) -> u64 {
+    if b == 0 {
+        a.max(1)
+    } else {
+        gcd(b, a % b)
+    }
+}
+
 fn steps_of(interval: f64, dt: f64) -> u64 {
     ((interval / dt).round() as u64).max(1)
+}
+
+/// Production's `Simulation::record_every`: slot forces only on the steps
+/// where the log or a frame reads them.
+pub fn record_cadence(cfg: &Config) -> u64 {
+    let dt = cfg.time.dt;
+    gcd(
+        steps_of(cfg.output.log_interval, dt),
+        steps_of(cfg.output.frame_interval, dt),
+    )
 }
 
 /// Write the checkpoint of `sim` atomically.
@@ -125,6 +143,7 @@ pub fn run(
         steps_of(cfg.output.frame_interval, dt),
         steps_of(cfg.output.checkpoint_interval, dt),
     );
+    sim.record_every = record_cadence(&cfg);
     let limit = cfg.output.max_overlap_fraction;
     let counters = |s: &Simulation| {
         let (removed, inserted, queued) = s

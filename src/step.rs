@@ -65,6 +65,13 @@ pub struct Simulation {
     beyond: Vec<bool>,
     /// Sum over steps of the number of fast particles searched.
     pub fast_particle_steps: u64,
+    /// Steps that end on a multiple of this write each slot's force into
+    /// the lists (`pair_force`) for the diagnostics; the others only sum
+    /// them. 1 (the default) records every step; production sets its output
+    /// cadence (the slot forces cost about a tenth of a step).
+    pub record_every: u64,
+    /// The step whose slot forces the lists hold (u64::MAX: none).
+    slot_forces_of: u64,
 }
 
 /// Most fast particles searched each step before the whole list is rebuilt.
@@ -195,6 +202,8 @@ impl Simulation {
             fast: Vec::with_capacity(fast_limit(n) + 16),
             beyond: vec![false; n],
             fast_particle_steps: 0,
+            record_every: 1,
+            slot_forces_of: u64::MAX,
         }
     }
 
@@ -242,10 +251,17 @@ impl Simulation {
     /// Pair and wall forces at the current positions, summed per particle
     /// (without moving anything).
     pub fn evaluate_forces(&mut self, spring_dt: Real) {
-        self.forces_and_kick(spring_dt, None);
+        self.forces_and_kick(spring_dt, None, true);
+        self.slot_forces_of = self.step;
     }
 
-    fn forces_and_kick(&mut self, spring_dt: Real, kick: Option<HalfKick>) {
+    /// Do the lists hold the slot forces of the current state (the last
+    /// evaluation recorded them)? The diagnostics need them.
+    pub fn slot_forces_current(&self) -> bool {
+        self.slot_forces_of == self.step
+    }
+
+    fn forces_and_kick(&mut self, spring_dt: Real, kick: Option<HalfKick>, record: bool) {
         let lists = &mut self.lists;
         let (particles, scene, params) = (&self.particles, &self.scene, &self.params);
         // Pairs and walls write disjoint slots: one parallel region for both,
@@ -257,9 +273,11 @@ impl Simulation {
                 pair_pass(
                     &mut lists.pairs,
                     &mut lists.pair_force,
+                    &mut lists.chunk_sums,
                     particles,
                     params,
                     spring_dt,
+                    record,
                 );
                 t0.elapsed()
             },
@@ -353,8 +371,12 @@ impl Simulation {
             self.timers.neighbor += t0.elapsed();
         }
         let kick = HalfKick::new(&self.kind, self.gravity, self.dt, self.spin);
-        self.forces_and_kick(self.dt, Some(kick));
+        let record = (self.step + 1).is_multiple_of(self.record_every.max(1));
+        self.forces_and_kick(self.dt, Some(kick), record);
         self.step += 1;
+        if record {
+            self.slot_forces_of = self.step;
+        }
         self.time += self.dt;
         Ok(())
     }

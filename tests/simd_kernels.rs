@@ -6,7 +6,9 @@
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use silo::contact::ContactParams;
-use silo::forces::{pair_pass, pair_pass_with, wall_pass, wall_pass_with, ForceParams, Kernel};
+use silo::forces::{
+    pair_pass, pair_pass_with, wall_pass, wall_pass_with, ChunkSums, ForceParams, Kernel,
+};
 use silo::math::Vec3;
 use silo::neighbor::{PairSlot, SlotForce, WallSlot};
 use silo::particles::Particles;
@@ -77,12 +79,39 @@ fn bits(v: &Vec3) -> [u64; 3] {
     [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]
 }
 
+fn sum_bits(s: &ChunkSums) -> Vec<[u64; 3]> {
+    (0..s.chunks())
+        .flat_map(|c| {
+            s.chunk(c)
+                .iter()
+                .flat_map(|e| [bits(&e.force), bits(&e.torque_dir)])
+        })
+        .collect()
+}
+
+/// Per particle, the chunk sums added up: what `forces::accumulate` adds.
+fn particle_sums(s: &ChunkSums, n: usize) -> Vec<(Vec3, Vec3)> {
+    let mut out = vec![(Vec3::zeros(), Vec3::zeros()); n];
+    for c in 0..s.chunks() {
+        for (e, a) in s.chunk(c).iter().enumerate() {
+            let k = s.lo[c] as usize + e;
+            out[k].0 += a.force;
+            out[k].1 += a.torque_dir;
+        }
+    }
+    out
+}
+
 fn check(seed: u64, n: usize, mu: f64, dt: f64) {
     let (p, pairs) = random_state(seed, n);
+    // The last slots play the extra slots of fast particles (no chunk).
+    let listed = pairs.len() - 37;
     let fp = params(mu);
     let mut b = pairs.clone();
     let mut fb = vec![SlotForce::default(); pairs.len()];
-    pair_pass_with(Kernel::Scalar, &mut b, &mut fb, &p, &fp, dt);
+    let mut sb = ChunkSums::for_pairs(&pairs[..listed]);
+    assert!(sb.chunks() > 2, "several chunks ({})", sb.chunks());
+    pair_pass_with(Kernel::Scalar, &mut b, &mut fb, &mut sb, &p, &fp, dt, true);
     let touching = fb.iter().filter(|f| f.force != Vec3::zeros()).count();
     let slipping = (0..pairs.len())
         .filter(|&k| fb[k].force != Vec3::zeros() && b[k].spring.norm() > 0.0)
@@ -94,18 +123,78 @@ fn check(seed: u64, n: usize, mu: f64, dt: f64) {
         })
         .count();
     assert!(touching > 100, "the state has touching pairs ({touching})");
+
+    // The chunk sums are the slot forces summed per particle (i gets F,
+    // j gets -F, both get n x F_t), up to the order of the additions.
+    let mut want = vec![(Vec3::zeros(), Vec3::zeros()); n];
+    for (s, f) in pairs[..listed].iter().zip(&fb) {
+        want[s.i as usize].0 += f.force;
+        want[s.j as usize].0 -= f.force;
+        want[s.i as usize].1 += f.torque_dir;
+        want[s.j as usize].1 += f.torque_dir;
+    }
+    let scale = fb.iter().map(|f| f.force.norm()).fold(0.0, f64::max);
+    for (k, (got, want)) in particle_sums(&sb, n).iter().zip(&want).enumerate() {
+        assert!((got.0 - want.0).norm() <= 1e-12 * scale, "force sum of {k}");
+        assert!(
+            (got.1 - want.1).norm() <= 1e-12 * scale,
+            "torque sum of {k}"
+        );
+    }
+
     let mut runs = Vec::new();
     for kernel in Kernel::available() {
         let mut a = pairs.clone();
         let mut fa = vec![SlotForce::default(); pairs.len()];
-        pair_pass_with(kernel, &mut a, &mut fa, &p, &fp, dt);
-        runs.push((kernel.name(), a, fa));
+        let mut sa = ChunkSums::for_pairs(&pairs[..listed]);
+        pair_pass_with(kernel, &mut a, &mut fa, &mut sa, &p, &fp, dt, true);
+        runs.push((kernel.name(), a, fa, sa));
     }
     let mut a = pairs.clone();
     let mut fa = vec![SlotForce::default(); pairs.len()];
-    pair_pass(&mut a, &mut fa, &p, &fp, dt);
-    runs.push(("parallel pass", a, fa));
-    for (name, a, fa) in &runs {
+    let mut sa = ChunkSums::for_pairs(&pairs[..listed]);
+    // Left over from an earlier step: the pass starts each array afresh.
+    for e in &mut sa.sums {
+        e.force = Vec3::new(1.0, 2.0, 3.0);
+        e.torque_dir = Vec3::new(4.0, 5.0, 6.0);
+    }
+    pair_pass(&mut a, &mut fa, &mut sa, &p, &fp, dt, true);
+    runs.push(("parallel pass", a, fa, sa));
+    // Without recording, the listed slots' forces are left as they were;
+    // the springs, the sums and the extra slots' forces are the same.
+    for kernel in Kernel::available() {
+        let mut a = pairs.clone();
+        let stale = SlotForce {
+            force: Vec3::new(7.0, 8.0, 9.0),
+            torque_dir: Vec3::zeros(),
+        };
+        let mut fa = vec![stale; pairs.len()];
+        let mut sa = ChunkSums::for_pairs(&pairs[..listed]);
+        pair_pass_with(kernel, &mut a, &mut fa, &mut sa, &p, &fp, dt, false);
+        assert!(
+            fa[..listed].iter().all(|f| *f == stale),
+            "{kernel:?} left the slots"
+        );
+        assert!(
+            sum_bits(&sa) == sum_bits(&sb),
+            "{kernel:?} unrecorded: chunk sums"
+        );
+        for k in 0..pairs.len() {
+            assert_eq!(
+                bits(&a[k].spring),
+                bits(&b[k].spring),
+                "{kernel:?}: spring {k}"
+            );
+        }
+        for k in listed..pairs.len() {
+            assert_eq!(
+                bits(&fa[k].force),
+                bits(&fb[k].force),
+                "{kernel:?}: extra {k}"
+            );
+        }
+    }
+    for (name, a, fa, sa) in &runs {
         for k in 0..pairs.len() {
             assert_eq!(
                 bits(&a[k].spring),
@@ -123,6 +212,7 @@ fn check(seed: u64, n: usize, mu: f64, dt: f64) {
                 "{name}: torque of slot {k}"
             );
         }
+        assert!(sum_bits(sa) == sum_bits(&sb), "{name}: chunk sums");
     }
     if mu > 0.0 {
         assert!(slipping > 0 || touching == 0, "some pairs slip");

@@ -1,19 +1,20 @@
 //! The force loops: particle pairs, then walls, then the per-particle sums.
 //!
 //! Each pass writes only its own slots, so it runs on rayon threads without
-//! locks or atomics; the sums then read the slots of each particle in the
-//! canonical list order, which makes the result independent of the thread
-//! count (see `neighbor::verlet_list`).
+//! locks or atomics. Pairs are summed per chunk of slots (`chunk_sums`), in
+//! an order fixed by the list and the chunk size, which makes the result
+//! independent of the thread count.
 
+mod chunk_sums;
 mod simd;
 
-use simd::CHUNK;
-pub use simd::{Kernel, LANES};
+pub use chunk_sums::{add_packed, ChunkSums, Packed, PairSum};
+pub use simd::{Kernel, CHUNK, LANES};
 
 use crate::contact::{contact_force, ContactParams};
 use crate::integrate::HalfKick;
 use crate::math::{Real, Vec3};
-use crate::neighbor::{NeighborLists, PairSlot, SlotForce, WallSlot, REVERSE};
+use crate::neighbor::{NeighborLists, PairSlot, SlotForce, WallSlot};
 use crate::particles::Particles;
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -29,42 +30,91 @@ pub struct ForceParams {
     pub radius: Real,
 }
 
-/// Pair forces into the pair slots, in parallel chunks. `spring_dt` is the
-/// step the springs advance by (0 for the very first evaluation of a new
-/// state).
+/// Pair forces into the chunk sums, in parallel chunks, and into the pair
+/// slots' forces `out` when `record` is set. Slots `[0, listed)` are the
+/// list, laid out in `sums`; the extra slots after them always get their
+/// slot forces (`accumulate` adds those last). `spring_dt` is the step the
+/// springs advance by (0 for the very first evaluation of a new state).
 pub fn pair_pass(
     pairs: &mut [PairSlot],
     out: &mut [SlotForce],
+    sums: &mut ChunkSums,
     p: &Particles,
     fp: &ForceParams,
     spring_dt: Real,
+    record: bool,
 ) {
     let kernel = Kernel::detect();
-    pairs
-        .par_chunks_mut(CHUNK)
-        .zip(out.par_chunks_mut(CHUNK))
-        .for_each(|(chunk, out)| pair_pass_with(kernel, chunk, out, p, fp, spring_dt));
+    let listed = sums.slots();
+    let (listed_pairs, extra_pairs) = pairs.split_at_mut(listed);
+    let (listed_out, extra_out) = out.split_at_mut(listed);
+    let width = sums.width.max(1);
+    rayon::join(
+        || {
+            listed_pairs
+                .par_chunks_mut(CHUNK)
+                .zip(listed_out.par_chunks_mut(CHUNK))
+                .zip(sums.sums.par_chunks_mut(width).zip(sums.lo.par_iter()))
+                .for_each(|((chunk, out), (acc, &lo))| {
+                    let sums = Some((acc, lo));
+                    pair_chunk_of(kernel, chunk, out, record, sums, p, fp, spring_dt)
+                })
+        },
+        || pair_chunk_of(kernel, extra_pairs, extra_out, true, None, p, fp, spring_dt),
+    );
 }
 
-/// The pair pass with a given kernel, serial (one chunk of the parallel
-/// pass; the tests compare kernels with it: they give the same bits).
+/// The pair pass with a given kernel, serial, chunk by chunk as the
+/// parallel pass splits it (the tests compare kernels with it: they give
+/// the same bits).
+#[allow(clippy::too_many_arguments)]
 pub fn pair_pass_with(
     kernel: Kernel,
     pairs: &mut [PairSlot],
     out: &mut [SlotForce],
+    sums: &mut ChunkSums,
+    p: &Particles,
+    fp: &ForceParams,
+    spring_dt: Real,
+    record: bool,
+) {
+    let listed = sums.slots();
+    let (listed_pairs, extra_pairs) = pairs.split_at_mut(listed);
+    let (listed_out, extra_out) = out.split_at_mut(listed);
+    let width = sums.width.max(1);
+    for ((chunk, out), (acc, &lo)) in listed_pairs
+        .chunks_mut(CHUNK)
+        .zip(listed_out.chunks_mut(CHUNK))
+        .zip(sums.sums.chunks_mut(width).zip(&sums.lo))
+    {
+        let sums = Some((acc, lo));
+        pair_chunk_of(kernel, chunk, out, record, sums, p, fp, spring_dt);
+    }
+    pair_chunk_of(kernel, extra_pairs, extra_out, true, None, p, fp, spring_dt);
+}
+
+/// One chunk of listed slots (with its sums), or the extra slots (without).
+#[allow(clippy::too_many_arguments)]
+fn pair_chunk_of(
+    kernel: Kernel,
+    pairs: &mut [PairSlot],
+    out: &mut [SlotForce],
+    record: bool,
+    sums: Option<(&mut [PairSum], u32)>,
     p: &Particles,
     fp: &ForceParams,
     spring_dt: Real,
 ) {
     let (c, r) = (&fp.pair, fp.radius);
     if c.mu > 0.0 {
-        simd::pair_chunk::<true>(kernel, pairs, out, p, c, r, spring_dt)
+        simd::pair_chunk::<true>(kernel, pairs, out, record, sums, p, c, r, spring_dt)
     } else {
-        simd::pair_chunk::<false>(kernel, pairs, out, p, c, r, spring_dt)
+        simd::pair_chunk::<false>(kernel, pairs, out, record, sums, p, c, r, spring_dt)
     }
 }
 
-/// One pair slot: the contact law if the spheres touch, else an open slot.
+/// One pair slot: the contact law if the spheres touch; `None` (and the
+/// spring zeroed) for an open slot.
 #[inline(always)]
 fn pair_slot<const FRICTION: bool>(
     s: &mut PairSlot,
@@ -72,13 +122,13 @@ fn pair_slot<const FRICTION: bool>(
     c: &ContactParams,
     r: Real,
     spring_dt: Real,
-) -> SlotForce {
+) -> Option<SlotForce> {
     let (i, j) = (s.i as usize, s.j as usize);
     let d = p.pos[j] - p.pos[i];
     let dist2 = d.norm_squared();
     if dist2 >= 4.0 * r * r {
         s.spring = Vec3::zeros();
-        return SlotForce::default();
+        return None;
     }
     let dist = dist2.sqrt();
     // One division, not three: n = d / |d|.
@@ -87,7 +137,7 @@ fn pair_slot<const FRICTION: bool>(
     if FRICTION {
         v_rel += (r * (p.omega[i] + p.omega[j])).cross(&n);
     }
-    contact_force::<FRICTION>(c, 2.0 * r - dist, &n, &v_rel, &mut s.spring, spring_dt).into()
+    Some(contact_force::<FRICTION>(c, 2.0 * r - dist, &n, &v_rel, &mut s.spring, spring_dt).into())
 }
 
 /// Wall forces into the wall slots, in parallel chunks.
@@ -157,14 +207,15 @@ fn wall_slot<const FRICTION: bool>(
 /// Particles per rayon task of the sums.
 const SUM_CHUNK: usize = 256;
 
-/// Sum the slots into each particle's force and torque, in list order, and
-/// apply the second half kick with them when `kick` is given. Particles with
-/// extra slots (fast particles and their partners, `neighbor::fast`) get
-/// those added after the listed slots, in slot order, before their kick.
+/// Sum the chunk sums and the wall slots into each particle's force and
+/// torque, and apply the second half kick with them when `kick` is given:
+/// per particle, the chunks in order, then its wall slots in slot order.
+/// Particles with extra slots (fast particles and their partners,
+/// `neighbor::fast`) get those added after, in slot order, before their
+/// kick.
 pub fn accumulate(lists: &NeighborLists, p: &mut Particles, radius: Real, kick: Option<HalfKick>) {
     let marks = &lists.extra_mark;
-    // Chunks with a plain inner loop: a closure per particle was a call
-    // per particle.
+    let sums = &lists.chunk_sums;
     p.force
         .par_chunks_mut(SUM_CHUNK)
         .zip(p.torque.par_chunks_mut(SUM_CHUNK))
@@ -172,36 +223,39 @@ pub fn accumulate(lists: &NeighborLists, p: &mut Particles, radius: Real, kick: 
         .zip(p.omega.par_chunks_mut(SUM_CHUNK))
         .enumerate()
         .for_each(|(c, (((f, t), v), om))| {
-            let first = c * SUM_CHUNK;
+            let a = c * SUM_CHUNK;
+            let b = a + f.len();
+            f.fill(Vec3::zeros());
+            t.fill(Vec3::zeros());
+            for chunk in sums.reaching(a, b) {
+                let lo = sums.lo[chunk] as usize;
+                let from = a.max(lo);
+                let to = b.min(lo + sums.len[chunk] as usize);
+                let acc = &sums.chunk(chunk)[from - lo..to - lo];
+                for ((f, t), e) in f[from - a..to - a]
+                    .iter_mut()
+                    .zip(&mut t[from - a..to - a])
+                    .zip(acc)
+                {
+                    *f += e.force;
+                    *t += e.torque_dir;
+                }
+            }
+            let w = lists.wall_start[a] as usize..lists.wall_start[b] as usize;
+            for (s, wf) in lists.walls[w.clone()].iter().zip(&lists.wall_force[w]) {
+                let o = s.i as usize - a;
+                f[o] += wf.force;
+                t[o] += wf.torque_dir;
+            }
             for o in 0..f.len() {
-                let k = first + o;
-                let mut fs = Vec3::zeros();
-                let mut ts = Vec3::zeros();
-                // Own slots, then those where k is j, in one loop (fs + (-f)
-                // is fs - f exactly); then walls.
-                let slots = lists.sum_start[k] as usize..lists.sum_start[k + 1] as usize;
-                for &e in &lists.sum_slots[slots] {
-                    let s = &lists.pair_force[(e & !REVERSE) as usize];
-                    let sign = if e & REVERSE != 0 { -1.0 } else { 1.0 };
-                    fs += sign * s.force;
-                    ts += s.torque_dir;
-                }
-                let w = lists.wall_start[k] as usize..lists.wall_start[k + 1] as usize;
-                for s in &lists.wall_force[w] {
-                    fs += s.force;
-                    ts += s.torque_dir;
-                }
-                f[o] = fs;
-                if marks[k] {
+                if marks[a + o] {
                     // Partial sums; `add_extras` finishes this particle.
-                    t[o] = ts;
                     continue;
                 }
-                let tq = radius * ts;
-                t[o] = tq;
+                t[o] *= radius;
                 if let Some(h) = kick {
-                    v[o] += h.per_mass * fs + h.gravity;
-                    om[o] += h.per_inertia * tq;
+                    v[o] += h.per_mass * f[o] + h.gravity;
+                    om[o] += h.per_inertia * t[o];
                 }
             }
         });

@@ -19,6 +19,7 @@
 //! kind of feature) slot by slot, then the contact law, shared with the
 //! pairs ([`avx512`]'s `Law`), over the packed touching contacts.
 
+use super::chunk_sums::{add_packed, PackBuf, Packed, PairSum};
 use super::{pair_slot, wall_slot, ForceParams};
 use crate::contact::ContactParams;
 use crate::math::Real;
@@ -87,27 +88,56 @@ impl Kernel {
     }
 }
 
-/// Pair forces of one chunk of slots with `kernel` (same bits whichever).
+/// Pair forces of a run of slots with `kernel` (same bits whichever): into
+/// the slots' `out` when `record` is set (always without `sums`), and with
+/// `sums` (a chunk's array and its lowest particle; then the run is one
+/// chunk, at most CHUNK slots) summed into it.
+#[allow(clippy::too_many_arguments)]
 pub fn pair_chunk<const FRICTION: bool>(
     kernel: Kernel,
     slots: &mut [PairSlot],
     out: &mut [SlotForce],
+    record: bool,
+    mut sums: Option<(&mut [PairSum], u32)>,
     p: &Particles,
     c: &ContactParams,
     r: Real,
     spring_dt: Real,
 ) {
+    assert!(
+        sums.is_none() || slots.len() <= CHUNK,
+        "one chunk per sums array"
+    );
+    let record = record || sums.is_none();
     #[cfg(target_arch = "x86_64")]
     if kernel == Kernel::Avx512 {
         for (s, o) in slots.chunks_mut(CHUNK).zip(out.chunks_mut(CHUNK)) {
             // SAFETY: Kernel::Avx512 is only chosen when the CPU has
             // AVX-512F and VL; chunks_mut keeps each under CHUNK.
-            unsafe { avx512::chunk::<FRICTION>(s, o, p, c, r, spring_dt) };
+            unsafe { avx512::chunk::<FRICTION>(s, o, record, sums.as_mut(), p, c, r, spring_dt) };
         }
         return;
     }
-    for (s, o) in slots.iter_mut().zip(out) {
-        *o = pair_slot::<FRICTION>(s, p, c, r, spring_dt);
+    match sums {
+        Some((acc, lo)) => {
+            let mut pk = PackBuf::new();
+            for (s, o) in slots.iter_mut().zip(out.iter_mut()) {
+                let (i, j) = (s.i, s.j);
+                let f = pair_slot::<FRICTION>(s, p, c, r, spring_dt);
+                if let Some(f) = &f {
+                    pk.push(i, j, f);
+                }
+                if record {
+                    *o = f.unwrap_or_default();
+                }
+            }
+            add_packed(&pk.view(), acc, lo);
+        }
+        None => {
+            for (s, o) in slots.iter_mut().zip(out.iter_mut()) {
+                *o = pair_slot::<FRICTION>(s, p, c, r, spring_dt).unwrap_or_default();
+            }
+        }
     }
 }
 
@@ -136,7 +166,7 @@ pub fn wall_chunk<const FRICTION: bool>(
 
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
-    use super::{pair_slot, wall_slot, ForceParams, CHUNK, LANES};
+    use super::{add_packed, pair_slot, wall_slot, ForceParams, Packed, PairSum, CHUNK, LANES};
     use crate::contact::ContactParams;
     use crate::math::Real;
     use crate::neighbor::{PairSlot, SlotForce, WallSlot};
@@ -371,17 +401,21 @@ mod avx512 {
     }
 
     /// One chunk of slots in two passes: first the distance of every slot,
-    /// packing the touching ones (their slot offsets, separations and
-    /// springs) into buffers and closing all with plain stores; then the contact law over the
-    /// packed touching pairs, 8 at a time, so that the costly lanes (square
-    /// roots and divisions) are all busy.
+    /// packing the touching ones (their slots, particles, separations and
+    /// springs) into buffers and closing all with plain stores; then the
+    /// contact law over the packed touching pairs, 8 at a time, so that the
+    /// costly lanes (square roots and divisions) are all busy. The forces go
+    /// to the slots and, packed, to the chunk's sums when given.
     ///
     /// # Safety
     /// The CPU must have AVX-512F and AVX-512VL, and `slots.len() <= CHUNK`.
     #[target_feature(enable = "avx512f,avx512vl")]
+    #[allow(clippy::too_many_arguments)]
     pub unsafe fn chunk<const FRICTION: bool>(
         slots: &mut [PairSlot],
         out: &mut [SlotForce],
+        record: bool,
+        sums: Option<&mut (&mut [PairSum], u32)>,
         p: &Particles,
         c: &ContactParams,
         r: Real,
@@ -402,16 +436,19 @@ mod avx512 {
         // Pass 1: distances; open slots closed, touching ones packed.
         // Uninitialised: only the packed prefix [0, count) is ever read
         // (zeroing 56 KB a chunk cost 1.5 % of a step).
-        let mut packed_buf = [const { MaybeUninit::<i32>::uninit() }; CHUNK];
-        let mut sep_buf = [const { MaybeUninit::<f64>::uninit() }; 6 * CHUNK];
-        let packed = packed_buf.as_mut_ptr() as *mut i32;
-        let sep = sep_buf.as_mut_ptr() as *mut f64;
-        // Separations, then the stored springs, of the packed pairs.
-        let sep = [sep, sep.add(CHUNK), sep.add(2 * CHUNK)];
+        let mut ints_buf = [const { MaybeUninit::<u32>::uninit() }; 3 * CHUNK];
+        let mut cols_buf = [const { MaybeUninit::<f64>::uninit() }; 6 * CHUNK];
+        let ints = ints_buf.as_mut_ptr() as *mut u32;
+        // Slot, i and j of the packed pairs.
+        let (packed, pi, pj) = (ints, ints.add(CHUNK), ints.add(2 * CHUNK));
+        let cols = cols_buf.as_mut_ptr() as *mut f64;
+        // Separations, then the stored springs, of the packed pairs; pass 2
+        // overwrites them with the forces and n x F_t.
+        let sep = [cols, cols.add(CHUNK), cols.add(2 * CHUNK)];
         let old = [
-            sep[0].add(3 * CHUNK),
-            sep[0].add(4 * CHUNK),
-            sep[0].add(5 * CHUNK),
+            cols.add(3 * CHUNK),
+            cols.add(4 * CHUNK),
+            cols.add(5 * CHUNK),
         ];
         // The spring words of two slots in one register (i and j are word 0).
         const SPRING_WORDS: __mmask8 = 0b1110_1110;
@@ -445,7 +482,9 @@ mod avx512 {
                     _mm256_set1_epi32(1),
                 );
                 let sp = gather_masked(sbase, touch, spring_idx);
-                _mm256_mask_compressstoreu_epi32(packed.add(count), touch, slot);
+                _mm256_mask_compressstoreu_epi32(packed.add(count) as *mut _, touch, slot);
+                _mm256_mask_compressstoreu_epi32(pi.add(count) as *mut _, touch, i);
+                _mm256_mask_compressstoreu_epi32(pj.add(count) as *mut _, touch, j);
                 _mm512_mask_compressstoreu_pd(sep[0].add(count), touch, d.x);
                 _mm512_mask_compressstoreu_pd(sep[1].add(count), touch, d.y);
                 _mm512_mask_compressstoreu_pd(sep[2].add(count), touch, d.z);
@@ -460,20 +499,42 @@ mod avx512 {
             for w in 0..4 {
                 _mm512_mask_storeu_pd(springs.add(8 * w), SPRING_WORDS, zero);
             }
-            let forces = obase.add(b * FORCE_WORDS as usize);
-            for w in 0..6 {
-                _mm512_storeu_pd(forces.add(8 * w), zero);
+            if record {
+                let forces = obase.add(b * FORCE_WORDS as usize);
+                for w in 0..6 {
+                    _mm512_storeu_pd(forces.add(8 * w), zero);
+                }
             }
         }
-        for (s, o) in slots[full..].iter_mut().zip(&mut out[full..]) {
-            *o = pair_slot::<FRICTION>(s, p, c, r, spring_dt);
+        // The last slots (fewer than a block) one by one, packed the same
+        // way, so that the packed list stays in slot order.
+        for k in full..slots.len() {
+            let s = &mut slots[k];
+            let d = p.pos[s.j as usize] - p.pos[s.i as usize];
+            // Open as in the scalar test (a NaN "touches").
+            let open = d.norm_squared() >= 4.0 * r * r;
+            if !open {
+                *packed.add(count) = k as u32;
+                *pi.add(count) = s.i;
+                *pj.add(count) = s.j;
+                for (a, buf) in [d.x, d.y, d.z, s.spring.x, s.spring.y, s.spring.z]
+                    .into_iter()
+                    .zip([sep[0], sep[1], sep[2], old[0], old[1], old[2]])
+                {
+                    *buf.add(count) = a;
+                }
+                count += 1;
+            }
+            s.spring = crate::math::ZERO;
+            if record {
+                out[k] = SlotForce::default();
+            }
         }
 
         // Pass 2: the contact law over the packed touching pairs, through
         // pointers taken again after the tail's use of the slices.
         let sbase = slots.as_mut_ptr() as *mut f64;
         let obase = out.as_mut_ptr() as *mut f64;
-        let words = sbase as *const i32;
         let law = Law::new(c, spring_dt);
         let rr = _mm512_set1_pd(r);
         let two_r = _mm512_set1_pd(2.0 * r);
@@ -481,14 +542,8 @@ mod avx512 {
         let packed_full = count / LANES * LANES;
         for b in (0..packed_full).step_by(LANES) {
             let slot = _mm256_loadu_si256(packed.add(b) as *const __m256i);
-            // i and j are the first two 32-bit words of a slot.
-            let word = _mm256_mullo_epi32(slot, _mm256_set1_epi32(2 * SLOT_WORDS));
-            let three = _mm256_set1_epi32(3);
-            let ii = _mm256_mullo_epi32(_mm256_i32gather_epi32::<4>(words, word), three);
-            let jj = _mm256_mullo_epi32(
-                _mm256_i32gather_epi32::<4>(words, _mm256_add_epi32(word, _mm256_set1_epi32(1))),
-                three,
-            );
+            let ii = _mm256_mullo_epi32(_mm256_loadu_si256(pi.add(b) as *const __m256i), three);
+            let jj = _mm256_mullo_epi32(_mm256_loadu_si256(pj.add(b) as *const __m256i), three);
             let spring_idx = _mm256_add_epi32(
                 _mm256_mullo_epi32(slot, _mm256_set1_epi32(SLOT_WORDS)),
                 _mm256_set1_epi32(1),
@@ -520,15 +575,44 @@ mod avx512 {
             let (force, torque, sp) = law.apply::<FRICTION>(nrm, delta, v_rel, sp_old);
             // Without friction `sp` is the stored spring, put back as it was.
             scatter(sbase, spring_idx, sp);
-            scatter(obase, force_idx, force);
-            scatter(obase, torque_idx, torque);
+            if record {
+                scatter(obase, force_idx, force);
+                scatter(obase, torque_idx, torque);
+            }
+            for (col, v) in [sep[0], sep[1], sep[2], old[0], old[1], old[2]]
+                .into_iter()
+                .zip([force.x, force.y, force.z, torque.x, torque.y, torque.z])
+            {
+                _mm512_storeu_pd(col.add(b), v);
+            }
         }
         for b in packed_full..count {
             let k = *packed.add(b) as usize;
             // Pass 1 closed the slot: its spring comes back from the buffer.
             slots[k].spring =
                 crate::math::Vec3::new(*old[0].add(b), *old[1].add(b), *old[2].add(b));
-            out[k] = pair_slot::<FRICTION>(&mut slots[k], p, c, r, spring_dt);
+            let f = pair_slot::<FRICTION>(&mut slots[k], p, c, r, spring_dt)
+                .expect("a packed slot touches");
+            for (col, v) in [sep[0], sep[1], sep[2], old[0], old[1], old[2]]
+                .into_iter()
+                .zip(f.force.iter().chain(f.torque_dir.iter()))
+            {
+                *col.add(b) = *v;
+            }
+            if record {
+                out[k] = f;
+            }
+        }
+        if let Some((acc, lo)) = sums {
+            // SAFETY: entries [0, count) of every buffer were written above.
+            let col = |c: *mut f64| std::slice::from_raw_parts(c as *const f64, count);
+            let pk = Packed {
+                i: std::slice::from_raw_parts(pi, count),
+                j: std::slice::from_raw_parts(pj, count),
+                force: [col(sep[0]), col(sep[1]), col(sep[2])],
+                torque: [col(old[0]), col(old[1]), col(old[2])],
+            };
+            add_packed(&pk, acc, *lo);
         }
     }
 

@@ -3,16 +3,14 @@
 //!
 //! Order is canonical: particle i's pairs are contiguous and sorted by j, and
 //! the pairs where i is the second member are listed in ascending slot order.
-//! Force sums then run in an order fixed by the particle order alone, whatever
-//! the cells were and however many threads run: bit-identical results.
+//! The force sums (per chunk of slots, `forces::ChunkSums`) then run in an
+//! order fixed by the list alone, whatever the cells were and however many
+//! threads run: bit-identical results.
 
 use super::cell_grid::CellGrid;
+use crate::forces::ChunkSums;
 use crate::math::{Real, Vec3};
 use crate::scene::Scene;
-
-/// Flag of a `sum_slots` entry: the particle is the pair's j (it gets minus
-/// the slot's force).
-pub const REVERSE: u32 = 1 << 31;
 
 /// One listed particle pair and its contact state. `repr(C)`: the SIMD pair
 /// kernel addresses the spring at word 1 (after i and j).
@@ -27,8 +25,8 @@ pub struct PairSlot {
     pub spring: Vec3,
 }
 
-/// What a listed contact did in the last force evaluation. Kept apart from
-/// the slots so that the per-particle sums read only these 48 bytes.
+/// What a contact did in the last force evaluation that recorded it (every
+/// evaluation, for extra slots and walls; see `Simulation::record_every`).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[repr(C)]
 pub struct SlotForce {
@@ -72,12 +70,8 @@ pub struct NeighborLists {
     /// Slots where particle k is `j` are `rev[rev_start[k]..rev_start[k + 1]]`.
     pub rev_start: Vec<u32>,
     pub rev: Vec<u32>,
-    /// Particle k's pair slots in summing order, own then those where it is
-    /// j (flagged [`REVERSE`]): `sum_slots[sum_start[k]..sum_start[k + 1]]`.
-    /// One loop per particle instead of two: each loop's exit is a branch the
-    /// CPU mispredicts (the counts vary from particle to particle).
-    pub sum_start: Vec<u32>,
-    pub sum_slots: Vec<u32>,
+    /// The per-chunk pair sums, laid out for the listed pairs.
+    pub chunk_sums: ChunkSums,
     /// Listed wall features, grouped by particle.
     pub walls: Vec<WallSlot>,
     /// Last forces of the wall contacts, slot by slot.
@@ -313,21 +307,7 @@ impl NeighborLists {
             self.wall_start.push(self.walls.len() as u32);
         }
 
-        assert!(
-            self.pairs.len() < REVERSE as usize,
-            "slot indices fit below the flag bit"
-        );
-        self.sum_start.clear();
-        self.sum_slots.clear();
-        self.sum_start.push(0);
-        for k in 0..n {
-            self.sum_slots
-                .extend(self.pair_start[k]..self.pair_start[k + 1]);
-            let rev = self.rev_start[k] as usize..self.rev_start[k + 1] as usize;
-            self.sum_slots
-                .extend(self.rev[rev].iter().map(|&slot| slot | REVERSE));
-            self.sum_start.push(self.sum_slots.len() as u32);
-        }
+        self.chunk_sums.lay_out(&self.pairs);
 
         self.pair_force.clear();
         self.pair_force
@@ -342,7 +322,6 @@ impl NeighborLists {
         let spare = |len: usize| len / 4 + 16;
         self.pairs.reserve(spare(self.pairs.len()));
         self.rev.reserve(spare(self.rev.len()));
-        self.sum_slots.reserve(spare(self.sum_slots.len()));
         self.walls.reserve(spare(self.walls.len()));
         self.pair_force.reserve(spare(self.pairs.len()));
         self.wall_force.reserve(spare(self.walls.len()));

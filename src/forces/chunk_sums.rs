@@ -1,0 +1,203 @@
+//! Per-chunk pair sums: each chunk of listed pair slots adds its touching
+//! pairs' forces into a small array of its own, indexed by particle; the
+//! per-particle sums then add those arrays in chunk order.
+//!
+//! Why: summing slot by slot (each particle reading its own slots and the
+//! slots where it is the partner, through an index list) cost 30 % of a
+//! step, in the loop exits the CPU mispredicts (the counts vary from
+//! particle to particle) and in the scattered reads of the partners' slots.
+//! A chunk's slots are sorted by their first particle, and the list order
+//! follows the cell grid, so a chunk's pairs reach only a few hundred
+//! particles: the chunk's array stays in cache while it is written, and the
+//! final sums are a few contiguous passes.
+//!
+//! The order of every addition is fixed by the list and the chunk size
+//! (slots per chunk are a constant, not a share of the threads), so the sums
+//! are bit-identical on any thread count and with any kernel.
+
+use super::simd::CHUNK;
+use crate::math::Vec3;
+use crate::neighbor::{PairSlot, SlotForce};
+use std::mem::MaybeUninit;
+
+/// One particle's share of a chunk's pairs: the sum of its forces and of
+/// its n x F_t terms. 64 bytes, one cache line.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(C, align(64))]
+pub struct PairSum {
+    pub force: Vec3,
+    pub torque_dir: Vec3,
+}
+
+/// The chunk arrays of a pair list, laid out when the list is built.
+#[derive(Debug, Clone, Default)]
+pub struct ChunkSums {
+    /// Listed slots laid out (the extra slots after them have no chunk).
+    pub listed: usize,
+    /// Entries reserved per chunk (the widest chunk's particle range).
+    pub width: usize,
+    /// Lowest particle index of each chunk (its first slot's i).
+    pub lo: Vec<u32>,
+    /// Particles each chunk reaches: entries [0, len) of its array are used.
+    pub len: Vec<u32>,
+    /// Chunk c's array is `sums[c * width..c * width + len[c]]`; entry e is
+    /// particle `lo[c] + e`.
+    pub sums: Vec<PairSum>,
+}
+
+impl ChunkSums {
+    /// The layout for the listed `pairs` (grouped by i): chunk c holds slots
+    /// [c CHUNK, (c + 1) CHUNK).
+    pub fn for_pairs(pairs: &[PairSlot]) -> ChunkSums {
+        let mut s = ChunkSums::default();
+        s.lay_out(pairs);
+        s
+    }
+
+    /// Lay the arrays out for `pairs`, reusing the buffers.
+    pub fn lay_out(&mut self, pairs: &[PairSlot]) {
+        self.listed = pairs.len();
+        self.lo.clear();
+        self.len.clear();
+        for c in pairs.chunks(CHUNK) {
+            let lo = c[0].i;
+            let hi = c.iter().map(|s| s.i.max(s.j)).max().unwrap_or(lo);
+            debug_assert!(c.iter().all(|s| s.i >= lo && s.j > s.i));
+            self.lo.push(lo);
+            self.len.push(hi - lo + 1);
+        }
+        self.width = self.len.iter().copied().max().unwrap_or(1) as usize;
+        let n = self.lo.len() * self.width;
+        // Headroom, as for the lists: the next builds reuse the buffer.
+        self.sums.reserve(n + n / 4 + 16);
+        self.sums.clear();
+        self.sums.resize(n, PairSum::default());
+    }
+
+    /// Listed slots laid out.
+    pub fn slots(&self) -> usize {
+        self.listed
+    }
+
+    /// Number of chunks.
+    pub fn chunks(&self) -> usize {
+        self.lo.len()
+    }
+
+    /// Chunk c's used entries.
+    pub fn chunk(&self, c: usize) -> &[PairSum] {
+        let a = c * self.width;
+        &self.sums[a..a + self.len[c] as usize]
+    }
+
+    /// The chunks whose arrays reach particles [a, b), ascending.
+    pub fn reaching(&self, a: usize, b: usize) -> impl Iterator<Item = usize> + '_ {
+        // lo is non-decreasing: chunks from the first with lo >= b reach
+        // nothing below b.
+        let end = self.lo.partition_point(|&lo| (lo as usize) < b);
+        (0..end).filter(move |&c| self.lo[c] as usize + self.len[c] as usize > a)
+    }
+}
+
+/// The touching pairs of one chunk, in slot order, as the kernels pack
+/// them: the two particles, and what the contact law gave (the force on i
+/// and n x F_t), one column per component.
+pub struct Packed<'a> {
+    pub i: &'a [u32],
+    pub j: &'a [u32],
+    pub force: [&'a [f64]; 3],
+    pub torque: [&'a [f64]; 3],
+}
+
+/// Sum one chunk's touching pairs into its array (zeroed first), in slot
+/// order: a particle's pairs as the first member accumulate in a running
+/// sum, added when its run ends; the partner j gets minus the force and
+/// plus n x F_t at once. Every kernel packs the same pairs with the same
+/// forces and calls this: the same bits.
+#[inline]
+pub fn add_packed(pk: &Packed, sums: &mut [PairSum], lo: u32) {
+    sums.fill(PairSum::default());
+    let m = pk.i.len();
+    assert!(pk.j.len() == m && pk.force.iter().chain(&pk.torque).all(|c| c.len() == m));
+    let mut run_i = u32::MAX;
+    let mut run = [0.0; 6];
+    let flush = |sums: &mut [PairSum], i: u32, run: &[f64; 6]| {
+        let e = &mut sums[(i - lo) as usize];
+        e.force += Vec3::new(run[0], run[1], run[2]);
+        e.torque_dir += Vec3::new(run[3], run[4], run[5]);
+    };
+    for k in 0..m {
+        let (i, j) = (pk.i[k], pk.j[k]);
+        let f = Vec3::new(pk.force[0][k], pk.force[1][k], pk.force[2][k]);
+        let t = Vec3::new(pk.torque[0][k], pk.torque[1][k], pk.torque[2][k]);
+        if i != run_i {
+            if run_i != u32::MAX {
+                flush(sums, run_i, &run);
+            }
+            run_i = i;
+            run = [0.0; 6];
+        }
+        for (a, b) in run.iter_mut().zip(f.iter().chain(t.iter())) {
+            *a += b;
+        }
+        let e = &mut sums[(j - lo) as usize];
+        e.force -= f;
+        e.torque_dir += t;
+    }
+    if run_i != u32::MAX {
+        flush(sums, run_i, &run);
+    }
+}
+
+/// A chunk's touching pairs packed one at a time (the scalar kernel's
+/// packing; the AVX-512 kernel packs 8 at a time into its own buffers).
+pub struct PackBuf {
+    i: [MaybeUninit<u32>; CHUNK],
+    j: [MaybeUninit<u32>; CHUNK],
+    cols: [[MaybeUninit<f64>; CHUNK]; 6],
+    len: usize,
+}
+
+impl PackBuf {
+    pub fn new() -> PackBuf {
+        // Uninitialised: only the pushed prefix is ever read.
+        PackBuf {
+            i: [const { MaybeUninit::uninit() }; CHUNK],
+            j: [const { MaybeUninit::uninit() }; CHUNK],
+            cols: [const { [const { MaybeUninit::uninit() }; CHUNK] }; 6],
+            len: 0,
+        }
+    }
+
+    pub fn push(&mut self, i: u32, j: u32, f: &SlotForce) {
+        let k = self.len;
+        assert!(k < CHUNK, "at most one chunk of pairs");
+        self.i[k].write(i);
+        self.j[k].write(j);
+        for (c, v) in self
+            .cols
+            .iter_mut()
+            .zip(f.force.iter().chain(f.torque_dir.iter()))
+        {
+            c[k].write(*v);
+        }
+        self.len += 1;
+    }
+
+    pub fn view(&self) -> Packed<'_> {
+        let n = self.len;
+        // SAFETY: entries [0, len) were written by `push`.
+        let col = |c: &[MaybeUninit<f64>; CHUNK]| unsafe {
+            std::slice::from_raw_parts(c.as_ptr() as *const f64, n)
+        };
+        let ints = |c: &[MaybeUninit<u32>; CHUNK]| unsafe {
+            std::slice::from_raw_parts(c.as_ptr() as *const u32, n)
+        };
+        Packed {
+            i: ints(&self.i),
+            j: ints(&self.j),
+            force: [col(&self.cols[0]), col(&self.cols[1]), col(&self.cols[2])],
+            torque: [col(&self.cols[3]), col(&self.cols[4]), col(&self.cols[5])],
+        }
+    }
+}
