@@ -27,6 +27,8 @@ use std::mem::MaybeUninit;
 pub struct PairSum {
     pub force: Vec3,
     pub torque_dir: Vec3,
+    /// Zero: the 8-lane kernel adds whole rows.
+    pub pad: [f64; 2],
 }
 
 /// The chunk arrays of a pair list, laid out when the list is built.
@@ -109,44 +111,31 @@ pub struct Packed<'a> {
     pub torque: [&'a [f64]; 3],
 }
 
-/// Sum one chunk's touching pairs into its array (zeroed first), in slot
-/// order: a particle's pairs as the first member accumulate in a running
-/// sum, added when its run ends; the partner j gets minus the force and
-/// plus n x F_t at once. Every kernel packs the same pairs with the same
-/// forces and calls this: the same bits.
-#[inline]
+/// Sum one chunk's touching pairs into its array (zeroed first), pair by
+/// pair in slot order: i gets the force and n x F_t, j minus the force and
+/// plus n x F_t. Every kernel packs the same pairs with the same forces and
+/// adds them in this order (the AVX-512 one a row of 8 lanes per particle,
+/// the same additions): the same bits.
 pub fn add_packed(pk: &Packed, sums: &mut [PairSum], lo: u32) {
     sums.fill(PairSum::default());
     let m = pk.i.len();
     assert!(pk.j.len() == m && pk.force.iter().chain(&pk.torque).all(|c| c.len() == m));
-    let mut run_i = u32::MAX;
-    let mut run = [0.0; 6];
-    let flush = |sums: &mut [PairSum], i: u32, run: &[f64; 6]| {
-        let e = &mut sums[(i - lo) as usize];
-        e.force += Vec3::new(run[0], run[1], run[2]);
-        e.torque_dir += Vec3::new(run[3], run[4], run[5]);
-    };
     for k in 0..m {
-        let (i, j) = (pk.i[k], pk.j[k]);
-        let f = Vec3::new(pk.force[0][k], pk.force[1][k], pk.force[2][k]);
-        let t = Vec3::new(pk.torque[0][k], pk.torque[1][k], pk.torque[2][k]);
-        if i != run_i {
-            if run_i != u32::MAX {
-                flush(sums, run_i, &run);
-            }
-            run_i = i;
-            run = [0.0; 6];
-        }
-        for (a, b) in run.iter_mut().zip(f.iter().chain(t.iter())) {
-            *a += b;
-        }
-        let e = &mut sums[(j - lo) as usize];
-        e.force -= f;
-        e.torque_dir += t;
+        add_one(pk, k, sums, lo);
     }
-    if run_i != u32::MAX {
-        flush(sums, run_i, &run);
-    }
+}
+
+/// Packed pair k into the sums.
+#[inline(always)]
+pub(super) fn add_one(pk: &Packed, k: usize, sums: &mut [PairSum], lo: u32) {
+    let f = Vec3::new(pk.force[0][k], pk.force[1][k], pk.force[2][k]);
+    let t = Vec3::new(pk.torque[0][k], pk.torque[1][k], pk.torque[2][k]);
+    let e = &mut sums[(pk.i[k] - lo) as usize];
+    e.force += f;
+    e.torque_dir += t;
+    let e = &mut sums[(pk.j[k] - lo) as usize];
+    e.force -= f;
+    e.torque_dir += t;
 }
 
 /// A chunk's touching pairs packed one at a time (the scalar kernel's

@@ -19,7 +19,7 @@
 //! kind of feature) slot by slot, then the contact law, shared with the
 //! pairs ([`avx512`]'s `Law`), over the packed touching contacts.
 
-use super::chunk_sums::{add_packed, PackBuf, Packed, PairSum};
+use super::chunk_sums::{add_one, add_packed, PackBuf, Packed, PairSum};
 use super::{pair_slot, wall_slot, ForceParams};
 use crate::contact::ContactParams;
 use crate::math::Real;
@@ -166,7 +166,7 @@ pub fn wall_chunk<const FRICTION: bool>(
 
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
-    use super::{add_packed, pair_slot, wall_slot, ForceParams, Packed, PairSum, CHUNK, LANES};
+    use super::{add_one, pair_slot, wall_slot, ForceParams, Packed, PairSum, CHUNK, LANES};
     use crate::contact::ContactParams;
     use crate::math::Real;
     use crate::neighbor::{PairSlot, SlotForce, WallSlot};
@@ -612,7 +612,100 @@ mod avx512 {
                 force: [col(sep[0]), col(sep[1]), col(sep[2])],
                 torque: [col(old[0]), col(old[1]), col(old[2])],
             };
-            add_packed(&pk, acc, *lo);
+            add_packed_rows(&pk, acc, *lo);
+        }
+    }
+
+    /// The 6 x 8 components of 8 packed pairs (force x, y, z, n x F_t x, y,
+    /// z, one register each) as 8 rows, one per pair: [F, n x F_t, 0, 0].
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn rows_of(r: [__m512d; 6]) -> [__m512d; 8] {
+        // Pairs of components, then pairs of 128-bit lanes, then the rows.
+        let z = _mm512_setzero_pd();
+        let (t0, t1) = (
+            _mm512_unpacklo_pd(r[0], r[1]),
+            _mm512_unpackhi_pd(r[0], r[1]),
+        );
+        let (t2, t3) = (
+            _mm512_unpacklo_pd(r[2], r[3]),
+            _mm512_unpackhi_pd(r[2], r[3]),
+        );
+        let (t4, t5) = (
+            _mm512_unpacklo_pd(r[4], r[5]),
+            _mm512_unpackhi_pd(r[4], r[5]),
+        );
+        const EVEN: i32 = 0x88; // 128-bit lanes 0 and 2 of a, then of b
+        const ODD: i32 = 0xDD; // lanes 1 and 3
+        let u0 = _mm512_shuffle_f64x2::<EVEN>(t0, t2);
+        let u1 = _mm512_shuffle_f64x2::<ODD>(t0, t2);
+        let u2 = _mm512_shuffle_f64x2::<EVEN>(t1, t3);
+        let u3 = _mm512_shuffle_f64x2::<ODD>(t1, t3);
+        let v0 = _mm512_shuffle_f64x2::<EVEN>(t4, z);
+        let v1 = _mm512_shuffle_f64x2::<ODD>(t4, z);
+        let v2 = _mm512_shuffle_f64x2::<EVEN>(t5, z);
+        let v3 = _mm512_shuffle_f64x2::<ODD>(t5, z);
+        [
+            _mm512_shuffle_f64x2::<EVEN>(u0, v0),
+            _mm512_shuffle_f64x2::<EVEN>(u2, v2),
+            _mm512_shuffle_f64x2::<EVEN>(u1, v1),
+            _mm512_shuffle_f64x2::<EVEN>(u3, v3),
+            _mm512_shuffle_f64x2::<ODD>(u0, v0),
+            _mm512_shuffle_f64x2::<ODD>(u2, v2),
+            _mm512_shuffle_f64x2::<ODD>(u1, v1),
+            _mm512_shuffle_f64x2::<ODD>(u3, v3),
+        ]
+    }
+
+    /// `chunk_sums::add_packed` with a row of 8 lanes per particle: per
+    /// pair, the row [F, n x F_t] onto i's entry and [-F, n x F_t] onto
+    /// j's, in the same order, so the same additions (x + (-y) is x - y).
+    #[target_feature(enable = "avx512f,avx512vl")]
+    unsafe fn add_packed_rows(pk: &Packed, sums: &mut [PairSum], lo: u32) {
+        const _: () = assert!(std::mem::size_of::<PairSum>() == 64);
+        const _: () = assert!(std::mem::align_of::<PairSum>() == 64);
+        let m = pk.i.len();
+        assert!(pk.j.len() == m && pk.force.iter().chain(&pk.torque).all(|c| c.len() == m));
+        let base = sums.as_mut_ptr() as *mut f64;
+        let zero = _mm512_setzero_pd();
+        for e in 0..sums.len() {
+            _mm512_store_pd(base.add(8 * e), zero);
+        }
+        let len = _mm256_set1_epi32(sums.len() as i32);
+        let lov = _mm256_set1_epi32(lo as i32);
+        let sign = _mm512_setr_epi64(i64::MIN, i64::MIN, i64::MIN, 0, 0, 0, 0, 0);
+        let full = m / LANES * LANES;
+        let (mut ei, mut ej) = ([0u32; LANES], [0u32; LANES]);
+        for b in (0..full).step_by(LANES) {
+            let load = |c: &[u32]| _mm256_loadu_si256(c.as_ptr().add(b) as *const __m256i);
+            // Entries (wrapping below lo, so one unsigned test checks both ends).
+            let i = _mm256_sub_epi32(load(pk.i), lov);
+            let j = _mm256_sub_epi32(load(pk.j), lov);
+            assert!(
+                _mm256_cmpge_epu32_mask(_mm256_max_epu32(i, j), len) == 0,
+                "packed pair within its chunk's particles"
+            );
+            _mm256_storeu_si256(ei.as_mut_ptr() as *mut __m256i, i);
+            _mm256_storeu_si256(ej.as_mut_ptr() as *mut __m256i, j);
+            let col = |c: &[f64]| _mm512_loadu_pd(c.as_ptr().add(b));
+            let rows = rows_of([
+                col(pk.force[0]),
+                col(pk.force[1]),
+                col(pk.force[2]),
+                col(pk.torque[0]),
+                col(pk.torque[1]),
+                col(pk.torque[2]),
+            ]);
+            for q in 0..LANES {
+                let a = base.add(8 * ei[q] as usize);
+                _mm512_store_pd(a, _mm512_add_pd(_mm512_load_pd(a), rows[q]));
+                let neg = _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(rows[q]), sign));
+                let a = base.add(8 * ej[q] as usize);
+                _mm512_store_pd(a, _mm512_add_pd(_mm512_load_pd(a), neg));
+            }
+        }
+        for k in full..m {
+            add_one(pk, k, sums, lo);
         }
     }
 
