@@ -247,18 +247,30 @@ fn blocks_with_a_remainder_and_few_pairs() {
 }
 
 /// Wall slots of random particles near the walls of the small silo (planes,
-/// hopper segments, orifice lips) with random springs, and the scene.
-fn random_wall_state(seed: u64, n: usize) -> (Particles, Vec<WallSlot>, silo::scene::Scene) {
+/// hopper segments, orifice lips) with random springs, and the scene. With
+/// `planes_only`, the particles are in the middle of the upper bin, where
+/// only the x planes are near (the kernels' plane lanes).
+fn random_wall_state(
+    seed: u64,
+    n: usize,
+    planes_only: bool,
+) -> (Particles, Vec<WallSlot>, silo::scene::Scene) {
     let cfg = common::silo_config(common::SMALL_SILO, 10, "");
     let scene = silo::step::scene_of(&cfg).unwrap();
     let (y0, y1, z0) = scene.extent();
+    let (ys, zs) = if planes_only {
+        let mid = 0.5 * (y0 + y1);
+        (mid - 0.02..mid + 0.02, 0.2..0.28)
+    } else {
+        (y0 - R..y1 + R, z0 - R..z0 + 0.15)
+    };
     let mut rng = Pcg64::seed_from_u64(seed);
     let pos: Vec<Vec3> = (0..n)
         .map(|_| {
             Vec3::new(
                 rng.random_range(-0.2 * R..scene.depth + 0.2 * R),
-                rng.random_range(y0 - R..y1 + R),
-                rng.random_range(z0 - R..z0 + 0.15),
+                rng.random_range(ys.clone()),
+                rng.random_range(zs.clone()),
             )
         })
         .collect();
@@ -289,8 +301,16 @@ fn random_wall_state(seed: u64, n: usize) -> (Particles, Vec<WallSlot>, silo::sc
 
 #[test]
 fn wall_kernels_match_the_scalar_law() {
-    for (seed, mu) in [(31, 0.3), (32, 0.3), (33, 0.0)] {
-        let (p, walls, scene) = random_wall_state(seed, 3000);
+    let cases = [
+        (31, 0.3, false),
+        (32, 0.3, false),
+        (33, 0.0, false),
+        (34, 0.3, true),
+    ];
+    for (seed, mu, planes_only) in cases {
+        let (p, walls, scene) = random_wall_state(seed, 3000, planes_only);
+        let planes = walls.iter().filter(|w| w.feature < 2).count();
+        assert!(!planes_only || planes == walls.len(), "planes only");
         let fp = params(mu);
         let mut b = walls.clone();
         let mut fb = vec![SlotForce::default(); walls.len()];

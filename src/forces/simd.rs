@@ -171,7 +171,7 @@ mod avx512 {
     use crate::math::Real;
     use crate::neighbor::{PairSlot, SlotForce, WallSlot};
     use crate::particles::Particles;
-    use crate::scene::Scene;
+    use crate::scene::{Scene, WallFeature};
     use std::arch::x86_64::*;
     use std::mem::MaybeUninit;
 
@@ -741,25 +741,89 @@ mod avx512 {
         let slot_of = slot_buf.as_mut_ptr() as *mut i32;
         let part_of = part_buf.as_mut_ptr() as *mut i32;
         let geo = geo_buf.as_mut_ptr() as *mut f64;
-        let (delta_of, nx, ny, nz) = (geo, geo.add(CHUNK), geo.add(2 * CHUNK), geo.add(3 * CHUNK));
+        let (delta_of, nx_of, ny_of, nz_of) =
+            (geo, geo.add(CHUNK), geo.add(2 * CHUNK), geo.add(3 * CHUNK));
         let mut count = 0usize;
-        for (k, s) in walls.iter_mut().enumerate() {
-            let i = s.i as usize;
-            assert!(i < n, "wall slot indexes a particle");
-            match scene.touch(scene.features[s.feature as usize], &p.pos[i], r) {
-                None => {
-                    s.spring = crate::math::ZERO;
-                    out[k] = SlotForce::default();
+        // Slots and forces through raw pointers only, up to pass 2.
+        let wbase = walls.as_mut_ptr();
+        let fbase = out.as_mut_ptr();
+        let words = wbase as *const i32;
+        let pos = p.pos.as_ptr() as *const f64;
+        // The x planes: 9 in 10 wall slots of a silo bed, tested in lanes.
+        let index_of = |w: WallFeature| scene.features.iter().position(|f| *f == w);
+        let planes = index_of(WallFeature::Front).zip(index_of(WallFeature::Back));
+        let (front, back) = planes.map_or((-1, -1), |(f, b)| (f as i32, b as i32));
+        let (front, back) = (_mm256_set1_epi32(front), _mm256_set1_epi32(back));
+        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let (three, count_n) = (_mm256_set1_epi32(3), _mm256_set1_epi32(n as i32));
+        let (rv, neg_r) = (_mm512_set1_pd(r), _mm512_set1_pd(-r));
+        let depth = _mm512_set1_pd(scene.depth);
+        let (plus, minus) = (_mm512_set1_pd(1.0), _mm512_set1_pd(-1.0));
+        // Minus the plane normals' zero components, as the scalar -t.normal.
+        let neg_zero = _mm512_set1_pd(-0.0);
+        for b in (0..walls.len()).step_by(LANES) {
+            if b + LANES <= walls.len() {
+                let slot = _mm256_add_epi32(lane, _mm256_set1_epi32(b as i32));
+                let word = _mm256_mullo_epi32(slot, _mm256_set1_epi32(2 * WALL_WORDS));
+                let i = _mm256_i32gather_epi32::<4>(words, word);
+                let feature = _mm256_i32gather_epi32::<4>(
+                    words,
+                    _mm256_add_epi32(word, _mm256_set1_epi32(1)),
+                );
+                let is_front = _mm256_cmpeq_epi32_mask(feature, front);
+                let is_back = _mm256_cmpeq_epi32_mask(feature, back);
+                if is_front | is_back == 0xFF {
+                    assert!(
+                        _mm256_cmpge_epu32_mask(i, count_n) == 0,
+                        "wall slot indexes a particle"
+                    );
+                    let ii = _mm256_mullo_epi32(i, three);
+                    let x = _mm512_i32gather_pd::<8>(ii, pos);
+                    // Distance from the plane: x (front), depth - x (back).
+                    let s = _mm512_mask_blend_pd(is_front, _mm512_sub_pd(depth, x), x);
+                    let touch = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(s, rv)
+                        & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, neg_r);
+                    if touch != 0 {
+                        let nx = _mm512_mask_blend_pd(is_front, plus, minus);
+                        _mm256_mask_compressstoreu_epi32(slot_of.add(count) as *mut _, touch, slot);
+                        _mm256_mask_compressstoreu_epi32(part_of.add(count) as *mut _, touch, ii);
+                        let at =
+                            |c: *mut f64, v| _mm512_mask_compressstoreu_pd(c.add(count), touch, v);
+                        at(delta_of, _mm512_sub_pd(rv, s));
+                        at(nx_of, nx);
+                        at(ny_of, neg_zero);
+                        at(nz_of, neg_zero);
+                        count += touch.count_ones() as usize;
+                    }
+                    let mut open = !touch;
+                    while open != 0 {
+                        let k = b + open.trailing_zeros() as usize;
+                        (*wbase.add(k)).spring = crate::math::ZERO;
+                        *fbase.add(k) = SlotForce::default();
+                        open &= open - 1;
+                    }
+                    continue;
                 }
-                Some(t) => {
-                    *slot_of.add(count) = k as i32;
-                    *part_of.add(count) = 3 * i as i32;
-                    *delta_of.add(count) = t.delta;
-                    // Normal from the particle towards the wall.
-                    *nx.add(count) = -t.normal.x;
-                    *ny.add(count) = -t.normal.y;
-                    *nz.add(count) = -t.normal.z;
-                    count += 1;
+            }
+            for k in b..walls.len().min(b + LANES) {
+                let s = &mut *wbase.add(k);
+                let i = s.i as usize;
+                assert!(i < n, "wall slot indexes a particle");
+                match scene.touch(scene.features[s.feature as usize], &p.pos[i], r) {
+                    None => {
+                        s.spring = crate::math::ZERO;
+                        *fbase.add(k) = SlotForce::default();
+                    }
+                    Some(t) => {
+                        *slot_of.add(count) = k as i32;
+                        *part_of.add(count) = 3 * i as i32;
+                        *delta_of.add(count) = t.delta;
+                        // Normal from the particle towards the wall.
+                        *nx_of.add(count) = -t.normal.x;
+                        *ny_of.add(count) = -t.normal.y;
+                        *nz_of.add(count) = -t.normal.z;
+                        count += 1;
+                    }
                 }
             }
         }
@@ -787,9 +851,9 @@ mod avx512 {
             let force_idx = _mm256_mullo_epi32(slot, _mm256_set1_epi32(FORCE_WORDS));
             let torque_idx = _mm256_add_epi32(force_idx, _mm256_set1_epi32(3));
             let nrm = V3 {
-                x: _mm512_loadu_pd(nx.add(b)),
-                y: _mm512_loadu_pd(ny.add(b)),
-                z: _mm512_loadu_pd(nz.add(b)),
+                x: _mm512_loadu_pd(nx_of.add(b)),
+                y: _mm512_loadu_pd(ny_of.add(b)),
+                z: _mm512_loadu_pd(nz_of.add(b)),
             };
             let delta = _mm512_loadu_pd(delta_of.add(b));
             let mut v_rel = gather(vel, ii);
