@@ -266,21 +266,6 @@ mod avx512 {
         }
     }
 
-    /// Like `gather`, loading only the lanes of `m` (the others are 0).
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    unsafe fn gather_masked(base: *const f64, m: __mmask8, idx: __m256i) -> V3 {
-        let one = _mm256_set1_epi32(1);
-        let idy = _mm256_add_epi32(idx, one);
-        let idz = _mm256_add_epi32(idy, one);
-        let z = _mm512_setzero_pd();
-        V3 {
-            x: _mm512_mask_i32gather_pd::<8>(z, m, idx, base),
-            y: _mm512_mask_i32gather_pd::<8>(z, m, idy, base),
-            z: _mm512_mask_i32gather_pd::<8>(z, m, idz, base),
-        }
-    }
-
     #[inline]
     #[target_feature(enable = "avx512f")]
     unsafe fn scatter(base: *mut f64, idx: __m256i, v: V3) {
@@ -456,16 +441,38 @@ mod avx512 {
         let full = slots.len() / LANES * LANES;
         // Reads and writes of the slots go through one raw pointer (the
         // scalar tail below uses the slices only after the last of them).
-        let words = sbase as *const i32;
         let count_n = _mm256_set1_epi32(n as i32);
         let three = _mm256_set1_epi32(3);
+        // Picks of the words of two registers of slots (2 slots each: the
+        // i-j word, then the spring x, y, z), as `permutex2var` indexes.
+        let spring_xy = _mm512_setr_epi64(1, 5, 9, 13, 2, 6, 10, 14);
+        let spring_z_ij = _mm512_setr_epi64(3, 7, 11, 15, 0, 4, 8, 12);
         for b in (0..full).step_by(LANES) {
-            // i and j are the first two 32-bit words of a slot.
             let slot = _mm256_add_epi32(lane, _mm256_set1_epi32(b as i32));
-            let word = _mm256_mullo_epi32(slot, _mm256_set1_epi32(2 * SLOT_WORDS));
-            let i = _mm256_i32gather_epi32::<4>(words, word);
-            let j =
-                _mm256_i32gather_epi32::<4>(words, _mm256_add_epi32(word, _mm256_set1_epi32(1)));
+            // The block's 8 slots are 4 registers; i, j and the springs
+            // come out of them by permutes (5 gathers were slower).
+            let blk = sbase.add(b * SLOT_WORDS as usize) as *const f64;
+            let l = [0, 8, 16, 24].map(|w| _mm512_loadu_pd(blk.add(w)));
+            let (xy_lo, xy_hi) = (
+                _mm512_permutex2var_pd(l[0], spring_xy, l[1]),
+                _mm512_permutex2var_pd(l[2], spring_xy, l[3]),
+            );
+            let (zw_lo, zw_hi) = (
+                _mm512_permutex2var_pd(l[0], spring_z_ij, l[1]),
+                _mm512_permutex2var_pd(l[2], spring_z_ij, l[3]),
+            );
+            // Low 256 bits of each, then high 256 bits of each.
+            const LOW: i32 = 0x44;
+            const HIGH: i32 = 0xEE;
+            let sp = V3 {
+                x: _mm512_shuffle_f64x2::<LOW>(xy_lo, xy_hi),
+                y: _mm512_shuffle_f64x2::<HIGH>(xy_lo, xy_hi),
+                z: _mm512_shuffle_f64x2::<LOW>(zw_lo, zw_hi),
+            };
+            // i is the low 32 bits of a slot's first word, j the high ones.
+            let ij = _mm512_castpd_si512(_mm512_shuffle_f64x2::<HIGH>(zw_lo, zw_hi));
+            let i = _mm512_cvtepi64_epi32(ij);
+            let j = _mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(ij));
             assert!(
                 _mm256_cmpge_epu32_mask(_mm256_max_epu32(i, j), count_n) == 0,
                 "pair slot indexes a particle"
@@ -477,11 +484,6 @@ mod avx512 {
             let touch = _mm512_cmp_pd_mask::<_CMP_NGE_UQ>(dist2, touch2);
             if touch != 0 {
                 // Pack the touching slots with their separation and spring.
-                let spring_idx = _mm256_add_epi32(
-                    _mm256_mullo_epi32(slot, _mm256_set1_epi32(SLOT_WORDS)),
-                    _mm256_set1_epi32(1),
-                );
-                let sp = gather_masked(sbase, touch, spring_idx);
                 _mm256_mask_compressstoreu_epi32(packed.add(count) as *mut _, touch, slot);
                 _mm256_mask_compressstoreu_epi32(pi.add(count) as *mut _, touch, i);
                 _mm256_mask_compressstoreu_epi32(pj.add(count) as *mut _, touch, j);
