@@ -46,6 +46,11 @@ pub fn pair_pass(
 ) {
     let kernel = Kernel::detect();
     let listed = sums.slots();
+    assert_eq!(
+        sums.chunks(),
+        listed.div_ceil(CHUNK),
+        "chunk sums laid out for the list"
+    );
     let (listed_pairs, extra_pairs) = pairs.split_at_mut(listed);
     let (listed_out, extra_out) = out.split_at_mut(listed);
     let width = sums.width.max(1);
@@ -79,6 +84,11 @@ pub fn pair_pass_with(
     record: bool,
 ) {
     let listed = sums.slots();
+    assert_eq!(
+        sums.chunks(),
+        listed.div_ceil(CHUNK),
+        "chunk sums laid out for the list"
+    );
     let (listed_pairs, extra_pairs) = pairs.split_at_mut(listed);
     let (listed_out, extra_out) = out.split_at_mut(listed);
     let width = sums.width.max(1);
