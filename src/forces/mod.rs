@@ -45,14 +45,7 @@ pub fn pair_pass(
     record: bool,
 ) {
     let kernel = Kernel::detect();
-    let listed = sums.slots();
-    assert_eq!(
-        sums.chunks(),
-        listed.div_ceil(CHUNK),
-        "chunk sums laid out for the list"
-    );
-    let (listed_pairs, extra_pairs) = pairs.split_at_mut(listed);
-    let (listed_out, extra_out) = out.split_at_mut(listed);
+    let ((listed_pairs, listed_out), (extra_pairs, extra_out)) = split_listed(pairs, out, sums);
     let width = sums.width.max(1);
     rayon::join(
         || {
@@ -83,14 +76,7 @@ pub fn pair_pass_with(
     spring_dt: Real,
     record: bool,
 ) {
-    let listed = sums.slots();
-    assert_eq!(
-        sums.chunks(),
-        listed.div_ceil(CHUNK),
-        "chunk sums laid out for the list"
-    );
-    let (listed_pairs, extra_pairs) = pairs.split_at_mut(listed);
-    let (listed_out, extra_out) = out.split_at_mut(listed);
+    let ((listed_pairs, listed_out), (extra_pairs, extra_out)) = split_listed(pairs, out, sums);
     let width = sums.width.max(1);
     for ((chunk, out), (acc, &lo)) in listed_pairs
         .chunks_mut(CHUNK)
@@ -101,6 +87,25 @@ pub fn pair_pass_with(
         pair_chunk_of(kernel, chunk, out, record, sums, p, fp, spring_dt);
     }
     pair_chunk_of(kernel, extra_pairs, extra_out, true, None, p, fp, spring_dt);
+}
+
+type Slots<'a> = (&'a mut [PairSlot], &'a mut [SlotForce]);
+
+/// The listed slots (laid out in `sums`) and the extra slots after them.
+fn split_listed<'a>(
+    pairs: &'a mut [PairSlot],
+    out: &'a mut [SlotForce],
+    sums: &ChunkSums,
+) -> (Slots<'a>, Slots<'a>) {
+    let listed = sums.slots();
+    assert_eq!(
+        sums.chunks(),
+        listed.div_ceil(CHUNK),
+        "chunk sums laid out for the list"
+    );
+    let (listed_pairs, extra_pairs) = pairs.split_at_mut(listed);
+    let (listed_out, extra_out) = out.split_at_mut(listed);
+    ((listed_pairs, listed_out), (extra_pairs, extra_out))
 }
 
 /// One chunk of listed slots (with its sums), or the extra slots (without).
