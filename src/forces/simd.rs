@@ -277,6 +277,19 @@ mod avx512 {
         _mm512_i32scatter_pd::<8>(base, idz, v.z);
     }
 
+    /// f64 word offsets of the spring (word 1 of a slot of `words` words),
+    /// the force and n x F_t (of a `SlotForce`) of the slots in `slot`.
+    #[inline]
+    #[target_feature(enable = "avx512f,avx512vl")]
+    fn slot_words(slot: __m256i, words: i32) -> (__m256i, __m256i, __m256i) {
+        let spring = _mm256_add_epi32(
+            _mm256_mullo_epi32(slot, _mm256_set1_epi32(words)),
+            _mm256_set1_epi32(1),
+        );
+        let force = _mm256_mullo_epi32(slot, _mm256_set1_epi32(FORCE_WORDS));
+        (spring, force, _mm256_add_epi32(force, _mm256_set1_epi32(3)))
+    }
+
     /// The contact law's constants, one per lane.
     struct Law {
         zero: __m512d,
@@ -546,12 +559,7 @@ mod avx512 {
             let slot = _mm256_loadu_si256(packed.add(b) as *const __m256i);
             let ii = _mm256_mullo_epi32(_mm256_loadu_si256(pi.add(b) as *const __m256i), three);
             let jj = _mm256_mullo_epi32(_mm256_loadu_si256(pj.add(b) as *const __m256i), three);
-            let spring_idx = _mm256_add_epi32(
-                _mm256_mullo_epi32(slot, _mm256_set1_epi32(SLOT_WORDS)),
-                _mm256_set1_epi32(1),
-            );
-            let force_idx = _mm256_mullo_epi32(slot, _mm256_set1_epi32(FORCE_WORDS));
-            let torque_idx = _mm256_add_epi32(force_idx, _mm256_set1_epi32(3));
+            let (spring_idx, force_idx, torque_idx) = slot_words(slot, SLOT_WORDS);
 
             let d = V3 {
                 x: _mm512_loadu_pd(sep[0].add(b)),
@@ -846,12 +854,7 @@ mod avx512 {
         for b in (0..full).step_by(LANES) {
             let slot = _mm256_loadu_si256(slot_of.add(b) as *const __m256i);
             let ii = _mm256_loadu_si256(part_of.add(b) as *const __m256i);
-            let spring_idx = _mm256_add_epi32(
-                _mm256_mullo_epi32(slot, _mm256_set1_epi32(WALL_WORDS)),
-                _mm256_set1_epi32(1),
-            );
-            let force_idx = _mm256_mullo_epi32(slot, _mm256_set1_epi32(FORCE_WORDS));
-            let torque_idx = _mm256_add_epi32(force_idx, _mm256_set1_epi32(3));
+            let (spring_idx, force_idx, torque_idx) = slot_words(slot, WALL_WORDS);
             let nrm = V3 {
                 x: _mm512_loadu_pd(nx_of.add(b)),
                 y: _mm512_loadu_pd(ny_of.add(b)),
