@@ -30,23 +30,58 @@ impl HalfKick {
     }
 }
 
+/// The first half of the next step, fused into the sums of this one
+/// (`forces::accumulate`) when nothing reads the state between the two
+/// (inside `Simulation::run_steps`): the same arithmetic as [`kick_drift`],
+/// particle by particle, while the new force is still in cache.
+#[derive(Debug)]
+pub struct Drift<'a> {
+    /// Time step, s.
+    pub dt: Real,
+    /// Integrate angular velocity.
+    pub spin: bool,
+    /// Positions of the last neighbour build.
+    pub reference: &'a [Vec3],
+    /// Squared displacement beyond which `beyond[k]` is set.
+    pub limit2: Real,
+    pub beyond: &'a mut [bool],
+}
+
+/// One particle's half kick `v += (F/m + g) dt/2` and drift `x += v dt`;
+/// its squared displacement from `r`, infinite when not a number.
+#[inline(always)]
+pub fn kick_drift_one(
+    x: &mut Vec3,
+    v: &mut Vec3,
+    f: &Vec3,
+    r: &Vec3,
+    h: &HalfKick,
+    dt: Real,
+) -> Real {
+    *v += h.per_mass * f + h.gravity;
+    *x += dt * *v;
+    let d2 = (*x - r).norm_squared();
+    if d2.is_nan() {
+        Real::INFINITY
+    } else {
+        d2
+    }
+}
+
 /// First half: v += (F/m + g) dt/2, w += T/I dt/2, x += v dt. Returns the
 /// largest squared displacement from `reference` (the positions of the last
 /// neighbour build), infinite when a position is not finite, and sets
 /// `beyond[k]` when particle k's squared displacement exceeds `limit2`.
-#[allow(clippy::too_many_arguments)]
+/// `h` is the half kick of `dt` (its `per_inertia` is applied when `spin`).
 pub fn kick_drift(
     p: &mut Particles,
     reference: &[Vec3],
-    kind: &ParticleKind,
-    g: Vec3,
+    h: &HalfKick,
     dt: Real,
     spin: bool,
     limit2: Real,
     beyond: &mut [bool],
 ) -> Real {
-    let (hm, hi) = (0.5 * dt / kind.mass, 0.5 * dt / kind.inertia);
-    let hg = 0.5 * dt * g;
     let max2 = p
         .pos
         .par_iter_mut()
@@ -56,15 +91,9 @@ pub fn kick_drift(
         .zip(beyond.par_iter_mut())
         .with_min_len(512)
         .map(|((((x, v), f), r), b)| {
-            *v += hm * f + hg;
-            *x += dt * *v;
-            let d2 = (*x - r).norm_squared();
+            let d2 = kick_drift_one(x, v, f, r, h, dt);
             *b = d2 > limit2;
-            if d2.is_nan() {
-                Real::INFINITY
-            } else {
-                d2
-            }
+            d2
         })
         .reduce(|| 0.0, Real::max);
     if spin {
@@ -72,7 +101,7 @@ pub fn kick_drift(
             .par_iter_mut()
             .zip(p.torque.par_iter())
             .with_min_len(512)
-            .for_each(|(w, t)| *w += hi * t);
+            .for_each(|(w, t)| *w += h.per_inertia * t);
     }
     max2
 }

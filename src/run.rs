@@ -14,6 +14,11 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+/// Most steps between two looks at the clock and the signals (about 0.1 s
+/// of wall time on the paper bed); between outputs the steps run fused
+/// (`Simulation::run_steps`).
+const BATCH: u64 = 200;
+
 /// What `silo run` was asked to do.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunOptions {
@@ -167,7 +172,13 @@ pub fn run(
     let end_step = sim.step + ((until - sim.time) / dt).round() as u64;
     let mut interrupted = false;
     while sim.step < end_step {
-        sim.step().map_err(|e| {
+        // Fused steps up to the next output, the end, or a look at the
+        // clock and the signals.
+        let next = [log_every, frame_every, ck_every]
+            .iter()
+            .map(|e| (sim.step / e + 1) * e)
+            .fold(end_step.min(sim.step + BATCH), u64::min);
+        sim.run_steps(next - sim.step).map_err(|e| {
             format!(
                 "{e}; stopped, the last good checkpoint {} is kept",
                 ck_path.display()

@@ -8,7 +8,7 @@ use crate::config::{Config, ConfigError};
 use crate::contact::ContactParams;
 use crate::discharge::{Discharge, DischargeEvents, DischargeGeometry};
 use crate::forces::{accumulate, pair_pass, wall_pass, ForceParams};
-use crate::integrate::{kick_drift, HalfKick};
+use crate::integrate::{kick_drift, Drift, HalfKick};
 use crate::math::{Real, Vec3};
 use crate::neighbor::{History, NeighborLists};
 use crate::particles::{ParticleKind, Particles, PermuteScratch};
@@ -72,6 +72,10 @@ pub struct Simulation {
     pub record_every: u64,
     /// The step whose slot forces the lists hold (u64::MAX: none).
     slot_forces_of: u64,
+    /// Set inside `run_steps` when the last step's sums already took the
+    /// first half kick and drift of the next one: that drift's largest
+    /// squared displacement. None whenever control is outside the loop.
+    drifted: Option<Real>,
 }
 
 /// Most fast particles searched each step before the whole list is rebuilt.
@@ -204,6 +208,7 @@ impl Simulation {
             fast_particle_steps: 0,
             record_every: 1,
             slot_forces_of: u64::MAX,
+            drifted: None,
         }
     }
 
@@ -251,7 +256,7 @@ impl Simulation {
     /// Pair and wall forces at the current positions, summed per particle
     /// (without moving anything).
     pub fn evaluate_forces(&mut self, spring_dt: Real) {
-        self.forces_and_kick(spring_dt, None, true);
+        self.forces_and_kick(spring_dt, None, true, false);
         self.slot_forces_of = self.step;
     }
 
@@ -261,7 +266,16 @@ impl Simulation {
         self.slot_forces_of == self.step
     }
 
-    fn forces_and_kick(&mut self, spring_dt: Real, kick: Option<HalfKick>, record: bool) {
+    /// Forces, sums and the second half kick (when `kick`); with
+    /// `fuse_next`, the next step's first half kick and drift too, whose
+    /// largest squared displacement is returned.
+    fn forces_and_kick(
+        &mut self,
+        spring_dt: Real,
+        kick: Option<HalfKick>,
+        record: bool,
+        fuse_next: bool,
+    ) -> Option<Real> {
         let lists = &mut self.lists;
         let (particles, scene, params) = (&self.particles, &self.scene, &self.params);
         // Pairs and walls write disjoint slots: one parallel region for both,
@@ -295,11 +309,27 @@ impl Simulation {
             },
         );
         let t2 = Instant::now();
-        accumulate(&self.lists, &mut self.particles, self.kind.radius, kick);
+        let half = 0.5 * self.skin;
+        let drift = (fuse_next && kick.is_some()).then(|| Drift {
+            dt: self.dt,
+            spin: self.spin,
+            reference: &self.lists.ref_pos,
+            limit2: half * half,
+            beyond: &mut self.beyond,
+        });
+        let fused = drift.is_some();
+        let max2 = accumulate(
+            &self.lists,
+            &mut self.particles,
+            self.kind.radius,
+            kick,
+            drift,
+        );
         let t3 = Instant::now();
         self.timers.pairs += t_pairs;
         self.timers.walls += t_walls;
         self.timers.sums += t3 - t2;
+        fused.then_some(max2)
     }
 
     /// Recompute the slot forces of a resumed state for the diagnostics
@@ -333,20 +363,32 @@ impl Simulation {
 
     /// Advance one step of `dt`.
     pub fn step(&mut self) -> Result<(), Instability> {
-        let t0 = Instant::now();
+        self.advance(false)
+    }
+
+    /// One step; with `fuse_next`, its sums also take the first half of the
+    /// next step, which must then be taken by `advance` at once.
+    fn advance(&mut self, fuse_next: bool) -> Result<(), Instability> {
         let half = 0.5 * self.skin;
-        self.beyond.resize(self.particles.len(), false);
-        let max2 = kick_drift(
-            &mut self.particles,
-            &self.lists.ref_pos,
-            &self.kind,
-            self.gravity,
-            self.dt,
-            self.spin,
-            half * half,
-            &mut self.beyond,
-        );
-        self.timers.integrate += t0.elapsed();
+        let kick = HalfKick::new(&self.kind, self.gravity, self.dt, self.spin);
+        let max2 = match self.drifted.take() {
+            Some(max2) => max2,
+            None => {
+                let t0 = Instant::now();
+                self.beyond.resize(self.particles.len(), false);
+                let max2 = kick_drift(
+                    &mut self.particles,
+                    &self.lists.ref_pos,
+                    &kick,
+                    self.dt,
+                    self.spin,
+                    half * half,
+                    &mut self.beyond,
+                );
+                self.timers.integrate += t0.elapsed();
+                max2
+            }
+        };
         if !max2.is_finite() {
             return Err(self.first_bad_particle());
         }
@@ -370,9 +412,8 @@ impl Simulation {
             self.fast_particle_steps += self.fast.len() as u64;
             self.timers.neighbor += t0.elapsed();
         }
-        let kick = HalfKick::new(&self.kind, self.gravity, self.dt, self.spin);
         let record = (self.step + 1).is_multiple_of(self.record_every.max(1));
-        self.forces_and_kick(self.dt, Some(kick), record);
+        self.drifted = self.forces_and_kick(self.dt, Some(kick), record, fuse_next);
         self.step += 1;
         if record {
             self.slot_forces_of = self.step;
@@ -462,11 +503,20 @@ impl Simulation {
         Ok(())
     }
 
-    /// Advance `n` steps.
+    /// Advance `n` steps, as `n` calls of `step` would (bit for bit), but
+    /// with each step's sums taking the next step's first half kick and
+    /// drift while the new forces are in cache: one pass over the particles
+    /// per step instead of two. The last step is not fused, so the state
+    /// between calls is always a whole step's.
     pub fn run_steps(&mut self, n: u64) -> Result<(), Instability> {
-        for _ in 0..n {
-            self.step()?;
+        for k in 0..n {
+            let res = self.advance(k + 1 < n);
+            if res.is_err() {
+                self.drifted = None;
+                return res;
+            }
         }
+        debug_assert!(self.drifted.is_none());
         Ok(())
     }
 }

@@ -155,3 +155,58 @@ fn a_restart_with_extra_slots_open_continues_bit_for_bit() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `run_steps` fuses each step's sums with the next step's first half kick
+/// and drift; through rebuilds, reinsertions and extra slots it must give
+/// the bits of the same number of single `step` calls.
+#[test]
+fn fused_steps_match_single_steps_bit_for_bit() {
+    let (_, mut single) = discharging_bed();
+    let (_, mut fused) = discharging_bed();
+    let (builds, removed) = (
+        single.rebuilds,
+        single.recirculation.as_ref().unwrap().0.removed,
+    );
+    let mut with_extras = 0;
+    for _ in 0..3000 {
+        single.step().unwrap();
+        with_extras += single.lists.has_extras() as u32;
+    }
+    // Batches of several lengths, so that batch ends fall anywhere.
+    let mut left = 3000u64;
+    for n in [1u64, 2, 7, 100, 333].iter().cycle() {
+        let n = (*n).min(left);
+        fused.run_steps(n).unwrap();
+        left -= n;
+        if left == 0 {
+            break;
+        }
+    }
+    eprintln!(
+        "{} rebuilds, {with_extras} steps with extra slots",
+        single.rebuilds - builds
+    );
+    assert!(
+        single.recirculation.as_ref().unwrap().0.removed > removed,
+        "the stretch reinserts spheres"
+    );
+    assert!(with_extras > 50, "extra slots in {with_extras} steps");
+    assert_eq!(
+        single.snapshot(),
+        fused.snapshot(),
+        "state after 3000 steps"
+    );
+    let bits = |v: &[Vec3]| {
+        v.iter()
+            .flat_map(|x| x.iter().map(|c| c.to_bits()))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(bits(&single.particles.pos), bits(&fused.particles.pos));
+    assert_eq!(bits(&single.particles.vel), bits(&fused.particles.vel));
+    assert_eq!(bits(&single.particles.omega), bits(&fused.particles.omega));
+    assert_eq!(bits(&single.particles.force), bits(&fused.particles.force));
+    assert_eq!(
+        bits(&single.particles.torque),
+        bits(&fused.particles.torque)
+    );
+}

@@ -109,3 +109,26 @@ fn same_bytes_on_1_2_and_4_threads() {
     assert_same(&one, &run(2));
     assert_same(&one, &run(4));
 }
+
+/// The fused steps of `run_steps` (each step's sums take the next step's
+/// first half kick and drift) through rebuilds and reorders give the bits
+/// of single `step` calls.
+#[test]
+fn fused_steps_match_single_steps_through_rebuilds() {
+    let (mut single, mut fused) = (pour(), pour());
+    for _ in 0..3000 {
+        single.step().unwrap();
+    }
+    fused.run_steps(1000).unwrap();
+    fused.run_steps(1).unwrap();
+    fused.run_steps(1999).unwrap();
+    assert!(single.rebuilds > 6, "the test needs rebuilds and reorders");
+    assert_eq!(single.rebuilds, fused.rebuilds);
+    assert_same(&single, &fused);
+    let bits = |v: &[Vec3]| v.iter().map(|x| x.map(|c| c.to_bits())).collect::<Vec<_>>();
+    assert_eq!(bits(&single.particles.force), bits(&fused.particles.force));
+    assert_eq!(
+        bits(&single.particles.torque),
+        bits(&fused.particles.torque)
+    );
+}

@@ -12,7 +12,7 @@ pub use chunk_sums::{add_packed, ChunkSums, Packed, PairSum};
 pub use simd::{Kernel, CHUNK, LANES};
 
 use crate::contact::{contact_force, ContactParams};
-use crate::integrate::HalfKick;
+use crate::integrate::{kick_drift_one, Drift, HalfKick};
 use crate::math::{Real, Vec3};
 use crate::neighbor::{NeighborLists, PairSlot, SlotForce, WallSlot};
 use crate::particles::Particles;
@@ -227,61 +227,159 @@ const SUM_CHUNK: usize = 256;
 /// per particle, the chunks in order, then its wall slots in slot order.
 /// Particles with extra slots (fast particles and their partners,
 /// `neighbor::fast`) get those added after, in slot order, before their
-/// kick.
-pub fn accumulate(lists: &NeighborLists, p: &mut Particles, radius: Real, kick: Option<HalfKick>) {
-    let marks = &lists.extra_mark;
-    let sums = &lists.chunk_sums;
-    p.force
+/// kick. With `drift` (and a kick), each particle then takes the next
+/// step's first half kick and drift; the largest squared displacement of
+/// that drift is returned (0 without one).
+pub fn accumulate(
+    lists: &NeighborLists,
+    p: &mut Particles,
+    radius: Real,
+    kick: Option<HalfKick>,
+    drift: Option<Drift>,
+) -> Real {
+    let n = p.len();
+    let chunks = p
+        .force
         .par_chunks_mut(SUM_CHUNK)
         .zip(p.torque.par_chunks_mut(SUM_CHUNK))
         .zip(p.vel.par_chunks_mut(SUM_CHUNK))
         .zip(p.omega.par_chunks_mut(SUM_CHUNK))
-        .enumerate()
-        .for_each(|(c, (((f, t), v), om))| {
-            let a = c * SUM_CHUNK;
-            let b = a + f.len();
-            f.fill(Vec3::zeros());
-            t.fill(Vec3::zeros());
-            for chunk in sums.reaching(a, b) {
-                let lo = sums.lo[chunk] as usize;
-                let from = a.max(lo);
-                let to = b.min(lo + sums.len[chunk] as usize);
-                let acc = &sums.chunk(chunk)[from - lo..to - lo];
-                for ((f, t), e) in f[from - a..to - a]
-                    .iter_mut()
-                    .zip(&mut t[from - a..to - a])
-                    .zip(acc)
-                {
-                    *f += e.force;
-                    *t += e.torque_dir;
-                }
+        .zip(p.pos.par_chunks_mut(SUM_CHUNK));
+    let (max2, drift) = match (kick, drift) {
+        (Some(h), Some(d)) => {
+            assert!(
+                d.beyond.len() == n && d.reference.len() == n,
+                "drift arrays of the particles"
+            );
+            let max2 = chunks
+                .zip(d.beyond.par_chunks_mut(SUM_CHUNK))
+                .enumerate()
+                .map(|(c, (((((f, t), v), om), x), flags))| {
+                    let s = ParticleChunk {
+                        a: c * SUM_CHUNK,
+                        f,
+                        t,
+                        v,
+                        om,
+                    };
+                    let next = NextHalf {
+                        x,
+                        flags,
+                        reference: d.reference,
+                        dt: d.dt,
+                        spin: d.spin,
+                        limit2: d.limit2,
+                    };
+                    sum_chunk(lists, s, radius, Some(h), Some(next))
+                })
+                .reduce(|| 0.0, Real::max);
+            (max2, Some(d))
+        }
+        (kick, _) => {
+            chunks.enumerate().for_each(|(c, ((((f, t), v), om), _))| {
+                let s = ParticleChunk {
+                    a: c * SUM_CHUNK,
+                    f,
+                    t,
+                    v,
+                    om,
+                };
+                sum_chunk(lists, s, radius, kick, None);
+            });
+            (0.0, None)
+        }
+    };
+    max2.max(add_extras(lists, p, radius, kick, drift))
+}
+
+/// One task's particles `[a, a + f.len())`: their force, torque, velocity
+/// and angular velocity.
+struct ParticleChunk<'a> {
+    a: usize,
+    f: &'a mut [Vec3],
+    t: &'a mut [Vec3],
+    v: &'a mut [Vec3],
+    om: &'a mut [Vec3],
+}
+
+/// The fused next half step of one task's particles (see [`Drift`]).
+struct NextHalf<'a> {
+    x: &'a mut [Vec3],
+    flags: &'a mut [bool],
+    reference: &'a [Vec3],
+    dt: Real,
+    spin: bool,
+    limit2: Real,
+}
+
+/// The sums (and kicks, and fused drift) of one task's particles; the
+/// largest squared displacement of the drift.
+fn sum_chunk(
+    lists: &NeighborLists,
+    s: ParticleChunk,
+    radius: Real,
+    kick: Option<HalfKick>,
+    mut next: Option<NextHalf>,
+) -> Real {
+    let ParticleChunk { a, f, t, v, om } = s;
+    let sums = &lists.chunk_sums;
+    let b = a + f.len();
+    f.fill(Vec3::zeros());
+    t.fill(Vec3::zeros());
+    for chunk in sums.reaching(a, b) {
+        let lo = sums.lo[chunk] as usize;
+        let from = a.max(lo);
+        let to = b.min(lo + sums.len[chunk] as usize);
+        let acc = &sums.chunk(chunk)[from - lo..to - lo];
+        for ((f, t), e) in f[from - a..to - a]
+            .iter_mut()
+            .zip(&mut t[from - a..to - a])
+            .zip(acc)
+        {
+            *f += e.force;
+            *t += e.torque_dir;
+        }
+    }
+    let w = lists.wall_start[a] as usize..lists.wall_start[b] as usize;
+    for (s, wf) in lists.walls[w.clone()].iter().zip(&lists.wall_force[w]) {
+        let o = s.i as usize - a;
+        f[o] += wf.force;
+        t[o] += wf.torque_dir;
+    }
+    let marks = &lists.extra_mark[a..b];
+    let mut max2: Real = 0.0;
+    for o in 0..f.len() {
+        if marks[o] {
+            // Partial sums; `add_extras` finishes this particle.
+            continue;
+        }
+        t[o] *= radius;
+        let Some(h) = &kick else { continue };
+        v[o] += h.per_mass * f[o] + h.gravity;
+        om[o] += h.per_inertia * t[o];
+        if let Some(n) = &mut next {
+            let d2 = kick_drift_one(&mut n.x[o], &mut v[o], &f[o], &n.reference[a + o], h, n.dt);
+            n.flags[o] = d2 > n.limit2;
+            max2 = max2.max(d2);
+            if n.spin {
+                om[o] += h.per_inertia * t[o];
             }
-            let w = lists.wall_start[a] as usize..lists.wall_start[b] as usize;
-            for (s, wf) in lists.walls[w.clone()].iter().zip(&lists.wall_force[w]) {
-                let o = s.i as usize - a;
-                f[o] += wf.force;
-                t[o] += wf.torque_dir;
-            }
-            for o in 0..f.len() {
-                if marks[a + o] {
-                    // Partial sums; `add_extras` finishes this particle.
-                    continue;
-                }
-                t[o] *= radius;
-                if let Some(h) = kick {
-                    v[o] += h.per_mass * f[o] + h.gravity;
-                    om[o] += h.per_inertia * t[o];
-                }
-            }
-        });
-    add_extras(lists, p, radius, kick);
+        }
+    }
+    max2
 }
 
 /// The extra slots' share of the sums, serial (they are few), then the
-/// torque and the kick of the particles that have them.
-fn add_extras(lists: &NeighborLists, p: &mut Particles, radius: Real, kick: Option<HalfKick>) {
+/// torque, the kick and the fused drift of the particles that have them.
+fn add_extras(
+    lists: &NeighborLists,
+    p: &mut Particles,
+    radius: Real,
+    kick: Option<HalfKick>,
+    mut drift: Option<Drift>,
+) -> Real {
     if lists.extra_particles.is_empty() {
-        return;
+        return 0.0;
     }
     let (listed, listed_w) = (lists.listed_pairs(), lists.listed_walls());
     for (s, f) in lists.pairs[listed..]
@@ -302,13 +400,24 @@ fn add_extras(lists: &NeighborLists, p: &mut Particles, radius: Real, kick: Opti
         p.force[i] += f.force;
         p.torque[i] += f.torque_dir;
     }
+    let mut max2: Real = 0.0;
     for &k in &lists.extra_particles {
         let k = k as usize;
         let fs = p.force[k];
         p.torque[k] *= radius;
-        if let Some(h) = kick {
+        if let Some(h) = &kick {
             p.vel[k] += h.per_mass * fs + h.gravity;
             p.omega[k] += h.per_inertia * p.torque[k];
+            if let Some(d) = &mut drift {
+                let d2 =
+                    kick_drift_one(&mut p.pos[k], &mut p.vel[k], &fs, &d.reference[k], h, d.dt);
+                d.beyond[k] = d2 > d.limit2;
+                max2 = max2.max(d2);
+                if d.spin {
+                    p.omega[k] += h.per_inertia * p.torque[k];
+                }
+            }
         }
     }
+    max2
 }
