@@ -17,6 +17,8 @@ pub struct BenchResult {
     pub samples: Vec<f64>,
     /// Stage times summed over all repeats, s.
     pub split: StageTimers,
+    /// Wall time of all repeats, s (the stages plus what no stage times).
+    pub wall: std::time::Duration,
     /// Neighbour rebuilds over all repeats.
     pub rebuilds: u64,
     pub steps: u64,
@@ -58,13 +60,16 @@ pub fn time_steps(
         sim.run_steps(warmup).ok();
         let (t0, r0) = (sim.timers, sim.rebuilds);
         let mut samples = Vec::with_capacity(repeats);
+        let mut wall = std::time::Duration::ZERO;
         for _ in 0..repeats {
             let start = Instant::now();
             // A bed that goes unstable here fails the same way in production.
             if sim.run_steps(steps).is_err() {
                 break;
             }
-            let secs = start.elapsed().as_secs_f64();
+            let took = start.elapsed();
+            wall += took;
+            let secs = took.as_secs_f64();
             samples.push(sim.particles.len() as f64 * steps as f64 / secs);
         }
         let t = sim.timers;
@@ -76,10 +81,12 @@ pub fn time_steps(
                 integrate: t.integrate - t0.integrate,
                 discharge: t.discharge - t0.discharge,
                 neighbor: t.neighbor - t0.neighbor,
+                forces: t.forces - t0.forces,
                 pairs: t.pairs - t0.pairs,
                 walls: t.walls - t0.walls,
                 sums: t.sums - t0.sums,
             },
+            wall,
             rebuilds: sim.rebuilds - r0,
             steps: steps * repeats as u64,
             particles: sim.particles.len(),

@@ -21,8 +21,14 @@ pub struct StageTimers {
     pub integrate: Duration,
     pub discharge: Duration,
     pub neighbor: Duration,
+    /// The pair and wall region (one parallel region, wall time).
+    pub forces: Duration,
+    /// The pair side of that region (on several threads it overlaps the
+    /// wall side, so the two add up to more than `forces`).
     pub pairs: Duration,
+    /// The wall side of the force region.
     pub walls: Duration,
+    /// Per-particle sums, kicks and (fused) the next step's drift.
     pub sums: Duration,
 }
 
@@ -276,6 +282,7 @@ impl Simulation {
         record: bool,
         fuse_next: bool,
     ) -> Option<Real> {
+        let t_region = Instant::now();
         let lists = &mut self.lists;
         let (particles, scene, params) = (&self.particles, &self.scene, &self.params);
         // Pairs and walls write disjoint slots: one parallel region for both,
@@ -326,6 +333,7 @@ impl Simulation {
             drift,
         );
         let t3 = Instant::now();
+        self.timers.forces += t2 - t_region;
         self.timers.pairs += t_pairs;
         self.timers.walls += t_walls;
         self.timers.sums += t3 - t2;

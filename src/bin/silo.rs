@@ -348,35 +348,41 @@ fn dispatch(cli: Cli) -> Result<(), String> {
                 silo::forces::Kernel::detect().name()
             );
             println!(
-                "{:>7} {:>14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+                "percent of the timed wall time; pairs and walls are the two sides of the force region, which overlap on several threads"
+            );
+            println!(
+                "{:>7} {:>14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
                 "threads",
                 "p-steps/s",
+                "forces %",
                 "pairs %",
                 "walls %",
                 "sums %",
                 "integr %",
                 "neigh %",
                 "recirc %",
+                "other %",
                 "rebuilds"
             );
             let mut base = None;
             for &t in &thread_counts {
                 let r = silo::bench::time_steps(&cfg, &bed, t, warmup, steps, repeats);
                 let s = r.split;
-                let total = (s.pairs + s.walls + s.sums + s.integrate + s.neighbor + s.discharge)
-                    .as_secs_f64()
-                    .max(1e-12);
-                let pc = |d: std::time::Duration| 100.0 * d.as_secs_f64() / total;
+                let wall = r.wall.as_secs_f64().max(1e-12);
+                let pc = |d: std::time::Duration| 100.0 * d.as_secs_f64() / wall;
+                let staged = s.forces + s.sums + s.integrate + s.neighbor + s.discharge;
                 println!(
-                    "{:>7} {:>14.4e} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9}",
+                    "{:>7} {:>14.4e} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9}",
                     t,
                     r.median,
+                    pc(s.forces),
                     pc(s.pairs),
                     pc(s.walls),
                     pc(s.sums),
                     pc(s.integrate),
                     pc(s.neighbor),
                     pc(s.discharge),
+                    pc(r.wall.saturating_sub(staged)),
                     r.rebuilds
                 );
                 let b = *base.get_or_insert(r.median);
