@@ -38,7 +38,7 @@ echo "silo: timing on 1 and 2 threads" >&2
 "$SILO" bench "$ROOT/inputs/paper-channel.yaml" --bed out/bed.h5 --rate 0 --steps 2000 --repeats 5 | tee out/silo-bench.txt
 median() { sort -g | awk '{a[NR]=$1} END {print (NR%2) ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2}'; }
 lig() { awk -F'\t' -v np="$1" 'NR>1 && $1==np && $17==1 {print $7}' out/timing/summary.tsv | median; }
-sil() { awk -v t="$1" '$1==t && NF==9 {print $2}' out/silo-bench.txt; }
+sil() { awk -v t="$1" '$1==t && $2 ~ /^[0-9.]+e[+-]?[0-9]+$/ {print $2}' out/silo-bench.txt; }
 l1=$(lig 1); l2=$(lig 2); s1=$(sil 1); s2=$(sil 2)
 echo
 printf "%-22s %14s %14s %10s\n" "particle-steps/s" "1 core" "2 cores" "scaling"
