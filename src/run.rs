@@ -9,10 +9,10 @@ use crate::discharge::Discharge;
 use crate::io::frames::FrameWriter;
 use crate::io::log::{Counters, ScalarLog};
 use crate::io::{read_checkpoint, write_checkpoint, Checkpoint};
-use crate::step::{scene_of, Simulation};
+use crate::step::{scene_of, Simulation, StageTimers};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// Most steps between two looks at the clock and the signals (about 0.1 s
 /// of wall time on the paper bed); between outputs the steps run fused
@@ -44,6 +44,35 @@ pub struct RunSummary {
     pub checkpoint: PathBuf,
     /// Particle-steps per second of this process.
     pub speed: f64,
+    /// Stage times of this process's steps.
+    pub split: StageTimers,
+    /// Time spent on output: diagnostics, log rows, frames, checkpoints.
+    pub output: Duration,
+    /// Wall time of the step loop (steps and output).
+    pub wall: Duration,
+}
+
+impl RunSummary {
+    /// The time split as one line: each stage's share of the loop's wall
+    /// time.
+    pub fn split_line(&self) -> String {
+        let wall = self.wall.as_secs_f64().max(1e-12);
+        let pc = |d: Duration| 100.0 * d.as_secs_f64() / wall;
+        let s = &self.split;
+        let staged = s.forces + s.sums + s.integrate + s.neighbor + s.discharge + self.output;
+        format!(
+            "time split: forces {:.1} % (pairs {:.1} %, walls {:.1} %), sums and kicks {:.1} %, drift {:.1} %, neighbours {:.1} %, recirculation {:.1} %, output {:.1} %, other {:.1} %",
+            pc(s.forces),
+            pc(s.pairs),
+            pc(s.walls),
+            pc(s.sums),
+            pc(s.integrate),
+            pc(s.neighbor),
+            pc(s.discharge),
+            pc(self.output),
+            pc(self.wall.saturating_sub(staged)),
+        )
+    }
 }
 
 fn gcd(a: u64, b: u64) -> u64 {
@@ -169,6 +198,8 @@ pub fn run(
     }
     let start = Instant::now();
     let (step0, mut last_ck_wall, mut last_report) = (sim.step, Instant::now(), Instant::now());
+    let timers0 = sim.timers;
+    let mut output = Duration::ZERO;
     let end_step = sim.step + ((until - sim.time) / dt).round() as u64;
     let mut interrupted = false;
     while sim.step < end_step {
@@ -184,6 +215,7 @@ pub fn run(
                 ck_path.display()
             )
         })?;
+        let t_out = Instant::now();
         if sim.step.is_multiple_of(log_every) {
             let d = measure(&sim);
             if d.max_overlap_d > limit {
@@ -213,6 +245,7 @@ pub fn run(
             save(&ck_path, &cfg, &sim)?;
             last_ck_wall = Instant::now();
         }
+        output += t_out.elapsed();
         if asked {
             interrupted = true;
             break;
@@ -224,16 +257,22 @@ pub fn run(
             last_report = Instant::now();
         }
     }
+    let t_out = Instant::now();
     log.flush()?;
     if !interrupted {
         save(&ck_path, &cfg, &sim)?;
     }
-    let secs = start.elapsed().as_secs_f64().max(1e-9);
+    output += t_out.elapsed();
+    let wall = start.elapsed();
+    let secs = wall.as_secs_f64().max(1e-9);
     Ok(RunSummary {
         time: sim.time,
         steps: sim.step - step0,
         interrupted,
         checkpoint: ck_path,
         speed: (sim.step - step0) as f64 * sim.particles.len() as f64 / secs,
+        split: sim.timers.since(&timers0),
+        output,
+        wall,
     })
 }

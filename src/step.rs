@@ -32,6 +32,21 @@ pub struct StageTimers {
     pub sums: Duration,
 }
 
+impl StageTimers {
+    /// The time spent in each stage since `earlier` was read.
+    pub fn since(&self, earlier: &StageTimers) -> StageTimers {
+        StageTimers {
+            integrate: self.integrate - earlier.integrate,
+            discharge: self.discharge - earlier.discharge,
+            neighbor: self.neighbor - earlier.neighbor,
+            forces: self.forces - earlier.forces,
+            pairs: self.pairs - earlier.pairs,
+            walls: self.walls - earlier.walls,
+            sums: self.sums - earlier.sums,
+        }
+    }
+}
+
 /// A simulation: the state (particles, springs in the lists, time) plus the
 /// workspace (lists, grid, scratch), and the parameters derived from the input.
 pub struct Simulation {

@@ -241,6 +241,7 @@ fn dispatch(cli: Cli) -> Result<(), String> {
                 s.speed,
                 s.checkpoint.display()
             );
+            println!("{}", s.split_line());
             if s.interrupted {
                 println!(
                     "stopped early; resume with: silo run --restart {}",
