@@ -4,6 +4,7 @@
 
 use crate::math::{Real, Vec3};
 use crate::step::Simulation;
+use rayon::prelude::*;
 
 /// Scalars of one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -42,8 +43,52 @@ impl Diagnostics {
     }
 }
 
+/// Slots or particles per task of the measurement: the partial sums are
+/// added in task order, so the bits do not depend on the thread count.
+const MEASURE_CHUNK: usize = 1024;
+
+/// One task's share of the sums behind `Diagnostics`.
+#[derive(Debug, Clone, Copy, Default)]
+struct Partial {
+    force_pp: Real,
+    force_wall: Real,
+    speed: Real,
+    d: Diagnostics,
+}
+
+impl Partial {
+    /// This task's sums followed by `o`'s (max for the maxima).
+    fn then(mut self, o: &Partial) -> Partial {
+        self.force_pp += o.force_pp;
+        self.force_wall += o.force_wall;
+        self.speed += o.speed;
+        let (d, e) = (&mut self.d, &o.d);
+        d.max_speed = d.max_speed.max(e.max_speed);
+        d.ke_trans += e.ke_trans;
+        d.ke_rot += e.ke_rot;
+        d.potential += e.potential;
+        d.elastic += e.elastic;
+        d.contacts_pp += e.contacts_pp;
+        d.contacts_wall += e.contacts_wall;
+        d.max_overlap_d = d.max_overlap_d.max(e.max_overlap_d);
+        self
+    }
+}
+
+/// Partial sums of `items` in parallel tasks of MEASURE_CHUNK, then added
+/// in task order.
+fn in_chunks<T: Sync>(items: &[T], part: impl Fn(usize, &[T]) -> Partial + Sync) -> Partial {
+    let parts: Vec<Partial> = items
+        .par_chunks(MEASURE_CHUNK)
+        .enumerate()
+        .map(|(c, chunk)| part(c * MEASURE_CHUNK, chunk))
+        .collect();
+    parts.iter().fold(Partial::default(), |acc, p| acc.then(p))
+}
+
 /// Measure the bed now. Uses the slot forces of the last force evaluation,
-/// which must have recorded them (`Simulation::record_every`).
+/// which must have recorded them (`Simulation::record_every`). Parallel,
+/// with the same bits on any number of threads.
 pub fn measure(sim: &Simulation) -> Diagnostics {
     assert!(
         sim.slot_forces_current(),
@@ -58,47 +103,57 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
     let g = Vec3::from(sim.gravity);
     let gnorm = g.norm();
     let unit = k.mass * if gnorm > 0.0 { gnorm } else { 1.0 };
-    let mut d = Diagnostics::default();
-    let mut f_pp = 0.0;
-    for (s, f) in sim.lists.pairs.iter().zip(&sim.lists.pair_force) {
-        let dist = (p.pos[s.j as usize] - p.pos[s.i as usize]).norm();
-        if dist < 2.0 * r {
-            let delta = 2.0 * r - dist;
-            d.contacts_pp += 1;
-            d.max_overlap_d = d.max_overlap_d.max(delta / (2.0 * r));
-            d.elastic += 0.5 * sim.params.pair.kn * delta * delta
-                + 0.5 * sim.params.pair.kt * s.spring.norm_squared();
+    let lists = &sim.lists;
+    let pairs = in_chunks(&lists.pairs, |first, slots| {
+        let mut t = Partial::default();
+        let forces = &lists.pair_force[first..first + slots.len()];
+        for (s, f) in slots.iter().zip(forces) {
+            let dist = (p.pos[s.j as usize] - p.pos[s.i as usize]).norm();
+            if dist < 2.0 * r {
+                let delta = 2.0 * r - dist;
+                t.d.contacts_pp += 1;
+                t.d.max_overlap_d = t.d.max_overlap_d.max(delta / (2.0 * r));
+                t.d.elastic += 0.5 * sim.params.pair.kn * delta * delta
+                    + 0.5 * sim.params.pair.kt * s.spring.norm_squared();
+            }
+            t.force_pp += 2.0 * f.force.norm();
         }
-        f_pp += 2.0 * f.force.norm();
-    }
-    let mut f_w = 0.0;
-    for (s, f) in sim.lists.walls.iter().zip(&sim.lists.wall_force) {
-        let feature = sim.scene.features[s.feature as usize];
-        if let Some(t) = sim.scene.touch(feature, &p.pos[s.i as usize], r) {
-            d.contacts_wall += 1;
-            d.max_overlap_d = d.max_overlap_d.max(t.delta / (2.0 * r));
-            d.elastic += 0.5 * sim.params.wall.kn * t.delta * t.delta
-                + 0.5 * sim.params.wall.kt * s.spring.norm_squared();
+        t
+    });
+    let walls = in_chunks(&lists.walls, |first, slots| {
+        let mut t = Partial::default();
+        let forces = &lists.wall_force[first..first + slots.len()];
+        for (s, f) in slots.iter().zip(forces) {
+            let feature = sim.scene.features[s.feature as usize];
+            if let Some(c) = sim.scene.touch(feature, &p.pos[s.i as usize], r) {
+                t.d.contacts_wall += 1;
+                t.d.max_overlap_d = t.d.max_overlap_d.max(c.delta / (2.0 * r));
+                t.d.elastic += 0.5 * sim.params.wall.kn * c.delta * c.delta
+                    + 0.5 * sim.params.wall.kt * s.spring.norm_squared();
+            }
+            t.force_wall += f.force.norm();
         }
-        f_w += f.force.norm();
-    }
-    d.mean_force_pp = f_pp / n / unit;
-    d.mean_force_wall = f_w / n / unit;
+        t
+    });
+    let motion = in_chunks(&p.pos, |first, pos| {
+        let mut t = Partial::default();
+        let range = first..first + pos.len();
+        for ((x, v), w) in pos.iter().zip(&p.vel[range.clone()]).zip(&p.omega[range]) {
+            let s = v.norm();
+            t.speed += s;
+            t.d.max_speed = t.d.max_speed.max(s);
+            t.d.ke_trans += 0.5 * k.mass * v.norm_squared();
+            t.d.potential -= k.mass * g.dot(x);
+            t.d.ke_rot += 0.5 * k.inertia * w.norm_squared();
+        }
+        t
+    });
+    let all = pairs.then(&walls).then(&motion);
+    let mut d = all.d;
+    d.mean_force_pp = all.force_pp / n / unit;
+    d.mean_force_wall = all.force_wall / n / unit;
     d.mean_force = d.mean_force_pp + d.mean_force_wall;
-    let mut speed = 0.0;
-    for (x, v) in p.pos.iter().zip(&p.vel) {
-        let s = v.norm();
-        speed += s;
-        d.max_speed = d.max_speed.max(s);
-        d.ke_trans += 0.5 * k.mass * v.norm_squared();
-        d.potential -= k.mass * g.dot(x);
-    }
-    d.mean_speed = speed / n;
-    d.ke_rot = p
-        .omega
-        .iter()
-        .map(|w| 0.5 * k.inertia * w.norm_squared())
-        .sum();
+    d.mean_speed = all.speed / n;
     d
 }
 

@@ -132,3 +132,40 @@ fn fused_steps_match_single_steps_through_rebuilds() {
         bits(&fused.particles.torque)
     );
 }
+
+/// The diagnostics add their tasks' partial sums in task order: the same
+/// bits on any thread count, and the same scalars as a plain serial sum.
+#[test]
+fn diagnostics_are_the_same_on_1_2_and_4_threads() {
+    let mut sim = pour();
+    sim.run_steps(4000).unwrap();
+    let on = |t| silo::threads::with_threads(t, || silo::diagnostics::measure(&sim));
+    let one = on(1);
+    assert!(
+        sim.lists.pairs.len() > 2048 && sim.particles.len() > 512,
+        "several tasks of 1024 slots and of 512 particles"
+    );
+    assert!(one.contacts_pp > 100 && one.contacts_wall > 10, "{one:?}");
+    let bits = |d: &silo::diagnostics::Diagnostics| format!("{d:?}");
+    assert_eq!(bits(&one), bits(&on(2)));
+    assert_eq!(bits(&one), bits(&on(4)));
+    // Against a plain serial sum over the particles.
+    let p = &sim.particles;
+    let n = p.len() as f64;
+    let speed: f64 = p.vel.iter().map(|v| v.norm()).sum::<f64>() / n;
+    let ke: f64 = p
+        .vel
+        .iter()
+        .map(|v| 0.5 * sim.kind.mass * v.norm_squared())
+        .sum();
+    assert!(
+        (one.mean_speed - speed).abs() <= 1e-12 * speed,
+        "{} vs {speed}",
+        one.mean_speed
+    );
+    assert!(
+        (one.ke_trans - ke).abs() <= 1e-12 * ke,
+        "{} vs {ke}",
+        one.ke_trans
+    );
+}
