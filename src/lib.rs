@@ -18,7 +18,11 @@
 //! 6. per-particle sums: the chunks' sums in chunk order, then walls, then
 //!    extra slots ([`forces::accumulate`]);
 //! 7. second half kick, applied as the sums are made ([`integrate::HalfKick`]);
-//! 8. diagnostics and output, by the caller, on their own cadence.
+//!    inside [`step::Simulation::run_steps`], the next step's stage 1 too
+//!    ([`integrate::Drift`]): one pass over the particles a step, the same
+//!    bits as single steps;
+//! 8. diagnostics and output, by the caller, on their own cadence (between
+//!    `run_steps` calls, where the state is always a whole step's).
 //!
 //! The contact law is written once, in [`contact`]; the analysis of the
 //! logs and frames (silo-tools) is in [`analysis`]. The state (particles,
