@@ -23,6 +23,7 @@ fn atoms_come_back_ordered_by_id_with_velocities() {
     );
     assert_eq!(vel[0].y, -1.0);
     assert_eq!(vel[1].x, 0.5);
+    std::fs::remove_file(&p).unwrap();
 }
 
 #[test]
@@ -31,14 +32,17 @@ fn bad_dumps_name_the_file_and_line() {
     assert!(read_dump(&p)
         .unwrap_err()
         .contains("not a LAMMPS/LIGGGHTS dump"));
+    std::fs::remove_file(&p).unwrap();
     let p = write("text", "ITEM: ATOMS id x y z\n1 0.1 abc 0.3\n");
     let e = read_dump(&p).unwrap_err();
     assert!(
         e.contains("line 2") && e.contains("`abc`") && e.contains(p.to_str().unwrap()),
         "{e}"
     );
+    std::fs::remove_file(&p).unwrap();
     let p = write("cols", "ITEM: ATOMS id x z\n1 0.1 0.3\n");
     assert!(read_dump(&p)
         .unwrap_err()
         .contains("lack one of id, x, y, z"));
+    std::fs::remove_file(&p).unwrap();
 }

@@ -82,4 +82,5 @@ fn overlap_above_the_limit_stops_the_run_and_keeps_the_checkpoint() {
         "the last good checkpoint changed"
     );
     assert!(read_checkpoint(&good).is_ok());
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -20,18 +20,57 @@ output: {log_interval: 1.0e-3, frame_interval: 0.05, checkpoint_interval: 0.05}
 seed: 4
 ";
 
-fn scratch(name: &str) -> PathBuf {
+/// A test's scratch directory, removed when the test passes (kept for a
+/// look when it fails).
+struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = PathBuf;
+    fn deref(&self) -> &PathBuf {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+fn scratch_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("silo-prod-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
 }
 
-/// One packed bed shared by the tests of this file.
+fn scratch(name: &str) -> Scratch {
+    Scratch(scratch_dir(name))
+}
+
+static PACK: OnceLock<PathBuf> = OnceLock::new();
+
+extern "C" {
+    /// The C library's exit hook: the test harness ends with `exit`.
+    fn atexit(hook: extern "C" fn()) -> std::ffi::c_int;
+}
+
+/// Remove the shared bed when the test process exits.
+extern "C" fn remove_pack() {
+    if let Some(pack) = PACK.get().and_then(|p| p.parent()) {
+        let _ = std::fs::remove_dir_all(pack);
+    }
+}
+
+/// One packed bed shared by the tests of this file (removed at exit).
 fn packed() -> &'static PathBuf {
-    static PACK: OnceLock<PathBuf> = OnceLock::new();
     PACK.get_or_init(|| {
-        let d = scratch("pack");
+        let d = scratch_dir("pack");
+        // SAFETY: registers a plain function with no arguments; it runs
+        // once, at process exit, after the tests.
+        unsafe { atexit(remove_pack) };
         std::fs::write(d.join("bed.yaml"), BED).unwrap();
         let out = silo(&[
             "pack",
