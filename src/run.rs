@@ -56,21 +56,10 @@ impl RunSummary {
     /// The time split as one line: each stage's share of the loop's wall
     /// time.
     pub fn split_line(&self) -> String {
-        let wall = self.wall.as_secs_f64().max(1e-12);
-        let pc = |d: Duration| 100.0 * d.as_secs_f64() / wall;
-        let s = &self.split;
-        let staged = s.forces + s.sums + s.integrate + s.neighbor + s.discharge + self.output;
+        let s = self.split.shares(self.wall, self.output);
         format!(
             "time split: forces {:.1} % (pairs {:.1} %, walls {:.1} %), sums and kicks {:.1} %, drift {:.1} %, neighbours {:.1} %, recirculation {:.1} %, output {:.1} %, other {:.1} %",
-            pc(s.forces),
-            pc(s.pairs),
-            pc(s.walls),
-            pc(s.sums),
-            pc(s.integrate),
-            pc(s.neighbor),
-            pc(s.discharge),
-            pc(self.output),
-            pc(self.wall.saturating_sub(staged)),
+            s.forces, s.pairs, s.walls, s.sums, s.integrate, s.neighbor, s.discharge, s.output, s.other,
         )
     }
 }

@@ -32,7 +32,42 @@ pub struct StageTimers {
     pub sums: Duration,
 }
 
+/// Each stage's share of a stretch's wall time, percent (see `StageTimers`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StageShares {
+    pub forces: f64,
+    pub pairs: f64,
+    pub walls: f64,
+    pub sums: f64,
+    pub integrate: f64,
+    pub neighbor: f64,
+    pub discharge: f64,
+    /// Output (production only).
+    pub output: f64,
+    /// What no stage timed.
+    pub other: f64,
+}
+
 impl StageTimers {
+    /// Each stage's share of `wall`, with `output` (spent outside the steps)
+    /// as one more stage.
+    pub fn shares(&self, wall: Duration, output: Duration) -> StageShares {
+        let w = wall.as_secs_f64().max(1e-12);
+        let pc = |d: Duration| 100.0 * d.as_secs_f64() / w;
+        let staged = self.forces + self.sums + self.integrate + self.neighbor + self.discharge;
+        StageShares {
+            forces: pc(self.forces),
+            pairs: pc(self.pairs),
+            walls: pc(self.walls),
+            sums: pc(self.sums),
+            integrate: pc(self.integrate),
+            neighbor: pc(self.neighbor),
+            discharge: pc(self.discharge),
+            output: pc(output),
+            other: pc(wall.saturating_sub(staged + output)),
+        }
+    }
+
     /// The time spent in each stage since `earlier` was read.
     pub fn since(&self, earlier: &StageTimers) -> StageTimers {
         StageTimers {

@@ -368,22 +368,19 @@ fn dispatch(cli: Cli) -> Result<(), String> {
             let mut base = None;
             for &t in &thread_counts {
                 let r = silo::bench::time_steps(&cfg, &bed, t, warmup, steps, repeats);
-                let s = r.split;
-                let wall = r.wall.as_secs_f64().max(1e-12);
-                let pc = |d: std::time::Duration| 100.0 * d.as_secs_f64() / wall;
-                let staged = s.forces + s.sums + s.integrate + s.neighbor + s.discharge;
+                let s = r.split.shares(r.wall, std::time::Duration::ZERO);
                 println!(
                     "{:>7} {:>14.4e} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9}",
                     t,
                     r.median,
-                    pc(s.forces),
-                    pc(s.pairs),
-                    pc(s.walls),
-                    pc(s.sums),
-                    pc(s.integrate),
-                    pc(s.neighbor),
-                    pc(s.discharge),
-                    pc(r.wall.saturating_sub(staged)),
+                    s.forces,
+                    s.pairs,
+                    s.walls,
+                    s.sums,
+                    s.integrate,
+                    s.neighbor,
+                    s.discharge,
+                    s.other,
                     r.rebuilds
                 );
                 let b = *base.get_or_insert(r.median);
