@@ -361,3 +361,57 @@ fn bad_arguments_give_clear_errors() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("before the checkpoint's time"));
 }
+
+/// HDF5 refuses a file another process has locked instead of waiting: a
+/// reader of a running job's frames that opened them just as the job
+/// appended one used to stop the job ("unable to lock file"). Readers now
+/// and the writer wait for each other.
+#[test]
+fn readers_of_a_running_jobs_frames_neither_fail_nor_stop_it() {
+    let d = scratch("readers");
+    // A frame every 2 ms of simulated time: the file is written all the time.
+    let text = BED.replace("frame_interval: 0.05", "frame_interval: 0.002");
+    std::fs::write(d.join("bed.yaml"), &text).unwrap();
+    let bed = d.join("bed.h5");
+    let out = silo(&[
+        "pack",
+        d.join("bed.yaml").to_str().unwrap(),
+        "-o",
+        bed.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let o = d.join("run");
+    let mut child = Command::new(SILO)
+        .args(run_args(bed.to_str().unwrap(), o.to_str().unwrap(), "0.3"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let frames = o.join("frames.h5");
+    let t0 = Instant::now();
+    while !frames.exists() {
+        assert!(t0.elapsed() < Duration::from_secs(60), "no frames file");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let (mut reads, mut failed) = (0, Vec::new());
+    while child.try_wait().unwrap().is_none() {
+        let out = silo(&["info", frames.to_str().unwrap()]);
+        reads += 1;
+        if !out.status.success() {
+            failed.push(String::from_utf8_lossy(&out.stderr).into_owned());
+        }
+    }
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "the job stopped: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        failed.is_empty(),
+        "{} of {reads} reads failed: {:?}",
+        failed.len(),
+        failed.first()
+    );
+    assert!(reads >= 20, "the reads overlapped the job ({reads})");
+}

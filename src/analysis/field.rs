@@ -111,10 +111,12 @@ pub fn open_frames(path: &Path) -> Result<FramesFile> {
     if !path.exists() {
         return Err(AnalysisError::new(format!("{p}: no such file")));
     }
-    let file = hdf5::File::open(path).map_err(|e| {
+    // A running job's writer holds the lock while it appends a frame.
+    let open = || hdf5::File::open(path);
+    let file = crate::io::waiting_for_lock(crate::io::READER_PATIENCE, open).map_err(|e| {
         if has_hdf5_signature(path) {
-            // An HDF5 file that will not open: most often locked by a writer
-            // (HDF5_USE_FILE_LOCKING=FALSE lifts that), so show the library's reason.
+            // An HDF5 file that will not open: damaged, or locked by another
+            // writer for longer than the patience, so show the library's reason.
             AnalysisError::new(format!("{p}: cannot open HDF5 file: {e}"))
         } else {
             AnalysisError::new(format!("{p}: not an HDF5 file"))

@@ -3,7 +3,9 @@
 //! force sums, one group per frame, with an XDMF sidecar for ParaView.
 //! A restart drops the frames after the checkpoint's time and appends.
 
-use super::h5::{get_attr, get_str_attr, put_attr, put_data, put_str_attr};
+use super::h5::{
+    get_attr, get_str_attr, put_attr, put_data, put_str_attr, waiting_for_lock, WRITER_PATIENCE,
+};
 use crate::diagnostics::contact_force_sums;
 use crate::step::Simulation;
 use std::path::{Path, PathBuf};
@@ -15,7 +17,8 @@ pub const FRAMES_VERSION: u32 = 1;
 /// A frames file being appended to. The HDF5 file is opened for each frame
 /// and closed after it: between frames it holds no lock (so `silo-tools
 /// field` can read a running job's frames) and a crash cannot leave it open
-/// mid-write except during that one frame.
+/// mid-write except during that one frame. Readers and the writer wait for
+/// each other's lock (`h5::waiting_for_lock`).
 pub struct FrameWriter {
     path: PathBuf,
     /// (group name, time, particles) of every frame in the file.
@@ -33,7 +36,8 @@ impl FrameWriter {
     pub fn open(path: &Path, depth: f64, t_resume: f64) -> Result<FrameWriter, String> {
         let mut frames = Vec::new();
         if path.exists() {
-            let file = hdf5::File::open_rw(path).map_err(|e| err(path, e))?;
+            let file = waiting_for_lock(WRITER_PATIENCE, || hdf5::File::open_rw(path))
+                .map_err(|e| err(path, e))?;
             let schema = get_str_attr(&file, "schema").map_err(|e| err(path, e))?;
             let version: u32 = get_attr(&file, "schema_version").map_err(|e| err(path, e))?;
             if schema != FRAMES_SCHEMA || version != FRAMES_VERSION {
@@ -75,7 +79,7 @@ impl FrameWriter {
         let path = self.path.clone();
         let e = |x: hdf5::Error| err(&path, x);
         let name = format!("frame_{:06}", self.frames.len());
-        let file = hdf5::File::open_rw(&path).map_err(e)?;
+        let file = waiting_for_lock(WRITER_PATIENCE, || hdf5::File::open_rw(&path)).map_err(e)?;
         let g = file.create_group(&name).map_err(e)?;
         put_attr(&g, "time", &sim.time).map_err(e)?;
         put_attr(&g, "step", &sim.step).map_err(e)?;

@@ -7,6 +7,41 @@ use hdf5::types::{FloatSize, IntSize, TypeDescriptor, VarLenUnicode};
 use hdf5::{Dataset, Group, H5Type, Location};
 use std::io::Read;
 use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// How long the frame writer of a running job waits for readers of its
+/// file to let go of it.
+pub const WRITER_PATIENCE: Duration = Duration::from_secs(60);
+
+/// How long a reader waits for the writer of a running job's frames.
+pub const READER_PATIENCE: Duration = Duration::from_secs(10);
+
+/// Whether HDF5 refused a file because another process holds its lock.
+fn is_lock_error(e: &hdf5::Error) -> bool {
+    e.to_string().contains("unable to lock file")
+}
+
+/// `open` (the library's), retried while another process holds the file's
+/// lock, for at most `patience`. HDF5 refuses a locked file at once rather
+/// than waiting: without this, a reader of a running job's frames
+/// (`silo info`, `silo-tools field`) that opened the file just as the job
+/// appended a frame stopped the job. Other errors return at once.
+pub fn waiting_for_lock<T>(
+    patience: Duration,
+    mut open: impl FnMut() -> hdf5::Result<T>,
+) -> hdf5::Result<T> {
+    let start = Instant::now();
+    let mut pause = Duration::from_millis(2);
+    loop {
+        match open() {
+            Err(e) if is_lock_error(&e) && start.elapsed() < patience => {
+                std::thread::sleep(pause);
+                pause = (2 * pause).min(Duration::from_millis(100));
+            }
+            done => return done,
+        }
+    }
+}
 
 /// The 8-byte signature that starts an HDF5 superblock.
 const SIGNATURE: [u8; 8] = [0x89, b'H', b'D', b'F', b'\r', b'\n', 0x1a, b'\n'];
@@ -63,7 +98,7 @@ pub fn open(path: &Path) -> Result<hdf5::File, IoError> {
             "not an HDF5 file (no HDF5 signature)",
         ));
     }
-    hdf5::File::open(path).map_err(|e| {
+    waiting_for_lock(READER_PATIENCE, || hdf5::File::open(path)).map_err(|e| {
         IoError::new(
             path,
             IoErrorKind::Damaged,

@@ -19,6 +19,7 @@ pub use checkpoint::{
 };
 pub use describe::describe;
 pub use frames::{FRAMES_SCHEMA, FRAMES_VERSION};
+pub use h5::{waiting_for_lock, READER_PATIENCE, WRITER_PATIENCE};
 
 use std::fmt;
 use std::path::{Path, PathBuf};
