@@ -33,15 +33,14 @@ impl HalfKick {
 /// The first half of the next step, fused into the sums of this one
 /// (`forces::accumulate`) when nothing reads the state between the two
 /// (inside `Simulation::run_steps`): the same arithmetic as [`kick_drift`],
-/// particle by particle, while the new force is still in cache.
+/// particle by particle, while the new force is still in cache. The
+/// displacement is measured from the lists' build positions (`ref_pos`).
 #[derive(Debug)]
 pub struct Drift<'a> {
     /// Time step, s.
     pub dt: Real,
     /// Integrate angular velocity.
     pub spin: bool,
-    /// Positions of the last neighbour build.
-    pub reference: &'a [Vec3],
     /// Squared displacement beyond which `beyond[k]` is set.
     pub limit2: Real,
     pub beyond: &'a mut [bool],

@@ -370,13 +370,12 @@ impl Simulation {
         let drift = (fuse_next && kick.is_some()).then(|| Drift {
             dt: self.dt,
             spin: self.spin,
-            reference: &self.lists.ref_pos,
             limit2: half * half,
             beyond: &mut self.beyond,
         });
         let fused = drift.is_some();
         let max2 = accumulate(
-            &self.lists,
+            &mut self.lists,
             &mut self.particles,
             self.kind.radius,
             kick,

@@ -169,3 +169,18 @@ fn diagnostics_are_the_same_on_1_2_and_4_threads() {
         one.ke_trans
     );
 }
+
+/// The pair kernels add onto zeroed chunk arrays without zeroing them: the
+/// per-particle sums zero every entry as they read it. After steps (and
+/// rebuilds), every entry is zero again.
+#[test]
+fn the_sums_leave_the_chunk_arrays_zeroed() {
+    let mut sim = pour();
+    sim.run_steps(2500).unwrap();
+    sim.step().unwrap();
+    let sums = &sim.lists.chunk_sums;
+    assert!(sums.chunks() > 0 && sim.rebuilds > 3);
+    let zero = silo::forces::PairSum::default();
+    let left = sums.sums.iter().filter(|e| **e != zero).count();
+    assert_eq!(left, 0, "{left} of {} entries not zeroed", sums.sums.len());
+}

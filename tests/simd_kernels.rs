@@ -152,12 +152,9 @@ fn check(seed: u64, n: usize, mu: f64, dt: f64) {
     }
     let mut a = pairs.clone();
     let mut fa = vec![SlotForce::default(); pairs.len()];
+    // The pass adds onto zeroed arrays (the per-particle sums zero them as
+    // they read them: tests/neighbor.rs checks that).
     let mut sa = ChunkSums::for_pairs(&pairs[..listed]);
-    // Left over from an earlier step: the pass starts each array afresh.
-    for e in &mut sa.sums {
-        e.force = Vec3::new(1.0, 2.0, 3.0);
-        e.torque_dir = Vec3::new(4.0, 5.0, 6.0);
-    }
     pair_pass(&mut a, &mut fa, &mut sa, &p, &fp, dt, true);
     runs.push(("parallel pass", a, fa, sa));
     // Without recording, the listed slots' forces are left as they were;

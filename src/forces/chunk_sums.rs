@@ -14,6 +14,11 @@
 //! The order of every addition is fixed by the list and the chunk size
 //! (slots per chunk are a constant, not a share of the threads), so the sums
 //! are bit-identical on any thread count and with any kernel.
+//!
+//! Between steps every entry is zero: `lay_out` zeroes the arrays, and the
+//! per-particle sums zero each entry as they read it (`Drain`), while its
+//! line is in cache. The pair kernels add onto zeros without a zeroing pass
+//! of their own (which cost 4.6 % of a step as a memset of 1.56 MB).
 
 use super::simd::CHUNK;
 use crate::math::Vec3;
@@ -94,10 +99,78 @@ impl ChunkSums {
 
     /// The chunks whose arrays reach particles [a, b), ascending.
     pub fn reaching(&self, a: usize, b: usize) -> impl Iterator<Item = usize> + '_ {
-        // lo is non-decreasing: chunks from the first with lo >= b reach
-        // nothing below b.
-        let end = self.lo.partition_point(|&lo| (lo as usize) < b);
-        (0..end).filter(move |&c| self.lo[c] as usize + self.len[c] as usize > a)
+        reaching(&self.lo, &self.len, a, b)
+    }
+
+    /// The arrays for the per-particle sums, which read and zero each
+    /// particle's entries from parallel tasks (see `Drain`).
+    pub fn drain(&mut self) -> Drain<'_> {
+        Drain {
+            base: self.sums.as_mut_ptr(),
+            entries: self.sums.len(),
+            width: self.width,
+            lo: &self.lo,
+            len: &self.len,
+            _sums: std::marker::PhantomData,
+        }
+    }
+}
+
+/// The chunks (by `lo` and `len`) whose arrays reach particles [a, b).
+fn reaching<'a>(
+    lo: &'a [u32],
+    len: &'a [u32],
+    a: usize,
+    b: usize,
+) -> impl Iterator<Item = usize> + 'a {
+    // lo is non-decreasing: chunks from the first with lo >= b reach
+    // nothing below b.
+    let end = lo.partition_point(|&l| (l as usize) < b);
+    (0..end).filter(move |&c| lo[c] as usize + len[c] as usize > a)
+}
+
+/// The chunk arrays lent to the per-particle sums: each task takes the
+/// entries of its own particles, adds them and leaves zeros. A particle's
+/// entries belong to it alone, so tasks over disjoint particle ranges take
+/// disjoint entries.
+pub struct Drain<'a> {
+    base: *mut PairSum,
+    entries: usize,
+    width: usize,
+    lo: &'a [u32],
+    len: &'a [u32],
+    _sums: std::marker::PhantomData<&'a mut [PairSum]>,
+}
+
+// SAFETY: the entries are only reached through `Drain::take`, whose callers
+// take disjoint ranges (see there).
+unsafe impl Send for Drain<'_> {}
+unsafe impl Sync for Drain<'_> {}
+
+impl Drain<'_> {
+    /// The chunks whose arrays reach particles [a, b), ascending.
+    pub fn reaching(&self, a: usize, b: usize) -> impl Iterator<Item = usize> + '_ {
+        reaching(self.lo, self.len, a, b)
+    }
+
+    /// Chunk c's entries of particles [a, b) (clipped to the particles the
+    /// chunk reaches), and the first particle they stand for.
+    ///
+    /// # Safety
+    /// While the returned slice lives, no other call may take an entry of
+    /// the same chunk and particle: callers on several threads take
+    /// disjoint particle ranges.
+    #[allow(clippy::mut_from_ref)]
+    pub unsafe fn take(&self, c: usize, a: usize, b: usize) -> (&mut [PairSum], usize) {
+        let lo = self.lo[c] as usize;
+        let from = a.max(lo);
+        let to = b.min(lo + self.len[c] as usize).max(from);
+        let start = c * self.width + (from - lo);
+        assert!(start + (to - from) <= self.entries, "entries of the chunk");
+        (
+            std::slice::from_raw_parts_mut(self.base.add(start), to - from),
+            from,
+        )
     }
 }
 
@@ -111,13 +184,13 @@ pub struct Packed<'a> {
     pub torque: [&'a [f64]; 3],
 }
 
-/// Sum one chunk's touching pairs into its array (zeroed first), pair by
-/// pair in slot order: i gets the force and n x F_t, j minus the force and
+/// Sum one chunk's touching pairs into its array (all zeros: see the module
+/// notes), pair by pair in slot order: i gets the force and n x F_t, j minus the force and
 /// plus n x F_t. Every kernel packs the same pairs with the same forces and
 /// adds them in this order (the AVX-512 one a row of 8 lanes per particle,
 /// the same additions): the same bits.
 pub fn add_packed(pk: &Packed, sums: &mut [PairSum], lo: u32) {
-    sums.fill(PairSum::default());
+    debug_assert!(sums.iter().all(|e| *e == PairSum::default()), "zeroed sums");
     let m = pk.i.len();
     assert!(pk.j.len() == m && pk.force.iter().chain(&pk.torque).all(|c| c.len() == m));
     for k in 0..m {

@@ -8,7 +8,7 @@
 mod chunk_sums;
 mod simd;
 
-pub use chunk_sums::{add_packed, ChunkSums, Packed, PairSum};
+pub use chunk_sums::{add_packed, ChunkSums, Drain, Packed, PairSum};
 pub use simd::{Kernel, CHUNK, LANES};
 
 use crate::contact::{contact_force, ContactParams};
@@ -231,13 +231,33 @@ const SUM_CHUNK: usize = 256;
 /// step's first half kick and drift; the largest squared displacement of
 /// that drift is returned (0 without one).
 pub fn accumulate(
-    lists: &NeighborLists,
+    lists: &mut NeighborLists,
     p: &mut Particles,
     radius: Real,
     kick: Option<HalfKick>,
     drift: Option<Drift>,
 ) -> Real {
     let n = p.len();
+    let NeighborLists {
+        chunk_sums,
+        extra_mark,
+        wall_start,
+        walls,
+        wall_force,
+        ref_pos,
+        ..
+    } = &mut *lists;
+    let sl = SumLists {
+        sums: chunk_sums.drain(),
+        marks: extra_mark,
+        wall_start,
+        walls,
+        wall_force,
+    };
+    assert!(
+        sl.marks.len() == n && sl.wall_start.len() == n + 1,
+        "lists of the particles"
+    );
     let chunks = p
         .force
         .par_chunks_mut(SUM_CHUNK)
@@ -248,7 +268,7 @@ pub fn accumulate(
     let (max2, drift) = match (kick, drift) {
         (Some(h), Some(d)) => {
             assert!(
-                d.beyond.len() == n && d.reference.len() == n,
+                d.beyond.len() == n && ref_pos.len() == n,
                 "drift arrays of the particles"
             );
             let max2 = chunks
@@ -265,12 +285,12 @@ pub fn accumulate(
                     let next = NextHalf {
                         x,
                         flags,
-                        reference: d.reference,
+                        reference: ref_pos,
                         dt: d.dt,
                         spin: d.spin,
                         limit2: d.limit2,
                     };
-                    sum_chunk(lists, s, radius, Some(h), Some(next))
+                    sum_chunk(&sl, s, radius, Some(h), Some(next))
                 })
                 .reduce(|| 0.0, Real::max);
             (max2, Some(d))
@@ -284,12 +304,22 @@ pub fn accumulate(
                     v,
                     om,
                 };
-                sum_chunk(lists, s, radius, kick, None);
+                sum_chunk(&sl, s, radius, kick, None);
             });
             (0.0, None)
         }
     };
     max2.max(add_extras(lists, p, radius, kick, drift))
+}
+
+/// What the per-particle sums read of the lists (and the chunk arrays
+/// they zero as they read them).
+struct SumLists<'a> {
+    sums: Drain<'a>,
+    marks: &'a [bool],
+    wall_start: &'a [u32],
+    walls: &'a [WallSlot],
+    wall_force: &'a [SlotForce],
 }
 
 /// One task's particles `[a, a + f.len())`: their force, torque, velocity
@@ -315,22 +345,22 @@ struct NextHalf<'a> {
 /// The sums (and kicks, and fused drift) of one task's particles; the
 /// largest squared displacement of the drift.
 fn sum_chunk(
-    lists: &NeighborLists,
+    lists: &SumLists,
     s: ParticleChunk,
     radius: Real,
     kick: Option<HalfKick>,
     mut next: Option<NextHalf>,
 ) -> Real {
     let ParticleChunk { a, f, t, v, om } = s;
-    let sums = &lists.chunk_sums;
+    let sums = &lists.sums;
     let b = a + f.len();
     f.fill(Vec3::zeros());
     t.fill(Vec3::zeros());
     for chunk in sums.reaching(a, b) {
-        let lo = sums.lo[chunk] as usize;
-        let from = a.max(lo);
-        let to = b.min(lo + sums.len[chunk] as usize);
-        let acc = &sums.chunk(chunk)[from - lo..to - lo];
+        // SAFETY: this task's particles [a, b) are its own; no other task
+        // takes their entries.
+        let (acc, from) = unsafe { sums.take(chunk, a, b) };
+        let to = from + acc.len();
         for ((f, t), e) in f[from - a..to - a]
             .iter_mut()
             .zip(&mut t[from - a..to - a])
@@ -338,6 +368,7 @@ fn sum_chunk(
         {
             *f += e.force;
             *t += e.torque_dir;
+            *e = PairSum::default();
         }
     }
     let w = lists.wall_start[a] as usize..lists.wall_start[b] as usize;
@@ -346,7 +377,7 @@ fn sum_chunk(
         f[o] += wf.force;
         t[o] += wf.torque_dir;
     }
-    let marks = &lists.extra_mark[a..b];
+    let marks = &lists.marks[a..b];
     let mut max2: Real = 0.0;
     for o in 0..f.len() {
         if marks[o] {
@@ -409,8 +440,14 @@ fn add_extras(
             p.vel[k] += h.per_mass * fs + h.gravity;
             p.omega[k] += h.per_inertia * p.torque[k];
             if let Some(d) = &mut drift {
-                let d2 =
-                    kick_drift_one(&mut p.pos[k], &mut p.vel[k], &fs, &d.reference[k], h, d.dt);
+                let d2 = kick_drift_one(
+                    &mut p.pos[k],
+                    &mut p.vel[k],
+                    &fs,
+                    &lists.ref_pos[k],
+                    h,
+                    d.dt,
+                );
                 d.beyond[k] = d2 > d.limit2;
                 max2 = max2.max(d2);
                 if d.spin {

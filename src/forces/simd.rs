@@ -676,11 +676,8 @@ mod avx512 {
         const _: () = assert!(std::mem::align_of::<PairSum>() == 64);
         let m = pk.i.len();
         assert!(pk.j.len() == m && pk.force.iter().chain(&pk.torque).all(|c| c.len() == m));
+        // The entries are zero (the sums zero what they read).
         let base = sums.as_mut_ptr() as *mut f64;
-        let zero = _mm512_setzero_pd();
-        for e in 0..sums.len() {
-            _mm512_store_pd(base.add(8 * e), zero);
-        }
         let len = _mm256_set1_epi32(sums.len() as i32);
         let lov = _mm256_set1_epi32(lo as i32);
         let sign = _mm512_setr_epi64(i64::MIN, i64::MIN, i64::MIN, 0, 0, 0, 0, 0);
