@@ -71,20 +71,26 @@ fn packed() -> &'static PathBuf {
         // SAFETY: registers a plain function with no arguments; it runs
         // once, at process exit, after the tests.
         unsafe { atexit(remove_pack) };
-        std::fs::write(d.join("bed.yaml"), BED).unwrap();
-        let out = silo(&[
-            "pack",
-            d.join("bed.yaml").to_str().unwrap(),
-            "-o",
-            d.join("pack.h5").to_str().unwrap(),
-        ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        d.join("pack.h5")
+        pack_in(&d, BED)
     })
+}
+
+/// Pack the bed of input `text` into `d`/pack.h5.
+fn pack_in(d: &Path, text: &str) -> PathBuf {
+    std::fs::write(d.join("bed.yaml"), text).unwrap();
+    let pack = d.join("pack.h5");
+    let out = silo(&[
+        "pack",
+        d.join("bed.yaml").to_str().unwrap(),
+        "-o",
+        pack.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    pack
 }
 
 fn silo(args: &[&str]) -> Output {
@@ -268,15 +274,7 @@ fn sigkill_while_checkpointing_leaves_a_readable_checkpoint() {
     let d = scratch("kill");
     // A checkpoint every 2 ms of simulated time: writes all the time.
     let text = BED.replace("checkpoint_interval: 0.05", "checkpoint_interval: 0.002");
-    std::fs::write(d.join("bed.yaml"), &text).unwrap();
-    let fast = d.join("fast.h5");
-    let out = silo(&[
-        "pack",
-        d.join("bed.yaml").to_str().unwrap(),
-        "-o",
-        fast.to_str().unwrap(),
-    ]);
-    assert!(out.status.success());
+    let fast = pack_in(&d, &text);
     for (k, delay) in [400u64, 700, 1100].into_iter().enumerate() {
         let o = d.join(format!("run{k}"));
         let mut child = Command::new(SILO)
@@ -371,15 +369,7 @@ fn readers_of_a_running_jobs_frames_neither_fail_nor_stop_it() {
     let d = scratch("readers");
     // A frame every 2 ms of simulated time: the file is written all the time.
     let text = BED.replace("frame_interval: 0.05", "frame_interval: 0.002");
-    std::fs::write(d.join("bed.yaml"), &text).unwrap();
-    let bed = d.join("bed.h5");
-    let out = silo(&[
-        "pack",
-        d.join("bed.yaml").to_str().unwrap(),
-        "-o",
-        bed.to_str().unwrap(),
-    ]);
-    assert!(out.status.success());
+    let bed = pack_in(&d, &text);
     let o = d.join("run");
     let mut child = Command::new(SILO)
         .args(run_args(bed.to_str().unwrap(), o.to_str().unwrap(), "0.3"))
