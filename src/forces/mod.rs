@@ -229,7 +229,8 @@ const SUM_CHUNK: usize = 256;
 /// `neighbor::fast`) get those added after, in slot order, before their
 /// kick. With `drift` (and a kick), each particle then takes the next
 /// step's first half kick and drift; the largest squared displacement of
-/// that drift is returned (0 without one).
+/// that drift is returned (0 without one). Each chunk entry is zeroed as it
+/// is read, which leaves the chunk arrays ready for the next pair pass.
 pub fn accumulate(
     lists: &mut NeighborLists,
     p: &mut Particles,
