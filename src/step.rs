@@ -566,12 +566,10 @@ impl Simulation {
     /// per step instead of two. The last step is not fused, so the state
     /// between calls is always a whole step's.
     pub fn run_steps(&mut self, n: u64) -> Result<(), Instability> {
+        // `advance` takes the fused drift before it can fail, so an error
+        // leaves none pending either.
         for k in 0..n {
-            let res = self.advance(k + 1 < n);
-            if res.is_err() {
-                self.drifted = None;
-                return res;
-            }
+            self.advance(k + 1 < n)?;
         }
         debug_assert!(self.drifted.is_none());
         Ok(())

@@ -97,14 +97,9 @@ impl ChunkSums {
         &self.sums[a..a + self.len[c] as usize]
     }
 
-    /// The chunks whose arrays reach particles [a, b), ascending.
-    pub fn reaching(&self, a: usize, b: usize) -> impl Iterator<Item = usize> + '_ {
-        reaching(&self.lo, &self.len, a, b)
-    }
-
     /// The arrays for the per-particle sums, which read and zero each
     /// particle's entries from parallel tasks (see `Drain`).
-    pub fn drain(&mut self) -> Drain<'_> {
+    pub(crate) fn drain(&mut self) -> Drain<'_> {
         Drain {
             base: self.sums.as_mut_ptr(),
             entries: self.sums.len(),
@@ -116,24 +111,11 @@ impl ChunkSums {
     }
 }
 
-/// The chunks (by `lo` and `len`) whose arrays reach particles [a, b).
-fn reaching<'a>(
-    lo: &'a [u32],
-    len: &'a [u32],
-    a: usize,
-    b: usize,
-) -> impl Iterator<Item = usize> + 'a {
-    // lo is non-decreasing: chunks from the first with lo >= b reach
-    // nothing below b.
-    let end = lo.partition_point(|&l| (l as usize) < b);
-    (0..end).filter(move |&c| lo[c] as usize + len[c] as usize > a)
-}
-
 /// The chunk arrays lent to the per-particle sums: each task takes the
 /// entries of its own particles, adds them and leaves zeros. A particle's
 /// entries belong to it alone, so tasks over disjoint particle ranges take
 /// disjoint entries.
-pub struct Drain<'a> {
+pub(crate) struct Drain<'a> {
     base: *mut PairSum,
     entries: usize,
     width: usize,
@@ -150,7 +132,11 @@ unsafe impl Sync for Drain<'_> {}
 impl Drain<'_> {
     /// The chunks whose arrays reach particles [a, b), ascending.
     pub fn reaching(&self, a: usize, b: usize) -> impl Iterator<Item = usize> + '_ {
-        reaching(self.lo, self.len, a, b)
+        // lo is non-decreasing: chunks from the first with lo >= b reach
+        // nothing below b.
+        let (lo, len) = (self.lo, self.len);
+        let end = lo.partition_point(|&l| (l as usize) < b);
+        (0..end).filter(move |&c| lo[c] as usize + len[c] as usize > a)
     }
 
     /// Chunk c's entries of particles [a, b) (clipped to the particles the
@@ -184,9 +170,9 @@ pub struct Packed<'a> {
     pub torque: [&'a [f64]; 3],
 }
 
-/// Sum one chunk's touching pairs into its array (all zeros: see the module
-/// notes), pair by pair in slot order: i gets the force and n x F_t, j minus the force and
-/// plus n x F_t. Every kernel packs the same pairs with the same forces and
+/// Sum one chunk's touching pairs into its array (all zeros: see the
+/// module notes), pair by pair in slot order: i gets the force and
+/// n x F_t, j minus the force and plus n x F_t. Every kernel packs the same pairs with the same forces and
 /// adds them in this order (the AVX-512 one a row of 8 lanes per particle,
 /// the same additions): the same bits.
 pub fn add_packed(pk: &Packed, sums: &mut [PairSum], lo: u32) {

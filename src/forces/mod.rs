@@ -8,7 +8,8 @@
 mod chunk_sums;
 mod simd;
 
-pub use chunk_sums::{add_packed, ChunkSums, Drain, Packed, PairSum};
+use chunk_sums::Drain;
+pub use chunk_sums::{add_packed, ChunkSums, Packed, PairSum};
 pub use simd::{Kernel, CHUNK, LANES};
 
 use crate::contact::{contact_force, ContactParams};
