@@ -12,17 +12,21 @@
 //!    [`step::fast_limit`], the whole list is rebuilt instead, with a spatial
 //!    reorder every few rebuilds;
 //! 4. particle-pair forces, SIMD where the CPU has AVX-512, summed per
-//!    chunk of list slots ([`forces::pair_pass`]), and
-//! 5. particle-wall forces into the wall slots ([`forces::wall_pass`]),
-//!    both in one parallel region;
-//! 6. per-particle sums: the chunks' sums in chunk order, then walls, then
-//!    extra slots ([`forces::accumulate`]);
+//!    chunk of list slots, and
+//! 5. particle-wall forces into the wall slots, both in one parallel phase
+//!    ([`forces::contact_pass`]);
+//! 6. per-particle sums, a second phase: the chunks' sums in chunk order,
+//!    then walls, then extra slots ([`forces::accumulate`]);
 //! 7. second half kick, applied as the sums are made ([`integrate::HalfKick`]);
 //!    inside [`step::Simulation::run_steps`], the next step's stage 1 too
 //!    ([`integrate::Drift`]): one pass over the particles a step, the same
 //!    bits as single steps;
 //! 8. diagnostics and output, by the caller, on their own cadence (between
 //!    `run_steps` calls, where the state is always a whole step's).
+//!
+//! The phases run on a [`team`] of the pool's threads, held awake through a
+//! batch of steps, each member on the same share of the particles every
+//! step.
 //!
 //! The contact law is written once, in [`contact`]; the analysis of the
 //! logs and frames (silo-tools) is in [`analysis`]. The state (particles,
@@ -45,4 +49,5 @@ pub mod particles;
 pub mod run;
 pub mod scene;
 pub mod step;
+pub mod team;
 pub mod threads;

@@ -7,12 +7,13 @@
 use crate::config::{Config, ConfigError};
 use crate::contact::ContactParams;
 use crate::discharge::{Discharge, DischargeEvents, DischargeGeometry};
-use crate::forces::{accumulate, pair_pass, wall_pass, ForceParams};
+use crate::forces::{accumulate, contact_pass, ForceParams, EXTRA_TASKS, PAIR_TASKS, WALL_TASKS};
 use crate::integrate::{kick_drift, Drift, HalfKick};
 use crate::math::{Real, Vec3};
 use crate::neighbor::{History, NeighborLists};
 use crate::particles::{ParticleKind, Particles, PermuteScratch};
 use crate::scene::{build_profile, Scene};
+use crate::team::{with_team, Busy, Team};
 use std::time::{Duration, Instant};
 
 /// Wall-clock time spent in each stage since the simulation was created.
@@ -21,12 +22,13 @@ pub struct StageTimers {
     pub integrate: Duration,
     pub discharge: Duration,
     pub neighbor: Duration,
-    /// The pair and wall region (one parallel region, wall time).
+    /// The pair and wall phase (one team phase, wall time).
     pub forces: Duration,
-    /// The pair side of that region (on several threads it overlaps the
-    /// wall side, so the two add up to more than `forces`).
+    /// The pair tasks of that phase: their time summed over the team's
+    /// members, divided by the team size. Pairs and walls add up to at
+    /// most `forces`; the rest is members waiting for each other.
     pub pairs: Duration,
-    /// The wall side of the force region.
+    /// The wall tasks of the force phase, per member as `pairs`.
     pub walls: Duration,
     /// Per-particle sums, kicks and (fused) the next step's drift.
     pub sums: Duration,
@@ -312,7 +314,7 @@ impl Simulation {
     /// Pair and wall forces at the current positions, summed per particle
     /// (without moving anything).
     pub fn evaluate_forces(&mut self, spring_dt: Real) {
-        self.forces_and_kick(spring_dt, None, true, false);
+        with_team(|team| self.forces_and_kick(team, spring_dt, None, true, false));
         self.slot_forces_of = self.step;
     }
 
@@ -327,43 +329,23 @@ impl Simulation {
     /// largest squared displacement is returned.
     fn forces_and_kick(
         &mut self,
+        team: &Team,
         spring_dt: Real,
         kick: Option<HalfKick>,
         record: bool,
         fuse_next: bool,
     ) -> Option<Real> {
         let t_region = Instant::now();
-        let lists = &mut self.lists;
-        let (particles, scene, params) = (&self.particles, &self.scene, &self.params);
-        // Pairs and walls write disjoint slots: one parallel region for both,
-        // so that a thread done with its pairs picks up walls. Each side
-        // times itself (their sum exceeds the wall time on several threads).
-        let (t_pairs, t_walls) = rayon::join(
-            || {
-                let t0 = Instant::now();
-                pair_pass(
-                    &mut lists.pairs,
-                    &mut lists.pair_force,
-                    &mut lists.chunk_sums,
-                    particles,
-                    params,
-                    spring_dt,
-                    record,
-                );
-                t0.elapsed()
-            },
-            || {
-                let t0 = Instant::now();
-                wall_pass(
-                    &mut lists.walls,
-                    &mut lists.wall_force,
-                    particles,
-                    scene,
-                    params,
-                    spring_dt,
-                );
-                t0.elapsed()
-            },
+        let busy = Busy::default();
+        contact_pass(
+            team,
+            &mut self.lists,
+            &self.particles,
+            &self.scene,
+            &self.params,
+            spring_dt,
+            record,
+            Some(&busy),
         );
         let t2 = Instant::now();
         let half = 0.5 * self.skin;
@@ -375,6 +357,7 @@ impl Simulation {
         });
         let fused = drift.is_some();
         let max2 = accumulate(
+            team,
             &mut self.lists,
             &mut self.particles,
             self.kind.radius,
@@ -383,8 +366,10 @@ impl Simulation {
         );
         let t3 = Instant::now();
         self.timers.forces += t2 - t_region;
-        self.timers.pairs += t_pairs;
-        self.timers.walls += t_walls;
+        // Task time per member: what is left of the region is waiting.
+        let per_member = |secs: f64| Duration::from_secs_f64(secs / team.size() as f64);
+        self.timers.pairs += per_member(busy.take(PAIR_TASKS) + busy.take(EXTRA_TASKS));
+        self.timers.walls += per_member(busy.take(WALL_TASKS));
         self.timers.sums += t3 - t2;
         fused.then_some(max2)
     }
@@ -420,12 +405,12 @@ impl Simulation {
 
     /// Advance one step of `dt`.
     pub fn step(&mut self) -> Result<(), Instability> {
-        self.advance(false)
+        with_team(|team| self.advance(team, false))
     }
 
     /// One step; with `fuse_next`, its sums also take the first half of the
     /// next step, which must then be taken by `advance` at once.
-    fn advance(&mut self, fuse_next: bool) -> Result<(), Instability> {
+    fn advance(&mut self, team: &Team, fuse_next: bool) -> Result<(), Instability> {
         let half = 0.5 * self.skin;
         let kick = HalfKick::new(&self.kind, self.gravity, self.dt, self.spin);
         let max2 = match self.drifted.take() {
@@ -470,7 +455,7 @@ impl Simulation {
             self.timers.neighbor += t0.elapsed();
         }
         let record = (self.step + 1).is_multiple_of(self.record_every.max(1));
-        self.drifted = self.forces_and_kick(self.dt, Some(kick), record, fuse_next);
+        self.drifted = self.forces_and_kick(team, self.dt, Some(kick), record, fuse_next);
         self.step += 1;
         if record {
             self.slot_forces_of = self.step;
@@ -568,10 +553,13 @@ impl Simulation {
     pub fn run_steps(&mut self, n: u64) -> Result<(), Instability> {
         // `advance` takes the fused drift before it can fail, so an error
         // leaves none pending either.
-        for k in 0..n {
-            self.advance(k + 1 < n)?;
-        }
-        debug_assert!(self.drifted.is_none());
-        Ok(())
+        // One team for the batch: its threads stay awake between steps.
+        with_team(|team| {
+            for k in 0..n {
+                self.advance(team, k + 1 < n)?;
+            }
+            debug_assert!(self.drifted.is_none());
+            Ok(())
+        })
     }
 }

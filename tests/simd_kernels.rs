@@ -12,6 +12,8 @@ use silo::forces::{
 use silo::math::Vec3;
 use silo::neighbor::{PairSlot, SlotForce, WallSlot};
 use silo::particles::Particles;
+use silo::team::with_team;
+use silo::threads::with_threads;
 
 mod common;
 
@@ -155,7 +157,11 @@ fn check(seed: u64, n: usize, mu: f64, dt: f64) {
     // The pass adds onto zeroed arrays (the per-particle sums zero them as
     // they read them: tests/neighbor.rs checks that).
     let mut sa = ChunkSums::for_pairs(&pairs[..listed]);
-    pair_pass(&mut a, &mut fa, &mut sa, &p, &fp, dt, true);
+    // A team of three on the machine's cores: members take each other's
+    // tasks.
+    with_threads(3, || {
+        with_team(|team| pair_pass(team, &mut a, &mut fa, &mut sa, &p, &fp, dt, true))
+    });
     runs.push(("parallel pass", a, fa, sa));
     // Without recording, the listed slots' forces are left as they were;
     // the springs, the sums and the extra slots' forces are the same.
@@ -327,7 +333,9 @@ fn wall_kernels_match_the_scalar_law() {
         }
         let mut a = walls.clone();
         let mut fa = vec![SlotForce::default(); walls.len()];
-        wall_pass(&mut a, &mut fa, &p, &scene, &fp, 1e-5);
+        with_threads(3, || {
+            with_team(|team| wall_pass(team, &mut a, &mut fa, &p, &scene, &fp, 1e-5))
+        });
         runs.push(("parallel pass", a, fa));
         for (name, a, fa) in &runs {
             for k in 0..walls.len() {

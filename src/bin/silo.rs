@@ -349,7 +349,7 @@ fn dispatch(cli: Cli) -> Result<(), String> {
                 silo::forces::Kernel::detect().name()
             );
             println!(
-                "percent of the timed wall time; pairs and walls are the two sides of the force region, which overlap on several threads"
+                "percent of the timed wall time; pairs and walls are their tasks' time per thread inside the force phase, whose rest is waiting"
             );
             println!(
                 "{:>7} {:>14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",

@@ -18,7 +18,8 @@ use crate::math::{Real, Vec3};
 use crate::neighbor::{NeighborLists, PairSlot, SlotForce, WallSlot};
 use crate::particles::Particles;
 use crate::scene::Scene;
-use rayon::prelude::*;
+use crate::team::{Busy, Shards, Team};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Contact parameters of a scene.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,12 +32,152 @@ pub struct ForceParams {
     pub radius: Real,
 }
 
-/// Pair forces into the chunk sums, in parallel chunks, and into the pair
-/// slots' forces `out` when `record` is set. Slots `[0, listed)` are the
-/// list, laid out in `sums`; the extra slots after them always get their
-/// slot forces (`accumulate` adds those last). `spring_dt` is the step the
-/// springs advance by (0 for the very first evaluation of a new state).
+/// The pair side of a contact phase, as tasks: the listed chunks (each
+/// with its chunk array) and the extra slots after them (one task).
+struct PairTasks<'a> {
+    kernel: Kernel,
+    pairs: Shards<'a, PairSlot>,
+    out: Shards<'a, SlotForce>,
+    sums: Shards<'a, PairSum>,
+    lo: &'a [u32],
+    extra_pairs: Shards<'a, PairSlot>,
+    extra_out: Shards<'a, SlotForce>,
+}
+
+impl<'a> PairTasks<'a> {
+    fn new(
+        kernel: Kernel,
+        pairs: &'a mut [PairSlot],
+        out: &'a mut [SlotForce],
+        sums: &'a mut ChunkSums,
+    ) -> Self {
+        let ((listed_pairs, listed_out), (extra_pairs, extra_out)) = split_listed(pairs, out, sums);
+        let width = sums.width.max(1);
+        let extras = extra_pairs.len().max(1);
+        PairTasks {
+            kernel,
+            pairs: Shards::new(listed_pairs, CHUNK),
+            out: Shards::new(listed_out, CHUNK),
+            sums: Shards::new(&mut sums.sums, width),
+            lo: &sums.lo,
+            extra_pairs: Shards::new(extra_pairs, extras),
+            extra_out: Shards::new(extra_out, extras),
+        }
+    }
+
+    /// Listed chunk k into its chunk array (and its slot forces when
+    /// `record`).
+    ///
+    /// # Safety
+    /// One task per k in a phase.
+    unsafe fn listed(
+        &self,
+        k: usize,
+        record: bool,
+        p: &Particles,
+        fp: &ForceParams,
+        spring_dt: Real,
+    ) {
+        let sums = Some((self.sums.get(k), self.lo[k]));
+        let (pairs, out) = (self.pairs.get(k), self.out.get(k));
+        pair_chunk_of(self.kernel, pairs, out, record, sums, p, fp, spring_dt)
+    }
+
+    /// The extra slots, always recorded (`accumulate` adds them last).
+    ///
+    /// # Safety
+    /// One task in a phase.
+    unsafe fn extras(&self, p: &Particles, fp: &ForceParams, spring_dt: Real) {
+        let (pairs, out) = (self.extra_pairs.get(0), self.extra_out.get(0));
+        pair_chunk_of(self.kernel, pairs, out, true, None, p, fp, spring_dt)
+    }
+}
+
+/// The wall side of a contact phase: chunks of wall slots, as tasks.
+struct WallTasks<'a> {
+    kernel: Kernel,
+    walls: Shards<'a, WallSlot>,
+    out: Shards<'a, SlotForce>,
+}
+
+impl<'a> WallTasks<'a> {
+    fn new(kernel: Kernel, walls: &'a mut [WallSlot], out: &'a mut [SlotForce]) -> Self {
+        assert_eq!(walls.len(), out.len(), "a force per wall slot");
+        WallTasks {
+            kernel,
+            walls: Shards::new(walls, CHUNK),
+            out: Shards::new(out, CHUNK),
+        }
+    }
+
+    /// Wall chunk k.
+    ///
+    /// # Safety
+    /// One task per k in a phase.
+    unsafe fn chunk(
+        &self,
+        k: usize,
+        p: &Particles,
+        scene: &Scene,
+        fp: &ForceParams,
+        spring_dt: Real,
+    ) {
+        let (walls, out) = (self.walls.get(k), self.out.get(k));
+        wall_pass_with(self.kernel, walls, out, p, scene, fp, spring_dt)
+    }
+}
+
+/// The lists of a contact phase's tasks: listed pair chunks, wall chunks,
+/// the extra pair slots. The busy time of each lands in `Busy` under it.
+pub const PAIR_TASKS: usize = 0;
+pub const WALL_TASKS: usize = 1;
+pub const EXTRA_TASKS: usize = 2;
+
+/// Pair and wall forces at the current positions, as one team phase (so
+/// that a member done with its pairs takes walls): the listed pair slots
+/// into their chunk sums (and their slot forces when `record`), the extra
+/// pair slots and the wall slots into their slot forces. `spring_dt` is
+/// the step the springs advance by (0 for the very first evaluation of a
+/// new state). With `busy`, each task list's time is added to it.
+#[allow(clippy::too_many_arguments)]
+pub fn contact_pass(
+    team: &Team,
+    lists: &mut NeighborLists,
+    p: &Particles,
+    scene: &Scene,
+    fp: &ForceParams,
+    spring_dt: Real,
+    record: bool,
+    busy: Option<&Busy>,
+) {
+    let kernel = Kernel::detect();
+    let NeighborLists {
+        pairs,
+        pair_force,
+        chunk_sums,
+        walls,
+        wall_force,
+        ..
+    } = lists;
+    let pt = PairTasks::new(kernel, pairs, pair_force, chunk_sums);
+    let wt = WallTasks::new(kernel, walls, wall_force);
+    let counts = [pt.pairs.count(), wt.walls.count(), pt.extra_pairs.count()];
+    // SAFETY: the team runs each task of a phase once.
+    team.run(&counts, busy, &|list, k| unsafe {
+        match list {
+            PAIR_TASKS => pt.listed(k, record, p, fp, spring_dt),
+            WALL_TASKS => wt.chunk(k, p, scene, fp, spring_dt),
+            _ => pt.extras(p, fp, spring_dt),
+        }
+    });
+}
+
+/// The pair side of [`contact_pass`] alone: pair forces into the chunk
+/// sums (and `out` when `record`). Slots `[0, listed)` are the list, laid
+/// out in `sums`; the extra slots after them always get their slot forces.
+#[allow(clippy::too_many_arguments)]
 pub fn pair_pass(
+    team: &Team,
     pairs: &mut [PairSlot],
     out: &mut [SlotForce],
     sums: &mut ChunkSums,
@@ -45,22 +186,15 @@ pub fn pair_pass(
     spring_dt: Real,
     record: bool,
 ) {
-    let kernel = Kernel::detect();
-    let ((listed_pairs, listed_out), (extra_pairs, extra_out)) = split_listed(pairs, out, sums);
-    let width = sums.width.max(1);
-    rayon::join(
-        || {
-            listed_pairs
-                .par_chunks_mut(CHUNK)
-                .zip(listed_out.par_chunks_mut(CHUNK))
-                .zip(sums.sums.par_chunks_mut(width).zip(sums.lo.par_iter()))
-                .for_each(|((chunk, out), (acc, &lo))| {
-                    let sums = Some((acc, lo));
-                    pair_chunk_of(kernel, chunk, out, record, sums, p, fp, spring_dt)
-                })
-        },
-        || pair_chunk_of(kernel, extra_pairs, extra_out, true, None, p, fp, spring_dt),
-    );
+    let pt = PairTasks::new(Kernel::detect(), pairs, out, sums);
+    let counts = [pt.pairs.count(), 0, pt.extra_pairs.count()];
+    // SAFETY: the team runs each task of a phase once.
+    team.run(&counts, None, &|list, k| unsafe {
+        match list {
+            PAIR_TASKS => pt.listed(k, record, p, fp, spring_dt),
+            _ => pt.extras(p, fp, spring_dt),
+        }
+    });
 }
 
 /// The pair pass with a given kernel, serial, chunk by chunk as the
@@ -156,8 +290,10 @@ fn pair_slot<const FRICTION: bool>(
     Some(contact_force::<FRICTION>(c, 2.0 * r - dist, &n, &v_rel, &mut s.spring, spring_dt).into())
 }
 
-/// Wall forces into the wall slots, in parallel chunks.
+/// The wall side of [`contact_pass`] alone: wall forces into the wall
+/// slots.
 pub fn wall_pass(
+    team: &Team,
     walls: &mut [WallSlot],
     out: &mut [SlotForce],
     p: &Particles,
@@ -165,11 +301,11 @@ pub fn wall_pass(
     fp: &ForceParams,
     spring_dt: Real,
 ) {
-    let kernel = Kernel::detect();
-    walls
-        .par_chunks_mut(CHUNK)
-        .zip(out.par_chunks_mut(CHUNK))
-        .for_each(|(chunk, out)| wall_pass_with(kernel, chunk, out, p, scene, fp, spring_dt));
+    let wt = WallTasks::new(Kernel::detect(), walls, out);
+    // SAFETY: the team runs each task of a phase once.
+    team.run(&[0, wt.walls.count()], None, &|_, k| unsafe {
+        wt.chunk(k, p, scene, fp, spring_dt)
+    });
 }
 
 /// The wall pass with a given kernel, serial (one chunk of the parallel
@@ -220,7 +356,7 @@ fn wall_slot<const FRICTION: bool>(
     }
 }
 
-/// Particles per rayon task of the sums.
+/// Particles per task of the sums.
 const SUM_CHUNK: usize = 256;
 
 /// Sum the chunk sums and the wall slots into each particle's force and
@@ -233,11 +369,12 @@ const SUM_CHUNK: usize = 256;
 /// that drift is returned (0 without one). Each chunk entry is zeroed as it
 /// is read, which leaves the chunk arrays ready for the next pair pass.
 pub fn accumulate(
+    team: &Team,
     lists: &mut NeighborLists,
     p: &mut Particles,
     radius: Real,
     kick: Option<HalfKick>,
-    drift: Option<Drift>,
+    mut drift: Option<Drift>,
 ) -> Real {
     let n = p.len();
     let NeighborLists {
@@ -260,57 +397,56 @@ pub fn accumulate(
         sl.marks.len() == n && sl.wall_start.len() == n + 1,
         "lists of the particles"
     );
-    let chunks = p
-        .force
-        .par_chunks_mut(SUM_CHUNK)
-        .zip(p.torque.par_chunks_mut(SUM_CHUNK))
-        .zip(p.vel.par_chunks_mut(SUM_CHUNK))
-        .zip(p.omega.par_chunks_mut(SUM_CHUNK))
-        .zip(p.pos.par_chunks_mut(SUM_CHUNK));
-    let (max2, drift) = match (kick, drift) {
-        (Some(h), Some(d)) => {
+    let fused = match (&kick, &drift) {
+        (Some(_), Some(d)) => {
             assert!(
                 d.beyond.len() == n && ref_pos.len() == n,
                 "drift arrays of the particles"
             );
-            let max2 = chunks
-                .zip(d.beyond.par_chunks_mut(SUM_CHUNK))
-                .enumerate()
-                .map(|(c, (((((f, t), v), om), x), flags))| {
-                    let s = ParticleChunk {
-                        a: c * SUM_CHUNK,
-                        f,
-                        t,
-                        v,
-                        om,
-                    };
-                    let next = NextHalf {
-                        x,
-                        flags,
-                        reference: ref_pos,
-                        dt: d.dt,
-                        spin: d.spin,
-                        limit2: d.limit2,
-                    };
-                    sum_chunk(&sl, s, radius, Some(h), Some(next))
-                })
-                .reduce(|| 0.0, Real::max);
-            (max2, Some(d))
+            true
         }
-        (kick, _) => {
-            chunks.enumerate().for_each(|(c, ((((f, t), v), om), _))| {
-                let s = ParticleChunk {
-                    a: c * SUM_CHUNK,
-                    f,
-                    t,
-                    v,
-                    om,
-                };
-                sum_chunk(&sl, s, radius, kick, None);
-            });
-            (0.0, None)
-        }
+        _ => false,
     };
+    let next_of = drift
+        .as_ref()
+        .filter(|_| fused)
+        .map(|d| (d.dt, d.spin, d.limit2));
+    let f = Shards::new(&mut p.force, SUM_CHUNK);
+    let t = Shards::new(&mut p.torque, SUM_CHUNK);
+    let v = Shards::new(&mut p.vel, SUM_CHUNK);
+    let om = Shards::new(&mut p.omega, SUM_CHUNK);
+    let x = Shards::new(&mut p.pos, SUM_CHUNK);
+    let mut no_flags = [];
+    let flags = match (&mut drift, fused) {
+        (Some(d), true) => Shards::new(&mut *d.beyond, SUM_CHUNK),
+        _ => Shards::new(&mut no_flags, SUM_CHUNK),
+    };
+    // Squared displacements are never negative (NaN is made infinite), so
+    // the order of their bits is the order of their values.
+    let max2_bits = AtomicU64::new(0.0f64.to_bits());
+    // SAFETY: the team runs each task of a phase once: chunk c of every
+    // particle array is task c's alone.
+    team.run(&[f.count()], None, &|_, c| unsafe {
+        let s = ParticleChunk {
+            a: c * SUM_CHUNK,
+            f: f.get(c),
+            t: t.get(c),
+            v: v.get(c),
+            om: om.get(c),
+        };
+        let next = next_of.map(|(dt, spin, limit2)| NextHalf {
+            x: x.get(c),
+            flags: flags.get(c),
+            reference: ref_pos,
+            dt,
+            spin,
+            limit2,
+        });
+        let max2 = sum_chunk(&sl, s, radius, kick, next);
+        max2_bits.fetch_max(max2.to_bits(), Ordering::Relaxed);
+    });
+    let max2 = f64::from_bits(max2_bits.into_inner());
+    let drift = drift.filter(|_| fused);
     max2.max(add_extras(lists, p, radius, kick, drift))
 }
 
