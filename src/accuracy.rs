@@ -137,13 +137,18 @@ pub fn production(
     let first = (settle / dt).round() as u64;
     let (mut f, mut v) = (Vec::new(), Vec::new());
     let mut stepping = 0.0;
-    for k in 1..=total {
+    // Batches up to each sample, as production runs (same bits as single
+    // steps).
+    let mut k = 0;
+    while k < total {
+        let n = (every - k % every).min(total - k);
         let t0 = Instant::now();
-        let ok = sim.step().is_ok();
+        let ok = sim.run_steps(n).is_ok();
         stepping += t0.elapsed().as_secs_f64();
         if !ok {
             break;
         }
+        k += n;
         if k >= first && k % every == 0 {
             let d = measure(&sim);
             f.push(d.mean_force);
@@ -169,11 +174,15 @@ pub fn stable_dt_found(cfg: &Config, bed: &Simulation, steps: u64) -> Real {
     let bound = stability_bound(cfg).dt_max;
     let stable = |dt: Real| {
         let mut sim = Simulation::resume(cfg, bed.scene.clone(), bed.snapshot(), dt);
-        for k in 0..steps {
-            if sim.step().is_err() {
+        // Checked after steps 1, 51, 101, ...: one step, then batches.
+        let mut done = 0;
+        while done < steps {
+            let n = if done == 0 { 1 } else { 50.min(steps - done) };
+            if sim.run_steps(n).is_err() {
                 return false;
             }
-            if k % 50 == 0 && measure(&sim).max_overlap_d > 0.1 {
+            done += n;
+            if (done - 1) % 50 == 0 && measure(&sim).max_overlap_d > 0.1 {
                 return false;
             }
         }
