@@ -1,9 +1,11 @@
 //! The force loops: particle pairs, then walls, then the per-particle sums.
 //!
-//! Each pass writes only its own slots, so it runs on rayon threads without
-//! locks or atomics. Pairs are summed per chunk of slots (`chunk_sums`), in
-//! an order fixed by the list and the chunk size, which makes the result
-//! independent of the thread count.
+//! Each pass writes only its own slots, so its tasks run on the team's
+//! threads (`crate::team`) without locks; the only atomics are the team's
+//! task cursors (one per task of 2048 slots or 256 particles) and the
+//! drift's largest displacement (one per task). Pairs are summed per chunk
+//! of slots (`chunk_sums`), in an order fixed by the list and the chunk
+//! size, which makes the result independent of the thread count.
 
 mod chunk_sums;
 mod simd;

@@ -30,7 +30,7 @@ use crate::scene::Scene;
 /// Slots per block: the f64 lanes of one AVX-512 register.
 pub const LANES: usize = 8;
 
-/// Slots per rayon task and per packing pass (the packed buffers live on
+/// Slots per task and per packing pass (the packed buffers live on
 /// the stack): large enough to amortise scheduling.
 pub const CHUNK: usize = 2048;
 
