@@ -1,7 +1,7 @@
 //! The time-step loop allocates nothing once warm, fast-particle searches,
-//! neighbour rebuilds,
-//! reorders, removals and reinsertions included: a counting global
-//! allocator watches a stretch of production steps.
+//! neighbour rebuilds, reorders, removals and reinsertions included, on one
+//! thread and on two (where only the batch's team allocates, once): a
+//! counting global allocator watches a stretch of production steps.
 
 use silo::config::Config;
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -31,8 +31,22 @@ static A: Counting = Counting;
 /// Steps watched: long enough for removals, fast particles and rebuilds.
 const STRETCH: u64 = 20000;
 
+/// One test, so that no other test allocates while a stretch is watched
+/// (the counter is global). On two threads the batch's team allocates its
+/// cursors and its helper's job, once; the steps, rebuilds included, still
+/// allocate nothing.
 #[test]
 fn production_steps_allocate_nothing() {
+    assert_eq!(allocations_of_a_batch(1), 0);
+    let n = allocations_of_a_batch(2);
+    eprintln!("{n} allocations in a 2-thread batch");
+    assert!(
+        n <= 2,
+        "{n} allocations in one 2-thread batch of {STRETCH} steps"
+    );
+}
+
+fn allocations_of_a_batch(threads: usize) -> usize {
     let cfg = Config::from_yaml(
         "geometry:
   depth: 0.04
@@ -45,7 +59,7 @@ discharge: {rate_per_min: 6000}
 ",
     )
     .unwrap();
-    silo::threads::with_threads(1, || {
+    silo::threads::with_threads(threads, || {
         let (mut sim, _) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();
         sim.enable_discharge(&cfg, None).unwrap();
         // Warm up: buffers reach their working sizes (reorders included).
@@ -73,6 +87,9 @@ discharge: {rate_per_min: 6000}
             removed >= 4,
             "the stretch must include removals ({removed})"
         );
-        assert_eq!(a1 - a0, 0, "{} allocations in {STRETCH} steps", a1 - a0);
-    });
+        if threads == 1 {
+            assert_eq!(a1 - a0, 0, "{} allocations in {STRETCH} steps", a1 - a0);
+        }
+        a1 - a0
+    })
 }
