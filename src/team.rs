@@ -342,10 +342,7 @@ impl<'a, T> Shards<'a, T> {
     #[allow(clippy::mut_from_ref)]
     pub unsafe fn get(&self, k: usize) -> &mut [T] {
         let a = k * self.size;
-        assert!(
-            a < self.len || (a == 0 && self.len == 0),
-            "chunk {k} of the slice"
-        );
+        assert!(a < self.len, "chunk {k} of the slice");
         let b = (a + self.size).min(self.len);
         std::slice::from_raw_parts_mut(self.base.add(a), b - a)
     }

@@ -376,7 +376,7 @@ pub fn accumulate(
     p: &mut Particles,
     radius: Real,
     kick: Option<HalfKick>,
-    mut drift: Option<Drift>,
+    drift: Option<Drift>,
 ) -> Real {
     let n = p.len();
     let NeighborLists {
@@ -399,29 +399,24 @@ pub fn accumulate(
         sl.marks.len() == n && sl.wall_start.len() == n + 1,
         "lists of the particles"
     );
-    let fused = match (&kick, &drift) {
-        (Some(_), Some(d)) => {
-            assert!(
-                d.beyond.len() == n && ref_pos.len() == n,
-                "drift arrays of the particles"
-            );
-            true
-        }
-        _ => false,
-    };
-    let next_of = drift
-        .as_ref()
-        .filter(|_| fused)
-        .map(|d| (d.dt, d.spin, d.limit2));
+    // The fused drift needs the kick it follows.
+    let mut drift = drift.filter(|_| kick.is_some());
+    if let Some(d) = &drift {
+        assert!(
+            d.beyond.len() == n && ref_pos.len() == n,
+            "drift arrays of the particles"
+        );
+    }
+    let next_of = drift.as_ref().map(|d| (d.dt, d.spin, d.limit2));
     let f = Shards::new(&mut p.force, SUM_CHUNK);
     let t = Shards::new(&mut p.torque, SUM_CHUNK);
     let v = Shards::new(&mut p.vel, SUM_CHUNK);
     let om = Shards::new(&mut p.omega, SUM_CHUNK);
     let x = Shards::new(&mut p.pos, SUM_CHUNK);
     let mut no_flags = [];
-    let flags = match (&mut drift, fused) {
-        (Some(d), true) => Shards::new(&mut *d.beyond, SUM_CHUNK),
-        _ => Shards::new(&mut no_flags, SUM_CHUNK),
+    let flags = match &mut drift {
+        Some(d) => Shards::new(&mut *d.beyond, SUM_CHUNK),
+        None => Shards::new(&mut no_flags, SUM_CHUNK),
     };
     // Squared displacements are never negative (NaN is made infinite), so
     // the order of their bits is the order of their values.
@@ -448,7 +443,6 @@ pub fn accumulate(
         max2_bits.fetch_max(max2.to_bits(), Ordering::Relaxed);
     });
     let max2 = f64::from_bits(max2_bits.into_inner());
-    let drift = drift.filter(|_| fused);
     max2.max(add_extras(lists, p, radius, kick, drift))
 }
 
