@@ -9,7 +9,7 @@ use crate::discharge::Discharge;
 use crate::io::frames::FrameWriter;
 use crate::io::log::{Counters, ScalarLog};
 use crate::io::{read_checkpoint, write_checkpoint, Checkpoint};
-use crate::step::{scene_of, Simulation, StageTimers};
+use crate::step::{scene_of, Clock, Resumed, Simulation, StageTimers};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -41,6 +41,9 @@ pub struct RunSummary {
     pub steps: u64,
     /// True when it stopped early (signal or wall limit) and can be resumed.
     pub interrupted: bool,
+    /// True when the checkpoint was already at `--until`: no step was
+    /// taken and nothing was written.
+    pub already_done: bool,
     pub checkpoint: PathBuf,
     /// Particle-steps per second of this process.
     pub speed: f64,
@@ -99,6 +102,32 @@ pub fn save(path: &Path, cfg: &Config, sim: &Simulation) -> Result<(), String> {
     write_checkpoint(path, &ck).map_err(|e| e.to_string())
 }
 
+/// The step a run to `until` ends at: the one whose time is nearest
+/// `until` on the clock of the stored state. Errors name `--until`.
+fn end_step_of(until: f64, state: &Resumed, dt: f64) -> Result<u64, String> {
+    if !until.is_finite() {
+        return Err(format!(
+            "--until must be a finite time in seconds, got {until}"
+        ));
+    }
+    let clock = Clock::resumed(state.time, state.step, dt);
+    let end = clock.step_at(until, dt);
+    match end {
+        Some(end) if end >= state.step => Ok(end),
+        Some(_) => Err(format!(
+            "--until {until} s is before the checkpoint's time {} s (step {})",
+            state.time, state.step
+        )),
+        None if until < state.time => Err(format!(
+            "--until {until:e} s is before the checkpoint's time {} s (step {})",
+            state.time, state.step
+        )),
+        None => Err(format!(
+            "--until {until:e} s is more than 2^53 steps of dt = {dt:e} s away"
+        )),
+    }
+}
+
 /// Run production. `stop` is raised by signal handlers; `progress` gets
 /// (simulated time, target time, particle-steps/s) now and then.
 pub fn run(
@@ -129,11 +158,20 @@ pub fn run(
         cfg.validate().map_err(|e| e.to_string())?;
     }
     let until = opts.until.unwrap_or(cfg.time.end_time);
-    if !until.is_finite() || until < ck.state.time {
-        return Err(format!(
-            "--until {until} is before the checkpoint's time {} s",
-            ck.state.time
-        ));
+    let end_step = end_step_of(until, &ck.state, cfg.time.dt)?;
+    if end_step == ck.state.step {
+        // A finished job started again: nothing to do, nothing rewritten.
+        return Ok(RunSummary {
+            time: ck.state.time,
+            steps: 0,
+            interrupted: false,
+            already_done: true,
+            checkpoint: opts.restart.clone(),
+            speed: 0.0,
+            split: StageTimers::default(),
+            output: Duration::ZERO,
+            wall: Duration::ZERO,
+        });
     }
     let scene = scene_of(&cfg).map_err(|e| e.to_string())?;
     let mut sim = Simulation::resume(&cfg, scene, ck.state, cfg.time.dt);
@@ -189,7 +227,6 @@ pub fn run(
     let (step0, mut last_ck_wall, mut last_report) = (sim.step, Instant::now(), Instant::now());
     let timers0 = sim.timers;
     let mut output = Duration::ZERO;
-    let end_step = sim.step + ((until - sim.time) / dt).round() as u64;
     let mut interrupted = false;
     while sim.step < end_step {
         // Fused steps up to the next output, the end, or a look at the
@@ -258,6 +295,7 @@ pub fn run(
         time: sim.time,
         steps: sim.step - step0,
         interrupted,
+        already_done: false,
         checkpoint: ck_path,
         speed: (sim.step - step0) as f64 * sim.particles.len() as f64 / secs,
         split: sim.timers.since(&timers0),

@@ -405,3 +405,61 @@ fn readers_of_a_running_jobs_frames_neither_fail_nor_stop_it() {
     );
     assert!(reads >= 20, "the reads overlapped the job ({reads})");
 }
+
+/// The clock is the step count, not a sum of steps: `t += dt` ended a
+/// 0.25 s job at 0.25000000000010925 s, so running it again failed ("before
+/// the checkpoint's time"), and a job to 31 s ended 1e-9 s short and was
+/// resumed for ever. Now a run lands on `--until` exactly, writes its times
+/// as the decimals they are, and a finished job started again does nothing
+/// and exits 0.
+#[test]
+fn runs_land_on_until_exactly_and_a_finished_job_is_a_no_op() {
+    let pack = packed().to_str().unwrap().to_owned();
+    let d = scratch("clock");
+    let r = d.join("r");
+    let out = silo(&run_args(&pack, r.to_str().unwrap(), "0.13"));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let ck = r.join("checkpoint.h5");
+    let c = read_checkpoint(&ck).unwrap();
+    assert_eq!(c.state.time, 0.13, "end time");
+    assert_eq!(c.state.step, 13000);
+    let log = std::fs::read_to_string(r.join("log.csv")).unwrap();
+    let times: Vec<&str> = log
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with('t'))
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(times.len(), 131, "one row per ms, t = 0 included");
+    for (k, t) in times.iter().enumerate() {
+        assert_eq!(*t, format!("{}", k as f64 / 1000.0), "row {k}");
+    }
+    let before = std::fs::read(&ck).unwrap();
+    let again = silo(&run_args(ck.to_str().unwrap(), r.to_str().unwrap(), "0.13"));
+    let said = String::from_utf8_lossy(&again.stdout);
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    assert!(said.contains("nothing to do"), "{said}");
+    assert_eq!(std::fs::read(&ck).unwrap(), before, "checkpoint rewritten");
+    assert_eq!(std::fs::read_to_string(r.join("log.csv")).unwrap(), log);
+    // Resumed to a later time, it lands there too.
+    let on = silo(&run_args(ck.to_str().unwrap(), r.to_str().unwrap(), "0.17"));
+    assert!(
+        on.status.success(),
+        "{}",
+        String::from_utf8_lossy(&on.stderr)
+    );
+    assert_eq!(read_checkpoint(&ck).unwrap().state.time, 0.17);
+    for bad in ["NaN", "inf", "1e300"] {
+        let out = silo(&run_args(ck.to_str().unwrap(), r.to_str().unwrap(), bad));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "--until {bad} accepted");
+        assert!(err.contains("--until") && err.len() < 300, "{err}");
+    }
+}

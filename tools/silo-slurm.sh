@@ -40,8 +40,12 @@ wait "$pid" || status=$?
 if kill -0 "$pid" 2>/dev/null; then wait "$pid" || status=$?; fi
 [ "$status" -eq 0 ] || { echo "silo failed with exit code $status" >&2; exit "$status"; }
 
-t=$("$SILO" info "$OUT/checkpoint.h5" | awk '$1 == "time" {print $2}')
-if awk -v t="$t" -v u="$UNTIL" 'BEGIN {exit !(t + 1e-9 < u)}'; then
+info=$("$SILO" info "$OUT/checkpoint.h5")
+t=$(awk '$1 == "time" {print $2}' <<<"$info")
+dt=$(awk '$1 == "dt" {print $2}' <<<"$info")
+# silo's own rule: a run ends at the step nearest --until, so it is done
+# once its time is within half a step of it.
+if awk -v t="$t" -v u="$UNTIL" -v dt="$dt" 'BEGIN {exit !(t < u - 0.5 * dt)}'; then
   echo "reached t = $t s of $UNTIL s: resubmitting"
   sbatch "$0" "$PACK" "$OUT" "$RATE" "$UNTIL"
 else

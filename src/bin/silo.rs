@@ -234,6 +234,14 @@ fn dispatch(cli: Cli) -> Result<(), String> {
                 b.finish_and_clear();
             }
             let s = summary?;
+            if s.already_done {
+                println!(
+                    "{} is already at t = {} s (--until): nothing to do",
+                    s.checkpoint.display(),
+                    s.time
+                );
+                return Ok(());
+            }
             println!(
                 "t = {:.4} s after {} steps at {:.3e} particle-steps/s; checkpoint {}",
                 s.time,

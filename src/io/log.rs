@@ -134,7 +134,7 @@ impl ScalarLog {
     pub fn row(&mut self, t: f64, d: &Diagnostics, c: &Counters) -> Result<(), String> {
         writeln!(
             self.out,
-            "{t:.9},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{:e},{},{},{},{}",
+            "{t},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{:e},{},{},{},{}",
             d.mean_force,
             d.mean_force_pp,
             d.mean_force_wall,
