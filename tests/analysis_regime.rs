@@ -8,28 +8,16 @@ use silo::analysis::report::{analyse, SpectraSpec};
 use silo::analysis::series::parse_log;
 use silo::analysis::spectrum::Fundamental;
 
-fn fund(evident: bool) -> Fundamental {
-    Fundamental {
-        freq: 0.122,
-        period: 8.2,
-        bin: 12,
-        prominence: if evident { 100.0 } else { 5.0 },
-        background: 1.0,
-        threshold: 20.0,
-        evident,
-    }
-}
-
 #[test]
 fn rule_on_the_paper_table_values() {
-    let (y, n) = (fund(true), fund(false));
+    let (y, n) = (true, false);
     // 6000/min: rho 0.70 and a velocity fundamental.
     assert_eq!(
-        classify(0.70, Some(&n), Some(&y), RHO_SIGNIFICANT).regime,
+        classify(0.70, n, y, RHO_SIGNIFICANT).regime,
         Regime::Kinematic
     );
     // 600/min: rho 0.49 and a force fundamental.
-    let c = classify(0.49, Some(&y), Some(&n), RHO_SIGNIFICANT);
+    let c = classify(0.49, y, n, RHO_SIGNIFICANT);
     assert_eq!(c.regime, Regime::Kinetic);
     assert!(
         c.reason.contains("0.490") && c.reason.contains("<F>"),
@@ -38,16 +26,16 @@ fn rule_on_the_paper_table_values() {
     );
     // Significant correlation but no velocity fundamental, or neither: no call.
     assert_eq!(
-        classify(0.70, Some(&n), Some(&n), RHO_SIGNIFICANT).regime,
+        classify(0.70, n, n, RHO_SIGNIFICANT).regime,
         Regime::Indeterminate
     );
     assert_eq!(
-        classify(0.40, None, None, RHO_SIGNIFICANT).regime,
+        classify(0.40, false, false, RHO_SIGNIFICANT).regime,
         Regime::Indeterminate
     );
     // |rho| as in the paper's "0.5 < |rho| < 0.8".
     assert_eq!(
-        classify(-0.7, None, Some(&y), RHO_SIGNIFICANT).regime,
+        classify(-0.7, false, y, RHO_SIGNIFICANT).regime,
         Regime::Kinematic
     );
 }
@@ -114,7 +102,11 @@ fn a_line_at_the_discharge_frequency_is_recognised_as_the_schedule() {
     let at = |freq: f64| Fundamental {
         freq,
         period: 1.0 / freq,
-        ..fund(true)
+        bin: 0,
+        prominence: 100.0,
+        background: 1.0,
+        threshold: 20.0,
+        evident: true,
     };
     // 6000/min: f_d = 100 Hz; bins of 0.01 Hz (100 s window).
     let fd = Some(100.0);

@@ -6,6 +6,8 @@
 //! - [`stats`]: mean, standard deviation, Pearson correlation (paper Eq. 6);
 //! - [`spectrum`]: autocorrelation (Eq. 10), power spectrum (Eq. 11), fundamental
 //!   frequency and its prominence, with slow oracles;
+//! - [`multitaper`]: the smoothed spectrum and the calibrated fundamental test;
+//! - [`uncertainty`]: block-bootstrap and sub-window error bars;
 //! - [`report`]: everything `spectra` prints, in one serialisable struct;
 //! - [`regime`]: the kinetic / kinematic classification of the paper;
 //! - [`events`]: sudden rises of `<F>`;
@@ -15,11 +17,13 @@
 pub mod error;
 pub mod events;
 pub mod field;
+pub mod multitaper;
 pub mod plot;
 pub mod regime;
 pub mod report;
 pub mod series;
 pub mod spectrum;
 pub mod stats;
+pub mod uncertainty;
 
 pub use error::{AnalysisError, Result};

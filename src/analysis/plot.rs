@@ -8,6 +8,7 @@
 
 use super::error::{AnalysisError, Result};
 use super::field::{CoarseField, Frame};
+use super::multitaper::Detection;
 use super::report::SpectraAnalysis;
 use super::series::Log;
 use super::spectrum::{Fundamental, Spectrum};
@@ -156,6 +157,8 @@ fn spectrum_panel<DB: DrawingBackend>(
     title: &str,
     s: &Spectrum,
     fund: Option<&Fundamental>,
+    smooth: &Spectrum,
+    det: Option<&Detection>,
 ) -> DynResult
 where
     DB::ErrorType: 'static,
@@ -192,7 +195,58 @@ where
         let ys: Vec<f64> = tail.iter().map(|p| p.1).collect();
         draw.extend(decimate(|k| tail[k].0, &ys, 1000));
     }
-    chart.draw_series(LineSeries::new(draw, BLUE))?;
+    chart
+        .draw_series(LineSeries::new(draw, BLUE.mix(0.6)))?
+        .label("periodogram")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
+    // The smoothed estimate, its test's candidate and the level it had to
+    // pass (background x threshold, over the peak's resolution).
+    let smooth_pts: Vec<(f64, f64)> = (1..smooth.power.len())
+        .map(|k| (smooth.freq(k), (smooth.power[k] / var).max(floor)))
+        .collect();
+    let head = smooth_pts.len().min(2000);
+    let mut sdraw: Vec<(f64, f64)> = smooth_pts[..head].to_vec();
+    if smooth_pts.len() > head {
+        let tail = &smooth_pts[head..];
+        let ys: Vec<f64> = tail.iter().map(|p| p.1).collect();
+        sdraw.extend(decimate(|k| tail[k].0, &ys, 1000));
+    }
+    chart
+        .draw_series(LineSeries::new(sdraw, BLACK.stroke_width(2)))?
+        .label("sine multitaper")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+    if let Some(d) = det {
+        let color = if d.evident {
+            RED
+        } else {
+            RGBColor(150, 150, 150)
+        };
+        let level = (d.background * d.threshold / var).max(floor);
+        let (a, b) = (
+            (d.freq - 4.0 * d.resolution).max(f0),
+            d.freq + 4.0 * d.resolution,
+        );
+        chart.draw_series(LineSeries::new(
+            vec![(a, level), (b, level)],
+            color.stroke_width(2),
+        ))?;
+        chart
+            .draw_series(std::iter::once(TriangleMarker::new(
+                (d.freq, (smooth.power[d.bin] / var).max(floor)),
+                7,
+                color.filled(),
+            )))?
+            .label(format!(
+                "smoothed f* = {:.4} +- {:.4} Hz, ratio {:.1} {} {:.1} (p = {:.1e})",
+                d.freq,
+                d.resolution,
+                d.ratio,
+                if d.evident { ">" } else { "<=" },
+                d.threshold,
+                d.p_value
+            ))
+            .legend(move |(x, y)| TriangleMarker::new((x, y), 7, color.filled()));
+    }
     if let Some(f) = fund {
         let color = if f.evident {
             RED
@@ -214,14 +268,14 @@ where
                 if f.evident { "" } else { " (not evident)" }
             ))
             .legend(move |(x, y)| Circle::new((x, y), 5, color.filled()));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font((FONT, 14))
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()?;
     }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FONT, 14))
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
     Ok(())
 }
 
@@ -301,13 +355,15 @@ pub fn spectra_plots(a: &SpectraAnalysis, log: &Log, dir: &Path) -> Result<()> {
         })()
     })?;
 
-    for (name, what, acf, psd, fund) in [
+    for (name, what, acf, psd, fund, smooth, det) in [
         (
             "fig5.png",
             "force <F>",
             &a.acf_force,
             &a.psd_force,
             a.report.force_fundamental.as_ref(),
+            &a.mt_force,
+            a.report.force_detection.as_ref(),
         ),
         (
             "fig6.png",
@@ -315,6 +371,8 @@ pub fn spectra_plots(a: &SpectraAnalysis, log: &Log, dir: &Path) -> Result<()> {
             &a.acf_speed,
             &a.psd_speed,
             a.report.speed_fundamental.as_ref(),
+            &a.mt_speed,
+            a.report.speed_detection.as_ref(),
         ),
     ] {
         let p = dir.join(name);
@@ -345,6 +403,8 @@ pub fn spectra_plots(a: &SpectraAnalysis, log: &Log, dir: &Path) -> Result<()> {
                     &format!("{fig}  power spectrum of mean {what}"),
                     psd,
                     fund,
+                    smooth,
+                    det,
                 )?;
                 root.present()?;
                 Ok(())

@@ -9,7 +9,6 @@
 //! - anything else (both, or neither, signature) is reported as indeterminate,
 //!   with the reason, rather than forced into one of the two.
 
-use super::spectrum::Fundamental;
 use serde::Serialize;
 
 /// |rho(dF/dt, V)| above which the paper calls the correlation significant.
@@ -57,16 +56,10 @@ pub struct Classification {
     pub reason: String,
 }
 
-/// Applies the rule; `force` and `speed` are the fundamentals of `<F>` and `<V>`.
-pub fn classify(
-    rho_df_v: f64,
-    force: Option<&Fundamental>,
-    speed: Option<&Fundamental>,
-    rho_significant: f64,
-) -> Classification {
+/// Applies the rule; `ff` and `vf` say whether `<F>` and `<V>` have an
+/// evident fundamental (the smoothed spectrum's test, `multitaper::detect`).
+pub fn classify(rho_df_v: f64, ff: bool, vf: bool, rho_significant: f64) -> Classification {
     let correlated = rho_df_v.abs() > rho_significant;
-    let ff = force.is_some_and(|f| f.evident);
-    let vf = speed.is_some_and(|f| f.evident);
     let rho_txt = format!(
         "|rho(dF/dt,V)| = {:.3} {} {rho_significant}",
         rho_df_v.abs(),

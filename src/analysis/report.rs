@@ -2,10 +2,16 @@
 //! serialisable struct, plus the curves the plots need.
 
 use super::error::{AnalysisError, Result};
+use super::multitaper::{detect, sine_multitaper, Detection, DEFAULT_FALSE_ALARM, DEFAULT_TAPERS};
 use super::regime::{classify, Classification};
 use super::series::{central_derivative, window, Log, Series, WindowSpec};
-use super::spectrum::{acf, fundamental, periodogram, Fundamental, PeakSpec, Spectrum};
+use super::spectrum::{
+    acf, fundamental, periodogram, Fundamental, PeakSpec, Spectrum, DEFAULT_MIN_BIN,
+};
 use super::stats::{mean, pearson, std_dev};
+use super::uncertainty::{
+    statistics, uncertainty, Aligned, Estimate, Uncertainty, UncertaintySpec,
+};
 use serde::Serialize;
 
 /// Options of the `spectra` analysis.
@@ -17,6 +23,12 @@ pub struct SpectraSpec {
     pub peak: PeakSpec,
     /// |rho(dF/dt, V)| above which the correlation is significant (paper: 0.5).
     pub rho_significant: f64,
+    /// Tapers of the smoothed spectrum (`multitaper`).
+    pub tapers: usize,
+    /// Global false-alarm probability of the fundamental test.
+    pub false_alarm: f64,
+    /// Error bars.
+    pub uncertainty: UncertaintySpec,
 }
 
 impl Default for SpectraSpec {
@@ -25,8 +37,22 @@ impl Default for SpectraSpec {
             window: WindowSpec::default(),
             peak: PeakSpec::default(),
             rho_significant: super::regime::RHO_SIGNIFICANT,
+            tapers: DEFAULT_TAPERS,
+            false_alarm: DEFAULT_FALSE_ALARM,
+            uncertainty: UncertaintySpec::default(),
         }
     }
+}
+
+/// The smoothed spectrum's test in one sub-window.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SubWindow {
+    /// First and last time, s.
+    pub t_from: f64,
+    pub t_to: f64,
+    /// The test on `<F>` and on `<V>`.
+    pub force: Option<Detection>,
+    pub speed: Option<Detection>,
 }
 
 /// Mean and standard deviation of one quantity.
@@ -84,10 +110,22 @@ pub struct SpectraReport {
     /// Periodic removal puts lines at f_d and its harmonics; a fundamental
     /// there is the schedule, not the flow (the paper's T_d = 0.1 s at 600/min).
     pub discharge_frequency: Option<f64>,
-    /// Fundamental of `<F>`.
+    /// Highest bin of the raw periodogram of `<F>` (the paper's "highest
+    /// peak"), with its prominence.
     pub force_fundamental: Option<Fundamental>,
-    /// Fundamental of `<V>`.
+    /// Highest bin of the raw periodogram of `<V>`.
     pub speed_fundamental: Option<Fundamental>,
+    /// Tapers of the smoothed spectrum.
+    pub tapers: usize,
+    /// The fundamental test on the smoothed spectrum of `<F>`: what the
+    /// regime uses.
+    pub force_detection: Option<Detection>,
+    /// The same for `<V>`.
+    pub speed_detection: Option<Detection>,
+    /// The test in each sub-window (how stable the fundamental is).
+    pub subwindows: Vec<SubWindow>,
+    /// Error bars of the moments and correlations.
+    pub uncertainty: Uncertainty,
     /// Flow regime and the reason.
     pub regime: Classification,
 }
@@ -111,14 +149,59 @@ pub struct SpectraAnalysis {
     pub psd_force: Spectrum,
     /// Power spectrum of `<V>`.
     pub psd_speed: Spectrum,
+    /// Smoothed (sine-multitaper) spectrum of `<F>`.
+    pub mt_force: Spectrum,
+    /// Smoothed spectrum of `<V>`.
+    pub mt_speed: Spectrum,
+}
+
+/// The search band of `spec` in bins of a spectrum with bin width `df` and
+/// `bins` bins.
+fn band(spec: &PeakSpec, df: f64, bins: usize) -> (usize, usize) {
+    let lo = spec
+        .f_min
+        .map(|f| ((f / df).ceil() as usize).max(1))
+        .unwrap_or(DEFAULT_MIN_BIN);
+    let hi = spec
+        .f_max
+        .map(|f| (f / df).floor() as usize)
+        .unwrap_or(usize::MAX)
+        .min(bins.saturating_sub(1));
+    (lo, hi)
+}
+
+/// The smoothed spectrum of `x` and its fundamental test.
+fn smoothed(x: &[f64], dt: f64, spec: &SpectraSpec) -> (Spectrum, Option<Detection>) {
+    let mt = sine_multitaper(x, dt, spec.tapers);
+    let (lo, hi) = band(&spec.peak, mt.df, mt.power.len());
+    let d = detect(&mt, spec.tapers, lo, hi, spec.false_alarm);
+    (mt, d)
+}
+
+/// The derivatives of a window and the four series aligned on its interior
+/// samples.
+fn derivatives(s: &Series) -> (Vec<f64>, Vec<f64>) {
+    (
+        central_derivative(&s.force, s.dt),
+        central_derivative(&s.speed, s.dt),
+    )
+}
+
+fn aligned<'a>(s: &'a Series, dforce: &'a [f64], dspeed: &'a [f64]) -> Aligned<'a> {
+    let n = s.len();
+    Aligned {
+        force: &s.force[1..n - 1],
+        speed: &s.speed[1..n - 1],
+        dforce,
+        dspeed,
+    }
 }
 
 /// Runs the full `spectra` analysis on one log.
 pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
     let series = window(log, &spec.window)?;
     let dt = series.dt;
-    let dforce = central_derivative(&series.force, dt);
-    let dspeed = central_derivative(&series.speed, dt);
+    let (dforce, dspeed) = derivatives(&series);
     // The derivatives live at the interior samples 1 .. n-2: correlate with V there.
     let v_inner = &series.speed[1..series.len() - 1];
     let rho_df_v = pearson(&dforce, v_inner);
@@ -135,7 +218,41 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
             log.source
         )));
     }
-    let regime = classify(rho_df_v, ff.as_ref(), vf.as_ref(), spec.rho_significant);
+    let (mt_force, force_detection) = smoothed(&series.force, dt, spec);
+    let (mt_speed, speed_detection) = smoothed(&series.speed, dt, spec);
+    // Sub-windows: contiguous, equal, each analysed as a window of its own.
+    let k = spec.uncertainty.subwindows;
+    let n = series.len();
+    let part = n.checked_div(k).unwrap_or(0);
+    let mut sub_stats = Vec::new();
+    let mut subwindows = Vec::new();
+    if k >= 2 && part >= super::series::MIN_SAMPLES {
+        for j in 0..k {
+            let sub = Series {
+                t0: series.time(j * part),
+                dt,
+                resampled: series.resampled,
+                force: series.force[j * part..(j + 1) * part].to_vec(),
+                speed: series.speed[j * part..(j + 1) * part].to_vec(),
+            };
+            let (df, dv) = derivatives(&sub);
+            sub_stats.push(statistics(&aligned(&sub, &df, &dv)));
+            subwindows.push(SubWindow {
+                t_from: sub.t0,
+                t_to: sub.time(part - 1),
+                force: smoothed(&sub.force, dt, spec).1,
+                speed: smoothed(&sub.speed, dt, spec).1,
+            });
+        }
+    }
+    let all = aligned(&series, &dforce, &dspeed);
+    let uncertainty = uncertainty(&all, dt, statistics(&all), &sub_stats, &spec.uncertainty);
+    let regime = classify(
+        rho_df_v,
+        force_detection.is_some_and(|d| d.evident),
+        speed_detection.is_some_and(|d| d.evident),
+        spec.rho_significant,
+    );
     let report = SpectraReport {
         source: log.source.clone(),
         label: log.label.clone(),
@@ -155,6 +272,11 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
         discharge_frequency: log.rate_per_min.map(|r| r / 60.0),
         force_fundamental: ff,
         speed_fundamental: vf,
+        tapers: spec.tapers,
+        force_detection,
+        speed_detection,
+        subwindows,
+        uncertainty,
         regime,
     };
     Ok(SpectraAnalysis {
@@ -166,6 +288,8 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
         acf_speed,
         psd_force,
         psd_speed,
+        mt_force,
+        mt_speed,
     })
 }
 
@@ -205,6 +329,26 @@ fn fund_text(f: &Option<Fundamental>, f_d: Option<f64>, df: f64) -> String {
     }
 }
 
+fn detection_text(d: &Option<Detection>) -> String {
+    match d {
+        None => "none (empty band)".to_string(),
+        Some(d) => format!(
+            "{} f* = {:.4} +- {:.4} Hz, T* = {:.3} s, ratio {:.2} (threshold {:.2}, p = {:.2e})",
+            if d.evident {
+                "evident:"
+            } else {
+                "not evident:"
+            },
+            d.freq,
+            d.resolution,
+            d.period,
+            d.ratio,
+            d.threshold,
+            d.p_value
+        ),
+    }
+}
+
 impl SpectraReport {
     /// The terminal table.
     pub fn to_table(&self) -> String {
@@ -229,13 +373,43 @@ impl SpectraReport {
                 self.derivative_interval
             ),
         );
+        let u = &self.uncertainty;
+        let pm = |e: &Estimate| format!("{:.5e} +- {:.2e}", e.value, e.se);
+        line(
+            "<F>",
+            format!("mean {}   std {}", pm(&u.force_mean), pm(&u.force_std)),
+        );
+        line(
+            "<V> (m/s)",
+            format!("mean {}   std {}", pm(&u.speed_mean), pm(&u.speed_std)),
+        );
         let m = |x: &Moments| format!("mean {:>12.5e}   std {:>12.5e}", x.mean, x.std);
-        line("<F>", m(&self.force));
-        line("<V> (m/s)", m(&self.speed));
         line("d<F>/dt (1/s)", m(&self.dforce_dt));
         line("d<V>/dt (m/s^2)", m(&self.dspeed_dt));
-        line("rho(dF/dt, V)", format!("{:+.3}", self.rho_df_v));
-        line("rho(dF/dt, dV/dt)", format!("{:+.3}", self.rho_df_dv));
+        let rho = |e: &Estimate| {
+            format!(
+                "{:+.3} +- {:.3} (bootstrap {:.3}, 95 % {:+.3} .. {:+.3}; sub-windows {})",
+                e.value,
+                e.se,
+                e.se_bootstrap,
+                e.ci95_bootstrap.0,
+                e.ci95_bootstrap.1,
+                e.subwindows
+                    .iter()
+                    .map(|v| format!("{v:+.3}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            )
+        };
+        line("rho(dF/dt, V)", rho(&u.rho_df_v));
+        line("rho(dF/dt, dV/dt)", rho(&u.rho_df_dv));
+        line(
+            "error bars",
+            format!(
+                "+- is the larger of a moving-block bootstrap ({} replicates, blocks of {:.3} s) and the spread of {} sub-windows of {:.2} s",
+                u.replicates, u.block, u.subwindows, u.subwindow_length
+            ),
+        );
         line("spectral bin", format!("{:.4e} Hz", self.df));
         if let Some(fd) = self.discharge_frequency {
             line("discharge frequency", format!("{fd:.4} Hz (R_d / 60)"));
@@ -256,6 +430,38 @@ impl SpectraReport {
                 super::spectrum::PEAK_GUARD_BINS
             ),
         );
+        line("smoothed <F>", detection_text(&self.force_detection));
+        line("smoothed <V>", detection_text(&self.speed_detection));
+        if let Some(d) = self.force_detection.or(self.speed_detection) {
+            line(
+                "smoothed test",
+                format!(
+                    "sine multitaper, {} tapers ({} dof a bin); ratio to the higher octave-side median against the chi-square level of global false-alarm {} over {:.0} cells",
+                    self.tapers, d.dof, d.false_alarm, d.cells
+                ),
+            );
+        }
+        for (j, w) in self.subwindows.iter().enumerate() {
+            let short = |d: &Option<Detection>| match d {
+                Some(d) => format!(
+                    "{:.4} Hz ({}, ratio {:.1})",
+                    d.freq,
+                    if d.evident { "evident" } else { "not evident" },
+                    d.ratio
+                ),
+                None => "none".to_string(),
+            };
+            line(
+                &format!("sub-window {}", j + 1),
+                format!(
+                    "t = {:.2} .. {:.2} s: <F> {}, <V> {}",
+                    w.t_from,
+                    w.t_to,
+                    short(&w.force),
+                    short(&w.speed)
+                ),
+            );
+        }
         line(
             "regime",
             format!("{}: {}", self.regime.regime.describe(), self.regime.reason),

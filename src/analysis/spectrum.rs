@@ -190,7 +190,12 @@ pub fn white_noise_threshold(bins: usize) -> f64 {
 /// Left: bins [min(k/2, k-G-3), k-G-1] (from bin 1 at least); right: bins
 /// [k+G+1, max(2k, k+G+3)] (to the last bin at most), with G = [`PEAK_GUARD_BINS`].
 pub fn background_sides(s: &Spectrum, k: usize) -> (Option<f64>, Option<f64>) {
-    let g = PEAK_GUARD_BINS;
+    side_medians(s, k, PEAK_GUARD_BINS)
+}
+
+/// [`background_sides`] with `g` guard bins either side of k (a smoothed
+/// spectrum's peak leaks into as many bins as its resolution).
+pub fn side_medians(s: &Spectrum, k: usize, g: usize) -> (Option<f64>, Option<f64>) {
     let last = s.power.len().saturating_sub(1);
     let side = |lo: usize, hi: usize| {
         (lo <= hi && hi <= last && lo >= 1).then(|| median(&s.power[lo..=hi]))

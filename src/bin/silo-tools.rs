@@ -5,11 +5,13 @@
 use clap::{Args, Parser, Subcommand};
 use silo::analysis::events::{find_events, EventSpec};
 use silo::analysis::field::{self, coarse_grain, difference, open_frames, Grid};
+use silo::analysis::multitaper::Detection;
 use silo::analysis::plot;
 use silo::analysis::report::{analyse, SpectraAnalysis, SpectraReport, SpectraSpec};
 use silo::analysis::series::{central_derivative, read_log, window, WindowSpec};
 use silo::analysis::spectrum::PeakSpec;
 use silo::analysis::stats::{mean, std_dev};
+use silo::analysis::uncertainty::{Estimate, UncertaintySpec};
 use silo::analysis::{AnalysisError, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -77,11 +79,66 @@ struct PeakArgs {
     /// |rho(dF/dt, V)| above which the correlation is significant (paper: 0.5).
     #[arg(long, default_value_t = 0.5)]
     rho_significant: f64,
+    /// Tapers of the smoothed (sine-multitaper) spectrum whose test decides
+    /// whether a fundamental is evident: 2 x TAPERS degrees of freedom a bin.
+    #[arg(long, default_value_t = silo::analysis::multitaper::DEFAULT_TAPERS)]
+    tapers: usize,
+    /// Global false-alarm probability of that test over the band.
+    #[arg(long, default_value_t = silo::analysis::multitaper::DEFAULT_FALSE_ALARM)]
+    false_alarm: f64,
+    /// Sub-windows for the error bars (their spread).
+    #[arg(long, default_value_t = 4)]
+    subwindows: usize,
+    /// Block length of the moving-block bootstrap, s [default: window / 20].
+    #[arg(long)]
+    block: Option<f64>,
+    /// Bootstrap replicates.
+    #[arg(long, default_value_t = 400)]
+    replicates: usize,
 }
 
 impl PeakArgs {
-    fn spec(&self, window: WindowSpec) -> SpectraSpec {
-        SpectraSpec {
+    fn spec(&self, window: WindowSpec) -> Result<SpectraSpec> {
+        let bad = |m: String| Err(AnalysisError::new(m));
+        if let (Some(lo), Some(hi)) = (self.fmin, self.fmax) {
+            if lo >= hi || lo.is_nan() || hi.is_nan() {
+                return bad(format!("--fmin {lo} must be below --fmax {hi}"));
+            }
+        }
+        for (name, v) in [("--fmin", self.fmin), ("--fmax", self.fmax)] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v >= 0.0) {
+                    return bad(format!("{name} must be a frequency >= 0 in Hz, got {v}"));
+                }
+            }
+        }
+        if !(1..=64).contains(&self.tapers) {
+            return bad(format!("--tapers must be 1 to 64, got {}", self.tapers));
+        }
+        if !(self.false_alarm > 0.0 && self.false_alarm < 1.0) {
+            return bad(format!(
+                "--false-alarm must lie strictly between 0 and 1, got {}",
+                self.false_alarm
+            ));
+        }
+        if self.subwindows == 1 || self.subwindows > 1000 {
+            return bad(format!(
+                "--subwindows must be 0 (none) or 2 to 1000, got {}",
+                self.subwindows
+            ));
+        }
+        if let Some(b) = self.block {
+            if !(b.is_finite() && b > 0.0) {
+                return bad(format!("--block must be a positive time in s, got {b}"));
+            }
+        }
+        if !(1..=100_000).contains(&self.replicates) {
+            return bad(format!(
+                "--replicates must be 1 to 100000, got {}",
+                self.replicates
+            ));
+        }
+        Ok(SpectraSpec {
             window,
             peak: PeakSpec {
                 f_min: self.fmin,
@@ -89,7 +146,15 @@ impl PeakArgs {
                 min_prominence: self.min_prominence,
             },
             rho_significant: self.rho_significant,
-        }
+            tapers: self.tapers,
+            false_alarm: self.false_alarm,
+            uncertainty: UncertaintySpec {
+                subwindows: self.subwindows,
+                block: self.block,
+                replicates: self.replicates,
+                seed: 1,
+            },
+        })
     }
 }
 
@@ -220,7 +285,7 @@ fn json<T: serde::Serialize>(v: &T) -> Result<()> {
 
 fn spectra(a: SpectraArgs) -> Result<()> {
     let log = read_log(&a.log)?;
-    let an = analyse(&log, &a.peak.spec(a.window.spec()))?;
+    let an = analyse(&log, &a.peak.spec(a.window.spec())?)?;
     if a.json {
         json(&an.report)?;
     } else {
@@ -274,7 +339,7 @@ fn write_curves(an: &SpectraAnalysis, dir: &Path) -> Result<()> {
 }
 
 fn compare(a: CompareArgs) -> Result<()> {
-    let spec = a.peak.spec(a.window.spec());
+    let spec = a.peak.spec(a.window.spec())?;
     let mut reports = Vec::new();
     for path in &a.logs {
         let log = read_log(path)?;
@@ -292,6 +357,19 @@ fn compare(a: CompareArgs) -> Result<()> {
             format!("{:.1} / {:.1}", f.prominence, f.threshold)
         })
     };
+    let pm = |e: &Estimate, digits: usize| format!("{:.*} +- {:.*}", digits, e.value, digits, e.se);
+    let pme = |e: &Estimate| format!("{:.4e} +- {:.1e}", e.value, e.se);
+    let det = |d: &Option<Detection>| match d {
+        Some(d) => format!(
+            "{:.4} +- {:.4} {} (ratio {:.1} / {:.1})",
+            d.freq,
+            d.resolution,
+            if d.evident { "evident" } else { "weak" },
+            d.ratio,
+            d.threshold
+        ),
+        None => "-".to_string(),
+    };
     let rows: Vec<Row> = vec![
         ("run", Box::new(|r| r.label.clone())),
         (
@@ -303,30 +381,38 @@ fn compare(a: CompareArgs) -> Result<()> {
             "d/dt over (s)",
             Box::new(|r| format!("{:.3e}", r.derivative_interval)),
         ),
-        ("<F> mean", Box::new(|r| format!("{:.4}", r.force.mean))),
-        ("<F> std", Box::new(|r| format!("{:.4}", r.force.std))),
+        ("<F> mean", Box::new(|r| pm(&r.uncertainty.force_mean, 4))),
+        ("<F> std", Box::new(|r| pm(&r.uncertainty.force_std, 4))),
         (
             "<V> mean (m/s)",
-            Box::new(|r| format!("{:.4e}", r.speed.mean)),
+            Box::new(|r| pme(&r.uncertainty.speed_mean)),
         ),
+        ("<V> std (m/s)", Box::new(|r| pme(&r.uncertainty.speed_std))),
         (
-            "<V> std (m/s)",
-            Box::new(|r| format!("{:.4e}", r.speed.std)),
+            "rho(dF/dt, V)",
+            Box::new(|r| pm(&r.uncertainty.rho_df_v, 3)),
         ),
-        ("rho(dF/dt, V)", Box::new(|r| format!("{:+.3}", r.rho_df_v))),
         (
             "rho(dF/dt, dV/dt)",
-            Box::new(|r| format!("{:+.3}", r.rho_df_dv)),
+            Box::new(|r| pm(&r.uncertainty.rho_df_dv, 3)),
         ),
         ("f* <F> (Hz)", Box::new(move |r| fund(&r.force_fundamental))),
         (
             "prominence <F>",
             Box::new(move |r| prom(&r.force_fundamental)),
         ),
+        (
+            "smoothed f* <F> (Hz)",
+            Box::new(move |r| det(&r.force_detection)),
+        ),
         ("f* <V> (Hz)", Box::new(move |r| fund(&r.speed_fundamental))),
         (
             "prominence <V>",
             Box::new(move |r| prom(&r.speed_fundamental)),
+        ),
+        (
+            "smoothed f* <V> (Hz)",
+            Box::new(move |r| det(&r.speed_detection)),
         ),
         (
             "regime",
