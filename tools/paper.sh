@@ -1,27 +1,58 @@
 #!/usr/bin/env bash
 # The paper's whole study on this machine: pack the Table 1 bed, run the
 # three discharge rates to 200 s, and compare them (Table 2, fundamentals,
-# regimes). About 6 h a rate on 2 cores (docs/performance.md). Each run
-# resumes from its own checkpoint when the script is started again.
-#   tools/paper.sh                       UNTIL=200 FROM=100 OUT=runs/paper
-#   UNTIL=2 FROM=0.5 tools/paper.sh      a short check of the pipeline
+# regimes, error bars). Each run resumes from its own checkpoint when the
+# script is started again; a finished run is a no-op.
+#
+#   tools/paper.sh                 UNTIL=200 FROM=100 OUT=/var/tmp/silo-paper
+#   JOBS=2 tools/paper.sh          two rates at a time, one thread each
+#   UNTIL=0.3 FROM=0.05 tools/paper.sh      a short check of the pipeline
+#
+# OUT defaults to a folder outside the work tree, so that a new checkout does
+# not wipe weeks of runs. JOBS runs that many rates side by side with
+# THREADS = cores / JOBS threads each: with recirculation two 1-thread runs
+# make more particle-steps per second together than one 2-thread run
+# (docs/reproduction.md). RATES picks the rates (default "600 1200 6000"),
+# INPUT the bed (default inputs/paper.yaml).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./tools/setup.sh
 cargo build --release --locked --bins
-BIN=./target/release
-OUT=${OUT:-runs/paper}
+BIN=$PWD/target/release
+OUT=${OUT:-/var/tmp/silo-paper}
 UNTIL=${UNTIL:-200}
 FROM=${FROM:-100}
+JOBS=${JOBS:-1}
+RATES=${RATES:-600 1200 6000}
+INPUT=${INPUT:-inputs/paper.yaml}
+cores=$(nproc)
+THREADS=${THREADS:-$(( cores / JOBS > 0 ? cores / JOBS : 1 ))}
 mkdir -p "$OUT"
-[ -f "$OUT/pack.h5" ] || "$BIN/silo" pack inputs/paper.yaml -o "$OUT/pack.h5"
-for rate in 600 1200 6000; do
-  dir="$OUT/r$rate"
+[ -f "$OUT/pack.h5" ] || "$BIN/silo" --threads "$cores" pack "$INPUT" -o "$OUT/pack.h5"
+
+one_rate() {
+  local rate=$1 dir="$OUT/r$1"
   if [ -f "$dir/checkpoint.h5" ]; then
-    "$BIN/silo" run --restart "$dir/checkpoint.h5" --until "$UNTIL"
+    "$BIN/silo" --threads "$THREADS" run --restart "$dir/checkpoint.h5" -o "$dir" --until "$UNTIL"
   else
-    "$BIN/silo" run --restart "$OUT/pack.h5" --rate "$rate" --until "$UNTIL" -o "$dir"
+    "$BIN/silo" --threads "$THREADS" run --restart "$OUT/pack.h5" --rate "$rate" --until "$UNTIL" -o "$dir"
   fi
   "$BIN/silo-tools" spectra "$dir/log.csv" --from "$FROM" --plots "$dir/plots" > "$dir/spectra.txt"
+}
+
+pids=()
+status=0
+for rate in $RATES; do
+  one_rate "$rate" > "$OUT/r$rate.out" 2>&1 &
+  pids+=($!)
+  while [ "$(jobs -rp | wc -l)" -ge "$JOBS" ]; do wait -n || status=$?; done
 done
-"$BIN/silo-tools" compare "$OUT"/r600/log.csv "$OUT"/r1200/log.csv "$OUT"/r6000/log.csv --from "$FROM" | tee "$OUT/compare.txt"
+for p in "${pids[@]}"; do wait "$p" || status=$?; done
+if [ "$status" -ne 0 ]; then
+  echo "a rate failed (exit $status); see $OUT/r*.out" >&2
+  exit "$status"
+fi
+logs=()
+for rate in $RATES; do logs+=("$OUT/r$rate/log.csv"); done
+"$BIN/silo-tools" compare "${logs[@]}" --from "$FROM" | tee "$OUT/compare.txt"
+"$BIN/silo-tools" compare "${logs[@]}" --from "$FROM" --json > "$OUT/compare.json"

@@ -430,8 +430,9 @@ fn compare(a: CompareArgs) -> Result<()> {
         .max()
         .unwrap_or(8)
         .max(10);
+    let name_width = rows.iter().map(|(n, _)| n.len()).max().unwrap_or(20);
     for ((name, _), row) in rows.iter().zip(&cells) {
-        print!("{name:<20}");
+        print!("{name:<name_width$}");
         for c in row {
             print!(" {c:>width$}");
         }
