@@ -445,12 +445,19 @@ fn pixel_size(y_extent: f64, z_extent: f64) -> (u32, u32) {
     )
 }
 
+/// Arrows faster than this many 99th-percentile speeds are clipped.
+pub const QUIVER_CLIP: f64 = 3.0;
+
 /// Particle velocity vectors in the y-z plane (paper Fig. 3). Arrows are scaled
-/// so that the 99th-percentile speed draws as `arrow_len`, m.
+/// so that the `percentile`-th percentile speed draws as `arrow_len`, m. Faster ones (the
+/// reinserted spheres falling onto the bed at metres per second, which would
+/// cross the whole picture) are drawn red at [`QUIVER_CLIP`] times that
+/// length, and the title says how many: the bulk motion stays visible.
 pub fn quiver_plot(
     frame: &Frame,
     grid_bounds: (f64, f64, f64, f64),
     arrow_len: f64,
+    percentile: f64,
     path: &Path,
 ) -> Result<()> {
     ensure_font();
@@ -458,19 +465,25 @@ pub fn quiver_plot(
     let mut speeds: Vec<f64> = frame.velocity.iter().map(|v| v[1].hypot(v[2])).collect();
     speeds.sort_by(|a, b| a.total_cmp(b));
     let vref = speeds
-        .get(((speeds.len() as f64 * 0.99) as usize).min(speeds.len().saturating_sub(1)))
+        .get(
+            ((speeds.len() as f64 * percentile / 100.0) as usize)
+                .min(speeds.len().saturating_sub(1)),
+        )
         .copied()
         .unwrap_or(0.0);
     let scale = if vref > 0.0 { arrow_len / vref } else { 0.0 };
+    let clip = QUIVER_CLIP * vref;
+    let clipped = speeds.iter().filter(|&&v| v > clip).count();
+    let fastest = speeds.last().copied().unwrap_or(0.0);
     let title = format!(
-        "{}  t = {:.4} s: particle velocity (y-z), arrow {:.3} m = {:.3e} m/s",
-        frame.info.name, frame.info.time, arrow_len, vref
+        "t = {:.4} s, v(y-z): arrow {:.3} m = {:.2e} m/s (p{percentile}); {} > {:.1e} m/s clipped, red (max {:.1e})",
+        frame.info.time, arrow_len, vref, clipped, clip, fastest
     );
     wrap(path, {
         let root = BitMapBackend::new(path, pixel_size(y1 - y0, z1 - z0)).into_drawing_area();
         (|| -> DynResult {
             root.fill(&WHITE)?;
-            let mut chart = yz_chart(&root, &title, 16, (y0..y1, z0..z1))?;
+            let mut chart = yz_chart(&root, &title, 14, (y0..y1, z0..z1))?;
             chart.draw_series(
                 frame
                     .position
@@ -479,14 +492,24 @@ pub fn quiver_plot(
             )?;
             chart.draw_series(frame.position.iter().zip(&frame.velocity).map(|(p, v)| {
                 let sp = v[1].hypot(v[2]);
-                // Dark arrows (paper Fig. 3), darker for faster particles.
-                let c = ramp(if vref > 0.0 {
-                    0.6 * (1.0 - sp / vref).max(0.0)
+                let (f, c) = if sp > clip && sp > 0.0 {
+                    (clip / sp, RED)
                 } else {
-                    0.6
-                });
+                    // Dark arrows (paper Fig. 3), darker for faster particles.
+                    (
+                        1.0,
+                        ramp(if vref > 0.0 {
+                            0.6 * (1.0 - sp / vref).max(0.0)
+                        } else {
+                            0.6
+                        }),
+                    )
+                };
                 PathElement::new(
-                    vec![(p[1], p[2]), (p[1] + scale * v[1], p[2] + scale * v[2])],
+                    vec![
+                        (p[1], p[2]),
+                        (p[1] + f * scale * v[1], p[2] + f * scale * v[2]),
+                    ],
                     c,
                 )
             }))?;

@@ -227,6 +227,11 @@ struct FieldArgs {
     /// Grid cell size, m [default: the kernel width].
     #[arg(long)]
     cell: Option<f64>,
+    /// Percentile of the speed that draws an arrow two kernel widths long;
+    /// arrows over three times that speed are clipped and drawn red. Lower it
+    /// to see the slow bulk motion under a fast top layer.
+    #[arg(long, default_value_t = 99.0)]
+    arrow_percentile: f64,
     /// Output folder for CSV and PNG files.
     #[arg(short = 'o', long = "out", value_name = "OUTDIR")]
     out: PathBuf,
@@ -507,6 +512,12 @@ fn events(a: EventsArgs) -> Result<()> {
 }
 
 fn field_cmd(a: FieldArgs) -> Result<()> {
+    if !(a.arrow_percentile > 0.0 && a.arrow_percentile <= 100.0) {
+        return Err(AnalysisError::new(format!(
+            "--arrow-percentile must lie in (0, 100], got {}",
+            a.arrow_percentile
+        )));
+    }
     if !positive(a.width) {
         return Err(AnalysisError::new(format!(
             "--width must be > 0 m, got {}",
@@ -561,6 +572,7 @@ fn field_cmd(a: FieldArgs) -> Result<()> {
             f,
             bounds,
             2.0 * a.width,
+            a.arrow_percentile,
             &a.out.join(format!("quiver_{n}.png")),
         )?;
         plot::speed_map(
