@@ -282,6 +282,92 @@ where
 /// Pixel width budget of a time-series panel (min/max pairs per pixel).
 const BUCKETS: usize = 1500;
 
+/// Colours of the runs of an overlay, in order.
+const RUN_COLORS: [RGBColor; 6] = [
+    RGBColor(30, 80, 200),
+    RGBColor(0, 150, 70),
+    RGBColor(210, 40, 40),
+    RGBColor(130, 60, 170),
+    RGBColor(230, 140, 0),
+    RGBColor(60, 60, 60),
+];
+
+/// One panel with a line per run, labelled.
+fn overlay_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    ydesc: &str,
+    runs: &[(String, Vec<(f64, f64)>)],
+) -> DynResult
+where
+    DB::ErrorType: 'static,
+{
+    let all: Vec<(f64, f64)> = runs.iter().flat_map(|r| r.1.iter().copied()).collect();
+    let x0 = all.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
+    let x1 = all.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
+    let (x0, x1) = if x0 < x1 { (x0, x1) } else { (0.0, 1.0) };
+    let (y0, y1) = range(&all);
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 20))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    chart
+        .configure_mesh()
+        .x_desc("t (s)")
+        .y_desc(ydesc)
+        .label_style((FONT, 14))
+        .draw()?;
+    for (k, (label, pts)) in runs.iter().enumerate() {
+        let c = RUN_COLORS[k % RUN_COLORS.len()];
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), c))?
+            .label(label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FONT, 14))
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
+}
+
+/// The paper's Fig. 2 for several runs: <F> (A) and <V> (B) against t over
+/// each whole log, one line per run, into `path`.
+pub fn fig2_overlay(logs: &[Log], path: &Path) -> Result<()> {
+    ensure_font();
+    let series = |pick: fn(&Log) -> &Vec<f64>| -> Vec<(String, Vec<(f64, f64)>)> {
+        logs.iter()
+            .map(|l| (l.label.clone(), decimate(|k| l.t[k], pick(l), BUCKETS)))
+            .collect()
+    };
+    wrap(path, {
+        let root = BitMapBackend::new(path, (1200, 900)).into_drawing_area();
+        (|| -> DynResult {
+            root.fill(&WHITE)?;
+            let (up, down) = root.split_vertically(450);
+            overlay_panel(
+                &up,
+                "Fig. 2A  mean contact force",
+                "<F> (m g)",
+                &series(|l| &l.force),
+            )?;
+            overlay_panel(
+                &down,
+                "Fig. 2B  mean velocity",
+                "<V> (m/s)",
+                &series(|l| &l.speed),
+            )?;
+            root.present()?;
+            Ok(())
+        })()
+    })
+}
+
 /// Writes fig2.png, fig4.png, fig5.png and fig6.png into `dir`. Fig. 2 shows
 /// the whole log (as the paper's Fig. 2 shows the transient and the impulses
 /// before t = 100 s) with the analysis window shaded; the others the window.

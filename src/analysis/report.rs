@@ -329,11 +329,11 @@ fn fund_text(f: &Option<Fundamental>, f_d: Option<f64>, df: f64) -> String {
     }
 }
 
-fn detection_text(d: &Option<Detection>) -> String {
+fn detection_text(d: &Option<Detection>, f_d: Option<f64>) -> String {
     match d {
         None => "none (empty band)".to_string(),
         Some(d) => format!(
-            "{} f* = {:.4} +- {:.4} Hz, T* = {:.3} s, ratio {:.2} (threshold {:.2}, p = {:.2e})",
+            "{} f* = {:.4} +- {:.4} Hz, T* = {:.3} s, ratio {:.2} (threshold {:.2}, p = {:.2e}){}",
             if d.evident {
                 "evident:"
             } else {
@@ -344,8 +344,26 @@ fn detection_text(d: &Option<Detection>) -> String {
             d.period,
             d.ratio,
             d.threshold,
-            d.p_value
+            d.p_value,
+            schedule_note(d, f_d)
         ),
+    }
+}
+
+/// Which harmonic n of the discharge frequency a detection sits on (within
+/// its resolution), if any: removal at a fixed period puts lines there.
+pub fn detection_harmonic(d: &Detection, f_d: Option<f64>) -> Option<u32> {
+    let f_d = f_d?;
+    let n = (d.freq / f_d).round();
+    (n >= 1.0 && (d.freq - n * f_d).abs() <= d.resolution).then_some(n as u32)
+}
+
+fn schedule_note(d: &Detection, f_d: Option<f64>) -> String {
+    match detection_harmonic(d, f_d) {
+        Some(n) => format!(
+            " = {n} x discharge frequency R_d/60: the removal schedule (use --fmax to look below it)"
+        ),
+        None => String::new(),
     }
 }
 
@@ -430,8 +448,9 @@ impl SpectraReport {
                 super::spectrum::PEAK_GUARD_BINS
             ),
         );
-        line("smoothed <F>", detection_text(&self.force_detection));
-        line("smoothed <V>", detection_text(&self.speed_detection));
+        let f_d = self.discharge_frequency;
+        line("smoothed <F>", detection_text(&self.force_detection, f_d));
+        line("smoothed <V>", detection_text(&self.speed_detection, f_d));
         if let Some(d) = self.force_detection.or(self.speed_detection) {
             line(
                 "smoothed test",

@@ -7,7 +7,9 @@ use silo::analysis::events::{find_events, EventSpec};
 use silo::analysis::field::{self, coarse_grain, difference, open_frames, Grid};
 use silo::analysis::multitaper::Detection;
 use silo::analysis::plot;
-use silo::analysis::report::{analyse, SpectraAnalysis, SpectraReport, SpectraSpec};
+use silo::analysis::report::{
+    analyse, detection_harmonic, SpectraAnalysis, SpectraReport, SpectraSpec,
+};
 use silo::analysis::series::{central_derivative, read_log, window, WindowSpec};
 use silo::analysis::spectrum::PeakSpec;
 use silo::analysis::stats::{mean, std_dev};
@@ -186,6 +188,10 @@ struct CompareArgs {
     /// Print JSON instead of the table.
     #[arg(long)]
     json: bool,
+    /// Write fig2.png (every run's <F> and <V> against t, as the paper's
+    /// Fig. 2 overlays its rates) into this folder.
+    #[arg(long, value_name = "DIR")]
+    plots: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -346,9 +352,17 @@ fn write_curves(an: &SpectraAnalysis, dir: &Path) -> Result<()> {
 fn compare(a: CompareArgs) -> Result<()> {
     let spec = a.peak.spec(a.window.spec())?;
     let mut reports = Vec::new();
+    let mut logs = Vec::new();
     for path in &a.logs {
         let log = read_log(path)?;
         reports.push(analyse(&log, &spec)?.report);
+        logs.push(log);
+    }
+    if let Some(dir) = &a.plots {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| AnalysisError::new(format!("{}: cannot create: {e}", dir.display())))?;
+        plot::fig2_overlay(&logs, &dir.join("fig2.png"))?;
+        eprintln!("fig2.png written to {}", dir.display());
     }
     if a.json {
         return json(&reports);
@@ -364,12 +378,16 @@ fn compare(a: CompareArgs) -> Result<()> {
     };
     let pm = |e: &Estimate, digits: usize| format!("{:.*} +- {:.*}", digits, e.value, digits, e.se);
     let pme = |e: &Estimate| format!("{:.4e} +- {:.1e}", e.value, e.se);
-    let det = |d: &Option<Detection>| match d {
+    let det = |r: &SpectraReport, d: &Option<Detection>| match d {
         Some(d) => format!(
-            "{:.4} +- {:.4} {} (ratio {:.1} / {:.1})",
+            "{:.4} +- {:.4} {}{} (ratio {:.1} / {:.1})",
             d.freq,
             d.resolution,
             if d.evident { "evident" } else { "weak" },
+            match detection_harmonic(d, r.discharge_frequency) {
+                Some(n) => format!(" = {n} f_d"),
+                None => String::new(),
+            },
             d.ratio,
             d.threshold
         ),
@@ -408,7 +426,7 @@ fn compare(a: CompareArgs) -> Result<()> {
         ),
         (
             "smoothed f* <F> (Hz)",
-            Box::new(move |r| det(&r.force_detection)),
+            Box::new(move |r| det(r, &r.force_detection)),
         ),
         ("f* <V> (Hz)", Box::new(move |r| fund(&r.speed_fundamental))),
         (
@@ -417,7 +435,7 @@ fn compare(a: CompareArgs) -> Result<()> {
         ),
         (
             "smoothed f* <V> (Hz)",
-            Box::new(move |r| det(&r.speed_detection)),
+            Box::new(move |r| det(r, &r.speed_detection)),
         ),
         (
             "regime",

@@ -1,0 +1,113 @@
+//! The committed reproduction data reproduce the committed summary: the
+//! logs under docs/reproduction/data, run through `silo-tools compare` with
+//! the committed options, give docs/reproduction/data/summary.json (numbers
+//! to a relative 1e-9: the FFT's rounding may differ between CPUs).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const TOOLS: &str = env!("CARGO_BIN_EXE_silo-tools");
+
+fn data() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/reproduction/data")
+}
+
+/// Differences between two JSON trees, numbers compared to a relative
+/// tolerance; `source` (a file path) is skipped.
+fn diff(a: &serde_json::Value, b: &serde_json::Value, at: &str, out: &mut Vec<String>) {
+    use serde_json::Value::*;
+    match (a, b) {
+        (Number(x), Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            if (x - y).abs() > 1e-9 * x.abs().max(y.abs()).max(1e-300) {
+                out.push(format!("{at}: {x} != {y}"));
+            }
+        }
+        (Object(x), Object(y)) => {
+            for (k, v) in x {
+                if k == "source" {
+                    continue;
+                }
+                match y.get(k) {
+                    Some(w) => diff(v, w, &format!("{at}.{k}"), out),
+                    None => out.push(format!("{at}.{k}: missing")),
+                }
+            }
+            for k in y.keys() {
+                if !x.contains_key(k) {
+                    out.push(format!("{at}.{k}: not in the committed summary"));
+                }
+            }
+        }
+        (Array(x), Array(y)) if x.len() == y.len() => {
+            for (k, (v, w)) in x.iter().zip(y).enumerate() {
+                diff(v, w, &format!("{at}[{k}]"), out);
+            }
+        }
+        _ if a == b => {}
+        _ => out.push(format!("{at}: {a} != {b}")),
+    }
+}
+
+#[test]
+fn the_committed_logs_reproduce_the_committed_summary() {
+    let dir = data();
+    let summary = dir.join("summary.json");
+    assert!(summary.exists(), "{} is missing", summary.display());
+    let args: Vec<String> = std::fs::read_to_string(dir.join("summary.args"))
+        .unwrap()
+        .lines()
+        .map(str::to_owned)
+        .filter(|l| !l.is_empty())
+        .collect();
+    let mut logs: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.to_string_lossy().ends_with(".csv.xz"))
+        .collect();
+    logs.sort();
+    assert!(!logs.is_empty(), "no logs under {}", dir.display());
+    let tmp = std::env::temp_dir().join(format!("silo-repro-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    let mut plain = Vec::new();
+    for log in &logs {
+        let out = Command::new("xz")
+            .arg("-dc")
+            .arg(log)
+            .output()
+            .expect("xz is needed (apt-get install xz-utils)");
+        assert!(out.status.success(), "xz -dc {}", log.display());
+        let name = log
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+            .replace(".xz", "");
+        let p = tmp.join(name);
+        std::fs::write(&p, out.stdout).unwrap();
+        plain.push(p);
+    }
+    // The order of the committed summary: the export script's glob order.
+    let out = Command::new(TOOLS)
+        .arg("compare")
+        .args(&plain)
+        .args(&args)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let now: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let then: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    let mut d = Vec::new();
+    diff(&then, &now, "summary", &mut d);
+    let _ = std::fs::remove_dir_all(&tmp);
+    assert!(
+        d.is_empty(),
+        "the logs no longer give the summary:\n{}",
+        d.join("\n")
+    );
+}

@@ -1,0 +1,72 @@
+#!/usr/bin/env bash
+# Export what the reproduction needs from the run folders into
+# docs/reproduction/data, so that anyone can re-check the summary:
+#   - per rate, the log columns t, mean_force (with its particle and wall
+#     parts) and mean_speed at the full 1 ms, xz-compressed (rNNN.csv.xz);
+#   - summary.args, the silo-tools compare options, and summary.json, what
+#     they give; tests/reproduction.rs recomputes it from the logs;
+#   - timebase.txt: the correlations with the derivative taken over 2, 10,
+#     20, 100 and 200 ms (the paper states no sampling interval);
+#   - the figures under docs/reproduction: fig2.png (all rates), and per
+#     rate rNNN-fig4/5/6.png.
+#   tools/reproduction-data.sh [RUNS=/var/tmp/silo-paper] [compare options...]
+set -euo pipefail
+export LC_ALL=C
+cd "$(dirname "$0")/.."
+RUNS=${1:-/var/tmp/silo-paper}
+shift || true
+ARGS=("$@")
+[ ${#ARGS[@]} -gt 0 ] || ARGS=(--from 100)
+command -v xz >/dev/null || { echo "needs xz (apt-get install xz-utils)" >&2; exit 1; }
+cargo build --release --locked --bins
+DATA=docs/reproduction/data
+mkdir -p "$DATA"
+logs=()
+for dir in "$RUNS"/r*/; do
+  [ -f "$dir/log.csv" ] || continue
+  name=$(basename "$dir")
+  awk -F, -v OFS=, '
+    /^#/ { print; next }
+    !have { for (i = 1; i <= NF; i++) col[$i] = i; have = 1
+            n = split("t,mean_force,mean_force_pp,mean_force_wall,mean_speed", want, ",")
+            for (j = 1; j <= n; j++) if (!(want[j] in col)) { print "no column " want[j] > "/dev/stderr"; exit 1 } }
+    { line = $(col[want[1]]); for (j = 2; j <= n; j++) line = line OFS $(col[want[j]]); print line }
+  ' "$dir/log.csv" | xz -9 -T1 > "$DATA/$name.csv.xz"
+  logs+=("$DATA/$name.csv.xz")
+done
+[ ${#logs[@]} -gt 0 ] || { echo "no run folders with a log.csv under $RUNS" >&2; exit 1; }
+printf '%s\n' "${ARGS[@]}" > "$DATA/summary.args"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+plain=()
+for f in "${logs[@]}"; do
+  out="$tmp/$(basename "$f" .xz)"
+  xz -dc "$f" > "$out"
+  plain+=("$out")
+done
+./target/release/silo-tools compare "${plain[@]}" "${ARGS[@]}" --json > "$DATA/summary.json"
+./target/release/silo-tools compare "${plain[@]}" "${ARGS[@]}" > "$DATA/summary.txt"
+sed -i "s|$tmp/||g" "$DATA/summary.json" "$DATA/summary.txt"
+FIGS=docs/reproduction
+./target/release/silo-tools compare "${plain[@]}" "${ARGS[@]}" --plots "$FIGS" 2>/dev/null
+{
+  echo "# rho(dF/dt, V) and rho(dF/dt, dV/dt) +- error bar against the derivative's interval (2 x resample step)"
+  echo "# compare options: ${ARGS[*]}"
+  for f in "${plain[@]}"; do
+    for step in 0.001 0.005 0.01 0.05 0.1; do
+      { ./target/release/silo-tools spectra "$f" "${ARGS[@]}" --resample "$step" 2>/dev/null || echo "rho(dF/dt, V) n/a (window too short) rho(dF/dt, dV/dt) n/a"; } \
+        | awk -v n="$(basename "$f" .csv)" -v s="$step" '
+            $1 == "rho(dF/dt," && $2 == "V)" && $3 == "n/a" {v = "n/a"; w = "n/a (window too short at this step)"}
+            $1 == "rho(dF/dt," && $2 == "V)" && $3 != "n/a" {v = $3 " " $4 " " $5}
+            $1 == "rho(dF/dt," && $2 == "dV/dt)" {w = $3 " " $4 " " $5}
+            END {printf "%-8s d/dt over %6.3f s   rho(dF/dt,V) %-18s rho(dF/dt,dV/dt) %s\n", n, 2 * s, v, w}'
+    done
+  done
+} > "$DATA/timebase.txt"
+for f in "${plain[@]}"; do
+  name=$(basename "$f" .csv)
+  rm -rf "$tmp/plots"
+  ./target/release/silo-tools spectra "$f" "${ARGS[@]}" --plots "$tmp/plots" > /dev/null 2>&1
+  for fig in fig4 fig5 fig6; do cp "$tmp/plots/$fig.png" "$FIGS/$name-$fig.png"; done
+done
+ls -l "$DATA" "$FIGS"
