@@ -102,6 +102,19 @@ pub fn save(path: &Path, cfg: &Config, sim: &Simulation) -> Result<(), String> {
     write_checkpoint(path, &ck).map_err(|e| e.to_string())
 }
 
+/// What a failed run leaves to resume from, said truthfully: a fresh folder
+/// has no checkpoint of its own yet.
+fn kept(ck_path: &Path) -> String {
+    if ck_path.exists() {
+        format!("the last good checkpoint {} is kept", ck_path.display())
+    } else {
+        format!(
+            "no checkpoint was written yet ({} does not exist): start again from the same --restart",
+            ck_path.display()
+        )
+    }
+}
+
 /// The step a run to `until` ends at: the one whose time is nearest
 /// `until` on the clock of the stored state. Errors name `--until`.
 fn end_step_of(until: f64, state: &Resumed, dt: f64) -> Result<u64, String> {
@@ -235,12 +248,8 @@ pub fn run(
             .iter()
             .map(|e| (sim.step / e + 1) * e)
             .fold(end_step.min(sim.step + BATCH), u64::min);
-        sim.run_steps(next - sim.step).map_err(|e| {
-            format!(
-                "{e}; stopped, the last good checkpoint {} is kept",
-                ck_path.display()
-            )
-        })?;
+        sim.run_steps(next - sim.step)
+            .map_err(|e| format!("{e}; stopped, {}", kept(&ck_path)))?;
         let t_out = Instant::now();
         if sim.step.is_multiple_of(log_every) {
             let d = measure(&sim);
@@ -250,10 +259,10 @@ pub fn run(
                     .map(|b| format!("particle id {b}"))
                     .unwrap_or("a wall".into());
                 return Err(format!(
-                    "unstable at step {} (t = {:.6} s): particle id {a} overlaps {with} by {o:.4} d, above output.max_overlap_fraction = {limit}; stopped, the last good checkpoint {} is kept",
+                    "unstable at step {} (t = {:.6} s): particle id {a} overlaps {with} by {o:.4} d, above output.max_overlap_fraction = {limit}; stopped, {}",
                     sim.step,
                     sim.time,
-                    ck_path.display()
+                    kept(&ck_path)
                 ));
             }
             log.row(sim.time, &d, &counters(&sim))?;

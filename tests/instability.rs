@@ -82,5 +82,25 @@ fn overlap_above_the_limit_stops_the_run_and_keeps_the_checkpoint() {
         "the last good checkpoint changed"
     );
     assert!(read_checkpoint(&good).is_ok());
+    // Into a fresh folder there is no checkpoint to keep, and the message
+    // must not claim one (it used to).
+    let fresh = dir.join("fresh");
+    let out = Command::new(env!("CARGO_BIN_EXE_silo"))
+        .args([
+            "run",
+            "--restart",
+            start.to_str().unwrap(),
+            "-o",
+            fresh.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(!fresh.join("checkpoint.h5").exists());
+    assert!(
+        !err.contains("last good checkpoint") && err.contains("no checkpoint was written yet"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

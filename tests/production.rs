@@ -463,3 +463,37 @@ fn runs_land_on_until_exactly_and_a_finished_job_is_a_no_op() {
         assert!(err.contains("--until") && err.len() < 300, "{err}");
     }
 }
+
+/// SIGHUP (a closed terminal, a dropped ssh session) stops a run like
+/// SIGTERM: checkpoint written, exit 0. It used to end the process with 129
+/// and no checkpoint.
+#[test]
+fn sighup_checkpoints_and_exits_cleanly() {
+    let pack = packed().to_str().unwrap().to_owned();
+    let d = scratch("hup");
+    let r = d.join("r");
+    let child = Command::new(SILO)
+        .args(run_args(&pack, r.to_str().unwrap(), "0.2"))
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while std::fs::read_to_string(r.join("log.csv"))
+        .map(|s| s.lines().count())
+        .unwrap_or(0)
+        < 30
+    {
+        assert!(t0.elapsed() < Duration::from_secs(120));
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Command::new("kill")
+        .args(["-HUP", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "SIGHUP must end the run with 0");
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(said.contains("resume with"), "{said}");
+    let t = read_checkpoint(r.join("checkpoint.h5")).unwrap().state.time;
+    assert!(t > 0.0 && t < 0.2, "checkpoint at t = {t}");
+}

@@ -1,7 +1,7 @@
 //! `silo`: pack a bed, run production, benchmark the step loop.
 
 use clap::{Parser, Subcommand};
-use signal_hook::consts::{SIGINT, SIGTERM, SIGUSR1};
+use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM, SIGUSR1};
 use silo::config::Config;
 use silo::io::{describe, read_checkpoint, write_checkpoint, Checkpoint};
 use silo::pack::{pack, PackStats};
@@ -198,7 +198,9 @@ fn dispatch(cli: Cli) -> Result<(), String> {
                 }
             };
             let stop = Arc::new(AtomicBool::new(false));
-            for sig in [SIGTERM, SIGINT, SIGUSR1] {
+            // SIGHUP too: a closed terminal or a lost ssh session stops the
+            // run as cleanly as SIGTERM (it used to exit 129 without a checkpoint).
+            for sig in [SIGTERM, SIGINT, SIGUSR1, SIGHUP] {
                 signal_hook::flag::register(sig, Arc::clone(&stop))
                     .map_err(|e| format!("cannot install a signal handler: {e}"))?;
             }
