@@ -192,8 +192,9 @@ fn chi2_ratio_quantile(p: f64, nu: f64) -> f64 {
 }
 
 /// Finds the strongest local excess of the smoothed spectrum `s` (made with
-/// `tapers` tapers) in bins [k_lo, k_hi] and tests it (module docs).
-/// None when the band is empty or the spectrum is all zero.
+/// `tapers` tapers) in bins [k_lo, k_hi] and tests it (module docs). Only
+/// bins with a background on both sides are candidates. None when the band
+/// holds no such bin or the spectrum is all zero.
 pub fn detect(
     s: &Spectrum,
     tapers: usize,
@@ -228,11 +229,11 @@ pub fn detect(
     candidates.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
     let mut best: Option<(usize, f64, f64)> = None;
     for &(_, k) in candidates.iter().take(CANDIDATES) {
-        let (left, right) = side_medians(s, k, guard);
-        let background = match (left, right) {
+        // Both sides, or no test: with one side only, the right one of a
+        // falling spectrum would be too low a background.
+        let background = match side_medians(s, k, guard) {
             (Some(l), Some(r)) => l.max(r),
-            (Some(x), None) | (None, Some(x)) => x,
-            (None, None) => continue,
+            _ => continue,
         };
         if background <= 0.0 {
             continue;
