@@ -4,7 +4,7 @@
 //! its stated false-alarm rate.
 
 mod analysis_common;
-use analysis_common::{gauss, rng};
+use analysis_common::{gauss, rng, twice_integrated};
 use silo::analysis::multitaper::{detect, sine_multitaper, DEFAULT_TAPERS};
 use silo::analysis::spectrum::{fundamental, periodogram, PeakSpec, DEFAULT_MIN_BIN};
 
@@ -116,16 +116,7 @@ fn a_steep_spectrum_without_a_line_holds_no_evident_fundamental() {
     // steep slope must not make a line.
     let n = 20_000;
     for seed in 0..20 {
-        let w = gauss(&mut rng(500 + seed), n);
-        let (mut a, mut b) = (0.0, 0.0);
-        let x: Vec<f64> = w
-            .iter()
-            .map(|v| {
-                a += v;
-                b += a;
-                b
-            })
-            .collect();
+        let x = twice_integrated(500 + seed, n);
         let (lo, hi) = test_band(n);
         let mt = sine_multitaper(&x, DT, DEFAULT_TAPERS);
         let d = detect(&mt, DEFAULT_TAPERS, lo, hi, 0.01).unwrap();

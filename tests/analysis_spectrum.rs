@@ -2,7 +2,7 @@
 //! noise, and the FFT fast paths against the naive O(n^2) oracles.
 
 mod analysis_common;
-use analysis_common::{gauss, rng};
+use analysis_common::{gauss, rng, twice_integrated};
 use silo::analysis::spectrum::{
     acf, acf_naive, fundamental, periodogram, periodogram_naive, white_noise_threshold, PeakSpec,
 };
@@ -165,16 +165,7 @@ fn steep_red_spectrum_without_a_line_has_no_evident_fundamental() {
     // would make that edge look like a peak. Several seeds, since this guards
     // a systematic bias rather than a rare fluctuation.
     for seed in [40_u64, 41, 42, 43] {
-        let w = gauss(&mut rng(seed), N);
-        let (mut a, mut b) = (0.0, 0.0);
-        let x: Vec<f64> = w
-            .iter()
-            .map(|v| {
-                a += v;
-                b += a;
-                b
-            })
-            .collect();
+        let x = twice_integrated(seed, N);
         let s = periodogram(&x, DT);
         for f_min in [None, Some(0.5), Some(5.0)] {
             // A band starting on the slope puts the highest bin at its edge.

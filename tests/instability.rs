@@ -32,6 +32,20 @@ fn nan_state_stops_the_step_naming_the_particle() {
     );
 }
 
+/// `silo run --restart start -o out`.
+fn run_into(start: &std::path::Path, out: &std::path::Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_silo"))
+        .args([
+            "run",
+            "--restart",
+            start.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn overlap_above_the_limit_stops_the_run_and_keeps_the_checkpoint() {
     let dir = std::env::temp_dir().join(format!("silo-unstable-{}", std::process::id()));
@@ -55,16 +69,7 @@ fn overlap_above_the_limit_stops_the_run_and_keeps_the_checkpoint() {
     let (ida, idb) = (p.id[a], p.id[b]);
     let start = dir.join("bad.h5");
     write_checkpoint(&start, &Checkpoint::new(cfg.to_yaml(), bad, cfg.time.dt)).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_silo"))
-        .args([
-            "run",
-            "--restart",
-            start.to_str().unwrap(),
-            "-o",
-            dir.join("run").to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let out = run_into(&start, &dir.join("run"));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
     assert!(
@@ -85,16 +90,7 @@ fn overlap_above_the_limit_stops_the_run_and_keeps_the_checkpoint() {
     // Into a fresh folder there is no checkpoint to keep, and the message
     // must not claim one (it used to).
     let fresh = dir.join("fresh");
-    let out = Command::new(env!("CARGO_BIN_EXE_silo"))
-        .args([
-            "run",
-            "--restart",
-            start.to_str().unwrap(),
-            "-o",
-            fresh.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let out = run_into(&start, &fresh);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
     assert!(!fresh.join("checkpoint.h5").exists());

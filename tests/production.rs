@@ -111,6 +111,19 @@ fn run_args<'a>(restart: &'a str, out: &'a str, until: &'a str) -> Vec<&'a str> 
     ]
 }
 
+/// Wait (at most 2 min) until the run in `dir` has written `n` log lines.
+fn wait_for_log_lines(dir: &Path, n: usize) {
+    let t0 = Instant::now();
+    while std::fs::read_to_string(dir.join("log.csv"))
+        .map(|s| s.lines().count())
+        .unwrap_or(0)
+        < n
+    {
+        assert!(t0.elapsed() < Duration::from_secs(120));
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 fn assert_same_state(a: &Path, b: &Path) {
     let (x, y) = (read_checkpoint(a).unwrap(), read_checkpoint(b).unwrap());
     let (p, q) = (&x.state.particles, &y.state.particles);
@@ -153,15 +166,7 @@ fn restart_after_sigterm_is_bit_identical_with_the_same_log() {
         .spawn()
         .unwrap();
     // Wait until the run is well under way, then ask it to stop.
-    let t0 = Instant::now();
-    while std::fs::read_to_string(b.join("log.csv"))
-        .map(|s| s.lines().count())
-        .unwrap_or(0)
-        < 60
-    {
-        assert!(t0.elapsed() < Duration::from_secs(120));
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for_log_lines(&b, 60);
     Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
         .status()
@@ -477,15 +482,7 @@ fn sighup_checkpoints_and_exits_cleanly() {
         .stdout(Stdio::piped())
         .spawn()
         .unwrap();
-    let t0 = Instant::now();
-    while std::fs::read_to_string(r.join("log.csv"))
-        .map(|s| s.lines().count())
-        .unwrap_or(0)
-        < 30
-    {
-        assert!(t0.elapsed() < Duration::from_secs(120));
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for_log_lines(&r, 30);
     Command::new("kill")
         .args(["-HUP", &child.id().to_string()])
         .status()

@@ -49,6 +49,56 @@ fn yz_chart<'a, 'b>(
     Ok(chart)
 }
 
+/// A linear chart with its caption and labelled axes drawn, shared by the
+/// time-series panels.
+fn linear_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    (x, y): (std::ops::Range<f64>, std::ops::Range<f64>),
+    (xdesc, ydesc): (&str, &str),
+) -> std::result::Result<
+    ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    Box<dyn std::error::Error>,
+>
+where
+    DB::ErrorType: 'static,
+{
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 20))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x, y)?;
+    chart
+        .configure_mesh()
+        .x_desc(xdesc)
+        .y_desc(ydesc)
+        .label_style((FONT, 14))
+        .draw()?;
+    Ok(chart)
+}
+
+/// The series labels of a chart, upper right.
+fn legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> DynResult
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FONT, 14))
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    Ok(())
+}
+
 const FONT: &str = "sans-serif";
 static FONT_INIT: Once = Once::new();
 
@@ -130,18 +180,7 @@ where
     let x0 = pts.first().map_or(0.0, |p| p.0);
     let x1 = pts.last().map_or(1.0, |p| p.0).max(x0 + 1e-12);
     let (y0, y1) = range(pts);
-    let mut chart = ChartBuilder::on(area)
-        .caption(title, (FONT, 20))
-        .margin(10)
-        .x_label_area_size(40)
-        .y_label_area_size(80)
-        .build_cartesian_2d(x0..x1, y0..y1)?;
-    chart
-        .configure_mesh()
-        .x_desc(xdesc)
-        .y_desc(ydesc)
-        .label_style((FONT, 14))
-        .draw()?;
+    let mut chart = linear_chart(area, title, (x0..x1, y0..y1), (xdesc, ydesc))?;
     if let Some((a, b)) = shade {
         chart.draw_series(std::iter::once(Rectangle::new(
             [(a.max(x0), y0), (b.min(x1), y1)],
@@ -150,6 +189,20 @@ where
     }
     chart.draw_series(LineSeries::new(pts.iter().copied(), color))?;
     Ok(())
+}
+
+/// A spectrum's points to draw on a log frequency axis: bucketing by bin
+/// index is too coarse at high f, so every bin below 2000 is kept and
+/// min/max pairs above.
+fn log_axis_points(pts: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let head = pts.len().min(2000);
+    let mut draw: Vec<(f64, f64)> = pts[..head].to_vec();
+    if pts.len() > head {
+        let tail = &pts[head..];
+        let ys: Vec<f64> = tail.iter().map(|p| p.1).collect();
+        draw.extend(decimate(|k| tail[k].0, &ys, 1000));
+    }
+    draw
 }
 
 fn spectrum_panel<DB: DrawingBackend>(
@@ -186,17 +239,8 @@ where
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .label_style((FONT, 14))
         .draw()?;
-    // Decimate on a log axis: bucket by bin index is too coarse at high f, so
-    // keep every bin below 2000 and min/max pairs above.
-    let head = pts.len().min(2000);
-    let mut draw: Vec<(f64, f64)> = pts[..head].to_vec();
-    if pts.len() > head {
-        let tail = &pts[head..];
-        let ys: Vec<f64> = tail.iter().map(|p| p.1).collect();
-        draw.extend(decimate(|k| tail[k].0, &ys, 1000));
-    }
     chart
-        .draw_series(LineSeries::new(draw, BLUE.mix(0.6)))?
+        .draw_series(LineSeries::new(log_axis_points(&pts), BLUE.mix(0.6)))?
         .label("periodogram")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
     // The smoothed estimate, its test's candidate and the level it had to
@@ -204,15 +248,11 @@ where
     let smooth_pts: Vec<(f64, f64)> = (1..smooth.power.len())
         .map(|k| (smooth.freq(k), (smooth.power[k] / var).max(floor)))
         .collect();
-    let head = smooth_pts.len().min(2000);
-    let mut sdraw: Vec<(f64, f64)> = smooth_pts[..head].to_vec();
-    if smooth_pts.len() > head {
-        let tail = &smooth_pts[head..];
-        let ys: Vec<f64> = tail.iter().map(|p| p.1).collect();
-        sdraw.extend(decimate(|k| tail[k].0, &ys, 1000));
-    }
     chart
-        .draw_series(LineSeries::new(sdraw, BLACK.stroke_width(2)))?
+        .draw_series(LineSeries::new(
+            log_axis_points(&smooth_pts),
+            BLACK.stroke_width(2),
+        ))?
         .label("sine multitaper")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
     if let Some(d) = det {
@@ -269,14 +309,7 @@ where
             ))
             .legend(move |(x, y)| Circle::new((x, y), 5, color.filled()));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FONT, 14))
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
-    Ok(())
+    legend(&mut chart)
 }
 
 /// Pixel width budget of a time-series panel (min/max pairs per pixel).
@@ -307,18 +340,7 @@ where
     let x1 = all.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
     let (x0, x1) = if x0 < x1 { (x0, x1) } else { (0.0, 1.0) };
     let (y0, y1) = range(&all);
-    let mut chart = ChartBuilder::on(area)
-        .caption(title, (FONT, 20))
-        .margin(10)
-        .x_label_area_size(40)
-        .y_label_area_size(80)
-        .build_cartesian_2d(x0..x1, y0..y1)?;
-    chart
-        .configure_mesh()
-        .x_desc("t (s)")
-        .y_desc(ydesc)
-        .label_style((FONT, 14))
-        .draw()?;
+    let mut chart = linear_chart(area, title, (x0..x1, y0..y1), ("t (s)", ydesc))?;
     for (k, (label, pts)) in runs.iter().enumerate() {
         let c = RUN_COLORS[k % RUN_COLORS.len()];
         chart
@@ -326,14 +348,7 @@ where
             .label(label.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FONT, 14))
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
-    Ok(())
+    legend(&mut chart)
 }
 
 /// The paper's Fig. 2 for several runs: <F> (A) and <V> (B) against t over

@@ -24,6 +24,19 @@ pub fn gauss(rng: &mut Pcg64, n: usize) -> Vec<f64> {
     out
 }
 
+/// Twice-integrated white noise (S ~ 1/f^4, no line): a steep red spectrum.
+pub fn twice_integrated(seed: u64, n: usize) -> Vec<f64> {
+    let w = gauss(&mut rng(seed), n);
+    let (mut a, mut b) = (0.0, 0.0);
+    w.iter()
+        .map(|v| {
+            a += v;
+            b += a;
+            b
+        })
+        .collect()
+}
+
 /// A scalar log in the core's format: comments, full header, one row per sample.
 pub fn log_text(comments: &[&str], t: &[f64], force: &[f64], speed: &[f64]) -> String {
     let mut s = String::new();
