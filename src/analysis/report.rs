@@ -5,9 +5,7 @@ use super::error::{AnalysisError, Result};
 use super::multitaper::{detect, sine_multitaper, Detection, DEFAULT_FALSE_ALARM, DEFAULT_TAPERS};
 use super::regime::{classify, Classification};
 use super::series::{central_derivative, window, Log, Series, WindowSpec};
-use super::spectrum::{
-    acf, fundamental, periodogram, Fundamental, PeakSpec, Spectrum, DEFAULT_MIN_BIN,
-};
+use super::spectrum::{acf, fundamental, periodogram, Fundamental, PeakSpec, Spectrum};
 use super::stats::{mean, pearson, std_dev};
 use super::uncertainty::{
     statistics, uncertainty, Aligned, Estimate, Uncertainty, UncertaintySpec,
@@ -155,25 +153,10 @@ pub struct SpectraAnalysis {
     pub mt_speed: Spectrum,
 }
 
-/// The search band of `spec` in bins of a spectrum with bin width `df` and
-/// `bins` bins.
-fn band(spec: &PeakSpec, df: f64, bins: usize) -> (usize, usize) {
-    let lo = spec
-        .f_min
-        .map(|f| ((f / df).ceil() as usize).max(1))
-        .unwrap_or(DEFAULT_MIN_BIN);
-    let hi = spec
-        .f_max
-        .map(|f| (f / df).floor() as usize)
-        .unwrap_or(usize::MAX)
-        .min(bins.saturating_sub(1));
-    (lo, hi)
-}
-
 /// The smoothed spectrum of `x` and its fundamental test.
 fn smoothed(x: &[f64], dt: f64, spec: &SpectraSpec) -> (Spectrum, Option<Detection>) {
     let mt = sine_multitaper(x, dt, spec.tapers);
-    let (lo, hi) = band(&spec.peak, mt.df, mt.power.len());
+    let (lo, hi) = spec.peak.bins(mt.df, mt.power.len());
     let d = detect(&mt, spec.tapers, lo, hi, spec.false_alarm);
     (mt, d)
 }
@@ -295,9 +278,14 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
 
 /// Which harmonic n of the discharge frequency f* sits on (within one bin), if any.
 pub fn discharge_harmonic(f: &Fundamental, f_d: Option<f64>, df: f64) -> Option<u32> {
+    harmonic_of(f.freq, f_d, df)
+}
+
+/// Which harmonic n of f_d the frequency `freq` sits on within `tol`, if any.
+fn harmonic_of(freq: f64, f_d: Option<f64>, tol: f64) -> Option<u32> {
     let f_d = f_d?;
-    let n = (f.freq / f_d).round();
-    (n >= 1.0 && (f.freq - n * f_d).abs() <= df).then_some(n as u32)
+    let n = (freq / f_d).round();
+    (n >= 1.0 && (freq - n * f_d).abs() <= tol).then_some(n as u32)
 }
 
 fn fund_text(f: &Option<Fundamental>, f_d: Option<f64>, df: f64) -> String {
@@ -353,9 +341,7 @@ fn detection_text(d: &Option<Detection>, f_d: Option<f64>) -> String {
 /// Which harmonic n of the discharge frequency a detection sits on (within
 /// its resolution), if any: removal at a fixed period puts lines there.
 pub fn detection_harmonic(d: &Detection, f_d: Option<f64>) -> Option<u32> {
-    let f_d = f_d?;
-    let n = (d.freq / f_d).round();
-    (n >= 1.0 && (d.freq - n * f_d).abs() <= d.resolution).then_some(n as u32)
+    harmonic_of(d.freq, f_d, d.resolution)
 }
 
 fn schedule_note(d: &Detection, f_d: Option<f64>) -> String {

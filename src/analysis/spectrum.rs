@@ -144,6 +144,23 @@ pub struct PeakSpec {
     pub min_prominence: Option<f64>,
 }
 
+impl PeakSpec {
+    /// The searched band as bins [lo, hi] of a spectrum with bin width `df`
+    /// and `bins` bins (empty when lo > hi).
+    pub fn bins(&self, df: f64, bins: usize) -> (usize, usize) {
+        let last = bins.saturating_sub(1);
+        let lo = match self.f_min {
+            Some(f) => ((f / df).ceil() as usize).max(1),
+            None => DEFAULT_MIN_BIN,
+        };
+        let hi = match self.f_max {
+            Some(f) => ((f / df).floor() as usize).min(last),
+            None => last,
+        };
+        (lo, hi)
+    }
+}
+
 /// Lowest bin searched by default: the guard bins plus three background bins
 /// below the peak, i.e. at least six periods of f* in the window.
 pub const DEFAULT_MIN_BIN: usize = PEAK_GUARD_BINS + 4;
@@ -221,14 +238,7 @@ pub fn fundamental(s: &Spectrum, spec: &PeakSpec) -> Option<Fundamental> {
     if nb < 3 {
         return None;
     }
-    let k_lo = match spec.f_min {
-        Some(f) => ((f / s.df).ceil() as usize).max(1),
-        None => DEFAULT_MIN_BIN,
-    };
-    let k_hi = match spec.f_max {
-        Some(f) => ((f / s.df).floor() as usize).min(nb - 1),
-        None => nb - 1,
-    };
+    let (k_lo, k_hi) = spec.bins(s.df, nb);
     if k_lo > k_hi {
         return None;
     }

@@ -93,7 +93,9 @@ pub struct Aligned<'a> {
 /// The six statistics, in the order of [`Uncertainty`]'s estimates.
 pub type Stats = [f64; 6];
 
-fn stats_of(a: &Aligned) -> Stats {
+/// The statistics of aligned series (for the whole window and each
+/// sub-window).
+pub fn statistics(a: &Aligned) -> Stats {
     [
         mean(a.force),
         std_dev(a.force),
@@ -238,12 +240,6 @@ pub fn uncertainty(
     }
 }
 
-/// The statistics of aligned series (for the whole window and each
-/// sub-window).
-pub fn statistics(a: &Aligned) -> Stats {
-    stats_of(a)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -279,7 +275,7 @@ mod tests {
         // Blocks covering the series in order give the series itself.
         let starts: Vec<usize> = (0..10).map(|k| 100 * k).collect();
         let r = replicate(&a, &starts, 100, 1000);
-        let s = stats_of(&a);
+        let s = statistics(&a);
         for j in 0..6 {
             assert!(
                 (r[j] - s[j]).abs() < 1e-9 * s[j].abs().max(1.0),
@@ -310,7 +306,7 @@ mod tests {
             block: Some(200.0),
             ..UncertaintySpec::default()
         };
-        let u = uncertainty(&a, 1.0, stats_of(&a), &[], &spec);
+        let u = uncertainty(&a, 1.0, statistics(&a), &[], &spec);
         let expect = (1.0f64 / 12.0).sqrt() / (1.0 - phi) / (n as f64).sqrt();
         let got = u.force_mean.se_bootstrap;
         assert!((got / expect - 1.0).abs() < 0.25, "{got} vs {expect}");
@@ -318,7 +314,7 @@ mod tests {
         let naive = uncertainty(
             &a,
             1.0,
-            stats_of(&a),
+            statistics(&a),
             &[],
             &UncertaintySpec {
                 block: Some(1.0),
@@ -327,7 +323,7 @@ mod tests {
         );
         assert!(naive.force_mean.se_bootstrap < 0.4 * expect);
         // Same seed, same bars (NaN sub-window bars: compare the text).
-        let again = uncertainty(&a, 1.0, stats_of(&a), &[], &spec);
+        let again = uncertainty(&a, 1.0, statistics(&a), &[], &spec);
         assert_eq!(format!("{u:?}"), format!("{again:?}"));
     }
 }
