@@ -71,7 +71,7 @@ pub fn impact(cfg: &Config, dt: Real, v0: Real) -> Impact {
         let d = (sim.particles.pos[1] - sim.particles.pos[0]).norm();
         max_overlap = max_overlap.max(2.0 * r - d);
         if sim
-            .lists
+            .contact_forces
             .pair_force
             .iter()
             .any(|f| f.force != Vec3::zeros())

@@ -106,7 +106,7 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
     let lists = &sim.lists;
     let pairs = in_chunks(&lists.pairs, |first, slots| {
         let mut t = Partial::default();
-        let forces = &lists.pair_force[first..first + slots.len()];
+        let forces = &sim.contact_forces.pair_force[first..first + slots.len()];
         for (s, f) in slots.iter().zip(forces) {
             let dist = (p.pos[s.j as usize] - p.pos[s.i as usize]).norm();
             if dist < 2.0 * r {
@@ -122,7 +122,7 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
     });
     let walls = in_chunks(&lists.walls, |first, slots| {
         let mut t = Partial::default();
-        let forces = &lists.wall_force[first..first + slots.len()];
+        let forces = &sim.contact_forces.wall_force[first..first + slots.len()];
         for (s, f) in slots.iter().zip(forces) {
             let feature = sim.scene.features[s.feature as usize];
             if let Some(c) = sim.scene.touch(feature, &p.pos[s.i as usize], r) {
@@ -166,12 +166,12 @@ pub fn contact_force_sums(sim: &Simulation, out: &mut Vec<Real>) {
     );
     out.clear();
     out.resize(sim.particles.len(), 0.0);
-    for (s, f) in sim.lists.pairs.iter().zip(&sim.lists.pair_force) {
+    for (s, f) in sim.lists.pairs.iter().zip(&sim.contact_forces.pair_force) {
         let f = f.force.norm();
         out[s.i as usize] += f;
         out[s.j as usize] += f;
     }
-    for (s, f) in sim.lists.walls.iter().zip(&sim.lists.wall_force) {
+    for (s, f) in sim.lists.walls.iter().zip(&sim.contact_forces.wall_force) {
         out[s.i as usize] += f.force.norm();
     }
 }

@@ -1,6 +1,7 @@
 //! Velocity Verlet for translation and rotation: a half kick with the old
 //! forces and a drift, forces at the new positions, a second half kick
-//! (applied by `forces::accumulate` as it sums the new forces).
+//! (applied by `forces::accumulate` as it sums the new forces, through
+//! [`finish_step`]).
 //! Second order, time-reversible for conservative forces; velocity-dependent
 //! damping sees the half-step velocity (as LAMMPS `fix nve/sphere`).
 
@@ -28,6 +29,52 @@ impl HalfKick {
             per_inertia: if spin { 0.5 * dt / kind.inertia } else { 0.0 },
         }
     }
+
+    /// `v += (F/m + g) dt/2`: the one place a velocity is kicked.
+    #[inline(always)]
+    pub fn velocity(&self, v: &mut Vec3, f: &Vec3) {
+        *v += self.per_mass * f + self.gravity;
+    }
+
+    /// `w += T/I dt/2`: the one place an angular velocity is kicked.
+    #[inline(always)]
+    pub fn angular(&self, w: &mut Vec3, t: &Vec3) {
+        *w += self.per_inertia * t;
+    }
+}
+
+/// One particle's share of a fused next half step (see [`Drift`]): its
+/// position, the position its lists were built from, and the step.
+#[derive(Debug)]
+pub struct NextDrift<'a> {
+    pub x: &'a mut Vec3,
+    pub reference: &'a Vec3,
+    pub dt: Real,
+    /// Kick the angular velocity too.
+    pub spin: bool,
+}
+
+/// The end of one particle's step, wherever its forces are summed: the
+/// second half kick with the new force `f` and torque `t`, then with
+/// `next` the next step's first half kick and drift (the same arithmetic
+/// as [`kick_drift`]), whose squared displacement is returned.
+#[inline(always)]
+pub fn finish_step(
+    h: &HalfKick,
+    v: &mut Vec3,
+    w: &mut Vec3,
+    f: &Vec3,
+    t: &Vec3,
+    next: Option<NextDrift>,
+) -> Option<Real> {
+    h.velocity(v, f);
+    h.angular(w, t);
+    let n = next?;
+    let d2 = kick_drift_one(n.x, v, f, n.reference, h, n.dt);
+    if n.spin {
+        h.angular(w, t);
+    }
+    Some(d2)
 }
 
 /// The first half of the next step, fused into the sums of this one
@@ -49,15 +96,8 @@ pub struct Drift<'a> {
 /// One particle's half kick `v += (F/m + g) dt/2` and drift `x += v dt`;
 /// its squared displacement from `r`, infinite when not a number.
 #[inline(always)]
-pub fn kick_drift_one(
-    x: &mut Vec3,
-    v: &mut Vec3,
-    f: &Vec3,
-    r: &Vec3,
-    h: &HalfKick,
-    dt: Real,
-) -> Real {
-    *v += h.per_mass * f + h.gravity;
+fn kick_drift_one(x: &mut Vec3, v: &mut Vec3, f: &Vec3, r: &Vec3, h: &HalfKick, dt: Real) -> Real {
+    h.velocity(v, f);
     *x += dt * *v;
     let d2 = (*x - r).norm_squared();
     if d2.is_nan() {
@@ -100,7 +140,7 @@ pub fn kick_drift(
             .par_iter_mut()
             .zip(p.torque.par_iter())
             .with_min_len(512)
-            .for_each(|(w, t)| *w += h.per_inertia * t);
+            .for_each(|(w, t)| h.angular(w, t));
     }
     max2
 }

@@ -7,7 +7,9 @@
 use crate::config::{Config, ConfigError};
 use crate::contact::ContactParams;
 use crate::discharge::{Discharge, DischargeEvents, DischargeGeometry};
-use crate::forces::{accumulate, contact_pass, ForceParams, EXTRA_TASKS, PAIR_TASKS, WALL_TASKS};
+use crate::forces::{
+    accumulate, contact_pass, ForceParams, ForceWorkspace, EXTRA_TASKS, PAIR_TASKS, WALL_TASKS,
+};
 use crate::integrate::{kick_drift, Drift, HalfKick};
 use crate::math::{Real, Vec3};
 use crate::neighbor::{History, NeighborLists};
@@ -101,6 +103,8 @@ pub struct Simulation {
     pub spin: bool,
     pub particles: Particles,
     pub lists: NeighborLists,
+    /// The slot forces and chunk sums of the lists (fitted to them).
+    pub contact_forces: ForceWorkspace,
     /// Simulated time, s: `clock.at(step)`, never accumulated.
     pub time: Real,
     /// Steps taken.
@@ -125,12 +129,12 @@ pub struct Simulation {
     beyond: Vec<bool>,
     /// Sum over steps of the number of fast particles searched.
     pub fast_particle_steps: u64,
-    /// Steps that end on a multiple of this write each slot's force into
-    /// the lists (`pair_force`) for the diagnostics; the others only sum
+    /// Steps that end on a multiple of this write each slot's force
+    /// (`contact_forces`) for the diagnostics; the others only sum
     /// them. 1 (the default) records every step; production sets its output
     /// cadence (the slot forces cost about a tenth of a step).
     pub record_every: u64,
-    /// The step whose slot forces the lists hold (u64::MAX: none).
+    /// The step whose slot forces `contact_forces` holds (u64::MAX: none).
     slot_forces_of: u64,
     /// Set inside `run_steps` when the last step's sums already took the
     /// first half kick and drift of the next one: that drift's largest
@@ -276,6 +280,7 @@ impl Simulation {
         let ids = sim.particles.id.clone();
         sim.lists
             .build_from_history(&state.ref_pos, &ids, &sim.scene, &state.history);
+        sim.contact_forces.fit_build(&sim.lists);
         sim.refresh_slot_forces();
         sim
     }
@@ -303,6 +308,7 @@ impl Simulation {
             spin,
             particles,
             lists,
+            contact_forces: ForceWorkspace::default(),
             time: 0.0,
             step: 0,
             clock: Clock::default(),
@@ -342,6 +348,7 @@ impl Simulation {
             &self.prev_ids,
             &self.scene,
         );
+        self.contact_forces.fit_build(&self.lists);
         self.rebuilds += 1;
         self.timers.neighbor += t0.elapsed();
     }
@@ -372,7 +379,7 @@ impl Simulation {
         self.slot_forces_of = self.step;
     }
 
-    /// Do the lists hold the slot forces of the current state (the last
+    /// Does `contact_forces` hold the slot forces of the current state (the last
     /// evaluation recorded them)? The diagnostics need them.
     pub fn slot_forces_current(&self) -> bool {
         self.slot_forces_of == self.step
@@ -394,6 +401,7 @@ impl Simulation {
         contact_pass(
             team,
             &mut self.lists,
+            &mut self.contact_forces,
             &self.particles,
             &self.scene,
             &self.params,
@@ -412,7 +420,8 @@ impl Simulation {
         let fused = drift.is_some();
         let max2 = accumulate(
             team,
-            &mut self.lists,
+            &self.lists,
+            &mut self.contact_forces,
             &mut self.particles,
             self.kind.radius,
             kick,
@@ -505,6 +514,7 @@ impl Simulation {
                 &self.scene,
                 self.kind.radius,
             );
+            self.contact_forces.fit_extras(&self.lists);
             self.fast_particle_steps += self.fast.len() as u64;
             self.timers.neighbor += t0.elapsed();
         }

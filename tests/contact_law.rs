@@ -34,7 +34,7 @@ fn binary(e: f64, v0: f64) -> (Measured, silo::contact::ContactParams) {
         let d = (sim.particles.pos[1] - sim.particles.pos[0]).norm();
         max_overlap = max_overlap.max(2.0 * R - d);
         if sim
-            .lists
+            .contact_forces
             .pair_force
             .iter()
             .any(|s| s.force != Vec3::zeros())

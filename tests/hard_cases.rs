@@ -177,7 +177,7 @@ fn restart_in_the_middle_of_a_collision_continues_bit_for_bit() {
         assert!(n < 500, "no collision");
     }
     assert!(first
-        .lists
+        .contact_forces
         .pair_force
         .iter()
         .any(|f| f.force != Vec3::zeros()));

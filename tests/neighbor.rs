@@ -178,7 +178,7 @@ fn the_sums_leave_the_chunk_arrays_zeroed() {
     let mut sim = pour();
     sim.run_steps(2500).unwrap();
     sim.step().unwrap();
-    let sums = &sim.lists.chunk_sums;
+    let sums = &sim.contact_forces.chunk_sums;
     assert!(sums.chunks() > 0 && sim.rebuilds > 3);
     let zero = silo::forces::PairSum::default();
     let left = sums.sums.iter().filter(|e| **e != zero).count();

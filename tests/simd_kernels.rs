@@ -7,10 +7,10 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use silo::contact::ContactParams;
 use silo::forces::{
-    pair_pass, pair_pass_with, wall_pass, wall_pass_with, ChunkSums, ForceParams, Kernel,
+    pair_pass, pair_pass_with, wall_pass, wall_pass_with, ChunkSums, ForceParams, Kernel, SlotForce,
 };
 use silo::math::Vec3;
-use silo::neighbor::{PairSlot, SlotForce, WallSlot};
+use silo::neighbor::{PairSlot, WallSlot};
 use silo::particles::Particles;
 use silo::team::with_team;
 use silo::threads::with_threads;

@@ -21,8 +21,9 @@
 //! of their own (which cost 4.6 % of a step as a memset of 1.56 MB).
 
 use super::simd::CHUNK;
+use super::SlotForce;
 use crate::math::Vec3;
-use crate::neighbor::{PairSlot, SlotForce};
+use crate::neighbor::PairSlot;
 use std::mem::MaybeUninit;
 
 /// One particle's share of a chunk's pairs: the sum of its forces and of

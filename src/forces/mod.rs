@@ -9,15 +9,17 @@
 
 mod chunk_sums;
 mod simd;
+mod workspace;
 
 use chunk_sums::Drain;
 pub use chunk_sums::{add_packed, ChunkSums, Packed, PairSum};
 pub use simd::{Kernel, CHUNK, LANES};
+pub use workspace::{ForceWorkspace, SlotForce};
 
 use crate::contact::{contact_force, ContactParams};
-use crate::integrate::{kick_drift_one, Drift, HalfKick};
+use crate::integrate::{finish_step, Drift, HalfKick, NextDrift};
 use crate::math::{Real, Vec3};
-use crate::neighbor::{NeighborLists, PairSlot, SlotForce, WallSlot};
+use crate::neighbor::{NeighborLists, PairSlot, WallSlot};
 use crate::particles::Particles;
 use crate::scene::Scene;
 use crate::team::{Busy, Shards, Team};
@@ -145,6 +147,7 @@ pub const EXTRA_TASKS: usize = 2;
 pub fn contact_pass(
     team: &Team,
     lists: &mut NeighborLists,
+    work: &mut ForceWorkspace,
     p: &Particles,
     scene: &Scene,
     fp: &ForceParams,
@@ -153,16 +156,13 @@ pub fn contact_pass(
     busy: Option<&Busy>,
 ) {
     let kernel = Kernel::detect();
-    let NeighborLists {
-        pairs,
+    let ForceWorkspace {
         pair_force,
-        chunk_sums,
-        walls,
         wall_force,
-        ..
-    } = lists;
-    let pt = PairTasks::new(kernel, pairs, pair_force, chunk_sums);
-    let wt = WallTasks::new(kernel, walls, wall_force);
+        chunk_sums,
+    } = work;
+    let pt = PairTasks::new(kernel, &mut lists.pairs, pair_force, chunk_sums);
+    let wt = WallTasks::new(kernel, &mut lists.walls, wall_force);
     let counts = [pt.pairs.count(), wt.walls.count(), pt.extra_pairs.count()];
     // SAFETY: the team runs each task of a phase once.
     team.run(&counts, busy, &|list, k| unsafe {
@@ -372,27 +372,25 @@ const SUM_CHUNK: usize = 256;
 /// is read, which leaves the chunk arrays ready for the next pair pass.
 pub fn accumulate(
     team: &Team,
-    lists: &mut NeighborLists,
+    lists: &NeighborLists,
+    work: &mut ForceWorkspace,
     p: &mut Particles,
     radius: Real,
     kick: Option<HalfKick>,
     drift: Option<Drift>,
 ) -> Real {
     let n = p.len();
-    let NeighborLists {
-        chunk_sums,
-        extra_mark,
-        wall_start,
-        walls,
+    let ForceWorkspace {
+        pair_force,
         wall_force,
-        ref_pos,
-        ..
-    } = &mut *lists;
+        chunk_sums,
+    } = work;
+    let ref_pos = &lists.ref_pos;
     let sl = SumLists {
         sums: chunk_sums.drain(),
-        marks: extra_mark,
-        wall_start,
-        walls,
+        marks: &lists.extra_mark,
+        wall_start: &lists.wall_start,
+        walls: &lists.walls,
         wall_force,
     };
     assert!(
@@ -443,7 +441,9 @@ pub fn accumulate(
         max2_bits.fetch_max(max2.to_bits(), Ordering::Relaxed);
     });
     let max2 = f64::from_bits(max2_bits.into_inner());
-    max2.max(add_extras(lists, p, radius, kick, drift))
+    max2.max(add_extras(
+        lists, pair_force, wall_force, p, radius, kick, drift,
+    ))
 }
 
 /// What the per-particle sums read of the lists (and the chunk arrays
@@ -520,15 +520,16 @@ fn sum_chunk(
         }
         t[o] *= radius;
         let Some(h) = &kick else { continue };
-        v[o] += h.per_mass * f[o] + h.gravity;
-        om[o] += h.per_inertia * t[o];
-        if let Some(n) = &mut next {
-            let d2 = kick_drift_one(&mut n.x[o], &mut v[o], &f[o], &n.reference[a + o], h, n.dt);
+        let then = next.as_mut().map(|n| NextDrift {
+            x: &mut n.x[o],
+            reference: &n.reference[a + o],
+            dt: n.dt,
+            spin: n.spin,
+        });
+        if let Some(d2) = finish_step(h, &mut v[o], &mut om[o], &f[o], &t[o], then) {
+            let n = next.as_mut().expect("a drift was asked for");
             n.flags[o] = d2 > n.limit2;
             max2 = max2.max(d2);
-            if n.spin {
-                om[o] += h.per_inertia * t[o];
-            }
         }
     }
     max2
@@ -538,6 +539,8 @@ fn sum_chunk(
 /// torque, the kick and the fused drift of the particles that have them.
 fn add_extras(
     lists: &NeighborLists,
+    pair_force: &[SlotForce],
+    wall_force: &[SlotForce],
     p: &mut Particles,
     radius: Real,
     kick: Option<HalfKick>,
@@ -547,20 +550,14 @@ fn add_extras(
         return 0.0;
     }
     let (listed, listed_w) = (lists.listed_pairs(), lists.listed_walls());
-    for (s, f) in lists.pairs[listed..]
-        .iter()
-        .zip(&lists.pair_force[listed..])
-    {
+    for (s, f) in lists.pairs[listed..].iter().zip(&pair_force[listed..]) {
         let (i, j) = (s.i as usize, s.j as usize);
         p.force[i] += f.force;
         p.torque[i] += f.torque_dir;
         p.force[j] -= f.force;
         p.torque[j] += f.torque_dir;
     }
-    for (s, f) in lists.walls[listed_w..]
-        .iter()
-        .zip(&lists.wall_force[listed_w..])
-    {
+    for (s, f) in lists.walls[listed_w..].iter().zip(&wall_force[listed_w..]) {
         let i = s.i as usize;
         p.force[i] += f.force;
         p.torque[i] += f.torque_dir;
@@ -568,26 +565,19 @@ fn add_extras(
     let mut max2: Real = 0.0;
     for &k in &lists.extra_particles {
         let k = k as usize;
-        let fs = p.force[k];
         p.torque[k] *= radius;
-        if let Some(h) = &kick {
-            p.vel[k] += h.per_mass * fs + h.gravity;
-            p.omega[k] += h.per_inertia * p.torque[k];
-            if let Some(d) = &mut drift {
-                let d2 = kick_drift_one(
-                    &mut p.pos[k],
-                    &mut p.vel[k],
-                    &fs,
-                    &lists.ref_pos[k],
-                    h,
-                    d.dt,
-                );
-                d.beyond[k] = d2 > d.limit2;
-                max2 = max2.max(d2);
-                if d.spin {
-                    p.omega[k] += h.per_inertia * p.torque[k];
-                }
-            }
+        let Some(h) = &kick else { continue };
+        let then = drift.as_ref().map(|d| NextDrift {
+            x: &mut p.pos[k],
+            reference: &lists.ref_pos[k],
+            dt: d.dt,
+            spin: d.spin,
+        });
+        let (f, t) = (&p.force[k], &p.torque[k]);
+        if let Some(d2) = finish_step(h, &mut p.vel[k], &mut p.omega[k], f, t, then) {
+            let d = drift.as_mut().expect("a drift was asked for");
+            d.beyond[k] = d2 > d.limit2;
+            max2 = max2.max(d2);
         }
     }
     max2

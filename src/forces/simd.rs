@@ -22,8 +22,9 @@
 use super::chunk_sums::{add_one, add_packed, PackBuf, Packed, PairSum};
 use super::{pair_slot, wall_slot, ForceParams};
 use crate::contact::ContactParams;
+use crate::forces::SlotForce;
 use crate::math::Real;
-use crate::neighbor::{PairSlot, SlotForce, WallSlot};
+use crate::neighbor::{PairSlot, WallSlot};
 use crate::particles::Particles;
 use crate::scene::Scene;
 
@@ -168,8 +169,9 @@ pub fn wall_chunk<const FRICTION: bool>(
 mod avx512 {
     use super::{add_one, pair_slot, wall_slot, ForceParams, Packed, PairSum, CHUNK, LANES};
     use crate::contact::ContactParams;
+    use crate::forces::SlotForce;
     use crate::math::Real;
-    use crate::neighbor::{PairSlot, SlotForce, WallSlot};
+    use crate::neighbor::{PairSlot, WallSlot};
     use crate::particles::Particles;
     use crate::scene::{Scene, WallFeature};
     use std::arch::x86_64::*;

@@ -13,12 +13,12 @@
 //! b's binned position within 2r + s/2 of a, less than one cell (>= 2r + s).
 //! Pairs of two fast particles are checked directly.
 //!
-//! The extra slots live at the end of `pairs`/`pair_force` and
-//! `walls`/`wall_force`, sorted, so the force passes, the diagnostics and the
+//! The extra slots live at the end of `pairs` and `walls` (and of their
+//! slot forces, `forces::ForceWorkspace`), sorted, so the force passes, the diagnostics and the
 //! contact history see them like any slot; the per-particle sums add them
 //! after the listed slots, in slot order (`forces::add_extras`).
 
-use super::verlet_list::{pair_key, NeighborLists, PairSlot, SlotForce, WallSlot};
+use super::verlet_list::{pair_key, NeighborLists, PairSlot, WallSlot};
 use crate::math::{Real, Vec3};
 use crate::scene::Scene;
 
@@ -114,9 +114,6 @@ impl NeighborLists {
         }
         self.pairs.truncate(listed);
         self.pairs.extend_from_slice(&self.extra_scratch);
-        self.pair_force.truncate(listed);
-        self.pair_force
-            .resize(self.pairs.len(), SlotForce::default());
 
         // New extra wall slots.
         let listed_w = self.listed_walls();
@@ -143,9 +140,6 @@ impl NeighborLists {
         }
         self.walls.truncate(listed_w);
         self.walls.extend_from_slice(&self.extra_wall_scratch);
-        self.wall_force.truncate(listed_w);
-        self.wall_force
-            .resize(self.walls.len(), SlotForce::default());
         self.mark_extras();
     }
 
@@ -203,8 +197,6 @@ impl NeighborLists {
         }
         extra.sort_unstable_by_key(|s| pair_key(s.i, s.j));
         self.pairs.extend_from_slice(&extra);
-        self.pair_force
-            .resize(self.pairs.len(), SlotForce::default());
         let mut extra_w = Vec::new();
         for &(key, spring) in &self.carried_walls {
             let (Some(a), f) = (at((key >> 32) as u32), key as u32) else {
@@ -220,8 +212,6 @@ impl NeighborLists {
         }
         extra_w.sort_unstable_by_key(|s| pair_key(s.i, s.feature));
         self.walls.extend_from_slice(&extra_w);
-        self.wall_force
-            .resize(self.walls.len(), SlotForce::default());
         self.mark_extras();
     }
 }

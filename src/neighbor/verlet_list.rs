@@ -8,7 +8,6 @@
 //! threads run: bit-identical results.
 
 use super::cell_grid::CellGrid;
-use crate::forces::ChunkSums;
 use crate::math::{Real, Vec3};
 use crate::scene::Scene;
 
@@ -23,26 +22,6 @@ pub struct PairSlot {
     pub j: u32,
     /// Tangential spring: displacement of i relative to j, m. Zero when open.
     pub spring: Vec3,
-}
-
-/// What a contact did in the last force evaluation that recorded it (every
-/// evaluation, for extra slots and walls; see `Simulation::record_every`).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-#[repr(C)]
-pub struct SlotForce {
-    /// Force on the slot's particle i, N (a pair's j gets minus this).
-    pub force: Vec3,
-    /// n x F_t, N (see `contact::ContactForce::torque_dir`).
-    pub torque_dir: Vec3,
-}
-
-impl From<crate::contact::ContactForce> for SlotForce {
-    fn from(c: crate::contact::ContactForce) -> Self {
-        SlotForce {
-            force: c.force,
-            torque_dir: c.torque_dir,
-        }
-    }
 }
 
 /// One listed particle-wall feature pair and its contact state. `repr(C)`:
@@ -63,19 +42,13 @@ pub struct WallSlot {
 pub struct NeighborLists {
     /// Listed pairs, grouped by `i`, each group sorted by `j`.
     pub pairs: Vec<PairSlot>,
-    /// Last forces of the pairs, slot by slot.
-    pub pair_force: Vec<SlotForce>,
     /// Particle i's own pairs are `pairs[pair_start[i]..pair_start[i + 1]]`.
     pub pair_start: Vec<u32>,
     /// Slots where particle k is `j` are `rev[rev_start[k]..rev_start[k + 1]]`.
     pub rev_start: Vec<u32>,
     pub rev: Vec<u32>,
-    /// The per-chunk pair sums, laid out for the listed pairs.
-    pub chunk_sums: ChunkSums,
     /// Listed wall features, grouped by particle.
     pub walls: Vec<WallSlot>,
-    /// Last forces of the wall contacts, slot by slot.
-    pub wall_force: Vec<SlotForce>,
     /// Particle i's wall slots are `walls[wall_start[i]..wall_start[i + 1]]`.
     pub wall_start: Vec<u32>,
     /// Positions the lists were built from.
@@ -307,14 +280,6 @@ impl NeighborLists {
             self.wall_start.push(self.walls.len() as u32);
         }
 
-        self.chunk_sums.lay_out(&self.pairs);
-
-        self.pair_force.clear();
-        self.pair_force
-            .resize(self.pairs.len(), SlotForce::default());
-        self.wall_force.clear();
-        self.wall_force
-            .resize(self.walls.len(), SlotForce::default());
         self.ref_pos.clear();
         self.ref_pos.extend_from_slice(pos);
         // Headroom, so that the next builds of a bed whose contact count
@@ -323,8 +288,6 @@ impl NeighborLists {
         self.pairs.reserve(spare(self.pairs.len()));
         self.rev.reserve(spare(self.rev.len()));
         self.walls.reserve(spare(self.walls.len()));
-        self.pair_force.reserve(spare(self.pairs.len()));
-        self.wall_force.reserve(spare(self.walls.len()));
         self.carried.reserve(spare(self.pairs.len()));
         self.carried_walls.reserve(spare(self.walls.len()));
         let fast_room = 64 * (n / 64 + 16);

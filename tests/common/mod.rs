@@ -43,7 +43,7 @@ pub fn sim_with(cfg: &Config, pos: Vec<Vec3>, vel: Vec<Vec3>) -> Simulation {
 pub fn active_walls(sim: &Simulation, k: usize) -> usize {
     let l = &sim.lists;
     let (a, b) = (l.wall_start[k] as usize, l.wall_start[k + 1] as usize);
-    l.wall_force[a..b]
+    sim.contact_forces.wall_force[a..b]
         .iter()
         .filter(|s| s.force != Vec3::zeros())
         .count()
