@@ -133,7 +133,7 @@ fn bad_input_exits_non_zero_with_one_line_naming_the_file() {
         ),
         (
             vec!["field", "/nonexistent/f.h5", "--time", "1", "-o", "/tmp/x"],
-            "/nonexistent/f.h5: no such file",
+            "/nonexistent/f.h5: cannot open: No such file",
         ),
     ] {
         let (ok, out, err) = tools(&args);

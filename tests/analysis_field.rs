@@ -1,11 +1,12 @@
-//! Frames reading and coarse-grained velocity fields.
+//! Frames reading (`io::frames`) and coarse-grained velocity fields.
 
 mod analysis_common;
 use analysis_common::{lattice, scratch, write_frames, TestFrame};
 use rand::RngExt;
-use silo::analysis::field::{
-    coarse_grain, coarse_grain_naive, difference, open_frames, Frame, FrameInfo, Grid,
-};
+use silo::analysis::field::{coarse_grain, coarse_grain_naive, difference, Grid};
+use silo::io::frames::{open_frames, Frame, FrameInfo};
+use silo::io::IoErrorKind;
+use std::path::Path;
 
 #[test]
 fn rigid_translation_gives_a_uniform_coarse_field() {
@@ -33,8 +34,9 @@ fn rigid_translation_gives_a_uniform_coarse_field() {
     let ff = open_frames(&path).unwrap();
     assert_eq!(ff.depth, 0.04);
     assert_eq!(ff.frames.len(), 2);
-    let a = ff.read(ff.nearest(72.41)).unwrap();
-    let b = ff.read(ff.nearest(72.49)).unwrap();
+    assert_eq!(ff.frames[1].particles, pos.len());
+    let a = ff.read(ff.nearest(72.41).unwrap()).unwrap();
+    let b = ff.read(ff.nearest(72.49).unwrap()).unwrap();
     assert_eq!(a.info.name, "frame_000000");
     assert_eq!(b.info.name, "frame_000001");
     let width = 0.012;
@@ -78,6 +80,32 @@ fn rigid_translation_gives_a_uniform_coarse_field() {
     );
 }
 
+/// Replace dataset `name` of a frames file's first frame by `data`: a
+/// malformed file.
+fn replace_in_first_frame<T: hdf5::H5Type, D: ndarray::Dimension>(
+    path: &Path,
+    name: &str,
+    data: ndarray::Array<T, D>,
+) {
+    let f = hdf5::File::open_rw(path).unwrap();
+    let g = f.group("frame_000000").unwrap();
+    g.unlink(name).unwrap();
+    g.new_dataset_builder()
+        .with_data(&data)
+        .create(name)
+        .unwrap();
+}
+
+/// The kind and the one-line message of a refused frames file, which must
+/// name the file.
+fn refusal(path: &Path) -> (IoErrorKind, String) {
+    let e = open_frames(path).err().expect("refused");
+    let m = e.to_string();
+    let name = path.file_name().unwrap().to_str().unwrap();
+    assert!(m.contains(name) && !m.contains('\n'), "{m}");
+    (e.kind, m)
+}
+
 #[test]
 fn foreign_or_malformed_frames_files_give_one_line_errors() {
     let dir = scratch("field_foreign");
@@ -88,27 +116,76 @@ fn foreign_or_malformed_frames_files_give_one_line_errors() {
     };
     let p = dir.join("checkpoint.h5");
     write_frames(&p, "silo-checkpoint", 1, &[frame()]);
-    let m = open_frames(&p).err().unwrap().to_string();
+    let (kind, m) = refusal(&p);
     assert!(
-        m.contains("checkpoint.h5") && m.contains("silo-checkpoint") && !m.contains('\n'),
+        kind == IoErrorKind::Foreign && m.contains("silo-checkpoint"),
         "{m}"
     );
     let p = dir.join("v2.h5");
     write_frames(&p, "silo-frames", 2, &[frame()]);
-    let m = open_frames(&p).err().unwrap().to_string();
-    assert!(m.contains("v2.h5") && m.contains("schema_version 2"), "{m}");
-    let p = dir.join("text.h5");
-    std::fs::write(&p, "not hdf5").unwrap();
-    let m = open_frames(&p).err().unwrap().to_string();
+    let (kind, m) = refusal(&p);
     assert!(
-        m.contains("text.h5") && m.contains("not an HDF5 file"),
+        kind == IoErrorKind::Version && m.contains("schema version 2"),
         "{m}"
     );
-    let m = open_frames(&dir.join("absent.h5"))
-        .err()
+    let p = dir.join("text.h5");
+    std::fs::write(&p, "not hdf5").unwrap();
+    let (kind, m) = refusal(&p);
+    assert!(
+        kind == IoErrorKind::NotHdf5 && m.contains("not an HDF5 file"),
+        "{m}"
+    );
+    let (kind, m) = refusal(&dir.join("absent.h5"));
+    assert!(
+        kind == IoErrorKind::NotFound && m.contains("No such file"),
+        "{m}"
+    );
+
+    // A frames file cut short, as a full disk or an interrupted copy leaves it.
+    let p = dir.join("truncated.h5");
+    write_frames(&p, "silo-frames", 1, &[frame(), frame()]);
+    let bytes = std::fs::read(&p).unwrap();
+    std::fs::write(&p, &bytes[..bytes.len() / 2]).unwrap();
+    let (kind, m) = refusal(&p);
+    assert!(
+        kind == IoErrorKind::Damaged && m.contains("truncated"),
+        "{m}"
+    );
+
+    // The schema's own fields: a missing root attribute, a mistyped `id`.
+    let p = dir.join("no_depth.h5");
+    write_frames(&p, "silo-frames", 1, &[frame()]);
+    hdf5::File::open_rw(&p)
         .unwrap()
-        .to_string();
-    assert!(m.contains("absent.h5") && m.contains("no such file"), "{m}");
+        .delete_attr("depth")
+        .unwrap();
+    let (kind, m) = refusal(&p);
+    assert!(kind == IoErrorKind::Invalid && m.contains("`depth`"), "{m}");
+    let p = dir.join("flat_id.h5");
+    write_frames(&p, "silo-frames", 1, &[frame()]);
+    replace_in_first_frame(&p, "id", ndarray::Array2::<u64>::zeros((4, 1)));
+    let (kind, m) = refusal(&p);
+    assert!(
+        kind == IoErrorKind::Invalid && m.contains("frame_000000/id") && m.contains("[4, 1]"),
+        "{m}"
+    );
+    let p = dir.join("u32_id.h5");
+    write_frames(&p, "silo-frames", 1, &[frame()]);
+    replace_in_first_frame(&p, "id", ndarray::Array1::<u32>::zeros(4));
+    let ff = open_frames(&p).unwrap();
+    let m = ff.read(&ff.frames[0]).err().unwrap().to_string();
+    assert!(
+        m.contains("u32_id.h5") && m.contains("frame_000000/id") && m.contains("expected u64"),
+        "{m}"
+    );
+
+    // No frames yet: listed as none, and no frame is nearest any time.
+    let p = dir.join("empty.h5");
+    write_frames(&p, "silo-frames", 1, &[]);
+    let ff = open_frames(&p).unwrap();
+    assert!(ff.frames.is_empty());
+    let m = ff.nearest(1.0).err().unwrap().to_string();
+    assert!(m.contains("empty.h5") && m.contains("no frames"), "{m}");
 }
 
 #[test]
@@ -125,16 +202,7 @@ fn wrong_dataset_shape_is_named() {
             velocity: vec![[0.0; 3]; 4],
         }],
     );
-    {
-        // Replace `velocity` by an N x 2 dataset.
-        let f = hdf5::File::open_rw(&p).unwrap();
-        let g = f.group("frame_000000").unwrap();
-        g.unlink("velocity").unwrap();
-        g.new_dataset_builder()
-            .with_data(&ndarray::Array2::<f64>::zeros((4, 2)))
-            .create("velocity")
-            .unwrap();
-    }
+    replace_in_first_frame(&p, "velocity", ndarray::Array2::<f64>::zeros((4, 2)));
     let ff = open_frames(&p).unwrap();
     let m = ff.read(&ff.frames[0]).err().unwrap().to_string();
     assert!(
@@ -172,6 +240,7 @@ fn coarse_grain_matches_the_all_pairs_oracle() {
             name: "frame_000000".into(),
             time: 0.0,
             step: 0,
+            particles: n,
         },
         id: (0..n as u64).collect(),
         position,

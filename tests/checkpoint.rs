@@ -640,6 +640,8 @@ fn describe_summarises_checkpoints_and_frames_files() {
             .unwrap()
             .write_scalar(&1u32)
             .unwrap();
+        let a = f.new_attr::<f64>().shape(()).create("depth").unwrap();
+        a.write_scalar(&0.04f64).unwrap();
         for (k, (t, s)) in [(0.1f64, 10_000u64), (0.2, 20_000), (0.3, 30_000)]
             .into_iter()
             .enumerate()
@@ -661,6 +663,7 @@ fn describe_summarises_checkpoints_and_frames_files() {
         "t = 0.1 s",
         "t = 0.3 s",
         "particles         5",
+        "depth             0.04 m",
     ] {
         assert!(text.contains(w), "expected {w:?} in:\n{text}");
     }

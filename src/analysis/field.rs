@@ -1,4 +1,4 @@
-//! Velocity fields from the frames file: particle vectors in the y-z plane (as
+//! Velocity fields from the frames (read by `io::frames`): particle vectors in the y-z plane (as
 //! in the paper's Fig. 3) and a coarse-grained, depth-averaged field on a y-z
 //! grid, plus the difference of two such fields.
 //!
@@ -12,247 +12,31 @@
 //! every cell that has particles.
 
 use super::error::{AnalysisError, Result};
-use hdf5::types::{FixedAscii, FixedUnicode, VarLenAscii, VarLenUnicode};
+use crate::io::IoError;
+use hdf5::types::VarLenUnicode;
 use std::io::Write;
 use std::path::Path;
 
-/// Value of the root attribute `schema` in a frames file.
-pub const SCHEMA: &str = "silo-frames";
-/// The `schema_version` this reader understands.
-pub const SCHEMA_VERSION: u32 = 1;
+/// The frames as `io::frames` reads them (`open_frames`); the fields here
+/// are computed from them.
+pub use crate::io::frames::{Frame, FrameInfo};
+
 /// Default kernel width, m: one particle diameter of the paper's bed.
 pub const DEFAULT_WIDTH: f64 = 0.012;
 /// Kernel cutoff in widths.
 pub const CUTOFF_WIDTHS: f64 = 3.0;
 
-/// A frame's name, time and step, as listed in the file.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FrameInfo {
-    /// Group name, e.g. `frame_000724`.
-    pub name: String,
-    /// Simulated time, s.
-    pub time: f64,
-    /// Time step number.
-    pub step: u64,
+/// A frames file error is already one line naming the file.
+impl From<IoError> for AnalysisError {
+    fn from(e: IoError) -> Self {
+        AnalysisError::new(e.to_string())
+    }
 }
 
-/// An open, validated frames file.
-pub struct FramesFile {
-    path: String,
-    file: hdf5::File,
-    /// Depth of the bed (x extent), m.
-    pub depth: f64,
-    /// Frames in increasing time.
-    pub frames: Vec<FrameInfo>,
-}
-
-/// One frame's particles.
-#[derive(Debug, Clone)]
-pub struct Frame {
-    /// Where it came from.
-    pub info: FrameInfo,
-    /// Particle ids.
-    pub id: Vec<u64>,
-    /// Positions (x, y, z), m.
-    pub position: Vec<[f64; 3]>,
-    /// Velocities, m/s.
-    pub velocity: Vec<[f64; 3]>,
-}
-
-fn h5err(path: &str, what: &str) -> impl Fn(hdf5::Error) -> AnalysisError {
-    let (path, what) = (path.to_string(), what.to_string());
-    move |e| AnalysisError::new(format!("{path}: {what}: {e}"))
-}
-
-/// Reads a string attribute whatever string type the writer chose.
-fn string_attr(loc: &hdf5::Location, name: &str) -> Option<String> {
-    let a = loc.attr(name).ok()?;
-    if let Ok(s) = a.read_scalar::<VarLenUnicode>() {
-        return Some(s.as_str().to_string());
-    }
-    if let Ok(s) = a.read_scalar::<VarLenAscii>() {
-        return Some(s.as_str().to_string());
-    }
-    if let Ok(s) = a.read_scalar::<FixedUnicode<256>>() {
-        return Some(s.as_str().to_string());
-    }
-    a.read_scalar::<FixedAscii<256>>()
-        .ok()
-        .map(|s| s.as_str().to_string())
-}
-
-/// Whether the file carries the HDF5 format signature at offset 0 or at one of
-/// the user-block offsets 512, 1024, 2048, ... that the format allows.
-fn has_hdf5_signature(path: &Path) -> bool {
-    use std::io::{Read, Seek, SeekFrom};
-    const SIG: &[u8; 8] = b"\x89HDF\r\n\x1a\n";
-    let Ok(mut f) = std::fs::File::open(path) else {
-        return false;
-    };
-    let len = f.metadata().map(|m| m.len()).unwrap_or(0);
-    let mut off = 0_u64;
-    while off + 8 <= len {
-        let mut buf = [0_u8; 8];
-        if f.seek(SeekFrom::Start(off)).is_err() || f.read_exact(&mut buf).is_err() {
-            return false;
-        }
-        if &buf == SIG {
-            return true;
-        }
-        off = if off == 0 { 512 } else { off * 2 };
-    }
-    false
-}
-
-/// Opens a frames file, checking `schema`, `schema_version` and `depth`, and
-/// lists its frames. A file of another kind gives a one-line error naming it.
-pub fn open_frames(path: &Path) -> Result<FramesFile> {
-    let p = path.display().to_string();
-    if !path.exists() {
-        return Err(AnalysisError::new(format!("{p}: no such file")));
-    }
-    // A running job's writer holds the lock while it appends a frame.
-    let open = || hdf5::File::open(path);
-    let file = crate::io::waiting_for_lock(crate::io::READER_PATIENCE, open).map_err(|e| {
-        if has_hdf5_signature(path) {
-            // An HDF5 file that will not open: damaged, or locked by another
-            // writer for longer than the patience, so show the library's reason.
-            AnalysisError::new(format!("{p}: cannot open HDF5 file: {e}"))
-        } else {
-            AnalysisError::new(format!("{p}: not an HDF5 file"))
-        }
-    })?;
-    match string_attr(&file, "schema") {
-        Some(s) if s == SCHEMA => {}
-        Some(s) => {
-            return Err(AnalysisError::new(format!(
-            "{p}: not a silo frames file (root attribute `schema` is `{s}`, expected `{SCHEMA}`)"
-        )))
-        }
-        None => {
-            return Err(AnalysisError::new(format!(
-                "{p}: not a silo frames file (no string root attribute `schema`)"
-            )))
-        }
-    }
-    let version = file
-        .attr("schema_version")
-        .and_then(|a| a.read_scalar::<u32>())
-        .map_err(|_| {
-            AnalysisError::new(format!(
-                "{p}: root attribute `schema_version` missing or not an integer"
-            ))
-        })?;
-    if version != SCHEMA_VERSION {
-        return Err(AnalysisError::new(format!(
-            "{p}: schema_version {version} is not supported (this silo-tools reads {SCHEMA_VERSION})"
-        )));
-    }
-    let depth = file
-        .attr("depth")
-        .and_then(|a| a.read_scalar::<f64>())
-        .map_err(|_| {
-            AnalysisError::new(format!("{p}: root attribute `depth` missing or not f64"))
-        })?;
-    let names = file
-        .member_names()
-        .map_err(h5err(&p, "cannot list the root group"))?;
-    let mut frames = Vec::new();
-    for name in names.into_iter().filter(|n| n.starts_with("frame_")) {
-        let g = file
-            .group(&name)
-            .map_err(h5err(&p, &format!("`{name}` is not a group")))?;
-        let time = g
-            .attr("time")
-            .and_then(|a| a.read_scalar::<f64>())
-            .map_err(|_| {
-                AnalysisError::new(format!("{p}: {name}: attribute `time` missing or not f64"))
-            })?;
-        let step = g
-            .attr("step")
-            .and_then(|a| a.read_scalar::<u64>())
-            .map_err(|_| {
-                AnalysisError::new(format!(
-                    "{p}: {name}: attribute `step` missing or not an integer"
-                ))
-            })?;
-        frames.push(FrameInfo { name, time, step });
-    }
-    if frames.is_empty() {
-        return Err(AnalysisError::new(format!("{p}: holds no frame_* groups")));
-    }
-    frames.sort_by(|a, b| a.time.total_cmp(&b.time));
-    Ok(FramesFile {
-        path: p,
-        file,
-        depth,
-        frames,
-    })
-}
-
-impl FramesFile {
-    /// The file name.
-    pub fn path(&self) -> &str {
-        &self.path
-    }
-
-    /// The frame whose time is nearest `t` (the earlier one on a tie).
-    pub fn nearest(&self, t: f64) -> &FrameInfo {
-        let mut best = &self.frames[0];
-        for f in &self.frames {
-            if (f.time - t).abs() < (best.time - t).abs() {
-                best = f;
-            }
-        }
-        best
-    }
-
-    /// Median time between consecutive frames, s; `None` with a single frame.
-    pub fn median_spacing(&self) -> Option<f64> {
-        let d: Vec<f64> = self
-            .frames
-            .windows(2)
-            .map(|w| w[1].time - w[0].time)
-            .collect();
-        (!d.is_empty()).then(|| super::stats::median(&d))
-    }
-
-    /// Reads a frame's ids, positions and velocities, checking their shapes.
-    pub fn read(&self, info: &FrameInfo) -> Result<Frame> {
-        let p = &self.path;
-        let n = &info.name;
-        let g = self
-            .file
-            .group(n)
-            .map_err(h5err(p, &format!("cannot open {n}")))?;
-        let ds = |name: &str| {
-            g.dataset(name)
-                .map_err(|_| AnalysisError::new(format!("{p}: {n}: no dataset `{name}`")))
-        };
-        let id = ds("id")?
-            .read_1d::<u64>()
-            .map_err(|_| AnalysisError::new(format!("{p}: {n}/id: not a 1-D integer dataset")))?
-            .to_vec();
-        let count = id.len();
-        let vec3 = |name: &str| -> Result<Vec<[f64; 3]>> {
-            let a = ds(name)?.read_2d::<f64>().map_err(|_| {
-                AnalysisError::new(format!("{p}: {n}/{name}: not a 2-D f64 dataset"))
-            })?;
-            if a.shape() != [count, 3] {
-                return Err(AnalysisError::new(format!(
-                    "{p}: {n}/{name}: shape {:?}, expected [{count}, 3] (N from `id`)",
-                    a.shape()
-                )));
-            }
-            Ok(a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
-        };
-        Ok(Frame {
-            info: info.clone(),
-            id,
-            position: vec3("position")?,
-            velocity: vec3("velocity")?,
-        })
-    }
+/// Median time between consecutive frames, s; `None` with fewer than two.
+pub fn median_spacing(frames: &[FrameInfo]) -> Option<f64> {
+    let d: Vec<f64> = frames.windows(2).map(|w| w[1].time - w[0].time).collect();
+    (!d.is_empty()).then(|| super::stats::median(&d))
 }
 
 /// A regular y-z grid of cells; values live at the cell centres.

@@ -11,7 +11,8 @@
 //! - [`report`]: everything `spectra` prints, in one serialisable struct;
 //! - [`regime`]: the kinetic / kinematic classification of the paper;
 //! - [`events`]: sudden rises of `<F>`;
-//! - [`field`]: frames file reading and coarse-grained y-z velocity fields;
+//! - [`field`]: coarse-grained y-z velocity fields of the frames (which
+//!   `io::frames` reads);
 //! - [`plot`]: PNG figures in the layout of the paper's Figs. 2-6 and 3.
 
 pub mod error;

@@ -4,7 +4,7 @@
 
 use clap::{Args, Parser, Subcommand};
 use silo::analysis::events::{find_events, EventSpec};
-use silo::analysis::field::{self, coarse_grain, difference, open_frames, Grid};
+use silo::analysis::field::{self, coarse_grain, difference, median_spacing, Grid};
 use silo::analysis::multitaper::Detection;
 use silo::analysis::plot;
 use silo::analysis::report::{
@@ -15,6 +15,7 @@ use silo::analysis::spectrum::PeakSpec;
 use silo::analysis::stats::{mean, std_dev};
 use silo::analysis::uncertainty::{Estimate, UncertaintySpec};
 use silo::analysis::{AnalysisError, Result};
+use silo::io::frames::open_frames;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -551,10 +552,10 @@ fn field_cmd(a: FieldArgs) -> Result<()> {
     let ff = open_frames(&a.frames)?;
     let mut frames = Vec::new();
     for &t in &a.times {
-        let info = ff.nearest(t).clone();
+        let info = ff.nearest(t)?.clone();
         // Say how far off the frame is when that exceeds the frame spacing:
         // a time outside the run silently mapped to its last frame would mislead.
-        let spacing = ff.median_spacing().unwrap_or(f64::INFINITY);
+        let spacing = median_spacing(&ff.frames).unwrap_or(f64::INFINITY);
         let off = info.time - t;
         let note = if off.abs() > spacing {
             format!(", {off:+.4} s from the requested time: outside the frames' range?")

@@ -1,38 +1,24 @@
 //! `describe`: what a silo HDF5 file holds, as a few lines of text, for
 //! `silo info FILE.h5`. Knows checkpoints and frames files.
 
-use super::checkpoint::{check_schema, read_checkpoint, SCHEMA, SCHEMA_VERSION};
-use super::frames::{FRAMES_SCHEMA, FRAMES_VERSION};
-use super::h5::{get_attr, get_rows, get_str_attr, open};
+use super::checkpoint::{read_checkpoint, SCHEMA, SCHEMA_VERSION};
+use super::frames::{open_frames, FramesFile, FRAMES_SCHEMA, FRAMES_VERSION};
+use super::h5::{get_str_attr, open};
 use super::{IoError, IoErrorKind};
 use std::fmt::Write;
 use std::path::Path;
 
 /// A summary of a checkpoint (schema, versions, time, step, dt, particles,
 /// contacts, schedule, packing) or of a frames file (frame count, first and
-/// last time, particles). Errors as [`read_checkpoint`] does.
+/// last time, particles, depth). Errors as [`read_checkpoint`] and
+/// [`open_frames`] do: a file that is not a frames file is read as a
+/// checkpoint.
 pub fn describe(path: impl AsRef<Path>) -> Result<String, IoError> {
     let path = path.as_ref();
-    let file = open(path)?;
-    let schema = if file
-        .attr_names()
-        .unwrap_or_default()
-        .iter()
-        .any(|a| a == "schema")
-    {
-        get_str_attr(&file, "schema").ok()
-    } else {
-        None
-    };
-    match schema.as_deref() {
-        Some(FRAMES_SCHEMA) => {
-            check_schema(path, &file, FRAMES_SCHEMA, FRAMES_VERSION)?;
-            describe_frames(&file).map_err(|m| IoError::new(path, IoErrorKind::Invalid, m))
-        }
-        _ => {
-            drop(file);
-            describe_checkpoint(path)
-        }
+    match open_frames(path) {
+        Ok(frames) => Ok(describe_frames(&frames)),
+        Err(e) if e.kind == IoErrorKind::Foreign => describe_checkpoint(path),
+        Err(e) => Err(e),
     }
 }
 
@@ -95,34 +81,21 @@ fn describe_checkpoint(path: &Path) -> Result<String, IoError> {
     Ok(o)
 }
 
-fn describe_frames(file: &hdf5::File) -> Result<String, String> {
-    let mut frames: Vec<String> = file
-        .member_names()
-        .map_err(|e| format!("cannot list the frames: {e}"))?
-        .into_iter()
-        .filter(|m| m.starts_with("frame_"))
-        .collect();
-    frames.sort();
+fn describe_frames(f: &FramesFile) -> String {
     let mut o = String::new();
-    let _ = writeln!(o, "{}: silo frames", file.filename());
+    let _ = writeln!(o, "{}: silo frames", f.path().display());
     let _ = writeln!(
         o,
         "  schema            {FRAMES_SCHEMA} version {FRAMES_VERSION}"
     );
-    let _ = writeln!(o, "  frames            {}", frames.len());
-    let (Some(first), Some(last)) = (frames.first(), frames.last()) else {
-        return Ok(o);
-    };
-    let open = |name: &str| {
-        file.group(name)
-            .map_err(|e| format!("cannot open frame group {name}: {e}"))
-    };
-    let (g0, g1) = (open(first)?, open(last)?);
-    let (t0, t1): (f64, f64) = (get_attr(&g0, "time")?, get_attr(&g1, "time")?);
-    let (s0, s1): (u64, u64) = (get_attr(&g0, "step")?, get_attr(&g1, "step")?);
-    let n = get_rows::<u64>(&g0, "id", None, None)?.1;
-    let _ = writeln!(o, "  first             t = {t0} s (step {s0}, {first})");
-    let _ = writeln!(o, "  last              t = {t1} s (step {s1}, {last})");
-    let _ = writeln!(o, "  particles         {n}");
-    Ok(o)
+    let _ = writeln!(o, "  frames            {}", f.frames.len());
+    if let (Some(first), Some(last)) = (f.frames.first(), f.frames.last()) {
+        let (t0, s0, n0) = (first.time, first.step, &first.name);
+        let (t1, s1, n1) = (last.time, last.step, &last.name);
+        let _ = writeln!(o, "  first             t = {t0} s (step {s0}, {n0})");
+        let _ = writeln!(o, "  last              t = {t1} s (step {s1}, {n1})");
+        let _ = writeln!(o, "  particles         {}", first.particles);
+    }
+    let _ = writeln!(o, "  depth             {} m", f.depth);
+    o
 }

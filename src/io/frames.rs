@@ -2,10 +2,17 @@
 //! ids, positions, velocities, angular velocities and per-particle contact
 //! force sums, one group per frame, with an XDMF sidecar for ParaView.
 //! A restart drops the frames after the checkpoint's time and appends.
+//!
+//! This module is the one place that knows the layout: [`FrameWriter`]
+//! writes it and [`open_frames`] reads it back, checked, for `silo info`
+//! and `silo-tools field`.
 
+use super::checkpoint::check_schema;
 use super::h5::{
-    get_attr, get_str_attr, put_attr, put_data, put_str_attr, waiting_for_lock, WRITER_PATIENCE,
+    dataset, get_attr, get_rows, group, open, put_attr, put_data, put_str_attr, waiting_for_lock,
+    WRITER_PATIENCE,
 };
+use super::{IoError, IoErrorKind};
 use crate::diagnostics::contact_force_sums;
 use crate::step::Simulation;
 use std::path::{Path, PathBuf};
@@ -13,6 +20,26 @@ use std::path::{Path, PathBuf};
 /// Schema name and version of frames files.
 pub const FRAMES_SCHEMA: &str = "silo-frames";
 pub const FRAMES_VERSION: u32 = 1;
+
+/// The names of the layout, shared by the writer, the sidecar and the reader.
+const DEPTH: &str = "depth";
+const FRAME_PREFIX: &str = "frame_";
+const TIME: &str = "time";
+const STEP: &str = "step";
+const ID: &str = "id";
+const POSITION: &str = "position";
+const VELOCITY: &str = "velocity";
+const ANGULAR_VELOCITY: &str = "angular_velocity";
+const FORCE_SUM: &str = "force_sum";
+
+/// The frame groups of `file` in the order they were written (their names
+/// count up).
+fn frame_names(file: &hdf5::File) -> hdf5::Result<Vec<String>> {
+    let mut names = file.member_names()?;
+    names.retain(|n| n.starts_with(FRAME_PREFIX));
+    names.sort();
+    Ok(names)
+}
 
 /// A frames file being appended to. The HDF5 file is opened for each frame
 /// and closed after it: between frames it holds no lock (so `silo-tools
@@ -38,21 +65,13 @@ impl FrameWriter {
         if path.exists() {
             let file = waiting_for_lock(WRITER_PATIENCE, || hdf5::File::open_rw(path))
                 .map_err(|e| err(path, e))?;
-            let schema = get_str_attr(&file, "schema").map_err(|e| err(path, e))?;
-            let version: u32 = get_attr(&file, "schema_version").map_err(|e| err(path, e))?;
-            if schema != FRAMES_SCHEMA || version != FRAMES_VERSION {
-                return Err(err(
-                    path,
-                    format!("is a {schema} v{version} file, not {FRAMES_SCHEMA} v{FRAMES_VERSION}"),
-                ));
-            }
-            let mut names = file.member_names().map_err(|e| err(path, e))?;
-            names.retain(|n| n.starts_with("frame_"));
-            names.sort();
-            for name in names {
+            check_schema(path, &file, FRAMES_SCHEMA, FRAMES_VERSION).map_err(|e| e.to_string())?;
+            // Unlike the reader, tolerant of a frame without datasets (a
+            // crash while it was written): it is dropped or kept, not refused.
+            for name in frame_names(&file).map_err(|e| err(path, e))? {
                 let g = file.group(&name).map_err(|e| err(path, e))?;
-                let t: f64 = get_attr(&g, "time").map_err(|e| err(path, e))?;
-                let n = g.dataset("id").map(|d| d.size()).unwrap_or(0);
+                let t: f64 = get_attr(&g, TIME).map_err(|e| err(path, e))?;
+                let n = g.dataset(ID).map(|d| d.size()).unwrap_or(0);
                 if t > t_resume + 1e-9 {
                     drop(g);
                     file.unlink(&name).map_err(|e| err(path, e))?;
@@ -64,7 +83,7 @@ impl FrameWriter {
             let file = hdf5::File::create(path).map_err(|e| err(path, e))?;
             put_str_attr(&file, "schema", FRAMES_SCHEMA).map_err(|e| err(path, e))?;
             put_attr(&file, "schema_version", &FRAMES_VERSION).map_err(|e| err(path, e))?;
-            put_attr(&file, "depth", &depth).map_err(|e| err(path, e))?;
+            put_attr(&file, DEPTH, &depth).map_err(|e| err(path, e))?;
         }
         Ok(FrameWriter {
             path: path.to_path_buf(),
@@ -78,26 +97,26 @@ impl FrameWriter {
     pub fn write(&mut self, sim: &Simulation) -> Result<(), String> {
         let path = self.path.clone();
         let e = |x: hdf5::Error| err(&path, x);
-        let name = format!("frame_{:06}", self.frames.len());
+        let name = format!("{FRAME_PREFIX}{:06}", self.frames.len());
         let file = waiting_for_lock(WRITER_PATIENCE, || hdf5::File::open_rw(&path)).map_err(e)?;
         let g = file.create_group(&name).map_err(e)?;
-        put_attr(&g, "time", &sim.time).map_err(e)?;
-        put_attr(&g, "step", &sim.step).map_err(e)?;
+        put_attr(&g, TIME, &sim.time).map_err(e)?;
+        put_attr(&g, STEP, &sim.step).map_err(e)?;
         let p = &sim.particles;
         let n = p.len();
         let ids: Vec<u64> = p.id.iter().map(|&i| i as u64).collect();
-        put_data(&g, "id", &ids, &[n], "1").map_err(e)?;
+        put_data(&g, ID, &ids, &[n], "1").map_err(e)?;
         for (field, v, units) in [
-            ("position", &p.pos, "m"),
-            ("velocity", &p.vel, "m/s"),
-            ("angular_velocity", &p.omega, "rad/s"),
+            (POSITION, &p.pos, "m"),
+            (VELOCITY, &p.vel, "m/s"),
+            (ANGULAR_VELOCITY, &p.omega, "rad/s"),
         ] {
             self.flat.clear();
             self.flat.extend(v.iter().flat_map(|x| [x.x, x.y, x.z]));
             put_data(&g, field, &self.flat, &[n, 3], units).map_err(e)?;
         }
         contact_force_sums(sim, &mut self.sums);
-        put_data(&g, "force_sum", &self.sums, &[n], "N").map_err(e)?;
+        put_data(&g, FORCE_SUM, &self.sums, &[n], "N").map_err(e)?;
         drop(g);
         file.close().map_err(e)?;
         self.frames.push((name, sim.time, n));
@@ -115,16 +134,16 @@ impl FrameWriter {
         );
         for (name, t, n) in &self.frames {
             x += &format!(
-                "<Grid Name=\"{name}\"><Time Value=\"{t}\"/>\n<Topology TopologyType=\"Polyvertex\" NumberOfElements=\"{n}\"/>\n<Geometry GeometryType=\"XYZ\"><DataItem Dimensions=\"{n} 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">{h5}:/{name}/position</DataItem></Geometry>\n"
+                "<Grid Name=\"{name}\"><Time Value=\"{t}\"/>\n<Topology TopologyType=\"Polyvertex\" NumberOfElements=\"{n}\"/>\n<Geometry GeometryType=\"XYZ\"><DataItem Dimensions=\"{n} 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">{h5}:/{name}/{POSITION}</DataItem></Geometry>\n"
             );
             for (a, kind, dims) in [
-                ("velocity", "Vector", format!("{n} 3")),
-                ("angular_velocity", "Vector", format!("{n} 3")),
-                ("force_sum", "Scalar", format!("{n}")),
+                (VELOCITY, "Vector", format!("{n} 3")),
+                (ANGULAR_VELOCITY, "Vector", format!("{n} 3")),
+                (FORCE_SUM, "Scalar", format!("{n}")),
             ] {
                 x += &format!("<Attribute Name=\"{a}\" AttributeType=\"{kind}\" Center=\"Node\"><DataItem Dimensions=\"{dims}\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">{h5}:/{name}/{a}</DataItem></Attribute>\n");
             }
-            x += &format!("<Attribute Name=\"id\" AttributeType=\"Scalar\" Center=\"Node\"><DataItem Dimensions=\"{n}\" NumberType=\"UInt\" Precision=\"8\" Format=\"HDF\">{h5}:/{name}/id</DataItem></Attribute>\n</Grid>\n");
+            x += &format!("<Attribute Name=\"{ID}\" AttributeType=\"Scalar\" Center=\"Node\"><DataItem Dimensions=\"{n}\" NumberType=\"UInt\" Precision=\"8\" Format=\"HDF\">{h5}:/{name}/{ID}</DataItem></Attribute>\n</Grid>\n");
         }
         x += "</Grid>\n</Domain>\n</Xdmf>\n";
         let side = self.path.with_extension("xmf");
@@ -140,5 +159,138 @@ impl FrameWriter {
 
     pub fn is_empty(&self) -> bool {
         self.frames.is_empty()
+    }
+}
+
+/// A frame as listed in a frames file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameInfo {
+    /// Group name, e.g. `frame_000724`.
+    pub name: String,
+    /// Simulated time, s.
+    pub time: f64,
+    /// Time step number.
+    pub step: u64,
+    /// Particles in the frame (rows of its `id`).
+    pub particles: usize,
+}
+
+/// One frame's particles: the fields analysis reads (the angular
+/// velocities and force sums are for ParaView).
+#[derive(Debug, Clone)]
+pub struct Frame {
+    /// Where it came from.
+    pub info: FrameInfo,
+    /// Particle ids.
+    pub id: Vec<u64>,
+    /// Positions (x, y, z), m.
+    pub position: Vec<[f64; 3]>,
+    /// Velocities, m/s.
+    pub velocity: Vec<[f64; 3]>,
+}
+
+/// An open frames file whose schema, version, depth and frame list are
+/// checked; [`FramesFile::read`] reads a frame. The file stays open (and
+/// a running job's writer waits for it) until this is dropped.
+pub struct FramesFile {
+    path: PathBuf,
+    file: hdf5::File,
+    /// Depth of the bed (x extent), m.
+    pub depth: f64,
+    /// The frames in the order written (time increasing).
+    pub frames: Vec<FrameInfo>,
+}
+
+/// Open a frames file and list its frames. Each failure is one line naming
+/// the file and the problem, with the kind that the checkpoint reader gives
+/// for it: missing, not HDF5, truncated or damaged, another schema, another
+/// schema version, a missing or mistyped attribute or `id`.
+pub fn open_frames(path: impl AsRef<Path>) -> Result<FramesFile, IoError> {
+    let path = path.as_ref();
+    let file = open(path)?;
+    check_schema(path, &file, FRAMES_SCHEMA, FRAMES_VERSION)?;
+    let invalid = |m: String| IoError::new(path, IoErrorKind::Invalid, m);
+    let depth: f64 = get_attr(&file, DEPTH).map_err(invalid)?;
+    let frames = list_frames(&file).map_err(invalid)?;
+    Ok(FramesFile {
+        path: path.to_path_buf(),
+        file,
+        depth,
+        frames,
+    })
+}
+
+/// Name, time, step and particle count of every frame. Only the shape of
+/// `id` is looked at, so listing a long run does not read its data.
+fn list_frames(file: &hdf5::File) -> Result<Vec<FrameInfo>, String> {
+    let names = frame_names(file).map_err(|e| format!("cannot list the frames: {e}"))?;
+    names
+        .into_iter()
+        .map(|name| {
+            let g = group(file, &name)?;
+            let ids = dataset(&g, ID)?;
+            let particles = match ids.shape()[..] {
+                [n] => n,
+                ref shape => {
+                    return Err(format!(
+                        "dataset {} has shape {shape:?}, expected [N]",
+                        ids.name()
+                    ))
+                }
+            };
+            Ok(FrameInfo {
+                time: get_attr(&g, TIME)?,
+                step: get_attr(&g, STEP)?,
+                name,
+                particles,
+            })
+        })
+        .collect()
+}
+
+impl FramesFile {
+    /// The file's path, as opened.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The frame whose time is nearest `t` (the earlier one on a tie); an
+    /// error when the file holds no frames.
+    pub fn nearest(&self, t: f64) -> Result<&FrameInfo, IoError> {
+        let mut frames = self.frames.iter();
+        let first = frames.next().ok_or_else(|| {
+            IoError::new(
+                &self.path,
+                IoErrorKind::Invalid,
+                format!("holds no frames (no {FRAME_PREFIX}* groups)"),
+            )
+        })?;
+        Ok(frames.fold(first, |best, f| {
+            if (f.time - t).abs() < (best.time - t).abs() {
+                f
+            } else {
+                best
+            }
+        }))
+    }
+
+    /// Read a listed frame's ids, positions and velocities, each checked for
+    /// its type and for `info.particles` rows.
+    pub fn read(&self, info: &FrameInfo) -> Result<Frame, IoError> {
+        let read = || -> Result<Frame, String> {
+            let g = group(&self.file, &info.name)?;
+            let n = Some(info.particles);
+            let triples = |name: &str| {
+                get_rows::<f64>(&g, name, n, Some(3))
+                    .map(|(v, _)| v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+            };
+            Ok(Frame {
+                info: info.clone(),
+                id: get_rows::<u64>(&g, ID, n, None)?.0,
+                position: triples(POSITION)?,
+                velocity: triples(VELOCITY)?,
+            })
+        };
+        read().map_err(|m| IoError::new(&self.path, IoErrorKind::Invalid, m))
     }
 }

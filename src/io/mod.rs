@@ -1,6 +1,6 @@
-//! Files: the restart checkpoint (HDF5), the frames (HDF5 + XDMF), the
-//! scalar log (CSV), and `describe`, the summary of any
-//! silo HDF5 file that `silo info` prints.
+//! Files: the restart checkpoint (HDF5), the frames (HDF5 + XDMF, written
+//! and read in `frames`), the scalar log (CSV), and `describe`, the summary
+//! of any silo HDF5 file that `silo info` prints.
 //!
 //! HDF5 is called from one thread only: the library serialises every call
 //! behind one global lock, so the physics keeps rayon and the output waits.
