@@ -45,7 +45,7 @@ fn series(step_at: &[(f64, f64)], v_bump_at: Option<f64>, seed: u64) -> Series {
 fn injected_step_is_found_at_its_time_with_its_size() {
     let (t1, h) = (72.4, 0.2);
     let s = series(&[(t1, h)], Some(t1 - 0.05), 724);
-    let ev = find_events(&s, &EventSpec::default());
+    let ev = find_events(&s, &EventSpec::default()).events;
     assert_eq!(ev.len(), 1, "{ev:?}");
     let e = ev[0];
     // The two central differences straddling the step both see h/(2 dt): the
@@ -62,7 +62,7 @@ fn injected_step_is_found_at_its_time_with_its_size() {
 #[test]
 fn dead_time_merges_close_rises_and_keeps_distant_ones() {
     let s = series(&[(62.0, 0.2), (62.2, 0.2), (72.4, 0.3)], None, 725);
-    let ev = find_events(&s, &EventSpec::default());
+    let ev = find_events(&s, &EventSpec::default()).events;
     assert_eq!(ev.len(), 2, "0.2 s apart merge within 0.5 s: {ev:?}");
     assert!((ev[1].time - 72.4).abs() <= 1.01 * DT);
     let ev = find_events(
@@ -71,7 +71,8 @@ fn dead_time_merges_close_rises_and_keeps_distant_ones() {
             dead_time: 0.1,
             ..EventSpec::default()
         },
-    );
+    )
+    .events;
     assert_eq!(ev.len(), 3, "with 0.1 s dead time they separate: {ev:?}");
 }
 
@@ -79,7 +80,19 @@ fn dead_time_merges_close_rises_and_keeps_distant_ones() {
 fn pure_noise_gives_no_event_at_the_default_threshold() {
     // 5 standard deviations: 2e4 Gaussian samples exceed it with probability 0.6 %.
     let s = series(&[], None, 726);
-    assert!(find_events(&s, &EventSpec::default()).is_empty());
+    let found = find_events(&s, &EventSpec::default());
+    assert!(found.events.is_empty(), "{:?}", found.events);
+    // The statistics the threshold was applied in come back with the events:
+    // a central difference of white noise has std NOISE sqrt(2) / (2 dt);
+    // 3 % is six times the sampling error 1 / sqrt(2 N) of a std over N samples.
+    let expected = NOISE * 2f64.sqrt() / (2.0 * DT);
+    assert!(
+        (found.rate_std / expected - 1.0).abs() < 0.03,
+        "std {} vs {expected}",
+        found.rate_std
+    );
+    assert_eq!(found.rate_threshold, found.rate_mean + 5.0 * found.rate_std);
+    assert_eq!(found.derivative_interval, 2.0 * DT);
 }
 
 #[test]

@@ -57,15 +57,37 @@ pub struct Event {
     pub v_peak_lag: Option<f64>,
 }
 
+/// The events of a window, with the statistics of `d<F>/dt` that the
+/// threshold is measured in (so a report states them as found).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Events {
+    /// Interval of the central difference, 2 dt, s.
+    pub derivative_interval: f64,
+    /// Mean of `d<F>/dt` over the window, 1/s (NaN for a window too short
+    /// for a derivative).
+    pub rate_mean: f64,
+    /// Its standard deviation, 1/s.
+    pub rate_std: f64,
+    /// The `d<F>/dt` a candidate exceeds: mean + threshold x std, 1/s.
+    pub rate_threshold: f64,
+    /// The events, in time order.
+    pub events: Vec<Event>,
+}
+
 /// Finds impulse events in a window.
-pub fn find_events(s: &Series, spec: &EventSpec) -> Vec<Event> {
+pub fn find_events(s: &Series, spec: &EventSpec) -> Events {
     let d = central_derivative(&s.force, s.dt);
-    if d.is_empty() {
-        return Vec::new();
-    }
     let (m, sd) = (mean(&d), std_dev(&d));
-    if sd <= 0.0 {
-        return Vec::new();
+    let mut found = Events {
+        derivative_interval: 2.0 * s.dt,
+        rate_mean: m,
+        rate_std: sd,
+        rate_threshold: m + spec.threshold * sd,
+        events: Vec::new(),
+    };
+    // No derivative, or a constant one: nothing rises above the rest.
+    if d.is_empty() || sd <= 0.0 {
+        return found;
     }
     // d[j] is the derivative at sample j + 1.
     let time_d = |j: usize| s.time(j + 1);
@@ -80,7 +102,7 @@ pub fn find_events(s: &Series, spec: &EventSpec) -> Vec<Event> {
         }
     }
     let v_peaks = speed_peaks(&s.speed);
-    groups
+    found.events = groups
         .into_iter()
         .map(|(a, b)| {
             let jmax = (a..=b).max_by(|&x, &y| d[x].total_cmp(&d[y])).unwrap_or(a);
@@ -110,7 +132,8 @@ pub fn find_events(s: &Series, spec: &EventSpec) -> Vec<Event> {
                 v_peak_lag,
             }
         })
-        .collect()
+        .collect();
+    found
 }
 
 /// Sample indices of the `<V>` peaks: the maximum of each run above mean + std.

@@ -10,9 +10,8 @@ use silo::analysis::plot;
 use silo::analysis::report::{
     analyse, detection_harmonic, SpectraAnalysis, SpectraReport, SpectraSpec,
 };
-use silo::analysis::series::{central_derivative, read_log, window, WindowSpec};
+use silo::analysis::series::{read_log, window, WindowSpec};
 use silo::analysis::spectrum::PeakSpec;
-use silo::analysis::stats::{mean, std_dev};
 use silo::analysis::uncertainty::{Estimate, UncertaintySpec};
 use silo::analysis::{AnalysisError, Result};
 use silo::io::frames::open_frames;
@@ -483,7 +482,7 @@ fn events(a: EventsArgs) -> Result<()> {
             resample: a.resample,
         },
     )?;
-    let ev = find_events(
+    let found = find_events(
         &s,
         &EventSpec {
             threshold: a.threshold,
@@ -491,10 +490,8 @@ fn events(a: EventsArgs) -> Result<()> {
         },
     );
     if a.json {
-        return json(&ev);
+        return json(&found.events);
     }
-    let d = central_derivative(&s.force, s.dt);
-    let (dm, ds) = (mean(&d), std_dev(&d));
     println!(
         "{}: t = {:.4} .. {:.4} s, dt = {:.3e} s{}, derivative over 2 dt = {:.3e} s",
         log.source,
@@ -502,20 +499,22 @@ fn events(a: EventsArgs) -> Result<()> {
         s.time(s.len() - 1),
         s.dt,
         if s.resampled { " (resampled)" } else { "" },
-        2.0 * s.dt
+        found.derivative_interval
     );
     println!(
-        "d<F>/dt mean {dm:.4e} std {ds:.4e} 1/s; threshold {} std = {:.4e} 1/s; dead time {} s: {} events",
+        "d<F>/dt mean {:.4e} std {:.4e} 1/s; threshold {} std = {:.4e} 1/s; dead time {} s: {} events",
+        found.rate_mean,
+        found.rate_std,
         a.threshold,
-        dm + a.threshold * ds,
+        found.rate_threshold,
         a.dead_time,
-        ev.len()
+        found.events.len()
     );
     println!(
         "{:>12} {:>12} {:>8} {:>12} {:>22} {:>14}",
         "t (s)", "dF/dt (1/s)", "z", "size dF", "rise (s)", "V-peak lag (s)"
     );
-    for e in &ev {
+    for e in &found.events {
         println!(
             "{:>12.4} {:>12.4e} {:>8.2} {:>12.4e} {:>10.4}..{:<11.4} {:>14}",
             e.time,
