@@ -14,7 +14,7 @@ use crate::diagnostics::measure;
 use crate::math::{Real, Vec3};
 use crate::pack::{pack, PackError};
 use crate::particles::Particles;
-use crate::step::{scene_of, Simulation};
+use crate::step::Simulation;
 use std::time::Instant;
 
 /// The binary-impact probe at one dt.
@@ -50,7 +50,7 @@ pub fn impact(cfg: &Config, dt: Real, v0: Real) -> Impact {
     let mut c = cfg.clone();
     c.gravity = [0.0; 3];
     c.discharge.rate_per_min = 0.0;
-    let scene = scene_of(&c).expect("validated input");
+    let scene = c.scene().expect("validated input");
     let r = c.radius();
     let (y0, y1, _) = scene.extent();
     let mid = Vec3::new(0.5 * scene.depth, 0.5 * (y0 + y1), 0.5 * scene.top());

@@ -7,7 +7,7 @@ use crate::diagnostics::measure;
 use crate::math::{Real, Vec3};
 use crate::neighbor::CellGrid;
 use crate::particles::Particles;
-use crate::step::{scene_of, Instability, Simulation};
+use crate::step::{Instability, Simulation};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use std::time::Instant;
@@ -57,7 +57,7 @@ pub struct PackStats {
 /// Random sequential addition of `n` spheres in the bed below `top`,
 /// with `rng`; errors if a sphere finds no free place.
 fn place(cfg: &Config, top: Real, rng: &mut Pcg64) -> Result<Vec<Vec3>, PackError> {
-    let scene = scene_of(cfg).map_err(PackError::Config)?.with_top(top);
+    let scene = cfg.scene().map_err(PackError::Config)?.with_top(top);
     let r = cfg.radius();
     let d = 2.0 * r;
     let n = cfg.particles.count;
@@ -113,7 +113,7 @@ fn place(cfg: &Config, top: Real, rng: &mut Pcg64) -> Result<Vec<Vec3>, PackErro
 /// Height of the particle cloud that holds `count` spheres at the packing's
 /// fill fraction: inside the bed if it fits, else the walls are raised.
 fn cloud_top(cfg: &Config) -> Result<Real, PackError> {
-    let scene = scene_of(cfg).map_err(PackError::Config)?;
+    let scene = cfg.scene().map_err(PackError::Config)?;
     let r = cfg.radius();
     let vp = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
     let need = cfg.particles.count as Real * vp / cfg.packing.fill_fraction / scene.depth;
@@ -132,7 +132,7 @@ pub fn pack(
     let mut rng = Pcg64::seed_from_u64(cfg.seed);
     let top = cloud_top(cfg)?;
     let pos = place(cfg, top, &mut rng)?;
-    let scene = scene_of(cfg).map_err(PackError::Config)?;
+    let scene = cfg.scene().map_err(PackError::Config)?;
     let raised = scene.with_top(top);
     let mut sim = Simulation::new(cfg, raised, Particles::at_rest(pos), cfg.packing.dt);
     let pk = &cfg.packing;

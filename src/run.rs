@@ -9,7 +9,7 @@ use crate::discharge::Discharge;
 use crate::io::frames::FrameWriter;
 use crate::io::log::{Counters, ScalarLog};
 use crate::io::{read_checkpoint, write_checkpoint, Checkpoint};
-use crate::step::{scene_of, Clock, Resumed, Simulation, StageTimers};
+use crate::step::{Clock, Resumed, Simulation, StageTimers};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -186,7 +186,7 @@ pub fn run(
             wall: Duration::ZERO,
         });
     }
-    let scene = scene_of(&cfg).map_err(|e| e.to_string())?;
+    let scene = cfg.scene().map_err(|e| e.to_string())?;
     let mut sim = Simulation::resume(&cfg, scene, ck.state, cfg.time.dt);
     if cfg.discharge.rate_per_min > 0.0 {
         sim.enable_discharge(&cfg, stored)

@@ -14,7 +14,7 @@ use crate::integrate::{kick_drift, Drift, HalfKick};
 use crate::math::{Real, Vec3};
 use crate::neighbor::{History, NeighborLists};
 use crate::particles::{ParticleKind, Particles, PermuteScratch};
-use crate::scene::{build_profile, Scene};
+use crate::scene::Scene;
 use crate::team::{with_team, Busy, Team};
 use std::time::{Duration, Instant};
 
@@ -250,12 +250,6 @@ pub fn force_params(cfg: &Config) -> ForceParams {
         ),
         radius: kind.radius,
     }
-}
-
-/// The walls of an input.
-pub fn scene_of(cfg: &Config) -> Result<Scene, ConfigError> {
-    let (points, orifice) = build_profile(&cfg.geometry)?;
-    Ok(Scene::new(cfg.geometry.depth, points, orifice))
 }
 
 impl Simulation {

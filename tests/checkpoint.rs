@@ -10,7 +10,7 @@ use silo::io::{
 };
 use silo::math::Vec3;
 use silo::pack::pack;
-use silo::step::{scene_of, Simulation};
+use silo::step::Simulation;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -175,7 +175,7 @@ time: {dt: 1.0e-5, end_time: 1.0}
         Vec3::new(0.02, 0.1, 0.1),
         Vec3::new(0.02, 0.2, 0.1),
     ]);
-    let sim = Simulation::new(&cfg, scene_of(&cfg).unwrap(), p, cfg.time.dt);
+    let sim = Simulation::new(&cfg, cfg.scene().unwrap(), p, cfg.time.dt);
     let ck = Checkpoint::new(cfg.to_yaml(), sim.snapshot(), sim.dt);
     assert!(ck.state.history.pairs.is_empty() && ck.state.history.walls.is_empty());
     let path = dir.join("c.h5");

@@ -6,7 +6,6 @@ use common::*;
 use silo::config::Config;
 use silo::contact::analytic::head_on;
 use silo::math::Vec3;
-use silo::step::scene_of;
 
 const R: f64 = 0.006;
 
@@ -40,7 +39,7 @@ fn distance_to_profile(points: &[[f64; 2]], y: f64, z: f64) -> f64 {
 
 #[test]
 fn convex_corner_gives_exactly_one_contact_with_the_true_overlap() {
-    let scene = scene_of(&silo_cfg(0.03)).unwrap();
+    let scene = silo_cfg(0.03).scene().unwrap();
     let v = [0.12, 0.0];
     let mut probes = 0;
     for a in 0..200 {

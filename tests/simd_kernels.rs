@@ -259,7 +259,7 @@ fn random_wall_state(
     planes_only: bool,
 ) -> (Particles, Vec<WallSlot>, silo::scene::Scene) {
     let cfg = common::silo_config(common::SMALL_SILO, 10, "");
-    let scene = silo::step::scene_of(&cfg).unwrap();
+    let scene = cfg.scene().unwrap();
     let (y0, y1, z0) = scene.extent();
     let (ys, zs) = if planes_only {
         let mid = 0.5 * (y0 + y1);

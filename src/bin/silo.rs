@@ -291,7 +291,7 @@ fn dispatch(cli: Cli) -> Result<(), String> {
                     cfg.particles.count
                 ));
             }
-            let scene = silo::step::scene_of(&cfg).map_err(|e| e.to_string())?;
+            let scene = cfg.scene().map_err(|e| e.to_string())?;
             if let Some(k) = pos.iter().position(|p| !scene.contains(p)) {
                 return Err(format!(
                     "{}: particle {k} at {:?} is outside the walls of {}",
@@ -341,7 +341,7 @@ fn dispatch(cli: Cli) -> Result<(), String> {
             let bed = match bed {
                 Some(path) => {
                     let ck = read_checkpoint(&path).map_err(|e| e.to_string())?;
-                    let scene = silo::step::scene_of(&cfg).map_err(|e| e.to_string())?;
+                    let scene = cfg.scene().map_err(|e| e.to_string())?;
                     silo::step::Simulation::resume(&cfg, scene, ck.state, cfg.time.dt)
                 }
                 None => {

@@ -4,6 +4,7 @@
 //! default). Unknown keys are rejected by serde; values are checked by
 //! [`Config::validate`], whose errors name the field and the reason.
 
+mod geometry;
 mod validate;
 
 pub use validate::{stability_bound, StabilityBound};

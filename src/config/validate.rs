@@ -2,7 +2,7 @@
 
 use super::{Config, ConfigError};
 use crate::contact::{damping_ratio, ContactParams};
-use crate::scene::{build_profile, Scene};
+use crate::scene::Scene;
 
 /// The largest stable time step of the contact law, and what sets it.
 #[derive(Debug, Clone, PartialEq)]
@@ -85,7 +85,7 @@ impl Config {
     /// Check every value; the first problem found is returned.
     pub fn validate(&self) -> Result<(), ConfigError> {
         positive("geometry.depth", self.geometry.depth)?;
-        let (points, orifice) = build_profile(&self.geometry)?;
+        let profile = self.geometry.wall_profile()?;
         let p = &self.particles;
         if p.count == 0 {
             return Err(ConfigError::new("particles.count", "must be at least 1"));
@@ -158,7 +158,7 @@ impl Config {
                 "must be at least 1",
             ));
         }
-        if d.rate_per_min > 0.0 && orifice.is_none() {
+        if d.rate_per_min > 0.0 && profile.orifice.is_none() {
             return Err(ConfigError::new(
                 "discharge.rate_per_min",
                 "is above 0 but the geometry has no orifice (give geometry.orifice)",
@@ -182,7 +182,7 @@ impl Config {
             ));
         }
 
-        let scene = Scene::new(self.geometry.depth, points, orifice);
+        let scene = Scene::new(self.geometry.depth, profile);
         let volume = scene.area() * self.geometry.depth;
         let r = self.radius();
         let v_particle = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;

@@ -14,7 +14,7 @@ use crate::math::{Real, Vec3};
 use crate::neighbor::History;
 use crate::pack::PackStats;
 use crate::particles::Particles;
-use crate::step::{scene_of, Resumed, Simulation};
+use crate::step::{Resumed, Simulation};
 use hdf5::types::TypeDescriptor;
 use hdf5::Group;
 use std::collections::BTreeMap;
@@ -72,7 +72,7 @@ impl Checkpoint {
     /// (the RNG, schedule and packing record stay with the caller).
     pub fn resume(self) -> Result<(Config, Simulation), ConfigError> {
         let cfg = Config::from_yaml(&self.config_yaml)?;
-        let scene = scene_of(&cfg)?;
+        let scene = cfg.scene()?;
         let sim = Simulation::resume(&cfg, scene, self.state, self.dt);
         Ok((cfg, sim))
     }
@@ -468,7 +468,8 @@ fn validate(ck: &Checkpoint) -> Result<(), String> {
             cfg.particles.count
         ));
     }
-    let features = scene_of(&cfg)
+    let features = cfg
+        .scene()
         .map_err(|e| format!("input_yaml does not describe a scene: {e}"))?
         .features
         .len();

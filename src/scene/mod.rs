@@ -12,7 +12,7 @@
 
 mod profile;
 
-pub use profile::{build_profile, Orifice};
+pub use profile::{Orifice, Profile, ProfileError};
 
 use crate::math::{Real, Vec3};
 
@@ -84,8 +84,12 @@ fn dot2(a: [Real; 2], b: [Real; 2]) -> Real {
 }
 
 impl Scene {
-    /// Build the walls from a validated profile (see [`build_profile`]).
-    pub fn new(depth: Real, points: Vec<[Real; 2]>, orifice: Option<Orifice>) -> Scene {
+    /// The walls of a checked profile extruded through `depth`.
+    pub fn new(depth: Real, profile: Profile) -> Scene {
+        Self::of_points(depth, profile.points, profile.orifice)
+    }
+
+    fn of_points(depth: Real, points: Vec<[Real; 2]>, orifice: Option<Orifice>) -> Scene {
         let segments: Vec<Segment> = points
             .windows(2)
             .map(|w| {
@@ -146,7 +150,7 @@ impl Scene {
         let n = points.len();
         points[0][1] = top;
         points[n - 1][1] = top;
-        Scene::new(self.depth, points, self.orifice)
+        Scene::of_points(self.depth, points, self.orifice)
     }
 
     /// z of the open top, m.

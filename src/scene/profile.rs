@@ -1,8 +1,8 @@
-//! The y-z wall profile: built from a silo description or given point by
-//! point, and checked to close the bed.
+//! The y-z wall profile, checked to close the bed: the scene's own
+//! description of its geometry (the input builds one, `config::Geometry`).
 
-use crate::config::{ConfigError, Geometry};
 use crate::math::Real;
+use std::fmt;
 
 /// The slot particles are removed from: y in [y_min, y_max], floor at `floor`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,164 +35,74 @@ fn segments_cross(a: [Real; 2], b: [Real; 2], c: [Real; 2], d: [Real; 2]) -> boo
     o1 * o2 < 0.0 && o3 * o4 < 0.0
 }
 
-/// The profile points and orifice of a geometry, validated: at least two
-/// segments, both ends at the same top height and every other point below
-/// it, no zero-length segment, no self-crossing, the bed on the inner side.
-pub fn build_profile(g: &Geometry) -> Result<(Vec<[Real; 2]>, Option<Orifice>), ConfigError> {
-    let (points, orifice) = match (&g.silo, &g.profile) {
-        (Some(_), Some(_)) => {
-            return Err(ConfigError::new(
-                "geometry",
-                "give either `silo` or `profile`, not both",
-            ))
-        }
-        (None, None) => {
-            return Err(ConfigError::new(
-                "geometry",
-                "missing the wall profile: give `silo` or `profile`",
-            ))
-        }
-        (Some(s), None) => {
-            if g.orifice.is_some() {
-                return Err(ConfigError::new(
-                    "geometry.orifice",
-                    "only with `profile`: a `silo` has its orifice built in",
-                ));
-            }
-            let f = |name: &str, v: Real| -> Result<(), ConfigError> {
-                if !v.is_finite() || v <= 0.0 {
-                    Err(ConfigError::new(
-                        format!("geometry.silo.{name}"),
-                        format!("must be a positive number, got {v}"),
-                    ))
-                } else {
-                    Ok(())
-                }
-            };
-            f("width", s.width)?;
-            f("height", s.height)?;
-            f("orifice_width", s.orifice_width)?;
-            if !(s.hopper_angle_deg.is_finite() && (0.0..90.0).contains(&s.hopper_angle_deg)) {
-                return Err(ConfigError::new(
-                    "geometry.silo.hopper_angle_deg",
-                    format!("must be in [0, 90), got {}", s.hopper_angle_deg),
-                ));
-            }
-            if !(s.outlet_channel_depth.is_finite() && s.outlet_channel_depth >= 0.0) {
-                return Err(ConfigError::new(
-                    "geometry.silo.outlet_channel_depth",
-                    format!("must be zero or positive, got {}", s.outlet_channel_depth),
-                ));
-            }
-            if s.orifice_width >= s.width {
-                return Err(ConfigError::new(
-                    "geometry.silo.orifice_width",
-                    format!(
-                        "{} is not narrower than the bed width {}",
-                        s.orifice_width, s.width
-                    ),
-                ));
-            }
-            let y0 = 0.5 * (s.width - s.orifice_width);
-            let y1 = y0 + s.orifice_width;
-            let wedge = y0 * s.hopper_angle_deg.to_radians().tan();
-            if wedge >= s.height {
-                return Err(ConfigError::new(
-                    "geometry.silo.height",
-                    format!(
-                        "{} does not clear the wedge base ({wedge:.5} m tall)",
-                        s.height
-                    ),
-                ));
-            }
-            let mut p = vec![[0.0, s.height]];
-            if wedge > 0.0 {
-                p.push([0.0, wedge]);
-            }
-            p.push([y0, 0.0]);
-            let c = s.outlet_channel_depth;
-            if c > 0.0 {
-                p.push([y0, -c]);
-                p.push([y1, -c]);
-            }
-            p.push([y1, 0.0]);
-            if wedge > 0.0 {
-                p.push([s.width, wedge]);
-            } else {
-                p.push([s.width, 0.0]);
-            }
-            p.push([s.width, s.height]);
-            if wedge == 0.0 {
-                // Flat bottom: corner points at both ends of the floor.
-                p.insert(1, [0.0, 0.0]);
-            }
-            let orifice = Orifice {
-                y_min: y0,
-                y_max: y1,
-                floor: -c,
-            };
-            (p, Some(orifice))
-        }
-        (None, Some(p)) => {
-            let orifice = match &g.orifice {
-                None => None,
-                Some(o) => {
-                    if !(o.y_min.is_finite() && o.y_max.is_finite() && o.floor.is_finite())
-                        || o.y_min >= o.y_max
-                    {
-                        return Err(ConfigError::new(
-                            "geometry.orifice",
-                            format!(
-                                "needs finite y_min < y_max, got {} and {}",
-                                o.y_min, o.y_max
-                            ),
-                        ));
-                    }
-                    Some(Orifice {
-                        y_min: o.y_min,
-                        y_max: o.y_max,
-                        floor: o.floor,
-                    })
-                }
-            };
-            (p.clone(), orifice)
-        }
-    };
-    check_profile(&points)?;
-    Ok((points, orifice))
+/// A wall profile that closes the bed, with the slot particles are
+/// removed from (None: a closed bed).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Profile {
+    /// (y, z) points, m, from the top of the left wall, down and along the
+    /// bottom, up to the top of the right wall.
+    pub points: Vec<[Real; 2]>,
+    pub orifice: Option<Orifice>,
 }
 
-fn check_profile(p: &[[Real; 2]]) -> Result<(), ConfigError> {
-    let field = "geometry.profile";
+/// Why points do not make a profile: the point at fault (None: the whole
+/// profile) and the reason.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProfileError {
+    pub point: Option<usize>,
+    pub message: String,
+}
+
+impl fmt::Display for ProfileError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.point {
+            Some(k) => write!(f, "point {k}: {}", self.message),
+            None => f.write_str(&self.message),
+        }
+    }
+}
+
+impl std::error::Error for ProfileError {}
+
+impl Profile {
+    /// The profile of `points`, checked: at least two segments, both ends
+    /// at the same top height and every other point below it, no
+    /// zero-length segment, no self-crossing, the bed on the inner side.
+    pub fn new(points: Vec<[Real; 2]>, orifice: Option<Orifice>) -> Result<Profile, ProfileError> {
+        check_profile(&points)?;
+        Ok(Profile { points, orifice })
+    }
+}
+
+fn check_profile(p: &[[Real; 2]]) -> Result<(), ProfileError> {
+    let whole = |message| ProfileError {
+        point: None,
+        message,
+    };
+    let at = |k, message| ProfileError {
+        point: Some(k),
+        message,
+    };
     if p.len() < 3 {
-        return Err(ConfigError::new(
-            field,
-            format!("needs at least 3 points, got {}", p.len()),
-        ));
+        return Err(whole(format!("needs at least 3 points, got {}", p.len())));
     }
     for (k, q) in p.iter().enumerate() {
         if !q[0].is_finite() || !q[1].is_finite() {
-            return Err(ConfigError::new(
-                format!("{field}[{k}]"),
-                "is not a finite number",
-            ));
+            return Err(at(k, "is not a finite number".into()));
         }
     }
     let top = p[0][1];
     let n = p.len();
     if p[n - 1][1] != top {
-        return Err(ConfigError::new(
-            field,
-            format!(
-                "does not close the bed: the last point is at z = {} but the first at z = {top}; both ends must reach the top",
-                p[n - 1][1]
-            ),
-        ));
+        return Err(whole(format!(
+            "does not close the bed: the last point is at z = {} but the first at z = {top}; both ends must reach the top",
+            p[n - 1][1]
+        )));
     }
     for (k, q) in p.iter().enumerate().take(n - 1).skip(1) {
         if q[1] >= top {
-            return Err(ConfigError::new(
-                format!("{field}[{k}]"),
+            return Err(at(
+                k,
                 format!("z = {} is not below the top z = {top}", q[1]),
             ));
         }
@@ -200,9 +110,9 @@ fn check_profile(p: &[[Real; 2]]) -> Result<(), ConfigError> {
     for k in 0..n - 1 {
         let d = ((p[k + 1][0] - p[k][0]).powi(2) + (p[k + 1][1] - p[k][1]).powi(2)).sqrt();
         if d < 1e-9 {
-            return Err(ConfigError::new(
-                format!("{field}[{}]", k + 1),
-                "repeats the previous point (zero-length wall)",
+            return Err(at(
+                k + 1,
+                "repeats the previous point (zero-length wall)".into(),
             ));
         }
     }
@@ -216,17 +126,13 @@ fn check_profile(p: &[[Real; 2]]) -> Result<(), ConfigError> {
             let (s0, s1) = seg(a);
             let (t0, t1) = seg(b);
             if segments_cross(s0, s1, t0, t1) {
-                return Err(ConfigError::new(
-                    field,
-                    format!("walls {a} and {b} cross each other"),
-                ));
+                return Err(whole(format!("walls {a} and {b} cross each other")));
             }
         }
     }
     if polygon_area(p) <= 0.0 {
-        return Err(ConfigError::new(
-            field,
-            "runs the wrong way round: list the points from the top of the left wall down, along the bottom and up the right wall",
+        return Err(whole(
+            "runs the wrong way round: list the points from the top of the left wall down, along the bottom and up the right wall".into(),
         ));
     }
     Ok(())

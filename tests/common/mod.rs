@@ -4,7 +4,7 @@
 use silo::config::Config;
 use silo::math::Vec3;
 use silo::particles::Particles;
-use silo::step::{scene_of, Simulation};
+use silo::step::Simulation;
 
 /// An input with the paper's material in a box profile [0, w] x [0, h],
 /// depth `depth`, gravity `g`, and `extra` YAML lines appended at top level.
@@ -35,7 +35,7 @@ time: {{dt: 1.0e-5, end_time: 1.0}}
 pub fn sim_with(cfg: &Config, pos: Vec<Vec3>, vel: Vec<Vec3>) -> Simulation {
     let mut p = Particles::at_rest(pos);
     p.vel = vel;
-    let scene = scene_of(cfg).expect("valid scene");
+    let scene = cfg.scene().expect("valid scene");
     Simulation::new(cfg, scene, p, cfg.time.dt)
 }
 
