@@ -2,6 +2,7 @@
 //! contact force (paper Eq. 4), mean speed (Eq. 5), energies, contacts.
 //! Computed on demand from the state and the list slots, outside the step.
 
+use crate::contact::{positive_part, ContactParams};
 use crate::math::{Real, Vec3};
 use crate::step::Simulation;
 use rayon::prelude::*;
@@ -26,8 +27,16 @@ pub struct Diagnostics {
     pub ke_rot: Real,
     /// Gravitational potential energy relative to the origin, J.
     pub potential: Real,
-    /// Energy stored in the normal and tangential springs, J.
-    pub elastic: Real,
+    /// Energy stored in the normal springs, sum of 1/2 k_n delta^2, J: the
+    /// potential of the linear spring. What a contact that the no-attraction
+    /// rule ends at delta > 0 still holds is lost as it opens (the total
+    /// falls), never returned.
+    pub elastic_normal: Real,
+    /// Work the tangential springs hold, J: per contact 1/2 k_t |xi|^2 with
+    /// the spring force k_t |xi| capped at the Coulomb limit mu F_n of the
+    /// last force evaluation (see `tangential_stored`): what the springs can
+    /// give back, not the length the slip rule left them.
+    pub elastic_tangential: Real,
     /// Overlapping particle pairs.
     pub contacts_pp: usize,
     /// Overlapping particle-wall contacts.
@@ -37,10 +46,31 @@ pub struct Diagnostics {
 }
 
 impl Diagnostics {
-    /// Kinetic plus potential plus elastic energy, J.
+    /// Kinetic plus potential plus normal and tangential elastic energy, J.
+    /// Damping, slip and contacts that open with energy left take from it;
+    /// the tangential part counts only what the springs can give back, so
+    /// the slip rule's resets add nothing to it either (tests/energy.rs).
+    /// Beyond that it moves only by velocity Verlet's O(dt^2) error.
     pub fn total_energy(&self) -> Real {
-        self.ke_trans + self.ke_rot + self.potential + self.elastic
+        self.ke_trans + self.ke_rot + self.potential + self.elastic_normal + self.elastic_tangential
     }
+}
+
+/// The work a tangential spring `spring` (xi) holds in a contact of normal
+/// force `normal_force`, J: 1/2 k_t |xi|^2 with k_t |xi| capped at mu F_n.
+///
+/// At gross slip the law sets the spring so that spring plus dashpot sit on
+/// the limit, k_t xi = -(F_t + beta_t v_t). When the dashpot alone exceeds
+/// the limit the spring then points against the slip, and 1/2 k_t |xi|^2 is
+/// energy that no work put in (+1.25 % of the kinetic energy during a
+/// 3 degree grazing impact with backspin, tests/energy.rs). The spring can
+/// push at most mu F_n: the step the slip stops, the limit caps it and the
+/// slip rule cuts it to that length without doing work. So it can give back
+/// at most (mu F_n)^2 / (2 k_t); the rest of its length is the slip rule's
+/// bookkeeping. A sticking spring within the limit counts in full.
+fn tangential_stored(p: &ContactParams, spring: &Vec3, normal_force: Real) -> Real {
+    let spring_force = (p.kt * spring.norm()).min(p.mu * positive_part(normal_force));
+    0.5 * spring_force * spring_force / p.kt
 }
 
 /// Slots or particles per task of the measurement: the partial sums are
@@ -67,7 +97,8 @@ impl Partial {
         d.ke_trans += e.ke_trans;
         d.ke_rot += e.ke_rot;
         d.potential += e.potential;
-        d.elastic += e.elastic;
+        d.elastic_normal += e.elastic_normal;
+        d.elastic_tangential += e.elastic_tangential;
         d.contacts_pp += e.contacts_pp;
         d.contacts_wall += e.contacts_wall;
         d.max_overlap_d = d.max_overlap_d.max(e.max_overlap_d);
@@ -108,13 +139,17 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
         let mut t = Partial::default();
         let forces = &lists.pair_force[first..first + slots.len()];
         for (s, f) in slots.iter().zip(forces) {
-            let dist = (p.pos[s.j as usize] - p.pos[s.i as usize]).norm();
+            let gap = p.pos[s.j as usize] - p.pos[s.i as usize];
+            let dist = gap.norm();
             if dist < 2.0 * r {
                 let delta = 2.0 * r - dist;
                 t.d.contacts_pp += 1;
                 t.d.max_overlap_d = t.d.max_overlap_d.max(delta / (2.0 * r));
-                t.d.elastic += 0.5 * sim.params.pair.kn * delta * delta
-                    + 0.5 * sim.params.pair.kt * s.spring.norm_squared();
+                let c = &sim.params.pair;
+                // The force on i is -F_n n + F_t with n = gap / dist.
+                let normal_force = -f.force.dot(&gap) / dist;
+                t.d.elastic_normal += 0.5 * c.kn * delta * delta;
+                t.d.elastic_tangential += tangential_stored(c, &s.spring, normal_force);
             }
             t.force_pp += 2.0 * f.force.norm();
         }
@@ -128,8 +163,11 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
             if let Some(c) = sim.scene.touch(feature, &p.pos[s.i as usize], r) {
                 t.d.contacts_wall += 1;
                 t.d.max_overlap_d = t.d.max_overlap_d.max(c.delta / (2.0 * r));
-                t.d.elastic += 0.5 * sim.params.wall.kn * c.delta * c.delta
-                    + 0.5 * sim.params.wall.kt * s.spring.norm_squared();
+                let w = &sim.params.wall;
+                // The force on the particle is F_n along the wall's normal, plus F_t.
+                let normal_force = f.force.dot(&c.normal);
+                t.d.elastic_normal += 0.5 * w.kn * c.delta * c.delta;
+                t.d.elastic_tangential += tangential_stored(w, &s.spring, normal_force);
             }
             t.force_wall += f.force.norm();
         }

@@ -5,8 +5,12 @@
 //! Normal: F_n = k_n delta + beta_n v_n along the normal, repulsive only (a
 //! pair that would pull gets F_n = 0). Tangential: incremental spring k_t
 //! with damping beta_t, Coulomb limit |F_t| <= mu F_n; the stored spring is
-//! turned into the current tangent plane each step, rescaled at slip so that
-//! the spring force sits on the limit, and dropped when the contact opens.
+//! turned into the current tangent plane each step and dropped when the
+//! contact opens. At gross slip F_t is scaled onto the limit and the spring
+//! set so that spring plus dashpot give it, k_t xi = -(F_t + beta_t v_t):
+//! the spring force alone is not on the limit, and where the dashpot alone
+//! exceeds it the spring points against the slip (what that means for the
+//! stored energy: `diagnostics`, `elastic_tangential`).
 
 pub mod analytic;
 
@@ -121,7 +125,8 @@ pub fn contact_force<const FRICTION: bool>(
         let limit = p.mu * fn_mag;
         let ft2 = ft.norm_squared();
         if ft2 > limit * limit {
-            // Gross slip: force on the Coulomb limit, spring set to match it.
+            // Gross slip: force on the Coulomb limit, spring set so that
+            // spring plus dashpot give that force.
             ft *= limit / ft2.sqrt();
             *spring = -(ft + p.beta_t * vt) / p.kt;
         }
