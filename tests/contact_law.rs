@@ -1,13 +1,22 @@
 //! Binary and wall impacts against the closed-form answers of the clamped
-//! spring-dashpot (contact::analytic), and an oblique frictional impact
-//! against the rigid-body Coulomb answer.
+//! spring-dashpot (contact::analytic) with the time step's first-order
+//! errors added, at several phases of first touch within a step; and an
+//! oblique frictional impact against the rigid-body Coulomb answer.
 
 mod common;
 use common::*;
 use silo::contact::analytic::head_on;
+use silo::contact::ContactParams;
 use silo::math::Vec3;
 
 const R: f64 = 0.006;
+/// The step of `box_config`, s.
+const DT: f64 = 1e-5;
+/// Whole steps of free flight before first touch.
+const FLIGHT_STEPS: f64 = 40.0;
+/// Phases theta of first touch: at t_n + theta dt, between the force
+/// evaluations at t_n and t_(n+1).
+const TOUCH_PHASES: [f64; 5] = [0.1, 0.3, 0.5, 0.7, 0.9];
 
 struct Measured {
     restitution: f64,
@@ -15,10 +24,12 @@ struct Measured {
     max_overlap: f64,
 }
 
-/// Two spheres approaching head-on along y at relative speed v0, no gravity.
-fn binary(e: f64, v0: f64) -> (Measured, silo::contact::ContactParams) {
+/// Two spheres approaching head-on along y at relative speed v0, no
+/// gravity, first touching at phase `theta` of a step.
+fn binary(e: f64, v0: f64, theta: f64) -> (Measured, ContactParams) {
     let cfg = box_config(0.1, 0.3, 0.3, e, 0.3, [0.0; 3], 2);
-    let gap = 1e-4;
+    // Each sphere covers half the closing distance 2 gap.
+    let gap = 0.5 * (FLIGHT_STEPS + theta) * DT * v0;
     let pos = vec![
         Vec3::new(0.05, 0.15 - R - gap, 0.15),
         Vec3::new(0.05, 0.15 + R + gap, 0.15),
@@ -58,10 +69,11 @@ fn binary(e: f64, v0: f64) -> (Measured, silo::contact::ContactParams) {
     )
 }
 
-/// A sphere falling head-on onto the floor at speed v0, no gravity.
-fn on_wall(e: f64, v0: f64) -> (Measured, silo::contact::ContactParams) {
+/// A sphere falling head-on onto the floor at speed v0, no gravity, first
+/// touching at phase `theta` of a step.
+fn on_wall(e: f64, v0: f64, theta: f64) -> (Measured, ContactParams) {
     let cfg = box_config(0.1, 0.3, 0.3, e, 0.3, [0.0; 3], 1);
-    let gap = 1e-4;
+    let gap = (FLIGHT_STEPS + theta) * DT * v0;
     let mut sim = sim_with(
         &cfg,
         vec![Vec3::new(0.05, 0.15, R + gap)],
@@ -89,24 +101,56 @@ fn on_wall(e: f64, v0: f64) -> (Measured, silo::contact::ContactParams) {
     )
 }
 
-fn check(kind: &str, e: f64, v0: f64, m: Measured, p: silo::contact::ContactParams, dt: f64) {
+/// The restitution velocity Verlet gives for a first touch at phase
+/// `theta`: the closed form with its two O(lambda dt) errors, lambda =
+/// beta_n / (2 m_eff), the dashpot's decay rate.
+///
+/// Touch: the dashpot force beta v0 starts at the touch, but the first
+/// contact force, evaluated at t_(n+1), acts like every Verlet force over
+/// t_(n+1) +- dt / 2, so from t_n + dt / 2. The collision misses (theta <
+/// 1/2) or gains the impulse beta v0 (1/2 - theta) dt: it starts as one at
+/// a speed higher by 2 lambda dt (1/2 - theta) v0, and the linear law
+/// scales the rebound with it.
+///
+/// Half-step velocity: the dashpot sees v_(n+1/2), half a step before the
+/// force's time, beta (v + F dt / (2 m_eff)) along the approach: the force
+/// is (k delta + beta v)(1 + lambda dt), a collision with k and beta both
+/// scaled by 1 + lambda dt, whose damping ratio is larger by lambda dt / 2.
+/// This lowers e (0.17 % at e = 0.5, 0.005 % at e = 0.9, dt = 1e-5).
+fn verlet_restitution(p: &ContactParams, v0: f64, dt: f64, theta: f64) -> f64 {
+    let lambda_dt = p.beta_n / (2.0 * p.m_eff) * dt;
+    let lagged = head_on(
+        p.kn * (1.0 + lambda_dt),
+        p.beta_n * (1.0 + lambda_dt),
+        p.m_eff,
+        v0,
+    );
+    lagged.restitution * (1.0 + 2.0 * lambda_dt * (0.5 - theta))
+}
+
+fn check(kind: &str, e: f64, v0: f64, theta: f64, m: Measured, p: ContactParams) {
     let a = head_on(p.kn, p.beta_n, p.m_eff, v0);
+    let predicted = verlet_restitution(&p, v0, DT, theta);
+    let lambda_dt = p.beta_n / (2.0 * p.m_eff) * DT;
+    let w0_dt = (p.kn / p.m_eff).sqrt() * DT;
     println!(
-        "{kind} e = {e}: textbook {:.5}, clamped model {:.5}, measured {:.5}; contact {:.4e} s (model {:.4e}); max overlap {:.5e} m (model {:.5e})",
-        a.restitution_unclamped, a.restitution, m.restitution, m.contact_time, a.contact_time, m.max_overlap, a.max_overlap
+        "{kind} e = {e}, touch at {theta} dt: clamped model {:.5}, with dt's first order {predicted:.5}, measured {:.5} ({:+.3e} vs the model, {:+.3e} vs the prediction; lambda dt {lambda_dt:.2e}); contact {:.4e} s (model {:.4e}); max overlap {:.5e} m (model {:.5e})",
+        a.restitution, m.restitution, m.restitution / a.restitution - 1.0, (m.restitution - predicted) / a.restitution, m.contact_time, a.contact_time, m.max_overlap, a.max_overlap
     );
-    // Tolerances from the issue: restitution 0.5 %, duration two steps,
-    // overlap 1 %. The dashpot sees the half-step velocity (as in LAMMPS), an
-    // O(dt) lag that lifts e by ~0.1 % at e = 0.9 and ~0.5 % at e = 0.5 at
-    // dt = 1e-5; the accuracy table shows how it shrinks with dt.
+    // What the two first-order terms leave is second order: under 0.16
+    // (w0 dt)^2 at dt = 1e-5 and 5e-6 for e = 0.5 and 0.9. The tolerance,
+    // 0.25 (w0 dt)^2 (2.2e-4 for a pair, 1.1e-4 at a wall), is a 25th of
+    // lambda dt at e = 0.5, where the touch term spans +-0.5 % over the
+    // phases tested: a wrong sign or size of either term fails.
+    let tolerance = 0.25 * w0_dt * w0_dt;
     assert!(
-        (m.restitution / a.restitution - 1.0).abs() < 5e-3,
-        "{kind} e = {e}: restitution {} vs {}",
-        m.restitution,
-        a.restitution
+        ((m.restitution - predicted) / a.restitution).abs() < tolerance,
+        "{kind} e = {e}, touch at {theta} dt: restitution {} vs {predicted} predicted",
+        m.restitution
     );
+    // Duration within two steps, overlap within 1 % (the issue's bounds).
     assert!(
-        (m.contact_time - a.contact_time).abs() <= 2.0 * dt,
+        (m.contact_time - a.contact_time).abs() <= 2.0 * DT,
         "{kind} e = {e}: contact time {} vs {}",
         m.contact_time,
         a.contact_time
@@ -123,12 +167,12 @@ fn check(kind: &str, e: f64, v0: f64, m: Measured, p: silo::contact::ContactPara
 fn clamped_model_restitution_rises_as_the_spec_says() {
     // Spec section 2: the no-attraction rule lifts e by +0.3 % at e = 0.9 and
     // by about +10 % at e = 0.5.
-    let p9 = silo::contact::ContactParams::new(1e4, 0.9, 0.3, 0.3, 1.131e-3);
+    let p9 = ContactParams::new(1e4, 0.9, 0.3, 0.3, 1.131e-3);
     let c9 = head_on(p9.kn, p9.beta_n, p9.m_eff, 1.0);
     assert!((c9.restitution_unclamped - 0.9).abs() < 1e-12);
     let rise9 = c9.restitution / 0.9 - 1.0;
     assert!((rise9 - 0.003).abs() < 0.001, "rise at 0.9: {rise9}");
-    let p5 = silo::contact::ContactParams::new(1e4, 0.5, 0.3, 0.3, 1.131e-3);
+    let p5 = ContactParams::new(1e4, 0.5, 0.3, 0.3, 1.131e-3);
     let c5 = head_on(p5.kn, p5.beta_n, p5.m_eff, 1.0);
     let rise5 = c5.restitution / 0.5 - 1.0;
     assert!((rise5 - 0.10).abs() < 0.02, "rise at 0.5: {rise5}");
@@ -138,18 +182,22 @@ fn clamped_model_restitution_rises_as_the_spec_says() {
 }
 
 #[test]
-fn binary_normal_impact_matches_clamped_model() {
+fn binary_normal_impact_matches_clamped_model_at_every_touch_phase() {
     for e in [0.9, 0.5, 1.0] {
-        let (m, p) = binary(e, 0.5);
-        check("pair", e, 0.5, m, p, 1e-5);
+        for theta in TOUCH_PHASES {
+            let (m, p) = binary(e, 0.5, theta);
+            check("pair", e, 0.5, theta, m, p);
+        }
     }
 }
 
 #[test]
-fn wall_normal_impact_matches_clamped_model() {
+fn wall_normal_impact_matches_clamped_model_at_every_touch_phase() {
     for e in [0.9, 0.5, 1.0] {
-        let (m, p) = on_wall(e, 0.5);
-        check("wall", e, 0.5, m, p, 1e-5);
+        for theta in TOUCH_PHASES {
+            let (m, p) = on_wall(e, 0.5, theta);
+            check("wall", e, 0.5, theta, m, p);
+        }
     }
 }
 
