@@ -33,26 +33,7 @@ impl std::fmt::Display for PackError {
 
 impl std::error::Error for PackError {}
 
-/// What the settled bed looks like.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct PackStats {
-    /// Solid fraction in the bulk (centres counted in a central box away
-    /// from the side walls, the hopper and the free surface).
-    pub bulk_fraction: Real,
-    /// Height of the free surface, m (mean top of the highest particle per
-    /// y bin two diameters wide).
-    pub bed_height: Real,
-    /// Mean particle-particle contacts per particle.
-    pub coordination: Real,
-    /// Largest overlap over the diameter.
-    pub max_overlap_d: Real,
-    /// Simulated settling time, s.
-    pub settle_time: Real,
-    /// Wall-clock time of placement and settling, s.
-    pub wall_time: Real,
-    /// Steps taken while settling.
-    pub steps: u64,
-}
+pub use crate::state::PackStats;
 
 /// Random sequential addition of `n` spheres in the bed below `top`,
 /// with `rng`; errors if a sphere finds no free place.

@@ -4,12 +4,12 @@
 //! (keeping the last good checkpoint) when the state goes bad.
 
 use crate::config::Config;
-use crate::diagnostics::{measure, worst_overlap};
-use crate::discharge::Discharge;
+use crate::diagnostics::{contact_force_sums, measure, worst_overlap};
 use crate::io::frames::FrameWriter;
 use crate::io::log::{Counters, ScalarLog};
-use crate::io::{read_checkpoint, write_checkpoint, Checkpoint};
-use crate::step::{Clock, Resumed, Simulation, StageTimers};
+use crate::io::{read_checkpoint, write_checkpoint};
+use crate::restart::{checkpoint_of, resume};
+use crate::step::{Clock, Simulation, StageTimers};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -91,15 +91,7 @@ pub fn record_cadence(cfg: &Config) -> u64 {
 
 /// Write the checkpoint of `sim` atomically.
 pub fn save(path: &Path, cfg: &Config, sim: &Simulation) -> Result<(), String> {
-    let mut ck = Checkpoint::from_simulation(cfg, sim);
-    if let Some((d, _)) = &sim.recirculation {
-        ck.rng_state = d.to_text().into_bytes();
-        ck.extra_u64.insert("removed".into(), d.removed);
-        ck.extra_u64.insert("inserted".into(), d.inserted);
-        ck.extra_u64.insert("queued".into(), d.queue.len() as u64);
-        ck.extra_f64.insert("next_removal_time".into(), d.next_due);
-    }
-    write_checkpoint(path, &ck).map_err(|e| e.to_string())
+    write_checkpoint(path, &checkpoint_of(cfg, sim)).map_err(|e| e.to_string())
 }
 
 /// What a failed run leaves to resume from, said truthfully: a fresh folder
@@ -117,23 +109,23 @@ fn kept(ck_path: &Path) -> String {
 
 /// The step a run to `until` ends at: the one whose time is nearest
 /// `until` on the clock of the stored state. Errors name `--until`.
-fn end_step_of(until: f64, state: &Resumed, dt: f64) -> Result<u64, String> {
+fn end_step_of(until: f64, time: f64, step: u64, dt: f64) -> Result<u64, String> {
     if !until.is_finite() {
         return Err(format!(
             "--until must be a finite time in seconds, got {until}"
         ));
     }
-    let clock = Clock::resumed(state.time, state.step, dt);
+    let clock = Clock::resumed(time, step, dt);
     let end = clock.step_at(until, dt);
     match end {
-        Some(end) if end >= state.step => Ok(end),
+        Some(end) if end >= step => Ok(end),
         Some(_) => Err(format!(
             "--until {until} s is before the checkpoint's time {} s (step {})",
-            state.time, state.step
+            time, step
         )),
-        None if until < state.time => Err(format!(
+        None if until < time => Err(format!(
             "--until {until:e} s is before the checkpoint's time {} s (step {})",
-            state.time, state.step
+            time, step
         )),
         None => Err(format!(
             "--until {until:e} s is more than 2^53 steps of dt = {dt:e} s away"
@@ -149,33 +141,15 @@ pub fn run(
     mut progress: impl FnMut(f64, f64, f64),
 ) -> Result<RunSummary, String> {
     let ck = read_checkpoint(&opts.restart).map_err(|e| e.to_string())?;
-    let mut cfg = Config::from_yaml(&ck.config_yaml)
-        .map_err(|e| format!("{}: stored input: {e}", opts.restart.display()))?;
-    let stored = if ck.rng_state.is_empty() {
-        None
-    } else {
-        let text = String::from_utf8_lossy(&ck.rng_state);
-        Some(Discharge::from_text(&text).map_err(|e| format!("{}: {e}", opts.restart.display()))?)
-    };
-    if let Some(r) = opts.rate {
-        if !(r.is_finite() && r >= 0.0) {
-            return Err(format!("--rate must be zero or positive, got {r}"));
-        }
-        if stored.is_some() && r != cfg.discharge.rate_per_min {
-            return Err(format!(
-                "--rate {r} differs from the rate {} this run was started with; start a new run from the packed bed instead",
-                cfg.discharge.rate_per_min
-            ));
-        }
-        cfg.discharge.rate_per_min = r;
-        cfg.validate().map_err(|e| e.to_string())?;
-    }
+    let (stored_time, stored_step) = (ck.state.time, ck.state.step);
+    let (cfg, mut sim) =
+        resume(ck, opts.rate).map_err(|e| format!("{}: {e}", opts.restart.display()))?;
     let until = opts.until.unwrap_or(cfg.time.end_time);
-    let end_step = end_step_of(until, &ck.state, cfg.time.dt)?;
-    if end_step == ck.state.step {
+    let end_step = end_step_of(until, stored_time, stored_step, cfg.time.dt)?;
+    if end_step == stored_step {
         // A finished job started again: nothing to do, nothing rewritten.
         return Ok(RunSummary {
-            time: ck.state.time,
+            time: stored_time,
             steps: 0,
             interrupted: false,
             already_done: true,
@@ -185,12 +159,6 @@ pub fn run(
             output: Duration::ZERO,
             wall: Duration::ZERO,
         });
-    }
-    let scene = cfg.scene().map_err(|e| e.to_string())?;
-    let mut sim = Simulation::resume(&cfg, scene, ck.state, cfg.time.dt);
-    if cfg.discharge.rate_per_min > 0.0 {
-        sim.enable_discharge(&cfg, stored)
-            .map_err(|e| e.to_string())?;
     }
     std::fs::create_dir_all(&opts.out)
         .map_err(|e| format!("cannot create {}: {e}", opts.out.display()))?;
@@ -232,9 +200,14 @@ pub fn run(
             rebuilds: s.rebuilds,
         }
     };
+    let mut force_sum = Vec::with_capacity(sim.particles.len());
+    let mut frame = |frames: &mut FrameWriter, sim: &Simulation| {
+        contact_force_sums(sim, &mut force_sum);
+        frames.write(sim.time, sim.step, &sim.particles, &force_sum)
+    };
     if sim.step == 0 {
         log.row(sim.time, &measure(&sim), &counters(&sim))?;
-        frames.write(&sim)?;
+        frame(&mut frames, &sim)?;
     }
     let start = Instant::now();
     let (step0, mut last_ck_wall, mut last_report) = (sim.step, Instant::now(), Instant::now());
@@ -268,7 +241,7 @@ pub fn run(
             log.row(sim.time, &d, &counters(&sim))?;
         }
         if sim.step.is_multiple_of(frame_every) {
-            frames.write(&sim)?;
+            frame(&mut frames, &sim)?;
         }
         let wall_due = last_ck_wall.elapsed().as_secs_f64() >= cfg.output.checkpoint_wall_interval;
         let asked = stop.load(Ordering::Relaxed)

@@ -12,9 +12,10 @@ use crate::forces::{
 };
 use crate::integrate::{kick_drift, Drift, HalfKick};
 use crate::math::{Real, Vec3};
-use crate::neighbor::{History, NeighborLists};
+use crate::neighbor::NeighborLists;
 use crate::particles::{ParticleKind, Particles, PermuteScratch};
 use crate::scene::Scene;
+use crate::state::State;
 use crate::team::{with_team, Busy, Team};
 use std::time::{Duration, Instant};
 
@@ -201,20 +202,6 @@ pub fn fast_limit(n: usize) -> usize {
     (n / 256).max(32)
 }
 
-/// What a stored state holds beyond the input: everything needed to go on
-/// bit for bit.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Resumed {
-    pub particles: Particles,
-    /// Positions the neighbour lists were last built from.
-    pub ref_pos: Vec<Vec3>,
-    /// Springs of the open contacts.
-    pub history: History,
-    pub time: Real,
-    pub step: u64,
-    pub rebuilds: u64,
-}
-
 /// A state that can no longer be integrated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Instability {
@@ -265,7 +252,7 @@ impl Simulation {
     /// A simulation resumed from stored state: lists rebuilt from the stored
     /// reference positions and springs, forces as stored (no re-evaluation,
     /// so no spring advances twice).
-    pub fn resume(cfg: &Config, scene: Scene, state: Resumed, dt: Real) -> Self {
+    pub fn resume(cfg: &Config, scene: Scene, state: State, dt: Real) -> Self {
         let mut sim = Self::without_lists(cfg, scene, state.particles, dt);
         sim.clock = Clock::resumed(state.time, state.step, dt);
         sim.time = sim.clock.at(state.step, dt);
@@ -449,8 +436,8 @@ impl Simulation {
     }
 
     /// The state to store: everything `resume` needs.
-    pub fn snapshot(&self) -> Resumed {
-        Resumed {
+    pub fn snapshot(&self) -> State {
+        State {
             particles: self.particles.clone(),
             ref_pos: self.lists.ref_pos.clone(),
             history: self.lists.history(&self.particles.id),

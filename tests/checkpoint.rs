@@ -10,6 +10,7 @@ use silo::io::{
 };
 use silo::math::Vec3;
 use silo::pack::pack;
+use silo::state::{DischargeState, Pcg64Words};
 use silo::step::Simulation;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -36,15 +37,27 @@ fn packed() -> &'static Checkpoint {
         let (mut sim, stats) = pack(&cfg, |_, _, _| {}).unwrap();
         sim.run_steps(300).unwrap();
         let mut ck = Checkpoint::new(cfg.to_yaml(), sim.snapshot(), sim.dt);
-        ck.rng_state = (0..32u8).map(|b| b.wrapping_mul(37)).collect();
-        ck.extra_f64.insert("next_removal_time".into(), 0.1);
-        ck.extra_f64.insert("negative_zero".into(), -0.0);
-        ck.extra_u64.insert("removed".into(), 7);
-        ck.extra_u64.insert("queued".into(), u64::MAX);
+        ck.discharge = Some(discharge_of(&ck));
         ck.pack_stats = Some(stats);
         assert!(!ck.state.history.pairs.is_empty() && !ck.state.history.walls.is_empty());
         ck
     })
+}
+
+/// A recirculation state with every word in use: two ids queued, both
+/// halves of both 128-bit generator words non-zero.
+fn discharge_of(ck: &Checkpoint) -> DischargeState {
+    DischargeState {
+        period: 0.01,
+        next_due: 0.1,
+        removed: 7,
+        inserted: 5,
+        queue: vec![ck.state.particles.id[3], ck.state.particles.id[11]],
+        rng: Pcg64Words {
+            state: (0x0123_4567_89ab_cdef << 64) | 0xfedc_ba98_7654_3210,
+            increment: (0xdead_beef << 64) | 0x1357_9bdf,
+        },
+    }
 }
 
 fn v3bits(v: &[Vec3]) -> Vec<u64> {
@@ -96,22 +109,21 @@ fn fields(ck: &Checkpoint) -> Vec<(&'static str, Vec<u64>)> {
         ("wall_ids", ids(&h.walls)),
         ("wall_spring", springs(&h.walls)),
         (
-            "rng_state",
-            ck.rng_state.iter().map(|&b| b as u64).collect(),
-        ),
-        (
-            "extra_f64",
-            ck.extra_f64
-                .iter()
-                .flat_map(|(k, v)| k.bytes().map(u64::from).chain([v.to_bits()]))
-                .collect(),
-        ),
-        (
-            "extra_u64",
-            ck.extra_u64
-                .iter()
-                .flat_map(|(k, v)| k.bytes().map(u64::from).chain([*v]))
-                .collect(),
+            "discharge",
+            ck.discharge.as_ref().map_or(vec![u64::MAX], |d| {
+                let words = |x: u128| [(x >> 64) as u64, x as u64];
+                [
+                    d.period.to_bits(),
+                    d.next_due.to_bits(),
+                    d.removed,
+                    d.inserted,
+                ]
+                .into_iter()
+                .chain(d.queue.iter().map(|&id| id as u64))
+                .chain(words(d.rng.state))
+                .chain(words(d.rng.increment))
+                .collect()
+            }),
         ),
         ("pack_stats", ps.unwrap_or_else(|| vec![u64::MAX; 1])),
     ]
@@ -220,8 +232,8 @@ fn resuming_from_the_file_continues_bit_for_bit() {
         *v += Vec3::new(0.0, 0.3 * (k as f64).sin(), 0.5);
     }
     sim.run_steps(500).unwrap();
-    write_checkpoint(&path, &Checkpoint::from_simulation(&cfg, &sim)).unwrap();
-    let (cfg2, mut resumed) = read_checkpoint(&path).unwrap().resume().unwrap();
+    write_checkpoint(&path, &silo::restart::checkpoint_of(&cfg, &sim)).unwrap();
+    let (cfg2, mut resumed) = silo::restart::resume(read_checkpoint(&path).unwrap(), None).unwrap();
     assert_eq!(cfg2.to_yaml(), cfg.to_yaml());
     let builds = sim.rebuilds;
     sim.run_steps(2000).unwrap();
@@ -414,7 +426,7 @@ fn foreign_hdf5_files_and_other_schema_versions_are_refused() {
     assert_refused(
         &v99,
         IoErrorKind::Version,
-        &["version 99", "reads version 1"],
+        &["version 99", "reads versions 1, 2"],
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -547,6 +559,112 @@ fn inconsistent_checkpoints_are_refused_naming_the_problem() {
 }
 
 #[test]
+fn a_version_1_checkpoint_reads_into_the_same_state() {
+    // Version 1 kept the recirculation as the YAML text of its serde form
+    // under /rng/state (with copies of some scalars as /discharge
+    // attributes); runs started before version 2 resume from such files.
+    let dir = scratch_dir("v1");
+    let ck = packed();
+    let d = ck.discharge.as_ref().unwrap();
+    let p = edited(&dir, "v1.h5", |f| {
+        f.delete_attr("schema_version").unwrap();
+        f.new_attr::<u32>()
+            .shape(())
+            .create("schema_version")
+            .unwrap()
+            .write_scalar(&1u32)
+            .unwrap();
+        f.unlink("discharge").unwrap();
+        let g = f.create_group("discharge").unwrap();
+        let a = g.new_attr::<u64>().shape(()).create("removed").unwrap();
+        a.write_scalar(&d.removed).unwrap();
+        let yaml = format!(
+            "period: {}\nnext_due: {}\nremoved: {}\ninserted: {}\nqueue: [{}, {}]\nrng:\n  state: {}\n  increment: {}\n",
+            d.period, d.next_due, d.removed, d.inserted, d.queue[0], d.queue[1], d.rng.state, d.rng.increment
+        );
+        let g = f.create_group("rng").unwrap();
+        let ds = g
+            .new_dataset::<u8>()
+            .shape(yaml.len())
+            .create("state")
+            .unwrap();
+        ds.write_raw(yaml.as_bytes()).unwrap();
+    });
+    let back = read_checkpoint(&p).unwrap();
+    assert_same_bits(ck, &back);
+    assert!(describe(&p).unwrap().contains("silo-checkpoint version 1"));
+
+    // A version 1 file of a run that had no recirculation: an empty text.
+    let p = edited(&dir, "v1-none.h5", |f| {
+        f.delete_attr("schema_version").unwrap();
+        f.new_attr::<u32>()
+            .shape(())
+            .create("schema_version")
+            .unwrap()
+            .write_scalar(&1u32)
+            .unwrap();
+        f.unlink("discharge").unwrap();
+        f.create_group("discharge").unwrap();
+        let g = f.create_group("rng").unwrap();
+        g.new_dataset::<u8>().shape(0).create("state").unwrap();
+    });
+    assert_eq!(read_checkpoint(&p).unwrap().discharge, None);
+
+    let p = edited(&dir, "v1-bad.h5", |f| {
+        f.delete_attr("schema_version").unwrap();
+        f.new_attr::<u32>()
+            .shape(())
+            .create("schema_version")
+            .unwrap()
+            .write_scalar(&1u32)
+            .unwrap();
+        let g = f.create_group("rng").unwrap();
+        let ds = g.new_dataset::<u8>().shape(9).create("state").unwrap();
+        ds.write_raw(b"period: x").unwrap();
+    });
+    assert_refused(&p, IoErrorKind::Invalid, &["rng/state", "version 1"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_recirculation_states_and_a_foreign_dt_are_refused() {
+    let dir = scratch_dir("discharge");
+    let p = edited(&dir, "queued-twice.h5", |f| {
+        let q = packed().discharge.as_ref().unwrap().queue[0];
+        replace(f, "discharge", "queue", &[q, q], &[2]);
+    });
+    assert_refused(&p, IoErrorKind::Invalid, &["discharge/queue", "twice"]);
+    let p = edited(&dir, "queued-ghost.h5", |f| {
+        replace(f, "discharge", "queue", &[400u32], &[1]);
+    });
+    assert_refused(
+        &p,
+        IoErrorKind::Invalid,
+        &["discharge/queue", "not a particle"],
+    );
+    let p = edited(&dir, "even.h5", |f| {
+        replace(f, "discharge", "pcg64", &[1u64, 2, 3, 4], &[4]);
+    });
+    assert_refused(&p, IoErrorKind::Invalid, &["pcg64", "even"]);
+    let p = edited(&dir, "no-words.h5", |f| {
+        f.group("discharge").unwrap().unlink("pcg64").unwrap();
+    });
+    assert_refused(&p, IoErrorKind::Invalid, &["/discharge/pcg64"]);
+    let p = edited(&dir, "dt.h5", |f| {
+        f.delete_attr("dt").unwrap();
+        let a = f.new_attr::<f64>().shape(()).create("dt").unwrap();
+        a.write_scalar(&2e-5f64).unwrap();
+    });
+    assert_refused(&p, IoErrorKind::Invalid, &["dt = 0.00002 s", "time.dt"]);
+    // Refused before anything is written, too.
+    let mut ck = packed().clone();
+    ck.dt *= 2.0;
+    let e = write_checkpoint(dir.join("w.h5"), &ck).unwrap_err();
+    assert!(e.to_string().contains("time.dt"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn a_leftover_temporary_file_from_a_crash_changes_nothing() {
     let dir = scratch_dir("stale-tmp");
     let path = dir.join("checkpoint.h5");
@@ -619,12 +737,12 @@ fn describe_summarises_checkpoints_and_frames_files() {
     let text = describe(&path).unwrap();
     println!("{text}");
     for w in [
-        "silo-checkpoint version 1",
+        "silo-checkpoint version 2",
         "particles         400",
         "particle-particle",
         "bulk fraction",
-        "next_removal_time = 0.1",
-        "removed = 7",
+        "one removal every 0.01 s, next at 0.1 s",
+        "7 removed, 5 put back, 2 queued",
     ] {
         assert!(text.contains(w), "expected {w:?} in:\n{text}");
     }

@@ -4,10 +4,10 @@
 
 mod common;
 
-use silo::discharge::Discharge;
-use silo::io::{read_checkpoint, write_checkpoint, Checkpoint};
+use silo::io::{read_checkpoint, write_checkpoint};
 use silo::math::Vec3;
 use silo::pack::pack;
+use silo::restart::{checkpoint_of, resume};
 use silo::step::Simulation;
 
 /// The small silo discharging fast: reinserted spheres fall onto the bed.
@@ -110,14 +110,9 @@ fn a_restart_with_extra_slots_open_continues_bit_for_bit() {
     let dir = std::env::temp_dir().join(format!("silo-fast-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("checkpoint.h5");
-    let mut ck = Checkpoint::from_simulation(&cfg, &sim);
-    ck.rng_state = sim.recirculation.as_ref().unwrap().0.to_text().into_bytes();
-    write_checkpoint(&path, &ck).unwrap();
+    write_checkpoint(&path, &checkpoint_of(&cfg, &sim)).unwrap();
     let removed = sim.recirculation.as_ref().unwrap().0.removed;
-    let ck = read_checkpoint(&path).unwrap();
-    let stored = Discharge::from_text(&String::from_utf8_lossy(&ck.rng_state)).unwrap();
-    let (_, mut resumed) = ck.resume().unwrap();
-    resumed.enable_discharge(&cfg, Some(stored)).unwrap();
+    let (_, mut resumed) = resume(read_checkpoint(&path).unwrap(), None).unwrap();
     assert_eq!(resumed.lists.extra_pairs(), sim.lists.extra_pairs());
     assert_eq!(resumed.lists.extra_walls(), sim.lists.extra_walls());
     sim.run_steps(3000).unwrap();

@@ -6,8 +6,9 @@ mod common;
 use common::*;
 use silo::config::{stability_bound, Config};
 use silo::diagnostics::measure;
-use silo::io::{read_checkpoint, write_checkpoint, Checkpoint};
+use silo::io::{read_checkpoint, write_checkpoint};
 use silo::math::Vec3;
+use silo::restart::{checkpoint_of, resume};
 use silo::step::Simulation;
 
 const R: f64 = 0.006;
@@ -182,8 +183,8 @@ fn restart_in_the_middle_of_a_collision_continues_bit_for_bit() {
         .iter()
         .any(|f| f.force != Vec3::zeros()));
     let path = dir.join("mid.h5");
-    write_checkpoint(&path, &Checkpoint::from_simulation(&cfg, &first)).unwrap();
-    let (_, mut resumed) = read_checkpoint(&path).unwrap().resume().unwrap();
+    write_checkpoint(&path, &checkpoint_of(&cfg, &first)).unwrap();
+    let (_, mut resumed) = resume(read_checkpoint(&path).unwrap(), None).unwrap();
     resumed.run_steps(600 - n).unwrap();
     let bits = |s: &Simulation| -> Vec<u64> {
         let p = &s.particles;

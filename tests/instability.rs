@@ -55,7 +55,7 @@ fn overlap_above_the_limit_stops_the_run_and_keeps_the_checkpoint() {
     let (bed, _) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();
     // The last good checkpoint of the run directory...
     let good = dir.join("run/checkpoint.h5");
-    write_checkpoint(&good, &Checkpoint::from_simulation(&cfg, &bed)).unwrap();
+    write_checkpoint(&good, &silo::restart::checkpoint_of(&cfg, &bed)).unwrap();
     let before = std::fs::read(&good).unwrap();
     // ...and a start where two particles are driven into each other at
     // 30 m/s: their overlap passes 10 % of d within the first log interval.

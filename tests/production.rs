@@ -145,7 +145,7 @@ fn assert_same_state(a: &Path, b: &Path) {
         }
     }
     assert_eq!(x.state.history, y.state.history, "springs");
-    assert_eq!(x.rng_state, y.rng_state, "recirculation state");
+    assert_eq!(x.discharge, y.discharge, "recirculation state");
 }
 
 #[test]

@@ -169,7 +169,7 @@ fn dispatch(cli: Cli) -> Result<(), String> {
             }
             let (bed, stats) = silo::threads::with_threads(cli.threads, || pack_bed(&cfg))?;
             print_stats(&stats);
-            let mut ck = Checkpoint::from_simulation(&cfg, &bed);
+            let mut ck = silo::restart::checkpoint_of(&cfg, &bed);
             ck.pack_stats = Some(stats);
             write_checkpoint(&output, &ck).map_err(|e| e.to_string())?;
             println!("wrote {}", output.display());
@@ -332,11 +332,7 @@ fn dispatch(cli: Cli) -> Result<(), String> {
         } => {
             let mut cfg = load(&input)?;
             if let Some(r) = rate {
-                if !(r.is_finite() && r >= 0.0) {
-                    return Err(format!("--rate must be zero or positive, got {r}"));
-                }
-                cfg.discharge.rate_per_min = r;
-                cfg.validate().map_err(|e| e.to_string())?;
+                cfg.set_rate(r)?;
             }
             let bed = match bed {
                 Some(path) => {

@@ -354,6 +354,16 @@ impl Default for OutputSpec {
 }
 
 impl Config {
+    /// Another discharge rate (`--rate`, particles per minute), checked with
+    /// the rest of the input: the one place a rate from the command line
+    /// is taken.
+    pub fn set_rate(&mut self, rate: f64) -> Result<(), String> {
+        if !(rate.is_finite() && rate >= 0.0) {
+            return Err(format!("--rate must be zero or positive, got {rate}"));
+        }
+        self.discharge.rate_per_min = rate;
+        self.validate().map_err(|e| e.to_string())
+    }
     /// Parse and validate YAML text.
     pub fn from_yaml(text: &str) -> Result<Config, ConfigError> {
         let cfg: Config = serde_yaml::from_str(text).map_err(|e| {

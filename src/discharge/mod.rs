@@ -12,14 +12,15 @@
 use crate::math::{Real, Vec3};
 use crate::particles::Particles;
 use crate::scene::{Orifice, Scene};
+use crate::state::{DischargeState, Pcg64Words};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
 /// The recirculation state: schedule, counters, queue and random stream.
-/// All of it goes into the checkpoint.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// All of it goes into the checkpoint (`state`, `from_state`).
+#[derive(Debug, Clone, PartialEq)]
 pub struct Discharge {
     /// Seconds between removals, 60 / R_d (infinite for a closed bed).
     pub period: Real,
@@ -32,6 +33,34 @@ pub struct Discharge {
     /// Ids removed but not yet placed at the top.
     pub queue: VecDeque<u32>,
     rng: Pcg64,
+}
+
+/// The generator's two words, as its serde form names them.
+#[derive(Serialize, Deserialize)]
+struct Words {
+    state: u128,
+    increment: u128,
+}
+
+/// The words of `rng`: rand_pcg lets them out only through serde (whose
+/// text form holds 128-bit integers exactly).
+fn rng_words(rng: &Pcg64) -> Pcg64Words {
+    let text = serde_yaml::to_string(rng).expect("a PCG-64 serialises");
+    let w: Words = serde_yaml::from_str(&text).expect("a PCG-64's words read back");
+    Pcg64Words {
+        state: w.state,
+        increment: w.increment,
+    }
+}
+
+/// The generator of stored words, the way back of [`rng_words`].
+fn rng_of(w: Pcg64Words) -> Result<Pcg64, String> {
+    let words = Words {
+        state: w.state,
+        increment: w.increment,
+    };
+    let text = serde_yaml::to_string(&words).map_err(|e| format!("recirculation state: {e}"))?;
+    serde_yaml::from_str(&text).map_err(|e| format!("recirculation state: {e}"))
 }
 
 /// Where and how particles are removed and put back.
@@ -111,14 +140,34 @@ impl Discharge {
         }
     }
 
-    /// The whole state as text (for the checkpoint).
-    pub fn to_text(&self) -> String {
-        serde_yaml::to_string(self).unwrap_or_default()
+    /// The whole state as plain data (for the checkpoint).
+    pub fn state(&self) -> DischargeState {
+        DischargeState {
+            period: self.period,
+            next_due: self.next_due,
+            removed: self.removed,
+            inserted: self.inserted,
+            queue: self.queue.iter().copied().collect(),
+            rng: rng_words(&self.rng),
+        }
     }
 
-    /// The state back from `to_text`.
-    pub fn from_text(text: &str) -> Result<Self, String> {
-        serde_yaml::from_str(text).map_err(|e| format!("bad recirculation state: {e}"))
+    /// The recirculation of a stored state, exactly as it was stored.
+    pub fn from_state(s: &DischargeState) -> Result<Self, String> {
+        if s.rng.increment.is_multiple_of(2) {
+            return Err(format!(
+                "recirculation state: the PCG-64 increment {} is even (a PCG increment is always odd)",
+                s.rng.increment
+            ));
+        }
+        Ok(Discharge {
+            period: s.period,
+            next_due: s.next_due,
+            removed: s.removed,
+            inserted: s.inserted,
+            queue: s.queue.iter().copied().collect(),
+            rng: rng_of(s.rng)?,
+        })
     }
 
     /// Remove what is due at `time` and put queued particles back.

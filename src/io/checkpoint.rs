@@ -9,72 +9,51 @@ use super::h5::{
     put_str_attr, put_text,
 };
 use super::{seal, IoError, IoErrorKind};
-use crate::config::{Config, ConfigError};
+use crate::config::Config;
 use crate::math::{Real, Vec3};
-use crate::neighbor::History;
-use crate::pack::PackStats;
 use crate::particles::Particles;
-use crate::step::{Resumed, Simulation};
-use hdf5::types::TypeDescriptor;
-use hdf5::Group;
-use std::collections::BTreeMap;
+use crate::state::{DischargeState, History, PackStats, Pcg64Words, State};
+use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
 /// Value of the root attribute `schema` of a checkpoint.
 pub const SCHEMA: &str = "silo-checkpoint";
 
-/// The checkpoint layout version this code writes and reads. Raised on any
-/// change a reader of the previous version would misread.
-pub const SCHEMA_VERSION: u32 = 1;
+/// The checkpoint layout version this code writes. Raised on any change a
+/// reader of the previous version would misread.
+pub const SCHEMA_VERSION: u32 = 2;
 
-/// Everything a run needs to continue bit for bit.
+/// The versions this code reads: 1 stored the recirculation as YAML text
+/// under /rng/state; it reads into the same [`DischargeState`].
+pub const READ_VERSIONS: [u32; 2] = [1, 2];
+
+/// Everything a run needs to continue bit for bit, as plain data.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Checkpoint {
     /// The full input, as YAML text (`Config::to_yaml`), stored verbatim.
     pub config_yaml: String,
     /// Particles, open-contact springs, neighbour reference positions,
     /// time, step and rebuild count.
-    pub state: Resumed,
-    /// Time step the state was integrated with, s.
+    pub state: State,
+    /// Time step the state was integrated with, s: the input's `time.dt`
+    /// (a checkpoint where they differ is refused; see `restart`).
     pub dt: Real,
-    /// Opaque bytes of the random-number generator state (empty when the
-    /// run has drawn nothing yet or has no generator).
-    pub rng_state: Vec<u8>,
-    /// Named real scalars of the discharge schedule (for example the time
-    /// of the next removal, s). Names are unique across both maps.
-    pub extra_f64: BTreeMap<String, f64>,
-    /// Named counters of the discharge schedule (for example removals done).
-    pub extra_u64: BTreeMap<String, u64>,
+    /// The recirculation, once a run has one.
+    pub discharge: Option<DischargeState>,
     /// How the bed was packed, when this checkpoint comes from `silo pack`.
     pub pack_stats: Option<PackStats>,
 }
 
 impl Checkpoint {
-    /// A checkpoint of `state` with no RNG, schedule or packing record.
-    pub fn new(config_yaml: String, state: Resumed, dt: Real) -> Self {
+    /// A checkpoint of `state` with no recirculation or packing record.
+    pub fn new(config_yaml: String, state: State, dt: Real) -> Self {
         Checkpoint {
             config_yaml,
             state,
             dt,
-            rng_state: Vec::new(),
-            extra_f64: BTreeMap::new(),
-            extra_u64: BTreeMap::new(),
+            discharge: None,
             pack_stats: None,
         }
-    }
-
-    /// A checkpoint of a running simulation of input `cfg`.
-    pub fn from_simulation(cfg: &Config, sim: &Simulation) -> Self {
-        Checkpoint::new(cfg.to_yaml(), sim.snapshot(), sim.dt)
-    }
-
-    /// The stored input and a simulation resumed from the stored state
-    /// (the RNG, schedule and packing record stay with the caller).
-    pub fn resume(self) -> Result<(Config, Simulation), ConfigError> {
-        let cfg = Config::from_yaml(&self.config_yaml)?;
-        let scene = cfg.scene()?;
-        let sim = Simulation::resume(&cfg, scene, self.state, self.dt);
-        Ok((cfg, sim))
     }
 
     /// Number of particles.
@@ -208,15 +187,21 @@ fn write_h5(tmp: &Path, ck: &Checkpoint) -> hdf5::Result<()> {
         put_data(&g, "wall_ids", &ids, &[h.walls.len(), 2], "1")?;
         put_data(&g, "wall_spring", &flat(&spring), &[h.walls.len(), 3], "m")?;
 
-        let g = file.create_group("rng")?;
-        put_data(&g, "state", &ck.rng_state, &[ck.rng_state.len()], "1")?;
-
-        let g = file.create_group("discharge")?;
-        for (k, v) in &ck.extra_f64 {
-            put_attr(&g, k, v)?;
-        }
-        for (k, v) in &ck.extra_u64 {
-            put_attr(&g, k, v)?;
+        if let Some(d) = &ck.discharge {
+            let g = file.create_group("discharge")?;
+            put_attr(&g, "period", &d.period)?;
+            put_attr(&g, "next_removal_time", &d.next_due)?;
+            put_attr(&g, "removed", &d.removed)?;
+            put_attr(&g, "inserted", &d.inserted)?;
+            put_str_attr(
+                &g,
+                "units",
+                "period: s, next_removal_time: s, removed: 1, inserted: 1",
+            )?;
+            put_data(&g, "queue", &d.queue, &[d.queue.len()], "1")?;
+            let words = pcg_words(&d.rng);
+            let rng = put_data(&g, "pcg64", &words, &[4], "1")?;
+            put_str_attr(&rng, "words", PCG_WORDS)?;
         }
 
         if let Some(ps) = &ck.pack_stats {
@@ -261,19 +246,20 @@ fn pack_units() -> String {
 pub fn read_checkpoint(path: impl AsRef<Path>) -> Result<Checkpoint, IoError> {
     let path = path.as_ref();
     let file = open(path)?;
-    check_schema(path, &file, SCHEMA, SCHEMA_VERSION)?;
-    let ck = read_h5(&file).map_err(|m| IoError::new(path, IoErrorKind::Invalid, m))?;
+    let version = check_schema(path, &file, SCHEMA, &READ_VERSIONS)?;
+    let ck = read_h5(&file, version).map_err(|m| IoError::new(path, IoErrorKind::Invalid, m))?;
     validate(&ck).map_err(|m| IoError::new(path, IoErrorKind::Invalid, m))?;
     Ok(ck)
 }
 
-/// Check the root `schema` and `schema_version` attributes.
+/// Check the root `schema` and `schema_version` attributes: the version,
+/// one of `versions`.
 pub(crate) fn check_schema(
     path: &Path,
     file: &hdf5::File,
     schema: &str,
-    version: u32,
-) -> Result<(), IoError> {
+    versions: &[u32],
+) -> Result<u32, IoError> {
     let found = file.attr_names().unwrap_or_default();
     if !found.iter().any(|a| a == "schema") {
         return Err(IoError::new(
@@ -298,20 +284,107 @@ pub(crate) fn check_schema(
     }
     let v: u32 = get_attr(file, "schema_version")
         .map_err(|m| IoError::new(path, IoErrorKind::Invalid, m))?;
-    if v != version {
+    if !versions.contains(&v) {
+        let read = match versions {
+            [one] => format!("version {one} only"),
+            _ => format!(
+                "versions {}",
+                versions
+                    .iter()
+                    .map(u32::to_string)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        };
         return Err(IoError::new(
             path,
             IoErrorKind::Version,
             format!(
-                "{schema} schema version {v}; this build of silo {} reads version {version} only",
+                "{schema} schema version {v}; this build of silo {} reads {read}",
                 env!("CARGO_PKG_VERSION")
             ),
         ));
     }
-    Ok(())
+    Ok(v)
 }
 
-fn read_h5(file: &hdf5::File) -> Result<Checkpoint, String> {
+/// How the four u64 of `/discharge/pcg64` make the generator's two 128-bit
+/// words.
+const PCG_WORDS: &str = "state high, state low, increment high, increment low";
+
+fn pcg_words(w: &Pcg64Words) -> [u64; 4] {
+    let halves = |x: u128| [(x >> 64) as u64, x as u64];
+    let (s, i) = (halves(w.state), halves(w.increment));
+    [s[0], s[1], i[0], i[1]]
+}
+
+fn pcg_of(words: &[u64]) -> Pcg64Words {
+    let word = |hi: u64, lo: u64| ((hi as u128) << 64) | lo as u128;
+    Pcg64Words {
+        state: word(words[0], words[1]),
+        increment: word(words[2], words[3]),
+    }
+}
+
+/// Version 2's `/discharge` group, when there is one.
+fn read_discharge(file: &hdf5::File) -> Result<Option<DischargeState>, String> {
+    if !file.link_exists("discharge") {
+        return Ok(None);
+    }
+    let g = group(file, "discharge")?;
+    let (words, _) = get_rows::<u64>(&g, "pcg64", Some(4), None)?;
+    Ok(Some(DischargeState {
+        period: get_attr(&g, "period")?,
+        next_due: get_attr(&g, "next_removal_time")?,
+        removed: get_attr(&g, "removed")?,
+        inserted: get_attr(&g, "inserted")?,
+        queue: get_rows::<u32>(&g, "queue", None, None)?.0,
+        rng: pcg_of(&words),
+    }))
+}
+
+/// Version 1's recirculation: YAML text under /rng/state (empty: none),
+/// in the serde form of the `Discharge` of that time.
+fn read_discharge_v1(file: &hdf5::File) -> Result<Option<DischargeState>, String> {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Words {
+        state: u128,
+        increment: u128,
+    }
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct V1 {
+        period: f64,
+        next_due: f64,
+        removed: u64,
+        inserted: u64,
+        queue: Vec<u32>,
+        rng: Words,
+    }
+    let g = group(file, "rng")?;
+    let bytes = get_rows::<u8>(&g, "state", None, None)?.0;
+    if bytes.is_empty() {
+        return Ok(None);
+    }
+    let text = std::str::from_utf8(&bytes)
+        .map_err(|e| format!("rng/state (version 1 recirculation) is not UTF-8 text: {e}"))?;
+    let v: V1 = serde_yaml::from_str(text)
+        .map_err(|e| format!("rng/state (version 1 recirculation): {e}"))?;
+    Ok(Some(DischargeState {
+        period: v.period,
+        next_due: v.next_due,
+        removed: v.removed,
+        inserted: v.inserted,
+        queue: v.queue,
+        rng: Pcg64Words {
+            state: v.rng.state,
+            increment: v.rng.increment,
+        },
+    }))
+}
+
+fn read_h5(file: &hdf5::File, version: u32) -> Result<Checkpoint, String> {
     let time: f64 = get_attr(file, "time")?;
     let step: u64 = get_attr(file, "step")?;
     let dt: f64 = get_attr(file, "dt")?;
@@ -348,11 +421,11 @@ fn read_h5(file: &hdf5::File) -> Result<Checkpoint, String> {
         .map(|(a, s)| (a[0], a[1], s))
         .collect();
 
-    let g = group(file, "rng")?;
-    let rng_state = get_rows::<u8>(&g, "state", None, None)?.0;
-
-    let g = group(file, "discharge")?;
-    let (extra_f64, extra_u64) = read_scalars(&g)?;
+    let discharge = if version == 1 {
+        read_discharge_v1(file)?
+    } else {
+        read_discharge(file)?
+    };
 
     let pack_stats = if file.link_exists("pack") {
         let g = group(file, "pack")?;
@@ -371,7 +444,7 @@ fn read_h5(file: &hdf5::File) -> Result<Checkpoint, String> {
 
     Ok(Checkpoint {
         config_yaml,
-        state: Resumed {
+        state: State {
             particles,
             ref_pos,
             history: History { pairs, walls },
@@ -380,43 +453,9 @@ fn read_h5(file: &hdf5::File) -> Result<Checkpoint, String> {
             rebuilds,
         },
         dt,
-        rng_state,
-        extra_f64,
-        extra_u64,
+        discharge,
         pack_stats,
     })
-}
-
-type Scalars = (BTreeMap<String, f64>, BTreeMap<String, u64>);
-
-/// The named scalars of the `discharge` group, split by stored type.
-fn read_scalars(g: &Group) -> Result<Scalars, String> {
-    let mut f = BTreeMap::new();
-    let mut u = BTreeMap::new();
-    let names = g
-        .attr_names()
-        .map_err(|e| format!("cannot list the attributes of /discharge: {e}"))?;
-    for name in names {
-        let ty = g
-            .attr(&name)
-            .and_then(|a| a.dtype())
-            .and_then(|t| t.to_descriptor())
-            .map_err(|e| format!("cannot read attribute `{name}` of /discharge: {e}"))?;
-        match ty {
-            TypeDescriptor::Float(_) => {
-                f.insert(name.clone(), get_attr::<f64>(g, &name)?);
-            }
-            TypeDescriptor::Unsigned(_) => {
-                u.insert(name.clone(), get_attr::<u64>(g, &name)?);
-            }
-            other => {
-                return Err(format!(
-                    "attribute `{name}` of /discharge holds {other}, expected f64 or u64"
-                ))
-            }
-        }
-    }
-    Ok((f, u))
 }
 
 /// Every consistency rule a checkpoint obeys (checked on write and read).
@@ -462,6 +501,12 @@ fn validate(ck: &Checkpoint) -> Result<(), String> {
     }
     let cfg = Config::from_yaml(&ck.config_yaml)
         .map_err(|e| format!("input_yaml is not a valid input: {e}"))?;
+    if ck.dt != cfg.time.dt {
+        return Err(format!(
+            "dt = {} s differs from the input's time.dt = {} s (a run steps at the input's dt)",
+            ck.dt, cfg.time.dt
+        ));
+    }
     if cfg.particles.count != n {
         return Err(format!(
             "{n} particles stored, but the input says particles.count = {}",
@@ -512,15 +557,49 @@ fn validate(ck: &Checkpoint) -> Result<(), String> {
             e.0, e.1
         ));
     }
-    for name in ck.extra_f64.keys().chain(ck.extra_u64.keys()) {
-        if name.is_empty() || name.contains(['/', '.']) || name == "units" {
-            return Err(format!("discharge scalar name `{name}` is not allowed"));
+    if let Some(d) = &ck.discharge {
+        validate_discharge(d, n)?;
+    }
+    Ok(())
+}
+
+/// The recirculation's rules: a schedule, ids of particles that exist,
+/// each queued once, no more queued than removed, an odd PCG increment.
+fn validate_discharge(d: &DischargeState, n: usize) -> Result<(), String> {
+    if d.period.is_nan() || d.period <= 0.0 {
+        return Err(format!(
+            "discharge/period = {} s is not a positive time",
+            d.period
+        ));
+    }
+    if !d.next_due.is_finite() && d.period.is_finite() {
+        return Err(format!(
+            "discharge/next_removal_time = {} s is not finite",
+            d.next_due
+        ));
+    }
+    if d.inserted > d.removed || d.queue.len() as u64 > d.removed {
+        return Err(format!(
+            "discharge counters: {} removed, {} inserted, {} queued (more put back or waiting than removed)",
+            d.removed,
+            d.inserted,
+            d.queue.len()
+        ));
+    }
+    let mut queued = vec![false; n];
+    for (k, &id) in d.queue.iter().enumerate() {
+        match queued.get_mut(id as usize) {
+            Some(q) if !*q => *q = true,
+            Some(_) => return Err(format!("discharge/queue row {k}: id {id} is queued twice")),
+            None => {
+                return Err(format!(
+                    "discharge/queue row {k}: id {id} is not a particle (ids are below {n})"
+                ))
+            }
         }
     }
-    if let Some(name) = ck.extra_f64.keys().find(|k| ck.extra_u64.contains_key(*k)) {
-        return Err(format!(
-            "discharge scalar `{name}` is both a real and a counter"
-        ));
+    if d.rng.increment.is_multiple_of(2) {
+        return Err("discharge/pcg64: the increment is even (a PCG increment is odd)".to_owned());
     }
     Ok(())
 }

@@ -1,9 +1,9 @@
 //! `describe`: what a silo HDF5 file holds, as a few lines of text, for
 //! `silo info FILE.h5`. Knows checkpoints and frames files.
 
-use super::checkpoint::{read_checkpoint, SCHEMA, SCHEMA_VERSION};
+use super::checkpoint::{read_checkpoint, SCHEMA};
 use super::frames::{open_frames, FramesFile, FRAMES_SCHEMA, FRAMES_VERSION};
-use super::h5::{get_str_attr, open};
+use super::h5::{get_attr, get_str_attr, open};
 use super::{IoError, IoErrorKind};
 use std::fmt::Write;
 use std::path::Path;
@@ -26,12 +26,13 @@ fn describe_checkpoint(path: &Path) -> Result<String, IoError> {
     let ck = read_checkpoint(path)?;
     let file = open(path)?;
     let code: String = get_str_attr(&file, "code_version").unwrap_or_else(|_| "?".to_owned());
+    let version: u32 = get_attr(&file, "schema_version").unwrap_or_default();
     let s = &ck.state;
     let mut o = String::new();
     let _ = writeln!(o, "{}: silo checkpoint", path.display());
     let _ = writeln!(
         o,
-        "  schema            {SCHEMA} version {SCHEMA_VERSION}, written by silo {code}"
+        "  schema            {SCHEMA} version {version}, written by silo {code}"
     );
     let _ = writeln!(o, "  time              {} s", s.time);
     let _ = writeln!(o, "  step              {}", s.step);
@@ -46,15 +47,24 @@ fn describe_checkpoint(path: &Path) -> Result<String, IoError> {
         s.history.walls.len()
     );
     let _ = writeln!(o, "  neighbour builds  {}", s.rebuilds);
-    let _ = writeln!(o, "  rng state         {} bytes", ck.rng_state.len());
-    if ck.extra_f64.is_empty() && ck.extra_u64.is_empty() {
-        let _ = writeln!(o, "  discharge         (no schedule state)");
-    }
-    for (k, v) in &ck.extra_f64 {
-        let _ = writeln!(o, "  discharge         {k} = {v}");
-    }
-    for (k, v) in &ck.extra_u64 {
-        let _ = writeln!(o, "  discharge         {k} = {v}");
+    match &ck.discharge {
+        Some(d) => {
+            let _ = writeln!(
+                o,
+                "  recirculation     one removal every {} s, next at {} s",
+                d.period, d.next_due
+            );
+            let _ = writeln!(
+                o,
+                "                    {} removed, {} put back, {} queued",
+                d.removed,
+                d.inserted,
+                d.queue.len()
+            );
+        }
+        None => {
+            let _ = writeln!(o, "  recirculation     (none yet)");
+        }
     }
     match &ck.pack_stats {
         Some(p) => {

@@ -13,8 +13,7 @@ use super::h5::{
     WRITER_PATIENCE,
 };
 use super::{IoError, IoErrorKind};
-use crate::diagnostics::contact_force_sums;
-use crate::step::Simulation;
+use crate::particles::Particles;
 use std::path::{Path, PathBuf};
 
 /// Schema name and version of frames files.
@@ -50,7 +49,6 @@ pub struct FrameWriter {
     path: PathBuf,
     /// (group name, time, particles) of every frame in the file.
     frames: Vec<(String, f64, usize)>,
-    sums: Vec<f64>,
     flat: Vec<f64>,
 }
 
@@ -65,7 +63,8 @@ impl FrameWriter {
         if path.exists() {
             let file = waiting_for_lock(WRITER_PATIENCE, || hdf5::File::open_rw(path))
                 .map_err(|e| err(path, e))?;
-            check_schema(path, &file, FRAMES_SCHEMA, FRAMES_VERSION).map_err(|e| e.to_string())?;
+            check_schema(path, &file, FRAMES_SCHEMA, &[FRAMES_VERSION])
+                .map_err(|e| e.to_string())?;
             // Unlike the reader, tolerant of a frame without datasets (a
             // crash while it was written): it is dropped or kept, not refused.
             for name in frame_names(&file).map_err(|e| err(path, e))? {
@@ -88,22 +87,28 @@ impl FrameWriter {
         Ok(FrameWriter {
             path: path.to_path_buf(),
             frames,
-            sums: Vec::new(),
             flat: Vec::new(),
         })
     }
 
-    /// Append the current state as a frame, then rewrite the XDMF sidecar.
-    pub fn write(&mut self, sim: &Simulation) -> Result<(), String> {
+    /// Append a frame (the particles at `time`, `step`, with each one's sum
+    /// of contact-force magnitudes), then rewrite the XDMF sidecar.
+    pub fn write(
+        &mut self,
+        time: f64,
+        step: u64,
+        p: &Particles,
+        force_sum: &[f64],
+    ) -> Result<(), String> {
         let path = self.path.clone();
         let e = |x: hdf5::Error| err(&path, x);
         let name = format!("{FRAME_PREFIX}{:06}", self.frames.len());
         let file = waiting_for_lock(WRITER_PATIENCE, || hdf5::File::open_rw(&path)).map_err(e)?;
         let g = file.create_group(&name).map_err(e)?;
-        put_attr(&g, TIME, &sim.time).map_err(e)?;
-        put_attr(&g, STEP, &sim.step).map_err(e)?;
-        let p = &sim.particles;
+        put_attr(&g, TIME, &time).map_err(e)?;
+        put_attr(&g, STEP, &step).map_err(e)?;
         let n = p.len();
+        assert_eq!(force_sum.len(), n, "a force sum per particle");
         let ids: Vec<u64> = p.id.iter().map(|&i| i as u64).collect();
         put_data(&g, ID, &ids, &[n], "1").map_err(e)?;
         for (field, v, units) in [
@@ -115,11 +120,10 @@ impl FrameWriter {
             self.flat.extend(v.iter().flat_map(|x| [x.x, x.y, x.z]));
             put_data(&g, field, &self.flat, &[n, 3], units).map_err(e)?;
         }
-        contact_force_sums(sim, &mut self.sums);
-        put_data(&g, FORCE_SUM, &self.sums, &[n], "N").map_err(e)?;
+        put_data(&g, FORCE_SUM, force_sum, &[n], "N").map_err(e)?;
         drop(g);
         file.close().map_err(e)?;
-        self.frames.push((name, sim.time, n));
+        self.frames.push((name, time, n));
         self.write_xdmf()
     }
 
@@ -208,7 +212,7 @@ pub struct FramesFile {
 pub fn open_frames(path: impl AsRef<Path>) -> Result<FramesFile, IoError> {
     let path = path.as_ref();
     let file = open(path)?;
-    check_schema(path, &file, FRAMES_SCHEMA, FRAMES_VERSION)?;
+    check_schema(path, &file, FRAMES_SCHEMA, &[FRAMES_VERSION])?;
     let invalid = |m: String| IoError::new(path, IoErrorKind::Invalid, m);
     let depth: f64 = get_attr(&file, DEPTH).map_err(invalid)?;
     let frames = list_frames(&file).map_err(invalid)?;

@@ -13,4 +13,4 @@ mod verlet_list;
 
 pub use brute_force::brute_force_pairs;
 pub use cell_grid::CellGrid;
-pub use verlet_list::{History, NeighborLists, PairSlot, WallSlot};
+pub use verlet_list::{NeighborLists, PairSlot, WallSlot};

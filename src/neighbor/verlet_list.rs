@@ -10,6 +10,7 @@
 use super::cell_grid::CellGrid;
 use crate::math::{Real, Vec3};
 use crate::scene::Scene;
+use crate::state::History;
 
 /// One listed particle pair and its contact state. `repr(C)`: the SIMD pair
 /// kernel addresses the spring at word 1 (after i and j).
@@ -70,15 +71,6 @@ pub struct NeighborLists {
     pub extra_particles: Vec<u32>,
     /// `extra_mark[k]`: particle k has extra slots.
     pub extra_mark: Vec<bool>,
-}
-
-/// The open contacts' springs by particle id, as a checkpoint stores them:
-/// pairs as (lower id, higher id, spring of the lower relative to the
-/// higher), walls as (id, feature index, spring).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct History {
-    pub pairs: Vec<(u32, u32, Vec3)>,
-    pub walls: Vec<(u32, u32, Vec3)>,
 }
 
 #[inline]
