@@ -20,8 +20,8 @@
 //! line is in cache. The pair kernels add onto zeros without a zeroing pass
 //! of their own (which cost 4.6 % of a step as a memset of 1.56 MB).
 
-use super::simd::CHUNK;
 use super::SlotForce;
+use super::CHUNK;
 use crate::math::Vec3;
 use crate::neighbor::PairSlot;
 use std::mem::MaybeUninit;

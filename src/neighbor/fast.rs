@@ -16,7 +16,7 @@
 //! The extra slots live at the end of `pairs` and `walls` (and of their
 //! slot forces, `forces::ForceWorkspace`), sorted, so the force passes, the diagnostics and the
 //! contact history see them like any slot; the per-particle sums add them
-//! after the listed slots, in slot order (`forces::add_extras`).
+//! after the listed slots, in slot order (`forces::sums::add_extras`).
 
 use super::verlet_list::{pair_key, NeighborLists, PairSlot, WallSlot};
 use crate::math::{Real, Vec3};

@@ -1,0 +1,732 @@
+//! The pair and wall kernels over 8 list slots at once with AVX-512.
+//!
+//! The scalar pair loop spends its time in the contact law's arithmetic (two
+//! square roots, two divisions and about 120 flops per touching pair) and in
+//! the unpredictable "touching or not" branch. Here a block of 8 slots runs
+//! the same straight-line code in the 8 f64 lanes of a 512-bit register; the
+//! scalar branches become masks.
+//!
+//! Bit-identical to [`super::kernel::pair_slot`]: each lane performs the
+//! same IEEE operations in the same order (no fused multiply-add, no
+//! reassociation; a product's operands may be swapped, which is exact), and
+//! a mask picks exactly what the scalar branch would have computed.
+//! `tests/simd_kernels.rs` checks this on random states. The instruction set
+//! is detected at run time (`super::Kernel::detect`): a CPU without AVX-512
+//! runs the scalar loop, with the same bits. (Plain Rust over lane arrays left to the auto-vectoriser came out mostly
+//! scalar and 25 % slower than the scalar loop; hence the intrinsics.)
+//!
+//! Walls work the same way: the feature geometry (a different test for each
+//! kind of feature) slot by slot, then the contact law, shared with the
+//! pairs (`Law`), over the packed touching contacts.
+
+use super::chunk_sums::{add_one, Packed, PairSum};
+use super::kernel::{pair_slot, wall_slot, LANES};
+use super::{ForceParams, SlotForce, CHUNK};
+use crate::contact::ContactParams;
+use crate::math::Real;
+use crate::neighbor::{PairSlot, WallSlot};
+use crate::particles::Particles;
+use crate::scene::{Scene, WallFeature};
+use std::arch::x86_64::*;
+use std::mem::MaybeUninit;
+
+/// f64 words per `PairSlot` (i and j share the first, the spring follows).
+const SLOT_WORDS: i32 = (std::mem::size_of::<PairSlot>() / 8) as i32;
+/// f64 words per `SlotForce` (force, then torque_dir).
+const FORCE_WORDS: i32 = (std::mem::size_of::<SlotForce>() / 8) as i32;
+const _: () = assert!(SLOT_WORDS == 4 && FORCE_WORDS == 6);
+const _: () = assert!(std::mem::offset_of!(PairSlot, spring) == 8);
+const _: () = assert!(std::mem::offset_of!(SlotForce, torque_dir) == 24);
+
+/// A 3-vector per lane.
+#[derive(Clone, Copy)]
+struct V3 {
+    x: __m512d,
+    y: __m512d,
+    z: __m512d,
+}
+
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn add(a: V3, b: V3) -> V3 {
+    V3 {
+        x: _mm512_add_pd(a.x, b.x),
+        y: _mm512_add_pd(a.y, b.y),
+        z: _mm512_add_pd(a.z, b.z),
+    }
+}
+
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn sub(a: V3, b: V3) -> V3 {
+    V3 {
+        x: _mm512_sub_pd(a.x, b.x),
+        y: _mm512_sub_pd(a.y, b.y),
+        z: _mm512_sub_pd(a.z, b.z),
+    }
+}
+
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn scale(s: __m512d, a: V3) -> V3 {
+    V3 {
+        x: _mm512_mul_pd(s, a.x),
+        y: _mm512_mul_pd(s, a.y),
+        z: _mm512_mul_pd(s, a.z),
+    }
+}
+
+/// (a.x b.x + a.y b.y) + a.z b.z, nalgebra's order for a 3-vector.
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn dot(a: V3, b: V3) -> __m512d {
+    _mm512_add_pd(
+        _mm512_add_pd(_mm512_mul_pd(a.x, b.x), _mm512_mul_pd(a.y, b.y)),
+        _mm512_mul_pd(a.z, b.z),
+    )
+}
+
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn cross(a: V3, b: V3) -> V3 {
+    V3 {
+        x: _mm512_sub_pd(_mm512_mul_pd(a.y, b.z), _mm512_mul_pd(a.z, b.y)),
+        y: _mm512_sub_pd(_mm512_mul_pd(a.z, b.x), _mm512_mul_pd(a.x, b.z)),
+        z: _mm512_sub_pd(_mm512_mul_pd(a.x, b.y), _mm512_mul_pd(a.y, b.x)),
+    }
+}
+
+/// `yes` where the mask is set, else `no`.
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn select(m: __mmask8, yes: V3, no: V3) -> V3 {
+    V3 {
+        x: _mm512_mask_blend_pd(m, no.x, yes.x),
+        y: _mm512_mask_blend_pd(m, no.y, yes.y),
+        z: _mm512_mask_blend_pd(m, no.z, yes.z),
+    }
+}
+
+/// Components of the 3-vectors at f64 word offsets `idx` (+0, +1, +2).
+#[inline]
+#[target_feature(enable = "avx512f")]
+unsafe fn gather(base: *const f64, idx: __m256i) -> V3 {
+    let one = _mm256_set1_epi32(1);
+    let idy = _mm256_add_epi32(idx, one);
+    let idz = _mm256_add_epi32(idy, one);
+    V3 {
+        x: _mm512_i32gather_pd::<8>(idx, base),
+        y: _mm512_i32gather_pd::<8>(idy, base),
+        z: _mm512_i32gather_pd::<8>(idz, base),
+    }
+}
+
+#[inline]
+#[target_feature(enable = "avx512f")]
+unsafe fn scatter(base: *mut f64, idx: __m256i, v: V3) {
+    let one = _mm256_set1_epi32(1);
+    let idy = _mm256_add_epi32(idx, one);
+    let idz = _mm256_add_epi32(idy, one);
+    _mm512_i32scatter_pd::<8>(base, idx, v.x);
+    _mm512_i32scatter_pd::<8>(base, idy, v.y);
+    _mm512_i32scatter_pd::<8>(base, idz, v.z);
+}
+
+/// f64 word offsets of the spring (word 1 of a slot of `words` words),
+/// the force and n x F_t (of a `SlotForce`) of the slots in `slot`.
+#[inline]
+#[target_feature(enable = "avx512f,avx512vl")]
+fn slot_words(slot: __m256i, words: i32) -> (__m256i, __m256i, __m256i) {
+    let spring = _mm256_add_epi32(
+        _mm256_mullo_epi32(slot, _mm256_set1_epi32(words)),
+        _mm256_set1_epi32(1),
+    );
+    let force = _mm256_mullo_epi32(slot, _mm256_set1_epi32(FORCE_WORDS));
+    (spring, force, _mm256_add_epi32(force, _mm256_set1_epi32(3)))
+}
+
+/// The contact law's constants, one per lane.
+struct Law {
+    zero: __m512d,
+    minus_one: __m512d,
+    kn: __m512d,
+    beta_n: __m512d,
+    neg_kt: __m512d,
+    kt: __m512d,
+    beta_t: __m512d,
+    mu: __m512d,
+    step: __m512d,
+}
+
+impl Law {
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn new(c: &ContactParams, spring_dt: Real) -> Law {
+        Law {
+            zero: _mm512_setzero_pd(),
+            minus_one: _mm512_set1_pd(-1.0),
+            kn: _mm512_set1_pd(c.kn),
+            beta_n: _mm512_set1_pd(c.beta_n),
+            neg_kt: _mm512_set1_pd(-c.kt),
+            kt: _mm512_set1_pd(c.kt),
+            beta_t: _mm512_set1_pd(c.beta_t),
+            mu: _mm512_set1_pd(c.mu),
+            step: _mm512_set1_pd(spring_dt),
+        }
+    }
+
+    /// `contact::contact_force` in lanes: unit normal `nrm` from the
+    /// particle to the other body, overlap `delta`, contact-point
+    /// velocity `v_rel`, stored spring `sp_old`. Returns force, n x F_t
+    /// and the new spring (`sp_old` itself without friction).
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn apply<const FRICTION: bool>(
+        &self,
+        nrm: V3,
+        delta: __m512d,
+        v_rel: V3,
+        sp_old: V3,
+    ) -> (V3, V3, V3) {
+        let Law {
+            zero,
+            minus_one,
+            kn,
+            beta_n,
+            neg_kt,
+            kt,
+            beta_t,
+            mu,
+            step,
+        } = *self;
+        let v3zero = V3 {
+            x: zero,
+            y: zero,
+            z: zero,
+        };
+        // Normal part, never attractive.
+        let vn = dot(v_rel, nrm);
+        let f = _mm512_add_pd(_mm512_mul_pd(kn, delta), _mm512_mul_pd(beta_n, vn));
+        let fn_mag = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(f, zero), f);
+        let mut force = scale(_mm512_mul_pd(minus_one, fn_mag), nrm);
+        let mut torque = v3zero;
+        let mut spring = sp_old;
+
+        if FRICTION {
+            let vt = sub(v_rel, scale(vn, nrm));
+            // Turn the stored spring into the tangent plane, keeping its length.
+            let old2 = dot(sp_old, sp_old);
+            let sd = dot(sp_old, nrm);
+            let turned = sub(sp_old, scale(sd, nrm));
+            let new2 = dot(turned, turned);
+            let k = _mm512_sqrt_pd(_mm512_div_pd(old2, new2));
+            let turned = select(
+                _mm512_cmp_pd_mask::<_CMP_GT_OQ>(new2, zero),
+                scale(k, turned),
+                turned,
+            );
+            let mut sp = select(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(old2, zero), turned, sp_old);
+            sp = add(sp, scale(step, vt));
+
+            let bvt = scale(beta_t, vt);
+            let mut ft = sub(scale(neg_kt, sp), bvt);
+            let limit = _mm512_mul_pd(mu, fn_mag);
+            let ft2 = dot(ft, ft);
+            let slip = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(ft2, _mm512_mul_pd(limit, limit));
+            if slip != 0 {
+                // Gross slip: force on the Coulomb limit, spring to match.
+                let ft_slip = scale(_mm512_div_pd(limit, _mm512_sqrt_pd(ft2)), ft);
+                let b = scale(minus_one, add(ft_slip, bvt));
+                let sp_slip = V3 {
+                    x: _mm512_div_pd(b.x, kt),
+                    y: _mm512_div_pd(b.y, kt),
+                    z: _mm512_div_pd(b.z, kt),
+                };
+                ft = select(slip, ft_slip, ft);
+                sp = select(slip, sp_slip, sp);
+            }
+            force = add(force, ft);
+            torque = cross(nrm, ft);
+            spring = sp;
+        }
+        (force, torque, spring)
+    }
+}
+
+/// One chunk of slots in two passes: first the distance of every slot,
+/// packing the touching ones (their slots, particles, separations and
+/// springs) into buffers and closing all with plain stores; then the
+/// contact law over the packed touching pairs, 8 at a time, so that the
+/// costly lanes (square roots and divisions) are all busy. The forces go
+/// to the slots and, packed, to the chunk's sums when given.
+///
+/// # Safety
+/// The CPU must have AVX-512F and AVX-512VL, and `slots.len() <= CHUNK`.
+#[target_feature(enable = "avx512f,avx512vl")]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn chunk<const FRICTION: bool>(
+    slots: &mut [PairSlot],
+    out: &mut [SlotForce],
+    record: bool,
+    sums: Option<&mut (&mut [PairSum], u32)>,
+    p: &Particles,
+    c: &ContactParams,
+    r: Real,
+    spring_dt: Real,
+) {
+    assert!(slots.len() <= CHUNK && slots.len() == out.len());
+    let n = p.pos.len();
+    assert!(p.vel.len() == n && p.omega.len() == n && 3 * n < i32::MAX as usize);
+    let pos = p.pos.as_ptr() as *const f64;
+    let vel = p.vel.as_ptr() as *const f64;
+    let omega = p.omega.as_ptr() as *const f64;
+    let sbase = slots.as_mut_ptr() as *mut f64;
+    let obase = out.as_mut_ptr() as *mut f64;
+    let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    let zero = _mm512_setzero_pd();
+    let touch2 = _mm512_set1_pd(4.0 * r * r);
+
+    // Pass 1: distances; open slots closed, touching ones packed.
+    // Uninitialised: only the packed prefix [0, count) is ever read
+    // (zeroing 56 KB a chunk cost 1.5 % of a step).
+    let mut ints_buf = [const { MaybeUninit::<u32>::uninit() }; 3 * CHUNK];
+    let mut cols_buf = [const { MaybeUninit::<f64>::uninit() }; 6 * CHUNK];
+    let ints = ints_buf.as_mut_ptr() as *mut u32;
+    // Slot, i and j of the packed pairs.
+    let (packed, pi, pj) = (ints, ints.add(CHUNK), ints.add(2 * CHUNK));
+    let cols = cols_buf.as_mut_ptr() as *mut f64;
+    // Separations, then the stored springs, of the packed pairs; pass 2
+    // overwrites them with the forces and n x F_t.
+    let sep = [cols, cols.add(CHUNK), cols.add(2 * CHUNK)];
+    let old = [
+        cols.add(3 * CHUNK),
+        cols.add(4 * CHUNK),
+        cols.add(5 * CHUNK),
+    ];
+    // The spring words of two slots in one register (i and j are word 0).
+    const SPRING_WORDS: __mmask8 = 0b1110_1110;
+    let mut count = 0usize;
+    let full = slots.len() / LANES * LANES;
+    // Reads and writes of the slots go through one raw pointer (the
+    // scalar tail below uses the slices only after the last of them).
+    let count_n = _mm256_set1_epi32(n as i32);
+    let three = _mm256_set1_epi32(3);
+    // Picks of the words of two registers of slots (2 slots each: the
+    // i-j word, then the spring x, y, z), as `permutex2var` indexes.
+    let spring_xy = _mm512_setr_epi64(1, 5, 9, 13, 2, 6, 10, 14);
+    let spring_z_ij = _mm512_setr_epi64(3, 7, 11, 15, 0, 4, 8, 12);
+    for b in (0..full).step_by(LANES) {
+        let slot = _mm256_add_epi32(lane, _mm256_set1_epi32(b as i32));
+        // The block's 8 slots are 4 registers; i, j and the springs
+        // come out of them by permutes (5 gathers were slower).
+        let blk = sbase.add(b * SLOT_WORDS as usize) as *const f64;
+        let l = [0, 8, 16, 24].map(|w| _mm512_loadu_pd(blk.add(w)));
+        let (xy_lo, xy_hi) = (
+            _mm512_permutex2var_pd(l[0], spring_xy, l[1]),
+            _mm512_permutex2var_pd(l[2], spring_xy, l[3]),
+        );
+        let (zw_lo, zw_hi) = (
+            _mm512_permutex2var_pd(l[0], spring_z_ij, l[1]),
+            _mm512_permutex2var_pd(l[2], spring_z_ij, l[3]),
+        );
+        // Low 256 bits of each, then high 256 bits of each.
+        const LOW: i32 = 0x44;
+        const HIGH: i32 = 0xEE;
+        let sp = V3 {
+            x: _mm512_shuffle_f64x2::<LOW>(xy_lo, xy_hi),
+            y: _mm512_shuffle_f64x2::<HIGH>(xy_lo, xy_hi),
+            z: _mm512_shuffle_f64x2::<LOW>(zw_lo, zw_hi),
+        };
+        // i is the low 32 bits of a slot's first word, j the high ones.
+        let ij = _mm512_castpd_si512(_mm512_shuffle_f64x2::<HIGH>(zw_lo, zw_hi));
+        let i = _mm512_cvtepi64_epi32(ij);
+        let j = _mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(ij));
+        assert!(
+            _mm256_cmpge_epu32_mask(_mm256_max_epu32(i, j), count_n) == 0,
+            "pair slot indexes a particle"
+        );
+        let (ii, jj) = (_mm256_mullo_epi32(i, three), _mm256_mullo_epi32(j, three));
+        let d = sub(gather(pos, jj), gather(pos, ii));
+        let dist2 = dot(d, d);
+        // !(dist2 >= touch2), as the scalar test (a NaN "touches").
+        let touch = _mm512_cmp_pd_mask::<_CMP_NGE_UQ>(dist2, touch2);
+        if touch != 0 {
+            // Pack the touching slots with their separation and spring.
+            _mm256_mask_compressstoreu_epi32(packed.add(count) as *mut _, touch, slot);
+            _mm256_mask_compressstoreu_epi32(pi.add(count) as *mut _, touch, i);
+            _mm256_mask_compressstoreu_epi32(pj.add(count) as *mut _, touch, j);
+            _mm512_mask_compressstoreu_pd(sep[0].add(count), touch, d.x);
+            _mm512_mask_compressstoreu_pd(sep[1].add(count), touch, d.y);
+            _mm512_mask_compressstoreu_pd(sep[2].add(count), touch, d.z);
+            _mm512_mask_compressstoreu_pd(old[0].add(count), touch, sp.x);
+            _mm512_mask_compressstoreu_pd(old[1].add(count), touch, sp.y);
+            _mm512_mask_compressstoreu_pd(old[2].add(count), touch, sp.z);
+            count += touch.count_ones() as usize;
+        }
+        // Close the whole block with plain stores (cheaper than masked
+        // scatters); pass 2 writes the touching slots again.
+        let springs = sbase.add(b * SLOT_WORDS as usize);
+        for w in 0..4 {
+            _mm512_mask_storeu_pd(springs.add(8 * w), SPRING_WORDS, zero);
+        }
+        if record {
+            let forces = obase.add(b * FORCE_WORDS as usize);
+            for w in 0..6 {
+                _mm512_storeu_pd(forces.add(8 * w), zero);
+            }
+        }
+    }
+    // The last slots (fewer than a block) one by one, packed the same
+    // way, so that the packed list stays in slot order.
+    for k in full..slots.len() {
+        let s = &mut slots[k];
+        let d = p.pos[s.j as usize] - p.pos[s.i as usize];
+        // Open as in the scalar test (a NaN "touches").
+        let open = d.norm_squared() >= 4.0 * r * r;
+        if !open {
+            *packed.add(count) = k as u32;
+            *pi.add(count) = s.i;
+            *pj.add(count) = s.j;
+            for (a, buf) in [d.x, d.y, d.z, s.spring.x, s.spring.y, s.spring.z]
+                .into_iter()
+                .zip([sep[0], sep[1], sep[2], old[0], old[1], old[2]])
+            {
+                *buf.add(count) = a;
+            }
+            count += 1;
+        }
+        s.spring = crate::math::ZERO;
+        if record {
+            out[k] = SlotForce::default();
+        }
+    }
+
+    // Pass 2: the contact law over the packed touching pairs, through
+    // pointers taken again after the tail's use of the slices.
+    let sbase = slots.as_mut_ptr() as *mut f64;
+    let obase = out.as_mut_ptr() as *mut f64;
+    let law = Law::new(c, spring_dt);
+    let rr = _mm512_set1_pd(r);
+    let two_r = _mm512_set1_pd(2.0 * r);
+    let unit = _mm512_set1_pd(1.0);
+    let packed_full = count / LANES * LANES;
+    for b in (0..packed_full).step_by(LANES) {
+        let slot = _mm256_loadu_si256(packed.add(b) as *const __m256i);
+        let ii = _mm256_mullo_epi32(_mm256_loadu_si256(pi.add(b) as *const __m256i), three);
+        let jj = _mm256_mullo_epi32(_mm256_loadu_si256(pj.add(b) as *const __m256i), three);
+        let (spring_idx, force_idx, torque_idx) = slot_words(slot, SLOT_WORDS);
+
+        let d = V3 {
+            x: _mm512_loadu_pd(sep[0].add(b)),
+            y: _mm512_loadu_pd(sep[1].add(b)),
+            z: _mm512_loadu_pd(sep[2].add(b)),
+        };
+        let dist2 = dot(d, d);
+        let dist = _mm512_sqrt_pd(dist2);
+        let inv = _mm512_div_pd(unit, dist);
+        let nrm = scale(inv, d);
+        let mut v_rel = sub(gather(vel, ii), gather(vel, jj));
+        if FRICTION {
+            let w = scale(rr, add(gather(omega, ii), gather(omega, jj)));
+            v_rel = add(v_rel, cross(w, nrm));
+        }
+        let delta = _mm512_sub_pd(two_r, dist);
+
+        let sp_old = V3 {
+            x: _mm512_loadu_pd(old[0].add(b)),
+            y: _mm512_loadu_pd(old[1].add(b)),
+            z: _mm512_loadu_pd(old[2].add(b)),
+        };
+        let (force, torque, sp) = law.apply::<FRICTION>(nrm, delta, v_rel, sp_old);
+        // Without friction `sp` is the stored spring, put back as it was.
+        scatter(sbase, spring_idx, sp);
+        if record {
+            scatter(obase, force_idx, force);
+            scatter(obase, torque_idx, torque);
+        }
+        for (col, v) in [sep[0], sep[1], sep[2], old[0], old[1], old[2]]
+            .into_iter()
+            .zip([force.x, force.y, force.z, torque.x, torque.y, torque.z])
+        {
+            _mm512_storeu_pd(col.add(b), v);
+        }
+    }
+    for b in packed_full..count {
+        let k = *packed.add(b) as usize;
+        // Pass 1 closed the slot: its spring comes back from the buffer.
+        slots[k].spring = crate::math::Vec3::new(*old[0].add(b), *old[1].add(b), *old[2].add(b));
+        let f = pair_slot::<FRICTION>(&mut slots[k], p, c, r, spring_dt)
+            .expect("a packed slot touches");
+        for (col, v) in [sep[0], sep[1], sep[2], old[0], old[1], old[2]]
+            .into_iter()
+            .zip(f.force.iter().chain(f.torque_dir.iter()))
+        {
+            *col.add(b) = *v;
+        }
+        if record {
+            out[k] = f;
+        }
+    }
+    if let Some((acc, lo)) = sums {
+        // SAFETY: entries [0, count) of every buffer were written above.
+        let col = |c: *mut f64| std::slice::from_raw_parts(c as *const f64, count);
+        let pk = Packed {
+            i: std::slice::from_raw_parts(pi, count),
+            j: std::slice::from_raw_parts(pj, count),
+            force: [col(sep[0]), col(sep[1]), col(sep[2])],
+            torque: [col(old[0]), col(old[1]), col(old[2])],
+        };
+        add_packed_rows(&pk, acc, *lo);
+    }
+}
+
+/// The 6 x 8 components of 8 packed pairs (force x, y, z, n x F_t x, y,
+/// z, one register each) as 8 rows, one per pair: [F, n x F_t, 0, 0].
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn rows_of(r: [__m512d; 6]) -> [__m512d; 8] {
+    // Pairs of components, then pairs of 128-bit lanes, then the rows.
+    let z = _mm512_setzero_pd();
+    let (t0, t1) = (
+        _mm512_unpacklo_pd(r[0], r[1]),
+        _mm512_unpackhi_pd(r[0], r[1]),
+    );
+    let (t2, t3) = (
+        _mm512_unpacklo_pd(r[2], r[3]),
+        _mm512_unpackhi_pd(r[2], r[3]),
+    );
+    let (t4, t5) = (
+        _mm512_unpacklo_pd(r[4], r[5]),
+        _mm512_unpackhi_pd(r[4], r[5]),
+    );
+    const EVEN: i32 = 0x88; // 128-bit lanes 0 and 2 of a, then of b
+    const ODD: i32 = 0xDD; // lanes 1 and 3
+    let u0 = _mm512_shuffle_f64x2::<EVEN>(t0, t2);
+    let u1 = _mm512_shuffle_f64x2::<ODD>(t0, t2);
+    let u2 = _mm512_shuffle_f64x2::<EVEN>(t1, t3);
+    let u3 = _mm512_shuffle_f64x2::<ODD>(t1, t3);
+    let v0 = _mm512_shuffle_f64x2::<EVEN>(t4, z);
+    let v1 = _mm512_shuffle_f64x2::<ODD>(t4, z);
+    let v2 = _mm512_shuffle_f64x2::<EVEN>(t5, z);
+    let v3 = _mm512_shuffle_f64x2::<ODD>(t5, z);
+    [
+        _mm512_shuffle_f64x2::<EVEN>(u0, v0),
+        _mm512_shuffle_f64x2::<EVEN>(u2, v2),
+        _mm512_shuffle_f64x2::<EVEN>(u1, v1),
+        _mm512_shuffle_f64x2::<EVEN>(u3, v3),
+        _mm512_shuffle_f64x2::<ODD>(u0, v0),
+        _mm512_shuffle_f64x2::<ODD>(u2, v2),
+        _mm512_shuffle_f64x2::<ODD>(u1, v1),
+        _mm512_shuffle_f64x2::<ODD>(u3, v3),
+    ]
+}
+
+/// `chunk_sums::add_packed` with a row of 8 lanes per particle: per
+/// pair, the row [F, n x F_t] onto i's entry and [-F, n x F_t] onto
+/// j's, in the same order, so the same additions (x + (-y) is x - y).
+#[target_feature(enable = "avx512f,avx512vl")]
+unsafe fn add_packed_rows(pk: &Packed, sums: &mut [PairSum], lo: u32) {
+    const _: () = assert!(std::mem::size_of::<PairSum>() == 64);
+    const _: () = assert!(std::mem::align_of::<PairSum>() == 64);
+    let m = pk.i.len();
+    assert!(pk.j.len() == m && pk.force.iter().chain(&pk.torque).all(|c| c.len() == m));
+    // The entries are zero (the sums zero what they read).
+    let base = sums.as_mut_ptr() as *mut f64;
+    let len = _mm256_set1_epi32(sums.len() as i32);
+    let lov = _mm256_set1_epi32(lo as i32);
+    let sign = _mm512_setr_epi64(i64::MIN, i64::MIN, i64::MIN, 0, 0, 0, 0, 0);
+    let full = m / LANES * LANES;
+    let (mut ei, mut ej) = ([0u32; LANES], [0u32; LANES]);
+    for b in (0..full).step_by(LANES) {
+        let load = |c: &[u32]| _mm256_loadu_si256(c.as_ptr().add(b) as *const __m256i);
+        // Entries (wrapping below lo, so one unsigned test checks both ends).
+        let i = _mm256_sub_epi32(load(pk.i), lov);
+        let j = _mm256_sub_epi32(load(pk.j), lov);
+        assert!(
+            _mm256_cmpge_epu32_mask(_mm256_max_epu32(i, j), len) == 0,
+            "packed pair within its chunk's particles"
+        );
+        _mm256_storeu_si256(ei.as_mut_ptr() as *mut __m256i, i);
+        _mm256_storeu_si256(ej.as_mut_ptr() as *mut __m256i, j);
+        let col = |c: &[f64]| _mm512_loadu_pd(c.as_ptr().add(b));
+        let rows = rows_of([
+            col(pk.force[0]),
+            col(pk.force[1]),
+            col(pk.force[2]),
+            col(pk.torque[0]),
+            col(pk.torque[1]),
+            col(pk.torque[2]),
+        ]);
+        for q in 0..LANES {
+            let a = base.add(8 * ei[q] as usize);
+            _mm512_store_pd(a, _mm512_add_pd(_mm512_load_pd(a), rows[q]));
+            let neg = _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(rows[q]), sign));
+            let a = base.add(8 * ej[q] as usize);
+            _mm512_store_pd(a, _mm512_add_pd(_mm512_load_pd(a), neg));
+        }
+    }
+    for k in full..m {
+        add_one(pk, k, sums, lo);
+    }
+}
+
+/// f64 words per `WallSlot` (i and feature share the first).
+const WALL_WORDS: i32 = (std::mem::size_of::<WallSlot>() / 8) as i32;
+const _: () = assert!(WALL_WORDS == 4);
+const _: () = assert!(std::mem::offset_of!(WallSlot, spring) == 8);
+
+/// One chunk of wall slots in two passes: the feature geometry slot by
+/// slot (each kind of feature has its own test), open slots closed and
+/// touching ones packed with their overlap and normal; then the contact
+/// law over the packed contacts in lanes.
+///
+/// # Safety
+/// The CPU must have AVX-512F and AVX-512VL, and `walls.len() <= CHUNK`.
+#[target_feature(enable = "avx512f,avx512vl")]
+pub unsafe fn wall_chunk<const FRICTION: bool>(
+    walls: &mut [WallSlot],
+    out: &mut [SlotForce],
+    p: &Particles,
+    scene: &Scene,
+    fp: &ForceParams,
+    spring_dt: Real,
+) {
+    assert!(walls.len() <= CHUNK && walls.len() == out.len());
+    let n = p.pos.len();
+    assert!(p.vel.len() == n && p.omega.len() == n && 3 * n < i32::MAX as usize);
+    let r = fp.radius;
+    // Uninitialised: only the packed prefix [0, count) is read.
+    let mut slot_buf = [const { MaybeUninit::<i32>::uninit() }; CHUNK];
+    let mut part_buf = [const { MaybeUninit::<i32>::uninit() }; CHUNK];
+    let mut geo_buf = [const { MaybeUninit::<f64>::uninit() }; 4 * CHUNK];
+    let slot_of = slot_buf.as_mut_ptr() as *mut i32;
+    let part_of = part_buf.as_mut_ptr() as *mut i32;
+    let geo = geo_buf.as_mut_ptr() as *mut f64;
+    let (delta_of, nx_of, ny_of, nz_of) =
+        (geo, geo.add(CHUNK), geo.add(2 * CHUNK), geo.add(3 * CHUNK));
+    let mut count = 0usize;
+    // Slots and forces through raw pointers only, up to pass 2.
+    let wbase = walls.as_mut_ptr();
+    let fbase = out.as_mut_ptr();
+    let words = wbase as *const i32;
+    let pos = p.pos.as_ptr() as *const f64;
+    // The x planes: 9 in 10 wall slots of a silo bed, tested in lanes.
+    let index_of = |w: WallFeature| scene.features.iter().position(|f| *f == w);
+    let planes = index_of(WallFeature::Front).zip(index_of(WallFeature::Back));
+    let (front, back) = planes.map_or((-1, -1), |(f, b)| (f as i32, b as i32));
+    let (front, back) = (_mm256_set1_epi32(front), _mm256_set1_epi32(back));
+    let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    let (three, count_n) = (_mm256_set1_epi32(3), _mm256_set1_epi32(n as i32));
+    let (rv, neg_r) = (_mm512_set1_pd(r), _mm512_set1_pd(-r));
+    let depth = _mm512_set1_pd(scene.depth);
+    let (plus, minus) = (_mm512_set1_pd(1.0), _mm512_set1_pd(-1.0));
+    // Minus the plane normals' zero components, as the scalar -t.normal.
+    let neg_zero = _mm512_set1_pd(-0.0);
+    for b in (0..walls.len()).step_by(LANES) {
+        if b + LANES <= walls.len() {
+            let slot = _mm256_add_epi32(lane, _mm256_set1_epi32(b as i32));
+            let word = _mm256_mullo_epi32(slot, _mm256_set1_epi32(2 * WALL_WORDS));
+            let i = _mm256_i32gather_epi32::<4>(words, word);
+            let feature =
+                _mm256_i32gather_epi32::<4>(words, _mm256_add_epi32(word, _mm256_set1_epi32(1)));
+            let is_front = _mm256_cmpeq_epi32_mask(feature, front);
+            let is_back = _mm256_cmpeq_epi32_mask(feature, back);
+            if is_front | is_back == 0xFF {
+                assert!(
+                    _mm256_cmpge_epu32_mask(i, count_n) == 0,
+                    "wall slot indexes a particle"
+                );
+                let ii = _mm256_mullo_epi32(i, three);
+                let x = _mm512_i32gather_pd::<8>(ii, pos);
+                // Distance from the plane: x (front), depth - x (back).
+                let s = _mm512_mask_blend_pd(is_front, _mm512_sub_pd(depth, x), x);
+                let touch = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(s, rv)
+                    & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, neg_r);
+                if touch != 0 {
+                    let nx = _mm512_mask_blend_pd(is_front, plus, minus);
+                    _mm256_mask_compressstoreu_epi32(slot_of.add(count) as *mut _, touch, slot);
+                    _mm256_mask_compressstoreu_epi32(part_of.add(count) as *mut _, touch, ii);
+                    let at = |c: *mut f64, v| _mm512_mask_compressstoreu_pd(c.add(count), touch, v);
+                    at(delta_of, _mm512_sub_pd(rv, s));
+                    at(nx_of, nx);
+                    at(ny_of, neg_zero);
+                    at(nz_of, neg_zero);
+                    count += touch.count_ones() as usize;
+                }
+                let mut open = !touch;
+                while open != 0 {
+                    let k = b + open.trailing_zeros() as usize;
+                    (*wbase.add(k)).spring = crate::math::ZERO;
+                    *fbase.add(k) = SlotForce::default();
+                    open &= open - 1;
+                }
+                continue;
+            }
+        }
+        for k in b..walls.len().min(b + LANES) {
+            let s = &mut *wbase.add(k);
+            let i = s.i as usize;
+            assert!(i < n, "wall slot indexes a particle");
+            match scene.touch(scene.features[s.feature as usize], &p.pos[i], r) {
+                None => {
+                    s.spring = crate::math::ZERO;
+                    *fbase.add(k) = SlotForce::default();
+                }
+                Some(t) => {
+                    *slot_of.add(count) = k as i32;
+                    *part_of.add(count) = 3 * i as i32;
+                    *delta_of.add(count) = t.delta;
+                    // Normal from the particle towards the wall.
+                    *nx_of.add(count) = -t.normal.x;
+                    *ny_of.add(count) = -t.normal.y;
+                    *nz_of.add(count) = -t.normal.z;
+                    count += 1;
+                }
+            }
+        }
+    }
+
+    let law = Law::new(&fp.wall, spring_dt);
+    let rr = _mm512_set1_pd(r);
+    let zero = _mm512_setzero_pd();
+    let v3zero = V3 {
+        x: zero,
+        y: zero,
+        z: zero,
+    };
+    let vel = p.vel.as_ptr() as *const f64;
+    let omega = p.omega.as_ptr() as *const f64;
+    let sbase = walls.as_mut_ptr() as *mut f64;
+    let obase = out.as_mut_ptr() as *mut f64;
+    let full = count / LANES * LANES;
+    for b in (0..full).step_by(LANES) {
+        let slot = _mm256_loadu_si256(slot_of.add(b) as *const __m256i);
+        let ii = _mm256_loadu_si256(part_of.add(b) as *const __m256i);
+        let (spring_idx, force_idx, torque_idx) = slot_words(slot, WALL_WORDS);
+        let nrm = V3 {
+            x: _mm512_loadu_pd(nx_of.add(b)),
+            y: _mm512_loadu_pd(ny_of.add(b)),
+            z: _mm512_loadu_pd(nz_of.add(b)),
+        };
+        let delta = _mm512_loadu_pd(delta_of.add(b));
+        let mut v_rel = gather(vel, ii);
+        if FRICTION {
+            v_rel = add(v_rel, cross(scale(rr, gather(omega, ii)), nrm));
+        }
+        let sp_old = if FRICTION {
+            gather(sbase, spring_idx)
+        } else {
+            v3zero
+        };
+        let (force, torque, sp) = law.apply::<FRICTION>(nrm, delta, v_rel, sp_old);
+        if FRICTION {
+            scatter(sbase, spring_idx, sp);
+        }
+        scatter(obase, force_idx, force);
+        scatter(obase, torque_idx, torque);
+    }
+    for b in full..count {
+        let k = *slot_of.add(b) as usize;
+        out[k] = wall_slot::<FRICTION>(&mut walls[k], p, scene, fp, spring_dt);
+    }
+}

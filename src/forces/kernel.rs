@@ -1,0 +1,204 @@
+//! Which pair and wall kernel runs (`Kernel`, chosen once per process), the
+//! dispatch to it, and the scalar kernels, one slot at a time: the
+//! reference that any CPU runs and that the AVX-512 kernels
+//! (`super::avx512`) match bit for bit.
+
+#[cfg(target_arch = "x86_64")]
+use super::avx512;
+use super::chunk_sums::{add_packed, PackBuf, PairSum};
+use super::{ForceParams, SlotForce, CHUNK};
+use crate::contact::{contact_force, ContactParams};
+use crate::math::{Real, Vec3};
+use crate::neighbor::{PairSlot, WallSlot};
+use crate::particles::Particles;
+use crate::scene::Scene;
+
+/// Slots per block: the f64 lanes of one AVX-512 register.
+pub const LANES: usize = 8;
+
+/// The kernel variants a CPU can run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kernel {
+    /// One slot at a time (any CPU).
+    Scalar,
+    /// Blocks of 8 slots in AVX-512 registers.
+    Avx512,
+}
+
+/// Does this CPU (and OS) run the AVX-512 kernels?
+fn has_avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+impl Kernel {
+    /// The fastest kernel this CPU runs. `SILO_KERNEL=scalar` in the
+    /// environment forces the scalar loop (for comparisons).
+    pub fn detect() -> Kernel {
+        static KERNEL: std::sync::OnceLock<Kernel> = std::sync::OnceLock::new();
+        *KERNEL.get_or_init(|| {
+            let forced_scalar = std::env::var("SILO_KERNEL").is_ok_and(|v| v == "scalar");
+            if has_avx512() && !forced_scalar {
+                Kernel::Avx512
+            } else {
+                Kernel::Scalar
+            }
+        })
+    }
+
+    /// The kernels this CPU can run (for tests and benchmarks).
+    pub fn available() -> Vec<Kernel> {
+        let mut v = vec![Kernel::Scalar];
+        if has_avx512() {
+            v.push(Kernel::Avx512);
+        }
+        v
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::Scalar => "scalar",
+            Kernel::Avx512 => "avx512",
+        }
+    }
+}
+
+/// Pair forces of a run of slots with `kernel` (same bits whichever): into
+/// the slots' `out` when `record` is set (always without `sums`), and with
+/// `sums` (a chunk's array and its lowest particle; then the run is one
+/// chunk, at most CHUNK slots) summed into it.
+#[allow(clippy::too_many_arguments)]
+pub fn pair_chunk<const FRICTION: bool>(
+    kernel: Kernel,
+    slots: &mut [PairSlot],
+    out: &mut [SlotForce],
+    record: bool,
+    mut sums: Option<(&mut [PairSum], u32)>,
+    p: &Particles,
+    c: &ContactParams,
+    r: Real,
+    spring_dt: Real,
+) {
+    assert!(
+        sums.is_none() || slots.len() <= CHUNK,
+        "one chunk per sums array"
+    );
+    let record = record || sums.is_none();
+    #[cfg(target_arch = "x86_64")]
+    if kernel == Kernel::Avx512 {
+        for (s, o) in slots.chunks_mut(CHUNK).zip(out.chunks_mut(CHUNK)) {
+            // SAFETY: Kernel::Avx512 is only chosen when the CPU has
+            // AVX-512F and VL; chunks_mut keeps each under CHUNK.
+            unsafe { avx512::chunk::<FRICTION>(s, o, record, sums.as_mut(), p, c, r, spring_dt) };
+        }
+        return;
+    }
+    match sums {
+        Some((acc, lo)) => {
+            let mut pk = PackBuf::new();
+            for (s, o) in slots.iter_mut().zip(out.iter_mut()) {
+                let (i, j) = (s.i, s.j);
+                let f = pair_slot::<FRICTION>(s, p, c, r, spring_dt);
+                if let Some(f) = &f {
+                    pk.push(i, j, f);
+                }
+                if record {
+                    *o = f.unwrap_or_default();
+                }
+            }
+            add_packed(&pk.view(), acc, lo);
+        }
+        None => {
+            for (s, o) in slots.iter_mut().zip(out.iter_mut()) {
+                *o = pair_slot::<FRICTION>(s, p, c, r, spring_dt).unwrap_or_default();
+            }
+        }
+    }
+}
+
+/// Wall forces of a run of wall slots with `kernel` (same bits whichever).
+pub fn wall_chunk<const FRICTION: bool>(
+    kernel: Kernel,
+    walls: &mut [WallSlot],
+    out: &mut [SlotForce],
+    p: &Particles,
+    scene: &Scene,
+    fp: &ForceParams,
+    spring_dt: Real,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if kernel == Kernel::Avx512 {
+        for (s, o) in walls.chunks_mut(CHUNK).zip(out.chunks_mut(CHUNK)) {
+            // SAFETY: as in pair_chunk.
+            unsafe { avx512::wall_chunk::<FRICTION>(s, o, p, scene, fp, spring_dt) };
+        }
+        return;
+    }
+    for (s, o) in walls.iter_mut().zip(out) {
+        *o = wall_slot::<FRICTION>(s, p, scene, fp, spring_dt);
+    }
+}
+
+/// One pair slot: the contact law if the spheres touch; `None` (and the
+/// spring zeroed) for an open slot.
+#[inline(always)]
+pub(super) fn pair_slot<const FRICTION: bool>(
+    s: &mut PairSlot,
+    p: &Particles,
+    c: &ContactParams,
+    r: Real,
+    spring_dt: Real,
+) -> Option<SlotForce> {
+    let (i, j) = (s.i as usize, s.j as usize);
+    let d = p.pos[j] - p.pos[i];
+    let dist2 = d.norm_squared();
+    if dist2 >= 4.0 * r * r {
+        s.spring = Vec3::zeros();
+        return None;
+    }
+    let dist = dist2.sqrt();
+    // One division, not three: n = d / |d|.
+    let n = d * (1.0 / dist);
+    let mut v_rel = p.vel[i] - p.vel[j];
+    if FRICTION {
+        v_rel += (r * (p.omega[i] + p.omega[j])).cross(&n);
+    }
+    Some(contact_force::<FRICTION>(c, 2.0 * r - dist, &n, &v_rel, &mut s.spring, spring_dt).into())
+}
+
+/// One wall slot: the contact law if the sphere touches the feature, else
+/// an open slot.
+#[inline(always)]
+pub(super) fn wall_slot<const FRICTION: bool>(
+    s: &mut WallSlot,
+    p: &Particles,
+    scene: &Scene,
+    fp: &ForceParams,
+    spring_dt: Real,
+) -> SlotForce {
+    let r = fp.radius;
+    let i = s.i as usize;
+    match scene.touch(scene.features[s.feature as usize], &p.pos[i], r) {
+        None => {
+            s.spring = Vec3::zeros();
+            SlotForce::default()
+        }
+        Some(t) => {
+            // Normal from the particle towards the wall.
+            let n = -t.normal;
+            let mut v_rel = p.vel[i];
+            if FRICTION {
+                v_rel += (r * p.omega[i]).cross(&n);
+            }
+            contact_force::<FRICTION>(&fp.wall, t.delta, &n, &v_rel, &mut s.spring, spring_dt)
+                .into()
+        }
+    }
+}
