@@ -174,6 +174,8 @@ impl Team {
         while self.done.load(Ordering::Acquire) < self.size - 1 {
             wait(&mut spins, true);
         }
+        // SAFETY: every helper has counted itself done with this phase, so
+        // none reads `job` any more.
         unsafe {
             *self.job.get() = None;
         }
@@ -344,6 +346,8 @@ impl<'a, T> Shards<'a, T> {
         let a = k * self.size;
         assert!(a < self.len, "chunk {k} of the slice");
         let b = (a + self.size).min(self.len);
-        std::slice::from_raw_parts_mut(self.base.add(a), b - a)
+        // SAFETY: [a, b) is in the slice (asserted), lent for 'a, and no
+        // other caller holds chunk k (this fn's contract).
+        unsafe { std::slice::from_raw_parts_mut(self.base.add(a), b - a) }
     }
 }

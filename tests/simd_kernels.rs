@@ -2,6 +2,10 @@
 //! loop) and the parallel passes give the same bits as the scalar contact law,
 //! slot by slot: touching and open pairs, sticking and slipping springs,
 //! springs along the normal, with and without friction.
+//!
+//! On a CPU without AVX-512 that is the scalar loop against itself: the
+//! tests say so on stderr. On one with AVX-512 they fail unless the
+//! AVX-512 kernel is offered and chosen (`SILO_KERNEL=scalar` excepted).
 
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
@@ -18,6 +22,51 @@ use silo::threads::with_threads;
 mod common;
 
 const R: f64 = 0.006;
+
+/// Does this CPU have what the AVX-512 kernels need (AVX-512F and VL)?
+/// Asked here, not of the library, so that a wrong detection there fails.
+fn cpu_has_avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// The kernels to compare with the scalar law, after checking that the
+/// AVX-512 one is among them (and is the passes' choice) wherever the CPU
+/// has AVX-512, and warning loudly where it cannot be.
+fn kernels() -> Vec<Kernel> {
+    static WARN: std::sync::Once = std::sync::Once::new();
+    let available = Kernel::available();
+    let forced_scalar = std::env::var("SILO_KERNEL").is_ok_and(|v| v == "scalar");
+    if cpu_has_avx512() {
+        assert!(
+            available.contains(&Kernel::Avx512),
+            "this CPU has AVX-512F and VL, but Kernel::available() is {available:?}"
+        );
+        assert!(
+            forced_scalar || Kernel::detect() == Kernel::Avx512,
+            "this CPU has AVX-512F and VL, but Kernel::detect() is {:?}",
+            Kernel::detect()
+        );
+    } else {
+        // Straight to stderr: the test harness captures eprintln!.
+        WARN.call_once(|| {
+            use std::io::Write;
+            let _ = writeln!(
+                std::io::stderr(),
+                "simd_kernels: AVX-512 COMPARISON SKIPPED: this CPU lacks AVX-512F/VL \
+                 (or is not x86_64), so only the scalar loop is compared with itself"
+            );
+        });
+    }
+    available
+}
 
 fn random_vec(rng: &mut Pcg64, scale: f64) -> Vec3 {
     Vec3::new(
@@ -145,7 +194,7 @@ fn check(seed: u64, n: usize, mu: f64, dt: f64) {
     }
 
     let mut runs = Vec::new();
-    for kernel in Kernel::available() {
+    for kernel in kernels() {
         let mut a = pairs.clone();
         let mut fa = vec![SlotForce::default(); pairs.len()];
         let mut sa = ChunkSums::for_pairs(&pairs[..listed]);
@@ -165,7 +214,7 @@ fn check(seed: u64, n: usize, mu: f64, dt: f64) {
     runs.push(("parallel pass", a, fa, sa));
     // Without recording, the listed slots' forces are left as they were;
     // the springs, the sums and the extra slots' forces are the same.
-    for kernel in Kernel::available() {
+    for kernel in kernels() {
         let mut a = pairs.clone();
         let stale = SlotForce {
             force: Vec3::new(7.0, 8.0, 9.0),
@@ -224,7 +273,7 @@ fn check(seed: u64, n: usize, mu: f64, dt: f64) {
 
 #[test]
 fn lanes_match_the_scalar_law_with_friction() {
-    eprintln!("kernels on this CPU: {:?}", Kernel::available());
+    eprintln!("kernels on this CPU: {:?}", kernels());
     for seed in 0..4 {
         check(seed, 600, 0.3, 1e-5);
     }
@@ -325,7 +374,7 @@ fn wall_kernels_match_the_scalar_law() {
             walls.len()
         );
         let mut runs = Vec::new();
-        for kernel in Kernel::available() {
+        for kernel in kernels() {
             let mut a = walls.clone();
             let mut fa = vec![SlotForce::default(); walls.len()];
             wall_pass_with(kernel, &mut a, &mut fa, &p, &scene, &fp, 1e-5);

@@ -108,28 +108,44 @@ fn select(m: __mmask8, yes: V3, no: V3) -> V3 {
 }
 
 /// Components of the 3-vectors at f64 word offsets `idx` (+0, +1, +2).
+///
+/// # Safety
+/// The CPU must have AVX-512F, and words `idx + 0..3` of every lane must
+/// be readable f64s of one allocation at `base`.
 #[inline]
 #[target_feature(enable = "avx512f")]
 unsafe fn gather(base: *const f64, idx: __m256i) -> V3 {
     let one = _mm256_set1_epi32(1);
     let idy = _mm256_add_epi32(idx, one);
     let idz = _mm256_add_epi32(idy, one);
-    V3 {
-        x: _mm512_i32gather_pd::<8>(idx, base),
-        y: _mm512_i32gather_pd::<8>(idy, base),
-        z: _mm512_i32gather_pd::<8>(idz, base),
+    // SAFETY: the caller's words (this fn's contract).
+    unsafe {
+        V3 {
+            x: _mm512_i32gather_pd::<8>(idx, base),
+            y: _mm512_i32gather_pd::<8>(idy, base),
+            z: _mm512_i32gather_pd::<8>(idz, base),
+        }
     }
 }
 
+/// Stores `v` at f64 word offsets `idx` (+0, +1, +2): `gather`'s inverse.
+///
+/// # Safety
+/// The CPU must have AVX-512F, and words `idx + 0..3` of every lane must
+/// be writable f64s of one allocation at `base`, with no live reference
+/// to them.
 #[inline]
 #[target_feature(enable = "avx512f")]
 unsafe fn scatter(base: *mut f64, idx: __m256i, v: V3) {
     let one = _mm256_set1_epi32(1);
     let idy = _mm256_add_epi32(idx, one);
     let idz = _mm256_add_epi32(idy, one);
-    _mm512_i32scatter_pd::<8>(base, idx, v.x);
-    _mm512_i32scatter_pd::<8>(base, idy, v.y);
-    _mm512_i32scatter_pd::<8>(base, idz, v.z);
+    // SAFETY: the caller's words (this fn's contract).
+    unsafe {
+        _mm512_i32scatter_pd::<8>(base, idx, v.x);
+        _mm512_i32scatter_pd::<8>(base, idy, v.y);
+        _mm512_i32scatter_pd::<8>(base, idz, v.z);
+    }
 }
 
 /// f64 word offsets of the spring (word 1 of a slot of `words` words),
@@ -293,16 +309,20 @@ pub unsafe fn chunk<const FRICTION: bool>(
     let mut cols_buf = [const { MaybeUninit::<f64>::uninit() }; 6 * CHUNK];
     let ints = ints_buf.as_mut_ptr() as *mut u32;
     // Slot, i and j of the packed pairs.
-    let (packed, pi, pj) = (ints, ints.add(CHUNK), ints.add(2 * CHUNK));
+    // SAFETY (the three columns): offsets within the 3 CHUNK words.
+    let (packed, pi, pj) = unsafe { (ints, ints.add(CHUNK), ints.add(2 * CHUNK)) };
     let cols = cols_buf.as_mut_ptr() as *mut f64;
     // Separations, then the stored springs, of the packed pairs; pass 2
     // overwrites them with the forces and n x F_t.
-    let sep = [cols, cols.add(CHUNK), cols.add(2 * CHUNK)];
-    let old = [
-        cols.add(3 * CHUNK),
-        cols.add(4 * CHUNK),
-        cols.add(5 * CHUNK),
-    ];
+    // SAFETY (the six columns): offsets within the 6 CHUNK words.
+    let sep = unsafe { [cols, cols.add(CHUNK), cols.add(2 * CHUNK)] };
+    let old = unsafe {
+        [
+            cols.add(3 * CHUNK),
+            cols.add(4 * CHUNK),
+            cols.add(5 * CHUNK),
+        ]
+    };
     // The spring words of two slots in one register (i and j are word 0).
     const SPRING_WORDS: __mmask8 = 0b1110_1110;
     let mut count = 0usize;
@@ -315,89 +335,98 @@ pub unsafe fn chunk<const FRICTION: bool>(
     // i-j word, then the spring x, y, z), as `permutex2var` indexes.
     let spring_xy = _mm512_setr_epi64(1, 5, 9, 13, 2, 6, 10, 14);
     let spring_z_ij = _mm512_setr_epi64(3, 7, 11, 15, 0, 4, 8, 12);
-    for b in (0..full).step_by(LANES) {
-        let slot = _mm256_add_epi32(lane, _mm256_set1_epi32(b as i32));
-        // The block's 8 slots are 4 registers; i, j and the springs
-        // come out of them by permutes (5 gathers were slower).
-        let blk = sbase.add(b * SLOT_WORDS as usize) as *const f64;
-        let l = [0, 8, 16, 24].map(|w| _mm512_loadu_pd(blk.add(w)));
-        let (xy_lo, xy_hi) = (
-            _mm512_permutex2var_pd(l[0], spring_xy, l[1]),
-            _mm512_permutex2var_pd(l[2], spring_xy, l[3]),
-        );
-        let (zw_lo, zw_hi) = (
-            _mm512_permutex2var_pd(l[0], spring_z_ij, l[1]),
-            _mm512_permutex2var_pd(l[2], spring_z_ij, l[3]),
-        );
-        // Low 256 bits of each, then high 256 bits of each.
-        const LOW: i32 = 0x44;
-        const HIGH: i32 = 0xEE;
-        let sp = V3 {
-            x: _mm512_shuffle_f64x2::<LOW>(xy_lo, xy_hi),
-            y: _mm512_shuffle_f64x2::<HIGH>(xy_lo, xy_hi),
-            z: _mm512_shuffle_f64x2::<LOW>(zw_lo, zw_hi),
-        };
-        // i is the low 32 bits of a slot's first word, j the high ones.
-        let ij = _mm512_castpd_si512(_mm512_shuffle_f64x2::<HIGH>(zw_lo, zw_hi));
-        let i = _mm512_cvtepi64_epi32(ij);
-        let j = _mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(ij));
-        assert!(
-            _mm256_cmpge_epu32_mask(_mm256_max_epu32(i, j), count_n) == 0,
-            "pair slot indexes a particle"
-        );
-        let (ii, jj) = (_mm256_mullo_epi32(i, three), _mm256_mullo_epi32(j, three));
-        let d = sub(gather(pos, jj), gather(pos, ii));
-        let dist2 = dot(d, d);
-        // !(dist2 >= touch2), as the scalar test (a NaN "touches").
-        let touch = _mm512_cmp_pd_mask::<_CMP_NGE_UQ>(dist2, touch2);
-        if touch != 0 {
-            // Pack the touching slots with their separation and spring.
-            _mm256_mask_compressstoreu_epi32(packed.add(count) as *mut _, touch, slot);
-            _mm256_mask_compressstoreu_epi32(pi.add(count) as *mut _, touch, i);
-            _mm256_mask_compressstoreu_epi32(pj.add(count) as *mut _, touch, j);
-            _mm512_mask_compressstoreu_pd(sep[0].add(count), touch, d.x);
-            _mm512_mask_compressstoreu_pd(sep[1].add(count), touch, d.y);
-            _mm512_mask_compressstoreu_pd(sep[2].add(count), touch, d.z);
-            _mm512_mask_compressstoreu_pd(old[0].add(count), touch, sp.x);
-            _mm512_mask_compressstoreu_pd(old[1].add(count), touch, sp.y);
-            _mm512_mask_compressstoreu_pd(old[2].add(count), touch, sp.z);
-            count += touch.count_ones() as usize;
-        }
-        // Close the whole block with plain stores (cheaper than masked
-        // scatters); pass 2 writes the touching slots again.
-        let springs = sbase.add(b * SLOT_WORDS as usize);
-        for w in 0..4 {
-            _mm512_mask_storeu_pd(springs.add(8 * w), SPRING_WORDS, zero);
-        }
-        if record {
-            let forces = obase.add(b * FORCE_WORDS as usize);
-            for w in 0..6 {
-                _mm512_storeu_pd(forces.add(8 * w), zero);
+    // SAFETY: blocks [b, b + 8) with b + 8 <= slots.len() of the slots
+    // and of `out`; the gathers read `pos` at 3 i and 3 j, with i, j < n
+    // checked; the packed prefix grows by at most the block's slots, so
+    // count <= slots.len() <= CHUNK, within the buffers.
+    unsafe {
+        for b in (0..full).step_by(LANES) {
+            let slot = _mm256_add_epi32(lane, _mm256_set1_epi32(b as i32));
+            // The block's 8 slots are 4 registers; i, j and the springs
+            // come out of them by permutes (5 gathers were slower).
+            let blk = sbase.add(b * SLOT_WORDS as usize) as *const f64;
+            let l = [0, 8, 16, 24].map(|w| _mm512_loadu_pd(blk.add(w)));
+            let (xy_lo, xy_hi) = (
+                _mm512_permutex2var_pd(l[0], spring_xy, l[1]),
+                _mm512_permutex2var_pd(l[2], spring_xy, l[3]),
+            );
+            let (zw_lo, zw_hi) = (
+                _mm512_permutex2var_pd(l[0], spring_z_ij, l[1]),
+                _mm512_permutex2var_pd(l[2], spring_z_ij, l[3]),
+            );
+            // Low 256 bits of each, then high 256 bits of each.
+            const LOW: i32 = 0x44;
+            const HIGH: i32 = 0xEE;
+            let sp = V3 {
+                x: _mm512_shuffle_f64x2::<LOW>(xy_lo, xy_hi),
+                y: _mm512_shuffle_f64x2::<HIGH>(xy_lo, xy_hi),
+                z: _mm512_shuffle_f64x2::<LOW>(zw_lo, zw_hi),
+            };
+            // i is the low 32 bits of a slot's first word, j the high ones.
+            let ij = _mm512_castpd_si512(_mm512_shuffle_f64x2::<HIGH>(zw_lo, zw_hi));
+            let i = _mm512_cvtepi64_epi32(ij);
+            let j = _mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(ij));
+            assert!(
+                _mm256_cmpge_epu32_mask(_mm256_max_epu32(i, j), count_n) == 0,
+                "pair slot indexes a particle"
+            );
+            let (ii, jj) = (_mm256_mullo_epi32(i, three), _mm256_mullo_epi32(j, three));
+            let d = sub(gather(pos, jj), gather(pos, ii));
+            let dist2 = dot(d, d);
+            // !(dist2 >= touch2), as the scalar test (a NaN "touches").
+            let touch = _mm512_cmp_pd_mask::<_CMP_NGE_UQ>(dist2, touch2);
+            if touch != 0 {
+                // Pack the touching slots with their separation and spring.
+                _mm256_mask_compressstoreu_epi32(packed.add(count) as *mut _, touch, slot);
+                _mm256_mask_compressstoreu_epi32(pi.add(count) as *mut _, touch, i);
+                _mm256_mask_compressstoreu_epi32(pj.add(count) as *mut _, touch, j);
+                _mm512_mask_compressstoreu_pd(sep[0].add(count), touch, d.x);
+                _mm512_mask_compressstoreu_pd(sep[1].add(count), touch, d.y);
+                _mm512_mask_compressstoreu_pd(sep[2].add(count), touch, d.z);
+                _mm512_mask_compressstoreu_pd(old[0].add(count), touch, sp.x);
+                _mm512_mask_compressstoreu_pd(old[1].add(count), touch, sp.y);
+                _mm512_mask_compressstoreu_pd(old[2].add(count), touch, sp.z);
+                count += touch.count_ones() as usize;
+            }
+            // Close the whole block with plain stores (cheaper than masked
+            // scatters); pass 2 writes the touching slots again.
+            let springs = sbase.add(b * SLOT_WORDS as usize);
+            for w in 0..4 {
+                _mm512_mask_storeu_pd(springs.add(8 * w), SPRING_WORDS, zero);
+            }
+            if record {
+                let forces = obase.add(b * FORCE_WORDS as usize);
+                for w in 0..6 {
+                    _mm512_storeu_pd(forces.add(8 * w), zero);
+                }
             }
         }
     }
     // The last slots (fewer than a block) one by one, packed the same
     // way, so that the packed list stays in slot order.
-    for k in full..slots.len() {
-        let s = &mut slots[k];
-        let d = p.pos[s.j as usize] - p.pos[s.i as usize];
-        // Open as in the scalar test (a NaN "touches").
-        let open = d.norm_squared() >= 4.0 * r * r;
-        if !open {
-            *packed.add(count) = k as u32;
-            *pi.add(count) = s.i;
-            *pj.add(count) = s.j;
-            for (a, buf) in [d.x, d.y, d.z, s.spring.x, s.spring.y, s.spring.z]
-                .into_iter()
-                .zip([sep[0], sep[1], sep[2], old[0], old[1], old[2]])
-            {
-                *buf.add(count) = a;
+    // SAFETY: count <= k < slots.len() <= CHUNK: within the buffers.
+    unsafe {
+        for k in full..slots.len() {
+            let s = &mut slots[k];
+            let d = p.pos[s.j as usize] - p.pos[s.i as usize];
+            // Open as in the scalar test (a NaN "touches").
+            let open = d.norm_squared() >= 4.0 * r * r;
+            if !open {
+                *packed.add(count) = k as u32;
+                *pi.add(count) = s.i;
+                *pj.add(count) = s.j;
+                for (a, buf) in [d.x, d.y, d.z, s.spring.x, s.spring.y, s.spring.z]
+                    .into_iter()
+                    .zip([sep[0], sep[1], sep[2], old[0], old[1], old[2]])
+                {
+                    *buf.add(count) = a;
+                }
+                count += 1;
             }
-            count += 1;
-        }
-        s.spring = crate::math::ZERO;
-        if record {
-            out[k] = SlotForce::default();
+            s.spring = crate::math::ZERO;
+            if record {
+                out[k] = SlotForce::default();
+            }
         }
     }
 
@@ -410,73 +439,86 @@ pub unsafe fn chunk<const FRICTION: bool>(
     let two_r = _mm512_set1_pd(2.0 * r);
     let unit = _mm512_set1_pd(1.0);
     let packed_full = count / LANES * LANES;
-    for b in (0..packed_full).step_by(LANES) {
-        let slot = _mm256_loadu_si256(packed.add(b) as *const __m256i);
-        let ii = _mm256_mullo_epi32(_mm256_loadu_si256(pi.add(b) as *const __m256i), three);
-        let jj = _mm256_mullo_epi32(_mm256_loadu_si256(pj.add(b) as *const __m256i), three);
-        let (spring_idx, force_idx, torque_idx) = slot_words(slot, SLOT_WORDS);
+    // SAFETY: each block [b, b + 8) is in the packed prefix; the packed
+    // particles (i, j < n, checked in pass 1) index `vel` and `omega` at
+    // 3 i and 3 j, the packed slots (k < slots.len()) the slots' springs
+    // and forces; the buffers are 2048 entries a column.
+    unsafe {
+        for b in (0..packed_full).step_by(LANES) {
+            let slot = _mm256_loadu_si256(packed.add(b) as *const __m256i);
+            let ii = _mm256_mullo_epi32(_mm256_loadu_si256(pi.add(b) as *const __m256i), three);
+            let jj = _mm256_mullo_epi32(_mm256_loadu_si256(pj.add(b) as *const __m256i), three);
+            let (spring_idx, force_idx, torque_idx) = slot_words(slot, SLOT_WORDS);
 
-        let d = V3 {
-            x: _mm512_loadu_pd(sep[0].add(b)),
-            y: _mm512_loadu_pd(sep[1].add(b)),
-            z: _mm512_loadu_pd(sep[2].add(b)),
-        };
-        let dist2 = dot(d, d);
-        let dist = _mm512_sqrt_pd(dist2);
-        let inv = _mm512_div_pd(unit, dist);
-        let nrm = scale(inv, d);
-        let mut v_rel = sub(gather(vel, ii), gather(vel, jj));
-        if FRICTION {
-            let w = scale(rr, add(gather(omega, ii), gather(omega, jj)));
-            v_rel = add(v_rel, cross(w, nrm));
-        }
-        let delta = _mm512_sub_pd(two_r, dist);
+            let d = V3 {
+                x: _mm512_loadu_pd(sep[0].add(b)),
+                y: _mm512_loadu_pd(sep[1].add(b)),
+                z: _mm512_loadu_pd(sep[2].add(b)),
+            };
+            let dist2 = dot(d, d);
+            let dist = _mm512_sqrt_pd(dist2);
+            let inv = _mm512_div_pd(unit, dist);
+            let nrm = scale(inv, d);
+            let mut v_rel = sub(gather(vel, ii), gather(vel, jj));
+            if FRICTION {
+                let w = scale(rr, add(gather(omega, ii), gather(omega, jj)));
+                v_rel = add(v_rel, cross(w, nrm));
+            }
+            let delta = _mm512_sub_pd(two_r, dist);
 
-        let sp_old = V3 {
-            x: _mm512_loadu_pd(old[0].add(b)),
-            y: _mm512_loadu_pd(old[1].add(b)),
-            z: _mm512_loadu_pd(old[2].add(b)),
-        };
-        let (force, torque, sp) = law.apply::<FRICTION>(nrm, delta, v_rel, sp_old);
-        // Without friction `sp` is the stored spring, put back as it was.
-        scatter(sbase, spring_idx, sp);
-        if record {
-            scatter(obase, force_idx, force);
-            scatter(obase, torque_idx, torque);
-        }
-        for (col, v) in [sep[0], sep[1], sep[2], old[0], old[1], old[2]]
-            .into_iter()
-            .zip([force.x, force.y, force.z, torque.x, torque.y, torque.z])
-        {
-            _mm512_storeu_pd(col.add(b), v);
+            let sp_old = V3 {
+                x: _mm512_loadu_pd(old[0].add(b)),
+                y: _mm512_loadu_pd(old[1].add(b)),
+                z: _mm512_loadu_pd(old[2].add(b)),
+            };
+            let (force, torque, sp) = law.apply::<FRICTION>(nrm, delta, v_rel, sp_old);
+            // Without friction `sp` is the stored spring, put back as it was.
+            scatter(sbase, spring_idx, sp);
+            if record {
+                scatter(obase, force_idx, force);
+                scatter(obase, torque_idx, torque);
+            }
+            for (col, v) in [sep[0], sep[1], sep[2], old[0], old[1], old[2]]
+                .into_iter()
+                .zip([force.x, force.y, force.z, torque.x, torque.y, torque.z])
+            {
+                _mm512_storeu_pd(col.add(b), v);
+            }
         }
     }
-    for b in packed_full..count {
-        let k = *packed.add(b) as usize;
-        // Pass 1 closed the slot: its spring comes back from the buffer.
-        slots[k].spring = crate::math::Vec3::new(*old[0].add(b), *old[1].add(b), *old[2].add(b));
-        let f = pair_slot::<FRICTION>(&mut slots[k], p, c, r, spring_dt)
-            .expect("a packed slot touches");
-        for (col, v) in [sep[0], sep[1], sep[2], old[0], old[1], old[2]]
-            .into_iter()
-            .zip(f.force.iter().chain(f.torque_dir.iter()))
-        {
-            *col.add(b) = *v;
-        }
-        if record {
-            out[k] = f;
+    // SAFETY: b < count, the packed prefix written in pass 1.
+    unsafe {
+        for b in packed_full..count {
+            let k = *packed.add(b) as usize;
+            // Pass 1 closed the slot: its spring comes back from the buffer.
+            slots[k].spring =
+                crate::math::Vec3::new(*old[0].add(b), *old[1].add(b), *old[2].add(b));
+            let f = pair_slot::<FRICTION>(&mut slots[k], p, c, r, spring_dt)
+                .expect("a packed slot touches");
+            for (col, v) in [sep[0], sep[1], sep[2], old[0], old[1], old[2]]
+                .into_iter()
+                .zip(f.force.iter().chain(f.torque_dir.iter()))
+            {
+                *col.add(b) = *v;
+            }
+            if record {
+                out[k] = f;
+            }
         }
     }
     if let Some((acc, lo)) = sums {
-        // SAFETY: entries [0, count) of every buffer were written above.
-        let col = |c: *mut f64| std::slice::from_raw_parts(c as *const f64, count);
-        let pk = Packed {
-            i: std::slice::from_raw_parts(pi, count),
-            j: std::slice::from_raw_parts(pj, count),
-            force: [col(sep[0]), col(sep[1]), col(sep[2])],
-            torque: [col(old[0]), col(old[1]), col(old[2])],
-        };
-        add_packed_rows(&pk, acc, *lo);
+        // SAFETY: entries [0, count) of every buffer were written above;
+        // the CPU has AVX-512F and VL (this fn's contract).
+        unsafe {
+            let col = |c: *mut f64| std::slice::from_raw_parts(c as *const f64, count);
+            let pk = Packed {
+                i: std::slice::from_raw_parts(pi, count),
+                j: std::slice::from_raw_parts(pj, count),
+                force: [col(sep[0]), col(sep[1]), col(sep[2])],
+                torque: [col(old[0]), col(old[1]), col(old[2])],
+            };
+            add_packed_rows(&pk, acc, *lo);
+        }
     }
 }
 
@@ -524,6 +566,10 @@ fn rows_of(r: [__m512d; 6]) -> [__m512d; 8] {
 /// `chunk_sums::add_packed` with a row of 8 lanes per particle: per
 /// pair, the row [F, n x F_t] onto i's entry and [-F, n x F_t] onto
 /// j's, in the same order, so the same additions (x + (-y) is x - y).
+///
+/// # Safety
+/// The CPU must have AVX-512F and AVX-512VL. (The entries of the pairs
+/// are checked against `sums`.)
 #[target_feature(enable = "avx512f,avx512vl")]
 unsafe fn add_packed_rows(pk: &Packed, sums: &mut [PairSum], lo: u32) {
     const _: () = assert!(std::mem::size_of::<PairSum>() == 64);
@@ -537,32 +583,38 @@ unsafe fn add_packed_rows(pk: &Packed, sums: &mut [PairSum], lo: u32) {
     let sign = _mm512_setr_epi64(i64::MIN, i64::MIN, i64::MIN, 0, 0, 0, 0, 0);
     let full = m / LANES * LANES;
     let (mut ei, mut ej) = ([0u32; LANES], [0u32; LANES]);
-    for b in (0..full).step_by(LANES) {
-        let load = |c: &[u32]| _mm256_loadu_si256(c.as_ptr().add(b) as *const __m256i);
-        // Entries (wrapping below lo, so one unsigned test checks both ends).
-        let i = _mm256_sub_epi32(load(pk.i), lov);
-        let j = _mm256_sub_epi32(load(pk.j), lov);
-        assert!(
-            _mm256_cmpge_epu32_mask(_mm256_max_epu32(i, j), len) == 0,
-            "packed pair within its chunk's particles"
-        );
-        _mm256_storeu_si256(ei.as_mut_ptr() as *mut __m256i, i);
-        _mm256_storeu_si256(ej.as_mut_ptr() as *mut __m256i, j);
-        let col = |c: &[f64]| _mm512_loadu_pd(c.as_ptr().add(b));
-        let rows = rows_of([
-            col(pk.force[0]),
-            col(pk.force[1]),
-            col(pk.force[2]),
-            col(pk.torque[0]),
-            col(pk.torque[1]),
-            col(pk.torque[2]),
-        ]);
-        for q in 0..LANES {
-            let a = base.add(8 * ei[q] as usize);
-            _mm512_store_pd(a, _mm512_add_pd(_mm512_load_pd(a), rows[q]));
-            let neg = _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(rows[q]), sign));
-            let a = base.add(8 * ej[q] as usize);
-            _mm512_store_pd(a, _mm512_add_pd(_mm512_load_pd(a), neg));
+    // SAFETY: rows [b, b + 8) of the columns are in bounds (b + 8 <= m);
+    // the entries ei, ej < sums.len() (checked) are 64-byte rows of
+    // `sums` (PairSum is 64 bytes, 64-aligned), so the aligned loads and
+    // stores stay in it.
+    unsafe {
+        for b in (0..full).step_by(LANES) {
+            let load = |c: &[u32]| _mm256_loadu_si256(c.as_ptr().add(b) as *const __m256i);
+            // Entries (wrapping below lo, so one unsigned test checks both ends).
+            let i = _mm256_sub_epi32(load(pk.i), lov);
+            let j = _mm256_sub_epi32(load(pk.j), lov);
+            assert!(
+                _mm256_cmpge_epu32_mask(_mm256_max_epu32(i, j), len) == 0,
+                "packed pair within its chunk's particles"
+            );
+            _mm256_storeu_si256(ei.as_mut_ptr() as *mut __m256i, i);
+            _mm256_storeu_si256(ej.as_mut_ptr() as *mut __m256i, j);
+            let col = |c: &[f64]| _mm512_loadu_pd(c.as_ptr().add(b));
+            let rows = rows_of([
+                col(pk.force[0]),
+                col(pk.force[1]),
+                col(pk.force[2]),
+                col(pk.torque[0]),
+                col(pk.torque[1]),
+                col(pk.torque[2]),
+            ]);
+            for q in 0..LANES {
+                let a = base.add(8 * ei[q] as usize);
+                _mm512_store_pd(a, _mm512_add_pd(_mm512_load_pd(a), rows[q]));
+                let neg = _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(rows[q]), sign));
+                let a = base.add(8 * ej[q] as usize);
+                _mm512_store_pd(a, _mm512_add_pd(_mm512_load_pd(a), neg));
+            }
         }
     }
     for k in full..m {
@@ -602,8 +654,9 @@ pub unsafe fn wall_chunk<const FRICTION: bool>(
     let slot_of = slot_buf.as_mut_ptr() as *mut i32;
     let part_of = part_buf.as_mut_ptr() as *mut i32;
     let geo = geo_buf.as_mut_ptr() as *mut f64;
+    // SAFETY: offsets within the 4 CHUNK words.
     let (delta_of, nx_of, ny_of, nz_of) =
-        (geo, geo.add(CHUNK), geo.add(2 * CHUNK), geo.add(3 * CHUNK));
+        unsafe { (geo, geo.add(CHUNK), geo.add(2 * CHUNK), geo.add(3 * CHUNK)) };
     let mut count = 0usize;
     // Slots and forces through raw pointers only, up to pass 2.
     let wbase = walls.as_mut_ptr();
@@ -622,65 +675,74 @@ pub unsafe fn wall_chunk<const FRICTION: bool>(
     let (plus, minus) = (_mm512_set1_pd(1.0), _mm512_set1_pd(-1.0));
     // Minus the plane normals' zero components, as the scalar -t.normal.
     let neg_zero = _mm512_set1_pd(-0.0);
-    for b in (0..walls.len()).step_by(LANES) {
-        if b + LANES <= walls.len() {
-            let slot = _mm256_add_epi32(lane, _mm256_set1_epi32(b as i32));
-            let word = _mm256_mullo_epi32(slot, _mm256_set1_epi32(2 * WALL_WORDS));
-            let i = _mm256_i32gather_epi32::<4>(words, word);
-            let feature =
-                _mm256_i32gather_epi32::<4>(words, _mm256_add_epi32(word, _mm256_set1_epi32(1)));
-            let is_front = _mm256_cmpeq_epi32_mask(feature, front);
-            let is_back = _mm256_cmpeq_epi32_mask(feature, back);
-            if is_front | is_back == 0xFF {
-                assert!(
-                    _mm256_cmpge_epu32_mask(i, count_n) == 0,
-                    "wall slot indexes a particle"
+    // SAFETY: the gathers of a full block read slots [b, b + 8) of `walls`
+    // and, at 3 i with i < n (checked), `pos`; the scalar slots are k <
+    // walls.len(). The packed prefix grows by at most the block's slots,
+    // so count <= walls.len() <= CHUNK, within the buffers.
+    unsafe {
+        for b in (0..walls.len()).step_by(LANES) {
+            if b + LANES <= walls.len() {
+                let slot = _mm256_add_epi32(lane, _mm256_set1_epi32(b as i32));
+                let word = _mm256_mullo_epi32(slot, _mm256_set1_epi32(2 * WALL_WORDS));
+                let i = _mm256_i32gather_epi32::<4>(words, word);
+                let feature = _mm256_i32gather_epi32::<4>(
+                    words,
+                    _mm256_add_epi32(word, _mm256_set1_epi32(1)),
                 );
-                let ii = _mm256_mullo_epi32(i, three);
-                let x = _mm512_i32gather_pd::<8>(ii, pos);
-                // Distance from the plane: x (front), depth - x (back).
-                let s = _mm512_mask_blend_pd(is_front, _mm512_sub_pd(depth, x), x);
-                let touch = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(s, rv)
-                    & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, neg_r);
-                if touch != 0 {
-                    let nx = _mm512_mask_blend_pd(is_front, plus, minus);
-                    _mm256_mask_compressstoreu_epi32(slot_of.add(count) as *mut _, touch, slot);
-                    _mm256_mask_compressstoreu_epi32(part_of.add(count) as *mut _, touch, ii);
-                    let at = |c: *mut f64, v| _mm512_mask_compressstoreu_pd(c.add(count), touch, v);
-                    at(delta_of, _mm512_sub_pd(rv, s));
-                    at(nx_of, nx);
-                    at(ny_of, neg_zero);
-                    at(nz_of, neg_zero);
-                    count += touch.count_ones() as usize;
+                let is_front = _mm256_cmpeq_epi32_mask(feature, front);
+                let is_back = _mm256_cmpeq_epi32_mask(feature, back);
+                if is_front | is_back == 0xFF {
+                    assert!(
+                        _mm256_cmpge_epu32_mask(i, count_n) == 0,
+                        "wall slot indexes a particle"
+                    );
+                    let ii = _mm256_mullo_epi32(i, three);
+                    let x = _mm512_i32gather_pd::<8>(ii, pos);
+                    // Distance from the plane: x (front), depth - x (back).
+                    let s = _mm512_mask_blend_pd(is_front, _mm512_sub_pd(depth, x), x);
+                    let touch = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(s, rv)
+                        & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(s, neg_r);
+                    if touch != 0 {
+                        let nx = _mm512_mask_blend_pd(is_front, plus, minus);
+                        _mm256_mask_compressstoreu_epi32(slot_of.add(count) as *mut _, touch, slot);
+                        _mm256_mask_compressstoreu_epi32(part_of.add(count) as *mut _, touch, ii);
+                        let at =
+                            |c: *mut f64, v| _mm512_mask_compressstoreu_pd(c.add(count), touch, v);
+                        at(delta_of, _mm512_sub_pd(rv, s));
+                        at(nx_of, nx);
+                        at(ny_of, neg_zero);
+                        at(nz_of, neg_zero);
+                        count += touch.count_ones() as usize;
+                    }
+                    let mut open = !touch;
+                    while open != 0 {
+                        let k = b + open.trailing_zeros() as usize;
+                        (*wbase.add(k)).spring = crate::math::ZERO;
+                        *fbase.add(k) = SlotForce::default();
+                        open &= open - 1;
+                    }
+                    continue;
                 }
-                let mut open = !touch;
-                while open != 0 {
-                    let k = b + open.trailing_zeros() as usize;
-                    (*wbase.add(k)).spring = crate::math::ZERO;
-                    *fbase.add(k) = SlotForce::default();
-                    open &= open - 1;
-                }
-                continue;
             }
-        }
-        for k in b..walls.len().min(b + LANES) {
-            let s = &mut *wbase.add(k);
-            let i = s.i as usize;
-            assert!(i < n, "wall slot indexes a particle");
-            match scene.touch(scene.features[s.feature as usize], &p.pos[i], r) {
-                None => {
-                    s.spring = crate::math::ZERO;
-                    *fbase.add(k) = SlotForce::default();
-                }
-                Some(t) => {
-                    *slot_of.add(count) = k as i32;
-                    *part_of.add(count) = 3 * i as i32;
-                    *delta_of.add(count) = t.delta;
-                    // Normal from the particle towards the wall.
-                    *nx_of.add(count) = -t.normal.x;
-                    *ny_of.add(count) = -t.normal.y;
-                    *nz_of.add(count) = -t.normal.z;
-                    count += 1;
+            for k in b..walls.len().min(b + LANES) {
+                let s = &mut *wbase.add(k);
+                let i = s.i as usize;
+                assert!(i < n, "wall slot indexes a particle");
+                match scene.touch(scene.features[s.feature as usize], &p.pos[i], r) {
+                    None => {
+                        s.spring = crate::math::ZERO;
+                        *fbase.add(k) = SlotForce::default();
+                    }
+                    Some(t) => {
+                        *slot_of.add(count) = k as i32;
+                        *part_of.add(count) = 3 * i as i32;
+                        *delta_of.add(count) = t.delta;
+                        // Normal from the particle towards the wall.
+                        *nx_of.add(count) = -t.normal.x;
+                        *ny_of.add(count) = -t.normal.y;
+                        *nz_of.add(count) = -t.normal.z;
+                        count += 1;
+                    }
                 }
             }
         }
@@ -699,34 +761,42 @@ pub unsafe fn wall_chunk<const FRICTION: bool>(
     let sbase = walls.as_mut_ptr() as *mut f64;
     let obase = out.as_mut_ptr() as *mut f64;
     let full = count / LANES * LANES;
-    for b in (0..full).step_by(LANES) {
-        let slot = _mm256_loadu_si256(slot_of.add(b) as *const __m256i);
-        let ii = _mm256_loadu_si256(part_of.add(b) as *const __m256i);
-        let (spring_idx, force_idx, torque_idx) = slot_words(slot, WALL_WORDS);
-        let nrm = V3 {
-            x: _mm512_loadu_pd(nx_of.add(b)),
-            y: _mm512_loadu_pd(ny_of.add(b)),
-            z: _mm512_loadu_pd(nz_of.add(b)),
-        };
-        let delta = _mm512_loadu_pd(delta_of.add(b));
-        let mut v_rel = gather(vel, ii);
-        if FRICTION {
-            v_rel = add(v_rel, cross(scale(rr, gather(omega, ii)), nrm));
+    // SAFETY: each block [b, b + 8) is in the packed prefix; the packed
+    // particles (3 i, i < n checked in pass 1) index `vel` and `omega`, the
+    // packed slots (k < walls.len()) the slots' springs and forces.
+    unsafe {
+        for b in (0..full).step_by(LANES) {
+            let slot = _mm256_loadu_si256(slot_of.add(b) as *const __m256i);
+            let ii = _mm256_loadu_si256(part_of.add(b) as *const __m256i);
+            let (spring_idx, force_idx, torque_idx) = slot_words(slot, WALL_WORDS);
+            let nrm = V3 {
+                x: _mm512_loadu_pd(nx_of.add(b)),
+                y: _mm512_loadu_pd(ny_of.add(b)),
+                z: _mm512_loadu_pd(nz_of.add(b)),
+            };
+            let delta = _mm512_loadu_pd(delta_of.add(b));
+            let mut v_rel = gather(vel, ii);
+            if FRICTION {
+                v_rel = add(v_rel, cross(scale(rr, gather(omega, ii)), nrm));
+            }
+            let sp_old = if FRICTION {
+                gather(sbase, spring_idx)
+            } else {
+                v3zero
+            };
+            let (force, torque, sp) = law.apply::<FRICTION>(nrm, delta, v_rel, sp_old);
+            if FRICTION {
+                scatter(sbase, spring_idx, sp);
+            }
+            scatter(obase, force_idx, force);
+            scatter(obase, torque_idx, torque);
         }
-        let sp_old = if FRICTION {
-            gather(sbase, spring_idx)
-        } else {
-            v3zero
-        };
-        let (force, torque, sp) = law.apply::<FRICTION>(nrm, delta, v_rel, sp_old);
-        if FRICTION {
-            scatter(sbase, spring_idx, sp);
-        }
-        scatter(obase, force_idx, force);
-        scatter(obase, torque_idx, torque);
     }
-    for b in full..count {
-        let k = *slot_of.add(b) as usize;
-        out[k] = wall_slot::<FRICTION>(&mut walls[k], p, scene, fp, spring_dt);
+    // SAFETY: b < count, the packed prefix written in pass 1.
+    unsafe {
+        for b in full..count {
+            let k = *slot_of.add(b) as usize;
+            out[k] = wall_slot::<FRICTION>(&mut walls[k], p, scene, fp, spring_dt);
+        }
     }
 }

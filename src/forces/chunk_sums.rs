@@ -154,10 +154,10 @@ impl Drain<'_> {
         let to = b.min(lo + self.len[c] as usize).max(from);
         let start = c * self.width + (from - lo);
         assert!(start + (to - from) <= self.entries, "entries of the chunk");
-        (
-            std::slice::from_raw_parts_mut(self.base.add(start), to - from),
-            from,
-        )
+        // SAFETY: in bounds (asserted), and no other caller holds these
+        // entries (this fn's contract).
+        let entries = unsafe { std::slice::from_raw_parts_mut(self.base.add(start), to - from) };
+        (entries, from)
     }
 }
 
@@ -235,7 +235,7 @@ impl PackBuf {
 
     pub fn view(&self) -> Packed<'_> {
         let n = self.len;
-        // SAFETY: entries [0, len) were written by `push`.
+        // SAFETY (both closures): entries [0, len) were written by `push`.
         let col = |c: &[MaybeUninit<f64>; CHUNK]| unsafe {
             std::slice::from_raw_parts(c.as_ptr() as *const f64, n)
         };

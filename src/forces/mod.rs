@@ -91,8 +91,10 @@ impl<'a> PairTasks<'a> {
         fp: &ForceParams,
         spring_dt: Real,
     ) {
-        let sums = Some((self.sums.get(k), self.lo[k]));
-        let (pairs, out) = (self.pairs.get(k), self.out.get(k));
+        // SAFETY: chunk k's task is the only one taking chunk k (this
+        // fn's contract).
+        let sums = Some((unsafe { self.sums.get(k) }, self.lo[k]));
+        let (pairs, out) = unsafe { (self.pairs.get(k), self.out.get(k)) };
         pair_chunk_of(self.kernel, pairs, out, record, sums, p, fp, spring_dt)
     }
 
@@ -101,7 +103,8 @@ impl<'a> PairTasks<'a> {
     /// # Safety
     /// One task in a phase.
     unsafe fn extras(&self, p: &Particles, fp: &ForceParams, spring_dt: Real) {
-        let (pairs, out) = (self.extra_pairs.get(0), self.extra_out.get(0));
+        // SAFETY: the one task taking the extra slots (this fn's contract).
+        let (pairs, out) = unsafe { (self.extra_pairs.get(0), self.extra_out.get(0)) };
         pair_chunk_of(self.kernel, pairs, out, true, None, p, fp, spring_dt)
     }
 }
@@ -135,7 +138,9 @@ impl<'a> WallTasks<'a> {
         fp: &ForceParams,
         spring_dt: Real,
     ) {
-        let (walls, out) = (self.walls.get(k), self.out.get(k));
+        // SAFETY: chunk k's task is the only one taking chunk k (this
+        // fn's contract).
+        let (walls, out) = unsafe { (self.walls.get(k), self.out.get(k)) };
         wall_pass_with(self.kernel, walls, out, p, scene, fp, spring_dt)
     }
 }
