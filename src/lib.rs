@@ -35,6 +35,7 @@
 pub mod accuracy;
 pub mod analysis;
 pub mod bench;
+pub mod clock;
 pub mod config;
 pub mod contact;
 pub mod diagnostics;
@@ -49,6 +50,7 @@ pub mod particles;
 pub mod restart;
 pub mod run;
 pub mod scene;
+pub mod stage_timers;
 pub mod state;
 pub mod step;
 pub mod team;

@@ -19,73 +19,8 @@ use crate::state::State;
 use crate::team::{with_team, Busy, Team};
 use std::time::{Duration, Instant};
 
-/// Wall-clock time spent in each stage since the simulation was created.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct StageTimers {
-    pub integrate: Duration,
-    pub discharge: Duration,
-    pub neighbor: Duration,
-    /// The pair and wall phase (one team phase, wall time).
-    pub forces: Duration,
-    /// The pair tasks of that phase: their time summed over the team's
-    /// members, divided by the team size. Pairs and walls add up to at
-    /// most `forces`; the rest is members waiting for each other.
-    pub pairs: Duration,
-    /// The wall tasks of the force phase, per member as `pairs`.
-    pub walls: Duration,
-    /// Per-particle sums, kicks and (fused) the next step's drift.
-    pub sums: Duration,
-}
-
-/// Each stage's share of a stretch's wall time, percent (see `StageTimers`).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct StageShares {
-    pub forces: f64,
-    pub pairs: f64,
-    pub walls: f64,
-    pub sums: f64,
-    pub integrate: f64,
-    pub neighbor: f64,
-    pub discharge: f64,
-    /// Output (production only).
-    pub output: f64,
-    /// What no stage timed.
-    pub other: f64,
-}
-
-impl StageTimers {
-    /// Each stage's share of `wall`, with `output` (spent outside the steps)
-    /// as one more stage.
-    pub fn shares(&self, wall: Duration, output: Duration) -> StageShares {
-        let w = wall.as_secs_f64().max(1e-12);
-        let pc = |d: Duration| 100.0 * d.as_secs_f64() / w;
-        let staged = self.forces + self.sums + self.integrate + self.neighbor + self.discharge;
-        StageShares {
-            forces: pc(self.forces),
-            pairs: pc(self.pairs),
-            walls: pc(self.walls),
-            sums: pc(self.sums),
-            integrate: pc(self.integrate),
-            neighbor: pc(self.neighbor),
-            discharge: pc(self.discharge),
-            output: pc(output),
-            other: pc(wall.saturating_sub(staged + output)),
-        }
-    }
-
-    /// The time spent in each stage since `earlier` was read.
-    pub fn since(&self, earlier: &StageTimers) -> StageTimers {
-        StageTimers {
-            integrate: self.integrate - earlier.integrate,
-            discharge: self.discharge - earlier.discharge,
-            neighbor: self.neighbor - earlier.neighbor,
-            forces: self.forces - earlier.forces,
-            pairs: self.pairs - earlier.pairs,
-            walls: self.walls - earlier.walls,
-            sums: self.sums - earlier.sums,
-        }
-    }
-}
+pub use crate::clock::Clock;
+pub use crate::stage_timers::{StageShares, StageTimers};
 
 /// A simulation: the state (particles, springs in the lists, time) plus the
 /// workspace (lists, grid, scratch), and the parameters derived from the input.
@@ -141,56 +76,6 @@ pub struct Simulation {
     /// first half kick and drift of the next one: that drift's largest
     /// squared displacement. None whenever control is outside the loop.
     drifted: Option<Real>,
-}
-
-/// The simulated time of a step, computed from the step count, not summed
-/// step by step: `t += dt` drifts (200 s at 1e-5 s ends 1e-9 s off), so a
-/// run would miss `--until` and write 0.09999999999999393 for 0.1.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Clock {
-    /// Time at `origin_step`, s (0 for every run that started at step 0).
-    pub origin_time: Real,
-    pub origin_step: u64,
-}
-
-impl Clock {
-    /// The clock of a state stored at (`time`, `step`) and run on at `dt`:
-    /// the one from zero when that state lies on it (every run started from
-    /// a pack), so a resumed run keeps the bits of the uninterrupted one;
-    /// otherwise one that starts there.
-    pub fn resumed(time: Real, step: u64, dt: Real) -> Self {
-        let zero = Clock::default();
-        if zero.at(step, dt) == time {
-            zero
-        } else {
-            Clock {
-                origin_time: time,
-                origin_step: step,
-            }
-        }
-    }
-
-    /// Time at `step` of `dt`: origin + n / (1/dt) when 1/dt is a whole
-    /// number of steps per second (one rounding, so 10000 steps of 1e-5 s
-    /// give exactly the double nearest 0.1), origin + n dt otherwise.
-    pub fn at(&self, step: u64, dt: Real) -> Real {
-        let n = step.saturating_sub(self.origin_step) as Real;
-        let per_second = (1.0 / dt).round();
-        let elapsed = if per_second >= 1.0 && 1.0 / per_second == dt {
-            n / per_second
-        } else {
-            n * dt
-        };
-        self.origin_time + elapsed
-    }
-
-    /// The step whose time is nearest `t`, or None when `t` is not finite,
-    /// lies before the origin or beyond 2^53 steps.
-    pub fn step_at(&self, t: Real, dt: Real) -> Option<u64> {
-        let n = ((t - self.origin_time) / dt).round();
-        (n.is_finite() && n >= 0.0 && n <= (1u64 << 53) as Real)
-            .then(|| self.origin_step + n as u64)
-    }
 }
 
 /// Most fast particles searched each step before the whole list is rebuilt.
@@ -608,46 +493,5 @@ impl Simulation {
             debug_assert!(self.drifted.is_none());
             Ok(())
         })
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::Clock;
-
-    #[test]
-    fn the_clock_gives_the_decimal_times_of_whole_steps() {
-        let c = Clock::default();
-        // Summed, 3.1e6 steps of 1e-5 s end 1e-9 s short of 31 s.
-        let mut summed = 0.0;
-        for _ in 0..3_100_000 {
-            summed += 1e-5;
-        }
-        assert_ne!(summed, 31.0);
-        assert_eq!(c.at(3_100_000, 1e-5), 31.0);
-        for (step, t) in [
-            (10_000, 0.1),
-            (7_240_000, 72.4),
-            (20_000_000, 200.0),
-            (1, 1e-5),
-        ] {
-            assert_eq!(c.at(step, 1e-5), t);
-            assert_eq!(c.step_at(t, 1e-5), Some(step));
-        }
-        // A dt that is no whole fraction of a second: n dt.
-        assert_eq!(c.at(3, 3e-5), 3.0 * 3e-5);
-        assert_eq!(c.step_at(f64::NAN, 1e-5), None);
-        assert_eq!(c.step_at(1e300, 1e-5), None);
-        assert_eq!(c.step_at(-1.0, 1e-5), None);
-    }
-
-    #[test]
-    fn a_resumed_clock_keeps_the_clock_from_zero_when_the_state_lies_on_it() {
-        assert_eq!(Clock::resumed(0.25, 25_000, 1e-5), Clock::default());
-        // Off it (an old checkpoint with a summed time): the clock starts there.
-        let off = Clock::resumed(0.25000000000010925, 25_000, 1e-5);
-        assert_eq!(off.origin_step, 25_000);
-        assert_eq!(off.at(25_000, 1e-5), 0.25000000000010925);
-        assert_eq!(off.at(25_001, 1e-5), 0.25000000000010925 + 1e-5);
     }
 }

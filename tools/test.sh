@@ -1,7 +1,21 @@
 #!/usr/bin/env bash
-# The whole test suite, optimised (physics tests integrate many steps).
+# The whole test suite, optimised (physics tests integrate many steps),
+# behind the quality gates: formatting, and clippy without warnings.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./tools/setup.sh
+# The gates need rustfmt and clippy; rustup adds them where they are missing.
+for tool in rustfmt clippy; do
+  if ! cargo "${tool/rustfmt/fmt}" --version >/dev/null 2>&1; then
+    if command -v rustup >/dev/null; then
+      rustup component add "$tool"
+    else
+      echo "the quality gates need cargo $tool (rustup component add $tool)" >&2
+      exit 1
+    fi
+  fi
+done
+cargo fmt --check
+cargo clippy --release --locked --all-targets -- -D warnings
 cargo build --release --locked --all-targets
 cargo test --release --locked
