@@ -393,6 +393,16 @@ fn set_str_attr(f: &hdf5::Location, name: &str, value: &str) {
         .unwrap();
 }
 
+fn set_schema_version(f: &hdf5::File, version: u32) {
+    f.delete_attr("schema_version").unwrap();
+    f.new_attr::<u32>()
+        .shape(())
+        .create("schema_version")
+        .unwrap()
+        .write_scalar(&version)
+        .unwrap();
+}
+
 #[test]
 fn foreign_hdf5_files_and_other_schema_versions_are_refused() {
     let dir = scratch_dir("foreign");
@@ -415,13 +425,7 @@ fn foreign_hdf5_files_and_other_schema_versions_are_refused() {
         &["something-else", "silo-checkpoint"],
     );
     let v99 = edited(&dir, "v99.h5", |f| {
-        f.delete_attr("schema_version").unwrap();
-        f.new_attr::<u32>()
-            .shape(())
-            .create("schema_version")
-            .unwrap()
-            .write_scalar(&99u32)
-            .unwrap();
+        set_schema_version(f, 99);
     });
     assert_refused(
         &v99,
@@ -567,13 +571,7 @@ fn a_version_1_checkpoint_reads_into_the_same_state() {
     let ck = packed();
     let d = ck.discharge.as_ref().unwrap();
     let p = edited(&dir, "v1.h5", |f| {
-        f.delete_attr("schema_version").unwrap();
-        f.new_attr::<u32>()
-            .shape(())
-            .create("schema_version")
-            .unwrap()
-            .write_scalar(&1u32)
-            .unwrap();
+        set_schema_version(f, 1);
         f.unlink("discharge").unwrap();
         let g = f.create_group("discharge").unwrap();
         let a = g.new_attr::<u64>().shape(()).create("removed").unwrap();
@@ -596,13 +594,7 @@ fn a_version_1_checkpoint_reads_into_the_same_state() {
 
     // A version 1 file of a run that had no recirculation: an empty text.
     let p = edited(&dir, "v1-none.h5", |f| {
-        f.delete_attr("schema_version").unwrap();
-        f.new_attr::<u32>()
-            .shape(())
-            .create("schema_version")
-            .unwrap()
-            .write_scalar(&1u32)
-            .unwrap();
+        set_schema_version(f, 1);
         f.unlink("discharge").unwrap();
         f.create_group("discharge").unwrap();
         let g = f.create_group("rng").unwrap();
@@ -611,13 +603,7 @@ fn a_version_1_checkpoint_reads_into_the_same_state() {
     assert_eq!(read_checkpoint(&p).unwrap().discharge, None);
 
     let p = edited(&dir, "v1-bad.h5", |f| {
-        f.delete_attr("schema_version").unwrap();
-        f.new_attr::<u32>()
-            .shape(())
-            .create("schema_version")
-            .unwrap()
-            .write_scalar(&1u32)
-            .unwrap();
+        set_schema_version(f, 1);
         let g = f.create_group("rng").unwrap();
         let ds = g.new_dataset::<u8>().shape(9).create("state").unwrap();
         ds.write_raw(b"period: x").unwrap();
