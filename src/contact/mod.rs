@@ -1,6 +1,8 @@
 //! The contact law, once: a pure function from overlap, relative velocity and
 //! stored tangential spring to force and new spring (spec section 2, paper
-//! Eqs. 1-3). The pair loop, the wall loop and the diagnostics all call it.
+//! Eqs. 1-3). The scalar pair and wall kernels (`forces::kernel`) call it;
+//! the AVX-512 kernels (`forces::avx512`) repeat it lane by lane with the
+//! same bits. The diagnostics do not call it: they read the forces it gave.
 //!
 //! Normal: F_n = k_n delta + beta_n v_n along the normal, repulsive only (a
 //! pair that would pull gets F_n = 0). Tangential: incremental spring k_t
@@ -10,7 +12,7 @@
 //! set so that spring plus dashpot give it, k_t xi = -(F_t + beta_t v_t):
 //! the spring force alone is not on the limit, and where the dashpot alone
 //! exceeds it the spring points against the slip (what that means for the
-//! stored energy: `diagnostics`, `elastic_tangential`).
+//! stored energy: `diagnostics::Diagnostics::elastic_tangential`).
 
 pub mod analytic;
 
@@ -79,7 +81,7 @@ pub struct ContactForce {
 
 /// x when x > 0, else +0 (also for -0 and NaN). Written as a select rather
 /// than `f64::max`, whose sign of a zero result is unspecified, so that the
-/// lane kernel (`forces::pair_lanes`) gives the same bits.
+/// lane kernel (`forces::avx512`, a masked move) gives the same bits.
 #[inline(always)]
 pub fn positive_part(x: Real) -> Real {
     if x > 0.0 {

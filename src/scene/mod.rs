@@ -244,7 +244,7 @@ impl Scene {
     }
 
     /// Whether a sphere centre lies inside the bed (inside the x planes and
-    /// on the inner side of the profile, below `z_cap`).
+    /// inside the profile closed at its top).
     pub fn contains(&self, p: &Vec3) -> bool {
         if p.x < 0.0 || p.x > self.depth {
             return false;
