@@ -38,42 +38,69 @@ fn median(v: &[f64]) -> f64 {
     }
 }
 
-/// Time `steps` steps `repeats` times after `warmup` steps, from a copy of
-/// `bed` on a pool of `threads` threads, with recirculation at the input's
-/// rate when it is above zero.
-pub fn time_steps(
+/// What one timing runs: `repeats` timed runs of `steps` steps each, after
+/// `warmup` untimed steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Plan {
+    pub warmup: u64,
+    pub steps: u64,
+    pub repeats: usize,
+}
+
+/// Time `plan` from a copy of `bed` on a pool of `threads` threads, with
+/// recirculation at the input's rate when it is above zero. Errors, naming
+/// the stage, when the pool or recirculation cannot start or the bed goes
+/// unstable: a timing of a broken run would look like a slow one.
+pub fn try_time_steps(
     cfg: &Config,
     bed: &Simulation,
     threads: usize,
-    warmup: u64,
-    steps: u64,
-    repeats: usize,
-) -> BenchResult {
+    plan: Plan,
+) -> Result<BenchResult, String> {
+    let Plan {
+        warmup,
+        steps,
+        repeats,
+    } = plan;
     with_threads(threads, || {
+        // `with_threads` falls back to the global pool when it cannot start
+        // one; a timing under another thread count would be mislabelled.
+        if threads > 0 && rayon::current_num_threads() != threads {
+            return Err(format!(
+                "bench: cannot start a pool of {threads} threads (running on {})",
+                rayon::current_num_threads()
+            ));
+        }
         let mut sim = Simulation::resume(cfg, bed.scene.clone(), bed.snapshot(), bed.dt);
         // Slot forces on production's output cadence.
         sim.record_every = crate::run::record_cadence(cfg);
         if cfg.discharge.rate_per_min > 0.0 {
-            // Validation guarantees an orifice when the rate is above zero.
-            sim.enable_discharge(cfg, None).ok();
+            sim.enable_discharge(cfg, None).map_err(|e| {
+                format!("bench on {threads} thread(s): cannot start recirculation: {e}")
+            })?;
         }
-        sim.run_steps(warmup).ok();
+        sim.run_steps(warmup).map_err(|e| {
+            format!("bench on {threads} thread(s): unstable in the {warmup} warm-up steps: {e}")
+        })?;
         let (t0, r0) = (sim.timers, sim.rebuilds);
         let mut samples = Vec::with_capacity(repeats);
         let mut wall = std::time::Duration::ZERO;
-        for _ in 0..repeats {
+        for k in 0..repeats {
             let start = Instant::now();
             // A bed that goes unstable here fails the same way in production.
-            if sim.run_steps(steps).is_err() {
-                break;
-            }
+            sim.run_steps(steps).map_err(|e| {
+                format!(
+                    "bench on {threads} thread(s): unstable in timed repeat {} of {repeats}: {e}",
+                    k + 1
+                )
+            })?;
             let took = start.elapsed();
             wall += took;
             let secs = took.as_secs_f64();
             samples.push(sim.particles.len() as f64 * steps as f64 / secs);
         }
         let t = sim.timers;
-        BenchResult {
+        Ok(BenchResult {
             threads,
             median: median(&samples),
             samples,
@@ -82,6 +109,28 @@ pub fn time_steps(
             rebuilds: sim.rebuilds - r0,
             steps: steps * repeats as u64,
             particles: sim.particles.len(),
-        }
+        })
     })
+}
+
+/// `try_time_steps` for a caller that cannot take its error yet.
+///
+/// # Panics
+/// With `try_time_steps`'s message when that errs.
+// TODO(health): `silo bench` should call `try_time_steps` and return the
+// error; src/bin is being edited elsewhere, so this keeps its call working.
+pub fn time_steps(
+    cfg: &Config,
+    bed: &Simulation,
+    threads: usize,
+    warmup: u64,
+    steps: u64,
+    repeats: usize,
+) -> BenchResult {
+    let plan = Plan {
+        warmup,
+        steps,
+        repeats,
+    };
+    try_time_steps(cfg, bed, threads, plan).unwrap_or_else(|e| panic!("{e}"))
 }

@@ -389,7 +389,11 @@ impl Config {
 
     /// Serialise back to YAML (stored in checkpoints).
     pub fn to_yaml(&self) -> String {
-        serde_yaml::to_string(self).unwrap_or_default()
+        // Cannot fail: `Config` is plain structs of numbers, strings, arrays,
+        // Vecs and Options with derived `Serialize` (no maps, enums or custom
+        // impls, the only things the YAML serialiser refuses), written into
+        // a String. An empty input stored instead would only fail on resume.
+        serde_yaml::to_string(self).expect("a Config always serialises to YAML")
     }
 
     /// Particle radius, m.

@@ -260,7 +260,13 @@ pub(crate) fn check_schema(
     schema: &str,
     versions: &[u32],
 ) -> Result<u32, IoError> {
-    let found = file.attr_names().unwrap_or_default();
+    let found = file.attr_names().map_err(|e| {
+        IoError::new(
+            path,
+            IoErrorKind::Damaged,
+            format!("cannot list the root attributes: {e}"),
+        )
+    })?;
     if !found.iter().any(|a| a == "schema") {
         return Err(IoError::new(
             path,
