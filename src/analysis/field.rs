@@ -12,8 +12,8 @@
 //! every cell that has particles.
 
 use super::error::{AnalysisError, Result};
+use crate::io::fields::{write_fields, FieldData};
 use crate::io::IoError;
-use hdf5::types::VarLenUnicode;
 use std::io::Write;
 use std::path::Path;
 
@@ -281,73 +281,29 @@ pub fn write_field_csv(field: &CoarseField, comment: &str, path: &Path) -> Resul
     w.flush().map_err(&e)
 }
 
-/// Schema name of the coarse-field HDF5 file written by `silo-tools field`.
-pub const FIELDS_SCHEMA: &str = "silo-fields";
-
-/// Writes coarse fields (and difference fields) on one grid to HDF5:
-/// root attributes `schema` = "silo-fields", `schema_version` = 1, `width`,
-/// `cell` (m); datasets `y` (ny) and `z` (nz) of cell centres, m; one group per
-/// field, named by `names`, with attribute `description` and datasets
-/// `density` (1/m^2), `vy`, `vz` (m/s), each nz x ny (row = z). Empty cells are NaN.
+/// Writes coarse fields (and difference fields), all on the first one's
+/// grid, to the silo-fields HDF5 file (`io::fields`), as
+/// (group name, description, field); nothing when there are none.
 pub fn write_fields_h5(
     path: &Path,
     width: f64,
     fields: &[(&str, &str, &CoarseField)],
 ) -> Result<()> {
-    let p = path.display().to_string();
-    let e = |what: &str| {
-        let (p, what) = (p.clone(), what.to_string());
-        move |err: hdf5::Error| AnalysisError::new(format!("{p}: cannot write {what}: {err}"))
-    };
     let Some(first) = fields.first() else {
         return Ok(());
     };
     let g = first.2.grid;
-    let file = hdf5::File::create(path).map_err(e("file"))?;
-    let text = |s: &str| -> Result<VarLenUnicode> {
-        s.parse::<VarLenUnicode>()
-            .map_err(|_| AnalysisError::new(format!("{p}: text `{s}` is not valid HDF5 UTF-8")))
-    };
-    let schema = text(FIELDS_SCHEMA)?;
-    file.new_attr::<VarLenUnicode>()
-        .create("schema")
-        .and_then(|a| a.write_scalar(&schema))
-        .map_err(e("schema"))?;
-    file.new_attr::<u32>()
-        .create("schema_version")
-        .and_then(|a| a.write_scalar(&1_u32))
-        .map_err(e("schema_version"))?;
-    for (name, v) in [("width", width), ("cell", g.cell)] {
-        file.new_attr::<f64>()
-            .create(name)
-            .and_then(|a| a.write_scalar(&v))
-            .map_err(e(name))?;
-    }
     let ys: Vec<f64> = (0..g.ny).map(|i| g.centre(i, 0).0).collect();
     let zs: Vec<f64> = (0..g.nz).map(|i| g.centre(0, i).1).collect();
-    file.new_dataset_builder()
-        .with_data(&ys)
-        .create("y")
-        .map_err(e("y"))?;
-    file.new_dataset_builder()
-        .with_data(&zs)
-        .create("z")
-        .map_err(e("z"))?;
-    for (name, description, f) in fields {
-        let grp = file.create_group(name).map_err(e(name))?;
-        let description = text(description)?;
-        grp.new_attr::<VarLenUnicode>()
-            .create("description")
-            .and_then(|a| a.write_scalar(&description))
-            .map_err(e("description"))?;
-        for (dname, data) in [("density", &f.density), ("vy", &f.vy), ("vz", &f.vz)] {
-            let arr = ndarray::ArrayView2::from_shape((g.nz, g.ny), data.as_slice())
-                .map_err(|err| AnalysisError::new(format!("{p}: {name}/{dname}: {err}")))?;
-            grp.new_dataset_builder()
-                .with_data(arr)
-                .create(dname)
-                .map_err(e(dname))?;
-        }
-    }
-    file.close().map_err(e("file"))
+    let data: Vec<FieldData> = fields
+        .iter()
+        .map(|&(name, description, f)| FieldData {
+            name,
+            description,
+            density: &f.density,
+            vy: &f.vy,
+            vz: &f.vz,
+        })
+        .collect();
+    Ok(write_fields(path, width, g.cell, &ys, &zs, &data)?)
 }

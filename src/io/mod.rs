@@ -1,6 +1,7 @@
 //! Files: the restart checkpoint (HDF5), the frames (HDF5 + XDMF, written
-//! and read in `frames`), the scalar log (CSV), and `describe`, the summary
-//! of any silo HDF5 file that `silo info` prints.
+//! and read in `frames`), the scalar log (CSV), the coarse velocity fields
+//! of `silo-tools field` (HDF5, `fields`), and `describe`, the summary of
+//! a checkpoint or frames file that `silo info` prints.
 //!
 //! HDF5 is called from one thread only: the library serialises every call
 //! behind one global lock, so the physics keeps rayon and the output waits.
@@ -9,6 +10,7 @@
 mod checkpoint;
 mod describe;
 pub mod dump;
+pub mod fields;
 pub mod frames;
 mod h5;
 pub mod log;
@@ -18,6 +20,7 @@ pub use checkpoint::{
     read_checkpoint, reseal, write_checkpoint, Checkpoint, SCHEMA, SCHEMA_VERSION,
 };
 pub use describe::describe;
+pub use fields::{FIELDS_SCHEMA, FIELDS_VERSION};
 pub use frames::{FRAMES_SCHEMA, FRAMES_VERSION};
 pub use h5::{waiting_for_lock, READER_PATIENCE, WRITER_PATIENCE};
 
