@@ -14,8 +14,10 @@ use crate::diagnostics::measure;
 use crate::math::{Real, Vec3};
 use crate::pack::{pack, PackError};
 use crate::particles::Particles;
-use crate::step::Simulation;
+use crate::step::{force_params, Simulation};
+use std::path::Path;
 use std::time::Instant;
+use Shown::{Fixed, Sci};
 
 /// The binary-impact probe at one dt.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -213,4 +215,176 @@ pub fn rel(x: Real, reference: Real) -> Real {
     } else {
         (x - reference) / reference
     }
+}
+
+/// How a table shows a value: fixed or scientific, with this many digits.
+#[derive(Clone, Copy)]
+enum Shown {
+    Fixed(usize),
+    Sci(usize),
+}
+
+/// Table cells ` value | error |` of `values` shown as `shown`, the error
+/// relative to the same place in `refs`.
+fn errors(values: &[Real], refs: &[Real], shown: &[Shown]) -> String {
+    let cell = |(x, r, s): (&Real, &Real, &Shown)| match *s {
+        Shown::Fixed(p) => format!(" {x:.p$} | {:+.2e} |", rel(*x, *r)),
+        Shown::Sci(p) => format!(" {x:.p$e} | {:+.2e} |", rel(*x, *r)),
+    };
+    values
+        .iter()
+        .zip(refs)
+        .zip(shown)
+        .map(|((x, r), s)| cell((x, r, s)))
+        .collect()
+}
+
+/// What `silo accuracy` compares: time steps in units of 1e-5 s, skins in
+/// particle diameters (tested at dt = 1e-5 s), the impact speed in m/s and
+/// the production's settling and sampled seconds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AccuracySpec {
+    pub dts: Vec<Real>,
+    pub reference: Real,
+    pub skins: Vec<Real>,
+    pub v0: Real,
+    pub settle: Real,
+    pub duration: Real,
+}
+
+impl AccuracySpec {
+    /// Every step, the reference's included, must lie in (0, bound]: a step
+    /// past the stability bound would only measure a blow-up.
+    pub fn check(&self, cfg: &Config) -> Result<(), String> {
+        let bound = stability_bound(cfg);
+        for &k in self.dts.iter().chain(std::iter::once(&self.reference)) {
+            let dt = k * 1e-5;
+            if !(dt > 0.0 && dt <= bound.dt_max) {
+                return Err(format!(
+                    "--dts: {dt:e} s is not in (0, {:.4e}] (the stability bound)",
+                    bound.dt_max
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The markdown report of the three probes and the stability bound, handed
+/// to `print` a line at a time as each is measured (the runs take long).
+/// `stage` hears which probe starts; `pack_progress` is `pack`'s progress
+/// for the production bed.
+pub fn report(
+    cfg: &Config,
+    input: &Path,
+    spec: &AccuracySpec,
+    mut print: impl FnMut(&str),
+    mut stage: impl FnMut(&str),
+    pack_progress: impl FnMut(Real, Real, Real),
+) -> Result<(), String> {
+    let (dts, reference, skins) = (&spec.dts, spec.reference, &spec.skins);
+    let (v0, settle, duration) = (spec.v0, spec.settle, spec.duration);
+    spec.check(cfg)?;
+    let bound = stability_bound(cfg);
+    let mut all: Vec<Real> = dts.iter().map(|k| k * 1e-5).collect();
+    all.sort_by(Real::total_cmp);
+    let dt_ref = reference * 1e-5;
+    let d = cfg.particles.diameter;
+    print(&format!("# Speed against error: {}\n", input.display()));
+    print(&format!("{} particles; reference dt = {dt_ref:e} s; rate {} /min; command: `silo accuracy {} --dts {} --reference {reference} --duration {duration}`\n",
+        cfg.particles.count, cfg.discharge.rate_per_min, input.display(),
+        dts.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(",")));
+
+    stage("accuracy: binary impacts");
+    let fp = force_params(cfg).pair;
+    let a = crate::contact::analytic::head_on(fp.kn, fp.beta_n, fp.m_eff, v0);
+    let ir = impact(cfg, dt_ref, v0);
+    print(&format!("## (a) Binary impact at {v0} m/s\n"));
+    print(&format!(
+        "Closed form (clamped model): e = {:.6}, contact {:.5e} s, max overlap {:.5e} m.\n",
+        a.restitution, a.contact_time, a.max_overlap
+    ));
+    print("| dt (s) | restitution | error | contact time (s) | error | max overlap (m) | error |");
+    print("|---|---|---|---|---|---|---|");
+    let mark = |dt: Real| if dt == dt_ref { " (ref)" } else { "" };
+    for &dt in all.iter().chain(std::iter::once(&dt_ref)) {
+        let m = if dt == dt_ref {
+            ir
+        } else {
+            impact(cfg, dt, v0)
+        };
+        let cells = errors(
+            &[m.restitution, m.contact_time, m.max_overlap],
+            &[ir.restitution, ir.contact_time, ir.max_overlap],
+            &[Fixed(6), Sci(5), Sci(5)],
+        );
+        print(&format!("| {dt:e}{} |{cells}", mark(dt)));
+    }
+
+    stage("accuracy: packings");
+    print("\n## (b) Settled packing (packing dt varied)\n");
+    print("| dt (s) | bulk solid fraction | error | mean force (m g) | error | max overlap / d | error | pack wall time (s) |");
+    print("|---|---|---|---|---|---|---|---|");
+    let t0 = Instant::now();
+    let (_, pr) = packing(cfg, dt_ref).map_err(|e| e.to_string())?;
+    let tr = t0.elapsed().as_secs_f64();
+    for &dt in all.iter().chain(std::iter::once(&dt_ref)) {
+        let t0 = Instant::now();
+        let (m, secs) = if dt == dt_ref {
+            (pr, tr)
+        } else {
+            let m = packing(cfg, dt).map_err(|e| e.to_string())?.1;
+            (m, t0.elapsed().as_secs_f64())
+        };
+        let cells = errors(
+            &[m.bulk_fraction, m.mean_force, m.max_overlap_d],
+            &[pr.bulk_fraction, pr.mean_force, pr.max_overlap_d],
+            &[Fixed(4), Fixed(3), Sci(4)],
+        );
+        print(&format!("| {dt:e}{} |{cells} {secs:.1} |", mark(dt)));
+    }
+
+    stage("accuracy: production runs");
+    let (bed, _) = pack(cfg, pack_progress).map_err(|e| e.to_string())?;
+    let skin0 = cfg.skin();
+    let pref = production(cfg, &bed, dt_ref, skin0, settle, duration, 1e-3);
+    print(&format!("\n## (c) Production: {duration} s of recirculation after {settle} s, from one packed bed\n"));
+    print("| dt (s) | skin / d | <F> mean | error | <F> std | error | <V> mean (m/s) | error | <V> std | error | particle-steps/s |");
+    print("|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut row = |dt: Real, skin: Real, m: &Production, r: bool| {
+        let cells = errors(
+            &[m.force_mean, m.force_std, m.speed_mean, m.speed_std],
+            &[
+                pref.force_mean,
+                pref.force_std,
+                pref.speed_mean,
+                pref.speed_std,
+            ],
+            &[Fixed(4), Fixed(4), Sci(4), Sci(4)],
+        );
+        let mark = if r { " (ref)" } else { "" };
+        print(&format!(
+            "| {dt:e}{mark} | {:.3} |{cells} {:.3e} |",
+            skin / d,
+            m.speed
+        ));
+    };
+    for &dt in &all {
+        let m = production(cfg, &bed, dt, skin0, settle, duration, 1e-3);
+        row(dt, skin0, &m, false);
+    }
+    for &s in skins {
+        if (s * d - skin0).abs() > 1e-12 {
+            let m = production(cfg, &bed, 1e-5, s * d, settle, duration, 1e-3);
+            row(1e-5, s * d, &m, false);
+        }
+    }
+    row(dt_ref, skin0, &pref, true);
+
+    stage("accuracy: stability bound");
+    let found = stable_dt_found(cfg, &bed, 3000);
+    print("\n## Stability bound\n");
+    print(&format!("Computed from the contact law ({} mode): {:.4e} s. Found on the settled bed (3000 steps without a non-finite state or an overlap above 0.1 d, bisection): {found:.4e} s ({:.2} of the computed bound).",
+        bound.mode, bound.dt_max, found / bound.dt_max));
+    Ok(())
 }

@@ -4,12 +4,14 @@
 
 use crate::config::{Config, ConfigError};
 use crate::diagnostics::measure;
+use crate::io::Checkpoint;
 use crate::math::{Real, Vec3};
 use crate::neighbor::CellGrid;
 use crate::particles::Particles;
 use crate::step::{Instability, Simulation};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
+use std::path::Path;
 use std::time::Instant;
 
 /// Why packing failed.
@@ -158,6 +160,46 @@ pub fn pack(
     stats.steps = steps;
     stats.wall_time = wall0.elapsed().as_secs_f64();
     Ok((bed, stats))
+}
+
+/// Import a bed settled by another code (LIGGGHTS/LAMMPS text dump of
+/// `input`'s geometry): every particle must be inside the walls, and
+/// `relax` steps at `time.dt` let the springs build under this contact law
+/// before the bed starts at time and step zero. Errors name the file.
+pub fn import(
+    cfg: &Config,
+    input: &Path,
+    dump: &Path,
+    relax: u64,
+) -> Result<(Checkpoint, PackStats), String> {
+    let (pos, vel) = crate::io::dump::read_dump(dump)?;
+    if pos.len() != cfg.particles.count {
+        return Err(format!(
+            "{}: {} particles, but {} expects {}",
+            dump.display(),
+            pos.len(),
+            input.display(),
+            cfg.particles.count
+        ));
+    }
+    let scene = cfg.scene().map_err(|e| e.to_string())?;
+    if let Some(k) = pos.iter().position(|p| !scene.contains(p)) {
+        return Err(format!(
+            "{}: particle {k} at {:?} is outside the walls of {}",
+            dump.display(),
+            pos[k].as_slice(),
+            input.display()
+        ));
+    }
+    let mut particles = Particles::at_rest(pos);
+    particles.vel = vel;
+    let mut bed = Simulation::new(cfg, scene, particles, cfg.time.dt);
+    bed.run_steps(relax).map_err(|e| e.to_string())?;
+    let mut state = bed.snapshot();
+    state.time = 0.0;
+    state.step = 0;
+    let stats = bed_stats(&bed);
+    Ok((Checkpoint::new(cfg.to_yaml(), state, cfg.time.dt), stats))
 }
 
 /// Bulk fraction, surface height, coordination and overlap of a bed.

@@ -138,3 +138,33 @@ fn discharge_needs_an_orifice() {
     let e = refused(&format!("{t}discharge: {{rate_per_min: 600}}\n"));
     assert!(e.starts_with("discharge.rate_per_min"), "{e}");
 }
+
+#[test]
+fn accuracy_steps_past_the_stability_bound_are_refused() {
+    use silo::accuracy::AccuracySpec;
+    let cfg = Config::from_yaml(GOOD).unwrap();
+    let bound = silo::config::stability_bound(&cfg).dt_max;
+    let spec = AccuracySpec {
+        dts: vec![0.5, 1.0],
+        reference: 0.25,
+        skins: vec![],
+        v0: 1.0,
+        settle: 0.0,
+        duration: 0.0,
+    };
+    assert_eq!(spec.check(&cfg), Ok(()));
+    let over = AccuracySpec {
+        dts: vec![1.0, 2.0 * bound / 1e-5],
+        ..spec.clone()
+    };
+    let e = over.check(&cfg).unwrap_err();
+    assert!(
+        e.starts_with("--dts: ") && e.ends_with("(the stability bound)"),
+        "{e}"
+    );
+    let zero = AccuracySpec {
+        reference: 0.0,
+        ..spec
+    };
+    assert!(zero.check(&cfg).is_err(), "the reference is checked too");
+}

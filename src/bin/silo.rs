@@ -1,9 +1,10 @@
 //! `silo`: pack a bed, run production, benchmark the step loop.
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM, SIGUSR1};
+use silo::accuracy::AccuracySpec;
 use silo::config::Config;
-use silo::io::{describe, read_checkpoint, write_checkpoint, Checkpoint};
+use silo::io::{describe, read_checkpoint, write_checkpoint};
 use silo::pack::{pack, PackStats};
 use silo::run::{run, RunOptions};
 use std::io::IsTerminal;
@@ -59,28 +60,7 @@ enum Command {
     },
     /// Speed against error: probes at several time steps and skins against a
     /// small-step reference, and the stability bound (a markdown report).
-    Accuracy {
-        /// Scene input (YAML).
-        input: PathBuf,
-        /// Time steps to test, in units of 1e-5 s.
-        #[arg(long, value_delimiter = ',', default_values_t = vec![0.5, 1.0, 2.0, 5.0, 10.0])]
-        dts: Vec<f64>,
-        /// Reference time step, in units of 1e-5 s.
-        #[arg(long, default_value_t = 0.25)]
-        reference: f64,
-        /// Skins to test at dt = 1e-5 s, in particle diameters.
-        #[arg(long, value_delimiter = ',', default_values_t = vec![0.1, 0.25, 0.5])]
-        skins: Vec<f64>,
-        /// Approach speed of the binary impact, m/s.
-        #[arg(long, default_value_t = 1.0)]
-        v0: f64,
-        /// Production: seconds of recirculation before sampling.
-        #[arg(long, default_value_t = 0.5)]
-        settle: f64,
-        /// Production: seconds sampled (every 1e-3 s).
-        #[arg(long, default_value_t = 2.0)]
-        duration: f64,
-    },
+    Accuracy(AccuracyArgs),
     /// Import a bed settled by LIGGGHTS/LAMMPS (text dump with id x y z),
     /// relax it briefly under this code's contact law, write a checkpoint.
     Import {
@@ -126,6 +106,30 @@ enum Command {
     },
 }
 
+#[derive(Args)]
+struct AccuracyArgs {
+    /// Scene input (YAML).
+    input: PathBuf,
+    /// Time steps to test, in units of 1e-5 s.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.5, 1.0, 2.0, 5.0, 10.0])]
+    dts: Vec<f64>,
+    /// Reference time step, in units of 1e-5 s.
+    #[arg(long, default_value_t = 0.25)]
+    reference: f64,
+    /// Skins to test at dt = 1e-5 s, in particle diameters.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![0.1, 0.25, 0.5])]
+    skins: Vec<f64>,
+    /// Approach speed of the binary impact, m/s.
+    #[arg(long, default_value_t = 1.0)]
+    v0: f64,
+    /// Production: seconds of recirculation before sampling.
+    #[arg(long, default_value_t = 0.5)]
+    settle: f64,
+    /// Production: seconds sampled (every 1e-3 s).
+    #[arg(long, default_value_t = 2.0)]
+    duration: f64,
+}
+
 fn load(path: &Path) -> Result<Config, String> {
     let cfg = Config::from_file(path).map_err(|e| e.to_string())?;
     for w in cfg.warnings() {
@@ -145,15 +149,21 @@ fn print_stats(s: &PackStats) {
     );
 }
 
-fn pack_bed(cfg: &Config) -> Result<(silo::step::Simulation, PackStats), String> {
-    let mut last = std::time::Instant::now();
-    pack(cfg, |t, mean, max| {
-        if last.elapsed().as_secs_f64() > 2.0 {
+/// `pack`'s progress on stderr, at most every 2 s from its first report
+/// (a report that packs late must not print at once).
+fn pack_progress() -> impl FnMut(f64, f64, f64) {
+    let mut last = None;
+    move |t, mean, max| {
+        let since = last.get_or_insert_with(std::time::Instant::now);
+        if since.elapsed().as_secs_f64() > 2.0 {
             eprintln!("packing: t = {t:.2} s, mean speed {mean:.2e} m/s, max {max:.2e} m/s");
-            last = std::time::Instant::now();
+            *since = std::time::Instant::now();
         }
-    })
-    .map_err(|e| e.to_string())
+    }
+}
+
+fn pack_bed(cfg: &Config) -> Result<(silo::step::Simulation, PackStats), String> {
+    pack(cfg, pack_progress()).map_err(|e| e.to_string())
 }
 
 fn dispatch(cli: Cli) -> Result<(), String> {
@@ -260,18 +270,25 @@ fn dispatch(cli: Cli) -> Result<(), String> {
             }
             Ok(())
         }
-        Command::Accuracy {
-            input,
-            dts,
-            reference,
-            skins,
-            v0,
-            settle,
-            duration,
-        } => {
-            let cfg = load(&input)?;
+        Command::Accuracy(a) => {
+            let cfg = load(&a.input)?;
+            let spec = AccuracySpec {
+                dts: a.dts,
+                reference: a.reference,
+                skins: a.skins,
+                v0: a.v0,
+                settle: a.settle,
+                duration: a.duration,
+            };
             silo::threads::with_threads(cli.threads, || {
-                accuracy_report(&cfg, &input, &dts, reference, &skins, v0, settle, duration)
+                silo::accuracy::report(
+                    &cfg,
+                    &a.input,
+                    &spec,
+                    |line| println!("{line}"),
+                    |stage| eprintln!("{stage}"),
+                    pack_progress(),
+                )
             })
         }
         Command::Import {
@@ -281,40 +298,12 @@ fn dispatch(cli: Cli) -> Result<(), String> {
             relax,
         } => {
             let cfg = load(&input)?;
-            let (pos, vel) = silo::io::dump::read_dump(&dump)?;
-            if pos.len() != cfg.particles.count {
-                return Err(format!(
-                    "{}: {} particles, but {} expects {}",
-                    dump.display(),
-                    pos.len(),
-                    input.display(),
-                    cfg.particles.count
-                ));
-            }
-            let scene = cfg.scene().map_err(|e| e.to_string())?;
-            if let Some(k) = pos.iter().position(|p| !scene.contains(p)) {
-                return Err(format!(
-                    "{}: particle {k} at {:?} is outside the walls of {}",
-                    dump.display(),
-                    pos[k].as_slice(),
-                    input.display()
-                ));
-            }
-            let mut particles = silo::particles::Particles::at_rest(pos);
-            particles.vel = vel;
-            let bed = silo::threads::with_threads(cli.threads, || {
-                let mut sim = silo::step::Simulation::new(&cfg, scene, particles, cfg.time.dt);
-                sim.run_steps(relax).map(|_| sim)
-            })
-            .map_err(|e| e.to_string())?;
-            let mut state = bed.snapshot();
-            state.time = 0.0;
-            state.step = 0;
-            let ck = Checkpoint::new(cfg.to_yaml(), state, cfg.time.dt);
+            let (ck, s) = silo::threads::with_threads(cli.threads, || {
+                silo::pack::import(&cfg, &input, &dump, relax)
+            })?;
             write_checkpoint(&output, &ck).map_err(|e| e.to_string())?;
-            let s = silo::pack::bed_stats(&bed);
             println!("imported {} particles: bulk fraction {:.4}, bed height {:.4} m, coordination {:.3}, max overlap {:.3e} d; wrote {}",
-                bed.particles.len(), s.bulk_fraction, s.bed_height, s.coordination, s.max_overlap_d, output.display());
+                ck.state.particles.len(), s.bulk_fraction, s.bed_height, s.coordination, s.max_overlap_d, output.display());
             Ok(())
         }
         Command::Info { file } => {
@@ -401,140 +390,6 @@ fn dispatch(cli: Cli) -> Result<(), String> {
             Ok(())
         }
     }
-}
-
-#[allow(clippy::too_many_arguments)] // one per command-line option
-fn accuracy_report(
-    cfg: &Config,
-    input: &Path,
-    dts: &[f64],
-    reference: f64,
-    skins: &[f64],
-    v0: f64,
-    settle: f64,
-    duration: f64,
-) -> Result<(), String> {
-    use silo::accuracy::{impact, packing, production, rel, stable_dt_found};
-    let bound = silo::config::stability_bound(cfg);
-    for &k in dts.iter().chain(std::iter::once(&reference)) {
-        let dt = k * 1e-5;
-        if !(dt > 0.0 && dt <= bound.dt_max) {
-            return Err(format!(
-                "--dts: {dt:e} s is not in (0, {:.4e}] (the stability bound)",
-                bound.dt_max
-            ));
-        }
-    }
-    let mut all: Vec<f64> = dts.iter().map(|k| k * 1e-5).collect();
-    all.sort_by(f64::total_cmp);
-    let dt_ref = reference * 1e-5;
-    let d = cfg.particles.diameter;
-    println!("# Speed against error: {}\n", input.display());
-    println!("{} particles; reference dt = {dt_ref:e} s; rate {} /min; command: `silo accuracy {} --dts {} --reference {reference} --duration {duration}`\n",
-        cfg.particles.count, cfg.discharge.rate_per_min, input.display(),
-        dts.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(","));
-
-    eprintln!("accuracy: binary impacts");
-    let a = silo::contact::analytic::head_on(
-        silo::step::force_params(cfg).pair.kn,
-        silo::step::force_params(cfg).pair.beta_n,
-        silo::step::force_params(cfg).pair.m_eff,
-        v0,
-    );
-    let ir = impact(cfg, dt_ref, v0);
-    println!("## (a) Binary impact at {v0} m/s\n");
-    println!(
-        "Closed form (clamped model): e = {:.6}, contact {:.5e} s, max overlap {:.5e} m.\n",
-        a.restitution, a.contact_time, a.max_overlap
-    );
-    println!(
-        "| dt (s) | restitution | error | contact time (s) | error | max overlap (m) | error |"
-    );
-    println!("|---|---|---|---|---|---|---|");
-    for &dt in all.iter().chain(std::iter::once(&dt_ref)) {
-        let m = if dt == dt_ref {
-            ir
-        } else {
-            impact(cfg, dt, v0)
-        };
-        println!(
-            "| {dt:e}{} | {:.6} | {:+.2e} | {:.5e} | {:+.2e} | {:.5e} | {:+.2e} |",
-            if dt == dt_ref { " (ref)" } else { "" },
-            m.restitution,
-            rel(m.restitution, ir.restitution),
-            m.contact_time,
-            rel(m.contact_time, ir.contact_time),
-            m.max_overlap,
-            rel(m.max_overlap, ir.max_overlap)
-        );
-    }
-
-    eprintln!("accuracy: packings");
-    println!("\n## (b) Settled packing (packing dt varied)\n");
-    println!("| dt (s) | bulk solid fraction | error | mean force (m g) | error | max overlap / d | error | pack wall time (s) |");
-    println!("|---|---|---|---|---|---|---|---|");
-    let t0 = std::time::Instant::now();
-    let (_, pr) = packing(cfg, dt_ref).map_err(|e| e.to_string())?;
-    let tr = t0.elapsed().as_secs_f64();
-    for &dt in all.iter().chain(std::iter::once(&dt_ref)) {
-        let t0 = std::time::Instant::now();
-        let (m, secs) = if dt == dt_ref {
-            (pr, tr)
-        } else {
-            let m = packing(cfg, dt).map_err(|e| e.to_string())?.1;
-            (m, t0.elapsed().as_secs_f64())
-        };
-        println!(
-            "| {dt:e}{} | {:.4} | {:+.2e} | {:.3} | {:+.2e} | {:.4e} | {:+.2e} | {secs:.1} |",
-            if dt == dt_ref { " (ref)" } else { "" },
-            m.bulk_fraction,
-            rel(m.bulk_fraction, pr.bulk_fraction),
-            m.mean_force,
-            rel(m.mean_force, pr.mean_force),
-            m.max_overlap_d,
-            rel(m.max_overlap_d, pr.max_overlap_d)
-        );
-    }
-
-    eprintln!("accuracy: production runs");
-    let (bed, _) = pack_bed(cfg)?;
-    let skin0 = cfg.skin();
-    let pref = production(cfg, &bed, dt_ref, skin0, settle, duration, 1e-3);
-    println!("\n## (c) Production: {duration} s of recirculation after {settle} s, from one packed bed\n");
-    println!("| dt (s) | skin / d | <F> mean | error | <F> std | error | <V> mean (m/s) | error | <V> std | error | particle-steps/s |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
-    let row = |dt: f64, skin: f64, m: &silo::accuracy::Production, r: bool| {
-        println!("| {dt:e}{} | {:.3} | {:.4} | {:+.2e} | {:.4} | {:+.2e} | {:.4e} | {:+.2e} | {:.4e} | {:+.2e} | {:.3e} |",
-            if r { " (ref)" } else { "" }, skin / d,
-            m.force_mean, rel(m.force_mean, pref.force_mean), m.force_std, rel(m.force_std, pref.force_std),
-            m.speed_mean, rel(m.speed_mean, pref.speed_mean), m.speed_std, rel(m.speed_std, pref.speed_std), m.speed);
-    };
-    for &dt in &all {
-        row(
-            dt,
-            skin0,
-            &production(cfg, &bed, dt, skin0, settle, duration, 1e-3),
-            false,
-        );
-    }
-    for &s in skins {
-        if (s * d - skin0).abs() > 1e-12 {
-            row(
-                1e-5,
-                s * d,
-                &production(cfg, &bed, 1e-5, s * d, settle, duration, 1e-3),
-                false,
-            );
-        }
-    }
-    row(dt_ref, skin0, &pref, true);
-
-    eprintln!("accuracy: stability bound");
-    let found = stable_dt_found(cfg, &bed, 3000);
-    println!("\n## Stability bound\n");
-    println!("Computed from the contact law ({} mode): {:.4e} s. Found on the settled bed (3000 steps without a non-finite state or an overlap above 0.1 d, bisection): {found:.4e} s ({:.2} of the computed bound).",
-        bound.mode, bound.dt_max, found / bound.dt_max);
-    Ok(())
 }
 
 fn main() -> ExitCode {
