@@ -100,3 +100,46 @@ fn speed_peaks_are_maxima_of_runs_above_mean_plus_std() {
     let v = [0.0, 0.0, 5.0, 6.0, 5.5, 0.0, 0.0, 0.0, 7.0, 0.0];
     assert_eq!(speed_peaks(&v), vec![3, 8]);
 }
+
+#[test]
+fn spec_check_and_table() {
+    assert!(EventSpec::default().check().is_ok());
+    for (threshold, dead_time) in [
+        (0.0, 0.5),
+        (f64::NAN, 0.5),
+        (5.0, -1.0),
+        (5.0, f64::INFINITY),
+    ] {
+        let e = EventSpec {
+            threshold,
+            dead_time,
+        }
+        .check()
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "--threshold must be > 0 and --dead-time >= 0"
+        );
+    }
+    let s = series(&[(72.4, 0.2)], Some(72.35), 725);
+    let spec = EventSpec::default();
+    let found = find_events(&s, &spec);
+    let table = found.to_table("log.csv", &s, &spec);
+    let lines: Vec<&str> = table.lines().collect();
+    assert_eq!(lines.len(), 3 + found.events.len(), "{table}");
+    assert!(
+        lines[0].starts_with(
+            "log.csv: t = 60.0000 .. 79.9990 s, dt = 1.000e-3 s, derivative over 2 dt"
+        ),
+        "{table}"
+    );
+    assert!(
+        lines[1].ends_with(&format!(
+            "threshold 5 std = {:.4e} 1/s; dead time 0.5 s: 1 events",
+            found.rate_threshold
+        )),
+        "{table}"
+    );
+    let t: f64 = lines[3].split_whitespace().next().unwrap().parse().unwrap();
+    assert!((t - 72.4).abs() <= 1.01e-3, "{table}");
+}

@@ -3,7 +3,7 @@
 mod analysis_common;
 use analysis_common::{lattice, scratch, write_frames, TestFrame};
 use rand::RngExt;
-use silo::analysis::field::{coarse_grain, coarse_grain_naive, difference, Grid};
+use silo::analysis::field::{coarse_grain, coarse_grain_naive, difference, FieldSpec, Grid};
 use silo::io::frames::{open_frames, Frame, FrameInfo};
 use silo::io::IoErrorKind;
 use std::path::Path;
@@ -271,5 +271,49 @@ fn coarse_grain_matches_the_all_pairs_oracle() {
                 );
             }
         }
+    }
+}
+
+#[test]
+fn field_settings_are_checked_and_the_cell_defaults_to_the_width() {
+    let ok = FieldSpec {
+        width: 0.012,
+        cell: None,
+        arrow_percentile: 99.0,
+    };
+    assert_eq!(ok.cell().unwrap(), 0.012);
+    assert_eq!(
+        FieldSpec {
+            cell: Some(0.006),
+            ..ok
+        }
+        .cell()
+        .unwrap(),
+        0.006
+    );
+    for (spec, want) in [
+        (
+            FieldSpec {
+                arrow_percentile: 0.0,
+                ..ok
+            },
+            "--arrow-percentile must lie in (0, 100], got 0",
+        ),
+        (
+            FieldSpec {
+                width: f64::NAN,
+                ..ok
+            },
+            "--width must be > 0 m, got NaN",
+        ),
+        (
+            FieldSpec {
+                cell: Some(-1.0),
+                ..ok
+            },
+            "--cell must be > 0 m, got -1",
+        ),
+    ] {
+        assert_eq!(spec.cell().unwrap_err().to_string(), want);
     }
 }

@@ -4,7 +4,7 @@
 mod analysis_common;
 use analysis_common::{gauss, log_text, rng, times};
 use silo::analysis::regime::{classify, Regime, RHO_SIGNIFICANT};
-use silo::analysis::report::{analyse, SpectraSpec};
+use silo::analysis::report::{analyse, compare_table, SpectraSpec};
 use silo::analysis::series::parse_log;
 use silo::analysis::spectrum::Fundamental;
 
@@ -61,6 +61,60 @@ fn constructed_slow_flow_is_kinetic() {
     assert!((ff.freq - 0.122).abs() <= rep.df, "f* {}", ff.freq);
     // Independent series: |rho| ~ 1/sqrt(n) = 0.003.
     assert!(rep.rho_df_v.abs() < 0.02, "rho {}", rep.rho_df_v);
+
+    // The compare table: a row per quantity, a column per run, then the reasons.
+    let table = compare_table(&[rep.clone(), rep.clone()]);
+    let lines: Vec<&str> = table.lines().collect();
+    assert_eq!(lines.len(), 17 + 2, "{table}");
+    assert!(lines[0].starts_with("run ") && lines[0].matches("600/min").count() == 2);
+    assert!(
+        lines[16].starts_with("regime") && lines[16].ends_with("kinetic"),
+        "{table}"
+    );
+    assert_eq!(lines[17], format!("600/min: {}", rep.regime.reason));
+
+    // The curves: a line per lag and per frequency bin under a header.
+    let dir = analysis_common::scratch("regime_curves");
+    a.write_curves(&dir).unwrap();
+    let acf = std::fs::read_to_string(dir.join("acf.csv")).unwrap();
+    assert_eq!(acf.lines().next(), Some("lag,rho_force,rho_speed"));
+    assert_eq!(acf.lines().count(), a.acf_force.len() + 1);
+    let psd = std::fs::read_to_string(dir.join("psd.csv")).unwrap();
+    assert_eq!(psd.lines().next(), Some("f,psd_force,psd_speed"));
+    assert_eq!(psd.lines().count(), a.psd_force.power.len() + 1);
+    let e = a.write_curves(&dir.join("absent")).unwrap_err().to_string();
+    assert!(e.contains("acf.csv: cannot create"), "{e}");
+}
+
+#[test]
+fn spectra_settings_the_analysis_cannot_honour_name_their_option() {
+    let ok = SpectraSpec::default();
+    assert!(ok.check().is_ok());
+    let mut cases: Vec<(SpectraSpec, &str)> = Vec::new();
+    let mut s = ok;
+    (s.peak.f_min, s.peak.f_max) = (Some(3.0), Some(1.0));
+    cases.push((s, "--fmin 3 must be below --fmax 1"));
+    let mut s = ok;
+    s.peak.f_max = Some(-1.0);
+    cases.push((s, "--fmax must be a frequency >= 0 in Hz, got -1"));
+    let mut s = ok;
+    s.tapers = 0;
+    cases.push((s, "--tapers must be 1 to 64, got 0"));
+    let mut s = ok;
+    s.false_alarm = 1.0;
+    cases.push((s, "--false-alarm must lie strictly between 0 and 1, got 1"));
+    let mut s = ok;
+    s.uncertainty.subwindows = 1;
+    cases.push((s, "--subwindows must be 0 (none) or 2 to 1000, got 1"));
+    let mut s = ok;
+    s.uncertainty.block = Some(0.0);
+    cases.push((s, "--block must be a positive time in s, got 0"));
+    let mut s = ok;
+    s.uncertainty.replicates = 0;
+    cases.push((s, "--replicates must be 1 to 100000, got 0"));
+    for (spec, want) in cases {
+        assert_eq!(spec.check().unwrap_err().to_string(), want);
+    }
 }
 
 #[test]

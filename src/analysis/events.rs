@@ -12,6 +12,7 @@
 //!   is t(V peak) - t(event) for the nearest such peak (negative: V first, the
 //!   paper's "pre-increase of velocity").
 
+use super::error::{AnalysisError, Result};
 use super::series::{central_derivative, Series};
 use super::stats::{mean, std_dev};
 use serde::Serialize;
@@ -35,6 +36,19 @@ impl Default for EventSpec {
             threshold: 5.0,
             dead_time: 0.5,
         }
+    }
+}
+
+impl EventSpec {
+    /// A threshold must be positive and the dead time not negative.
+    pub fn check(&self) -> Result<()> {
+        let threshold_ok = self.threshold.is_finite() && self.threshold > 0.0;
+        if !(threshold_ok && self.dead_time.is_finite() && self.dead_time >= 0.0) {
+            return Err(AnalysisError::new(
+                "--threshold must be > 0 and --dead-time >= 0",
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -72,6 +86,48 @@ pub struct Events {
     pub rate_threshold: f64,
     /// The events, in time order.
     pub events: Vec<Event>,
+}
+
+impl Events {
+    /// The terminal table: the window of `source` searched, the statistics
+    /// the threshold of `spec` was measured in, and a line per event.
+    pub fn to_table(&self, source: &str, s: &Series, spec: &EventSpec) -> String {
+        let mut out = format!(
+            "{}: t = {:.4} .. {:.4} s, dt = {:.3e} s{}, derivative over 2 dt = {:.3e} s\n",
+            source,
+            s.t0,
+            s.time(s.len() - 1),
+            s.dt,
+            if s.resampled { " (resampled)" } else { "" },
+            self.derivative_interval
+        );
+        out.push_str(&format!(
+            "d<F>/dt mean {:.4e} std {:.4e} 1/s; threshold {} std = {:.4e} 1/s; dead time {} s: {} events\n",
+            self.rate_mean,
+            self.rate_std,
+            spec.threshold,
+            self.rate_threshold,
+            spec.dead_time,
+            self.events.len()
+        ));
+        out.push_str(&format!(
+            "{:>12} {:>12} {:>8} {:>12} {:>22} {:>14}\n",
+            "t (s)", "dF/dt (1/s)", "z", "size dF", "rise (s)", "V-peak lag (s)"
+        ));
+        for e in &self.events {
+            out.push_str(&format!(
+                "{:>12.4} {:>12.4e} {:>8.2} {:>12.4e} {:>10.4}..{:<11.4} {:>14}\n",
+                e.time,
+                e.peak_rate,
+                e.z,
+                e.size,
+                e.rise_from,
+                e.rise_to,
+                e.v_peak_lag.map_or("-".to_string(), |l| format!("{l:+.4}"))
+            ));
+        }
+        out
+    }
 }
 
 /// Finds impulse events in a window.

@@ -12,6 +12,7 @@
 //! every cell that has particles.
 
 use super::error::{AnalysisError, Result};
+use super::plot;
 use crate::io::IoError;
 use hdf5::types::VarLenUnicode;
 use std::io::Write;
@@ -31,6 +32,150 @@ impl From<IoError> for AnalysisError {
     fn from(e: IoError) -> Self {
         AnalysisError::new(e.to_string())
     }
+}
+
+/// The `field` command's settings: kernel width, grid cell (default the
+/// width), m, and the speed percentile that sets the arrow length.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldSpec {
+    pub width: f64,
+    pub cell: Option<f64>,
+    pub arrow_percentile: f64,
+}
+
+impl FieldSpec {
+    /// The grid cell, once the settings are checked.
+    pub fn cell(&self) -> Result<f64> {
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if !(self.arrow_percentile > 0.0 && self.arrow_percentile <= 100.0) {
+            return Err(AnalysisError::new(format!(
+                "--arrow-percentile must lie in (0, 100], got {}",
+                self.arrow_percentile
+            )));
+        }
+        if !positive(self.width) {
+            return Err(AnalysisError::new(format!(
+                "--width must be > 0 m, got {}",
+                self.width
+            )));
+        }
+        let cell = self.cell.unwrap_or(self.width);
+        if !positive(cell) {
+            return Err(AnalysisError::new(format!(
+                "--cell must be > 0 m, got {cell}"
+            )));
+        }
+        Ok(cell)
+    }
+}
+
+/// The frames of `path` nearest each of `times`, their particles, coarse
+/// fields and plots, and the differences of consecutive ones, written into
+/// `out` (CSV, PNG and `fields.h5`). `note` hears which frame each time
+/// maps to, before it is read. Returns the common grid.
+pub fn write_fields(
+    path: &Path,
+    times: &[f64],
+    spec: &FieldSpec,
+    out: &Path,
+    mut note: impl FnMut(&str),
+) -> Result<Grid> {
+    let cell = spec.cell()?;
+    let width = spec.width;
+    let ff = crate::io::frames::open_frames(path)?;
+    let mut frames = Vec::new();
+    for &t in times {
+        let info = ff.nearest(t)?.clone();
+        // Say how far off the frame is when that exceeds the frame spacing:
+        // a time outside the run silently mapped to its last frame would mislead.
+        let spacing = median_spacing(&ff.frames).unwrap_or(f64::INFINITY);
+        let off = info.time - t;
+        let far = if off.abs() > spacing {
+            format!(", {off:+.4} s from the requested time: outside the frames' range?")
+        } else {
+            String::new()
+        };
+        note(&format!(
+            "time {t} s -> {} (t = {} s, step {}{far})",
+            info.name, info.time, info.step
+        ));
+        frames.push(ff.read(&info)?);
+    }
+    std::fs::create_dir_all(out)
+        .map_err(|e| AnalysisError::new(format!("{}: cannot create: {e}", out.display())))?;
+    let grid = Grid::covering(&frames, cell);
+    let bounds = (
+        grid.y0,
+        grid.y0 + grid.ny as f64 * cell,
+        grid.z0,
+        grid.z0 + grid.nz as f64 * cell,
+    );
+    let mut fields = Vec::new();
+    for f in &frames {
+        let n = &f.info.name;
+        let cf = coarse_grain(f, &grid, width);
+        let comment = format!(
+            "{n} t={} width={} cell={cell} depth-averaged over {} m",
+            f.info.time, width, ff.depth
+        );
+        write_particles_csv(f, &out.join(format!("particles_{n}.csv")))?;
+        write_field_csv(&cf, &comment, &out.join(format!("field_{n}.csv")))?;
+        plot::quiver_plot(
+            f,
+            bounds,
+            2.0 * width,
+            spec.arrow_percentile,
+            &out.join(format!("quiver_{n}.png")),
+        )?;
+        plot::speed_map(
+            &cf,
+            &format!("{n} t = {:.4} s coarse speed", f.info.time),
+            &out.join(format!("speed_{n}.png")),
+        )?;
+        fields.push(cf);
+    }
+    let mut diffs = Vec::new();
+    for k in 1..frames.len() {
+        let (n0, n1) = (&frames[k - 1].info.name, &frames[k].info.name);
+        let d = difference(&fields[k - 1], &fields[k]);
+        let comment = format!(
+            "{n1} minus {n0}: t = {} - {} s",
+            frames[k].info.time,
+            frames[k - 1].info.time
+        );
+        write_field_csv(&d, &comment, &out.join(format!("diff_{n0}_{n1}.csv")))?;
+        plot::speed_map(
+            &d,
+            &format!("|v({n1}) - v({n0})|"),
+            &out.join(format!("diff_{n0}_{n1}.png")),
+        )?;
+        diffs.push(d);
+    }
+    let mut named: Vec<(String, String, &CoarseField)> = frames
+        .iter()
+        .zip(&fields)
+        .map(|(f, cf)| {
+            let d = format!("{} t={} s step={}", f.info.name, f.info.time, f.info.step);
+            (f.info.name.clone(), d, cf)
+        })
+        .collect();
+    for (k, d) in diffs.iter().enumerate() {
+        let (a0, a1) = (&frames[k].info, &frames[k + 1].info);
+        named.push((
+            format!("diff_{}_{}", a0.name, a1.name),
+            format!(
+                "v({}) - v({}), t = {} - {} s",
+                a1.name, a0.name, a1.time, a0.time
+            ),
+            d,
+        ));
+    }
+    let refs: Vec<(&str, &str, &CoarseField)> = named
+        .iter()
+        .map(|(n, d, f)| (n.as_str(), d.as_str(), *f))
+        .collect();
+    write_fields_h5(&out.join("fields.h5"), width, &refs)?;
+    Ok(grid)
 }
 
 /// Median time between consecutive frames, s; `None` with fewer than two.

@@ -11,6 +11,8 @@ use super::uncertainty::{
     statistics, uncertainty, Aligned, Estimate, Uncertainty, UncertaintySpec,
 };
 use serde::Serialize;
+use std::io::Write;
+use std::path::Path;
 
 /// Options of the `spectra` analysis.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,6 +41,55 @@ impl Default for SpectraSpec {
             false_alarm: DEFAULT_FALSE_ALARM,
             uncertainty: UncertaintySpec::default(),
         }
+    }
+}
+
+impl SpectraSpec {
+    /// Refuses settings the analysis cannot honour, naming the option; the
+    /// window is checked by `series::window` against the log itself.
+    pub fn check(&self) -> Result<()> {
+        let bad = |m: String| Err(AnalysisError::new(m));
+        let (fmin, fmax) = (self.peak.f_min, self.peak.f_max);
+        if let (Some(lo), Some(hi)) = (fmin, fmax) {
+            if lo >= hi || lo.is_nan() || hi.is_nan() {
+                return bad(format!("--fmin {lo} must be below --fmax {hi}"));
+            }
+        }
+        for (name, v) in [("--fmin", fmin), ("--fmax", fmax)] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v >= 0.0) {
+                    return bad(format!("{name} must be a frequency >= 0 in Hz, got {v}"));
+                }
+            }
+        }
+        if !(1..=64).contains(&self.tapers) {
+            return bad(format!("--tapers must be 1 to 64, got {}", self.tapers));
+        }
+        if !(self.false_alarm > 0.0 && self.false_alarm < 1.0) {
+            return bad(format!(
+                "--false-alarm must lie strictly between 0 and 1, got {}",
+                self.false_alarm
+            ));
+        }
+        let u = &self.uncertainty;
+        if u.subwindows == 1 || u.subwindows > 1000 {
+            return bad(format!(
+                "--subwindows must be 0 (none) or 2 to 1000, got {}",
+                u.subwindows
+            ));
+        }
+        if let Some(b) = u.block {
+            if !(b.is_finite() && b > 0.0) {
+                return bad(format!("--block must be a positive time in s, got {b}"));
+            }
+        }
+        if !(1..=100_000).contains(&u.replicates) {
+            return bad(format!(
+                "--replicates must be 1 to 100000, got {}",
+                u.replicates
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -338,6 +389,49 @@ fn detection_text(d: &Option<Detection>, f_d: Option<f64>) -> String {
     }
 }
 
+impl SpectraAnalysis {
+    /// `acf.csv` (lag, both autocorrelations) and `psd.csv` (frequency, both
+    /// periodograms) in `dir`, for plotting elsewhere.
+    pub fn write_curves(&self, dir: &Path) -> Result<()> {
+        let open = |name: &str| {
+            let p = dir.join(name);
+            std::fs::File::create(&p)
+                .map(std::io::BufWriter::new)
+                .map_err(|e| AnalysisError::new(format!("{}: cannot create: {e}", p.display())))
+                .map(|w| (w, p))
+        };
+        let err = |p: &Path, e: std::io::Error| {
+            AnalysisError::new(format!("{}: cannot write: {e}", p.display()))
+        };
+        let (mut w, p) = open("acf.csv")?;
+        writeln!(w, "lag,rho_force,rho_speed").map_err(|e| err(&p, e))?;
+        for k in 0..self.acf_force.len() {
+            writeln!(
+                w,
+                "{:e},{:e},{:e}",
+                k as f64 * self.series.dt,
+                self.acf_force[k],
+                self.acf_speed[k]
+            )
+            .map_err(|e| err(&p, e))?;
+        }
+        w.flush().map_err(|e| err(&p, e))?;
+        let (mut w, p) = open("psd.csv")?;
+        writeln!(w, "f,psd_force,psd_speed").map_err(|e| err(&p, e))?;
+        for k in 0..self.psd_force.power.len() {
+            writeln!(
+                w,
+                "{:e},{:e},{:e}",
+                self.psd_force.freq(k),
+                self.psd_force.power[k],
+                self.psd_speed.power[k]
+            )
+            .map_err(|e| err(&p, e))?;
+        }
+        w.flush().map_err(|e| err(&p, e))
+    }
+}
+
 /// Which harmonic n of the discharge frequency a detection sits on (within
 /// its resolution), if any: removal at a fixed period puts lines there.
 pub fn detection_harmonic(d: &Detection, f_d: Option<f64>) -> Option<u32> {
@@ -473,4 +567,111 @@ impl SpectraReport {
         );
         s
     }
+}
+
+/// One row of the `compare` table: its name and how to get a run's cell.
+type Row<'a> = (&'static str, Box<dyn Fn(&SpectraReport) -> String + 'a>);
+
+/// The `compare` table: a row per quantity, a column per run, then each
+/// run's regime reason.
+pub fn compare_table(reports: &[SpectraReport]) -> String {
+    let fund = |f: &Option<Fundamental>| match f {
+        Some(f) => format!("{:.4}{}", f.freq, if f.evident { "" } else { " (weak)" }),
+        None => "-".to_string(),
+    };
+    let prom = |f: &Option<Fundamental>| {
+        f.map_or("-".to_string(), |f| {
+            format!("{:.1} / {:.1}", f.prominence, f.threshold)
+        })
+    };
+    let pm = |e: &Estimate, digits: usize| format!("{:.*} +- {:.*}", digits, e.value, digits, e.se);
+    let pme = |e: &Estimate| format!("{:.4e} +- {:.1e}", e.value, e.se);
+    let det = |r: &SpectraReport, d: &Option<Detection>| match d {
+        Some(d) => format!(
+            "{:.4} +- {:.4} {}{} (ratio {:.1} / {:.1})",
+            d.freq,
+            d.resolution,
+            if d.evident { "evident" } else { "weak" },
+            match detection_harmonic(d, r.discharge_frequency) {
+                Some(n) => format!(" = {n} f_d"),
+                None => String::new(),
+            },
+            d.ratio,
+            d.threshold
+        ),
+        None => "-".to_string(),
+    };
+    let rows: Vec<Row> = vec![
+        ("run", Box::new(|r| r.label.clone())),
+        (
+            "window (s)",
+            Box::new(|r| format!("{:.1}..{:.1}", r.t_from, r.t_to)),
+        ),
+        ("dt (s)", Box::new(|r| format!("{:.3e}", r.dt))),
+        (
+            "d/dt over (s)",
+            Box::new(|r| format!("{:.3e}", r.derivative_interval)),
+        ),
+        ("<F> mean", Box::new(|r| pm(&r.uncertainty.force_mean, 4))),
+        ("<F> std", Box::new(|r| pm(&r.uncertainty.force_std, 4))),
+        (
+            "<V> mean (m/s)",
+            Box::new(|r| pme(&r.uncertainty.speed_mean)),
+        ),
+        ("<V> std (m/s)", Box::new(|r| pme(&r.uncertainty.speed_std))),
+        (
+            "rho(dF/dt, V)",
+            Box::new(|r| pm(&r.uncertainty.rho_df_v, 3)),
+        ),
+        (
+            "rho(dF/dt, dV/dt)",
+            Box::new(|r| pm(&r.uncertainty.rho_df_dv, 3)),
+        ),
+        ("f* <F> (Hz)", Box::new(move |r| fund(&r.force_fundamental))),
+        (
+            "prominence <F>",
+            Box::new(move |r| prom(&r.force_fundamental)),
+        ),
+        (
+            "smoothed f* <F> (Hz)",
+            Box::new(move |r| det(r, &r.force_detection)),
+        ),
+        ("f* <V> (Hz)", Box::new(move |r| fund(&r.speed_fundamental))),
+        (
+            "prominence <V>",
+            Box::new(move |r| prom(&r.speed_fundamental)),
+        ),
+        (
+            "smoothed f* <V> (Hz)",
+            Box::new(move |r| det(r, &r.speed_detection)),
+        ),
+        (
+            "regime",
+            Box::new(|r| format!("{:?}", r.regime.regime).to_lowercase()),
+        ),
+    ];
+    let cells: Vec<Vec<String>> = rows
+        .iter()
+        .map(|(_, f)| reports.iter().map(f).collect())
+        .collect();
+    let width = cells
+        .iter()
+        .flatten()
+        .map(String::len)
+        .max()
+        .unwrap_or(8)
+        .max(10);
+    let name_width = rows.iter().map(|(n, _)| n.len()).max().unwrap_or(20);
+    let mut s = String::new();
+    for ((name, _), row) in rows.iter().zip(&cells) {
+        s.push_str(&format!("{name:<name_width$}"));
+        for c in row {
+            s.push_str(&format!(" {c:>width$}"));
+        }
+        s.push('\n');
+    }
+    for r in reports {
+        s.push_str(&format!("{}: {}\n", r.label, r.regime.reason));
+    }
+    s
 }
