@@ -113,24 +113,11 @@ pub fn try_time_steps(
     })
 }
 
-/// `try_time_steps` for a caller that cannot take its error yet.
-///
-/// # Panics
-/// With `try_time_steps`'s message when that errs.
-// TODO(health): `silo bench` should call `try_time_steps` and return the
-// error; src/bin is being edited elsewhere, so this keeps its call working.
-pub fn time_steps(
-    cfg: &Config,
-    bed: &Simulation,
-    threads: usize,
-    warmup: u64,
-    steps: u64,
-    repeats: usize,
-) -> BenchResult {
-    let plan = Plan {
-        warmup,
-        steps,
-        repeats,
-    };
-    try_time_steps(cfg, bed, threads, plan).unwrap_or_else(|e| panic!("{e}"))
+/// A stored bed to time under the bench's own input `cfg` (its rate and
+/// step), not the input it was stored with: only its particles and springs
+/// are taken.
+pub fn bed_of(cfg: &Config, path: &std::path::Path) -> Result<Simulation, String> {
+    let ck = crate::io::read_checkpoint(path).map_err(|e| e.to_string())?;
+    let scene = cfg.scene().map_err(|e| e.to_string())?;
+    Ok(Simulation::resume(cfg, scene, ck.state, cfg.time.dt))
 }
