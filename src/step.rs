@@ -8,7 +8,8 @@ use crate::config::{Config, ConfigError};
 use crate::contact::ContactParams;
 use crate::discharge::{Discharge, DischargeEvents, DischargeGeometry};
 use crate::forces::{
-    accumulate, contact_pass, ForceParams, ForceWorkspace, EXTRA_TASKS, PAIR_TASKS, WALL_TASKS,
+    accumulate, contact_pass, ForceInputs, ForceParams, ForceWorkspace, EXTRA_TASKS, PAIR_TASKS,
+    WALL_TASKS,
 };
 use crate::integrate::{kick_drift, Drift, HalfKick};
 use crate::math::{Real, Vec3};
@@ -268,10 +269,12 @@ impl Simulation {
             team,
             &mut self.lists,
             &mut self.contact_forces,
-            &self.particles,
             &self.scene,
-            &self.params,
-            spring_dt,
+            ForceInputs {
+                p: &self.particles,
+                fp: &self.params,
+                spring_dt,
+            },
             record,
             Some(&busy),
         );

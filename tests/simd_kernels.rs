@@ -11,7 +11,8 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use silo::contact::ContactParams;
 use silo::forces::{
-    pair_pass, pair_pass_with, wall_pass, wall_pass_with, ChunkSums, ForceParams, Kernel, SlotForce,
+    pair_pass, pair_pass_with, wall_pass, wall_pass_with, ChunkSums, ForceInputs, ForceParams,
+    Kernel, SlotForce,
 };
 use silo::math::Vec3;
 use silo::neighbor::{PairSlot, WallSlot};
@@ -22,6 +23,10 @@ use silo::threads::with_threads;
 mod common;
 
 const R: f64 = 0.006;
+
+fn at<'a>(p: &'a Particles, fp: &'a ForceParams, spring_dt: f64) -> ForceInputs<'a> {
+    ForceInputs { p, fp, spring_dt }
+}
 
 /// Does this CPU have what the AVX-512 kernels need (AVX-512F and VL)?
 /// Asked here, not of the library, so that a wrong detection there fails.
@@ -162,7 +167,14 @@ fn check(seed: u64, n: usize, mu: f64, dt: f64) {
     let mut fb = vec![SlotForce::default(); pairs.len()];
     let mut sb = ChunkSums::for_pairs(&pairs[..listed]);
     assert!(sb.chunks() > 2, "several chunks ({})", sb.chunks());
-    pair_pass_with(Kernel::Scalar, &mut b, &mut fb, &mut sb, &p, &fp, dt, true);
+    pair_pass_with(
+        Kernel::Scalar,
+        &mut b,
+        &mut fb,
+        &mut sb,
+        at(&p, &fp, dt),
+        true,
+    );
     let touching = fb.iter().filter(|f| f.force != Vec3::zeros()).count();
     let slipping = (0..pairs.len())
         .filter(|&k| fb[k].force != Vec3::zeros() && b[k].spring.norm() > 0.0)
@@ -198,7 +210,7 @@ fn check(seed: u64, n: usize, mu: f64, dt: f64) {
         let mut a = pairs.clone();
         let mut fa = vec![SlotForce::default(); pairs.len()];
         let mut sa = ChunkSums::for_pairs(&pairs[..listed]);
-        pair_pass_with(kernel, &mut a, &mut fa, &mut sa, &p, &fp, dt, true);
+        pair_pass_with(kernel, &mut a, &mut fa, &mut sa, at(&p, &fp, dt), true);
         runs.push((kernel.name(), a, fa, sa));
     }
     let mut a = pairs.clone();
@@ -209,7 +221,7 @@ fn check(seed: u64, n: usize, mu: f64, dt: f64) {
     // A team of three on the machine's cores: members take each other's
     // tasks.
     with_threads(3, || {
-        with_team(|team| pair_pass(team, &mut a, &mut fa, &mut sa, &p, &fp, dt, true))
+        with_team(|team| pair_pass(team, &mut a, &mut fa, &mut sa, at(&p, &fp, dt), true))
     });
     runs.push(("parallel pass", a, fa, sa));
     // Without recording, the listed slots' forces are left as they were;
@@ -222,7 +234,7 @@ fn check(seed: u64, n: usize, mu: f64, dt: f64) {
         };
         let mut fa = vec![stale; pairs.len()];
         let mut sa = ChunkSums::for_pairs(&pairs[..listed]);
-        pair_pass_with(kernel, &mut a, &mut fa, &mut sa, &p, &fp, dt, false);
+        pair_pass_with(kernel, &mut a, &mut fa, &mut sa, at(&p, &fp, dt), false);
         assert!(
             fa[..listed].iter().all(|f| *f == stale),
             "{kernel:?} left the slots"
@@ -366,7 +378,7 @@ fn wall_kernels_match_the_scalar_law() {
         let fp = params(mu);
         let mut b = walls.clone();
         let mut fb = vec![SlotForce::default(); walls.len()];
-        wall_pass_with(Kernel::Scalar, &mut b, &mut fb, &p, &scene, &fp, 1e-5);
+        wall_pass_with(Kernel::Scalar, &mut b, &mut fb, &scene, at(&p, &fp, 1e-5));
         let touching = fb.iter().filter(|f| f.force != Vec3::zeros()).count();
         assert!(
             touching > 200,
@@ -377,13 +389,13 @@ fn wall_kernels_match_the_scalar_law() {
         for kernel in kernels() {
             let mut a = walls.clone();
             let mut fa = vec![SlotForce::default(); walls.len()];
-            wall_pass_with(kernel, &mut a, &mut fa, &p, &scene, &fp, 1e-5);
+            wall_pass_with(kernel, &mut a, &mut fa, &scene, at(&p, &fp, 1e-5));
             runs.push((kernel.name(), a, fa));
         }
         let mut a = walls.clone();
         let mut fa = vec![SlotForce::default(); walls.len()];
         with_threads(3, || {
-            with_team(|team| wall_pass(team, &mut a, &mut fa, &p, &scene, &fp, 1e-5))
+            with_team(|team| wall_pass(team, &mut a, &mut fa, &scene, at(&p, &fp, 1e-5)))
         });
         runs.push(("parallel pass", a, fa));
         for (name, a, fa) in &runs {

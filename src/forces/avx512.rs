@@ -21,7 +21,7 @@
 
 use super::chunk_sums::{add_one, Packed, PairSum};
 use super::kernel::{pair_slot, wall_slot, LANES};
-use super::{ForceParams, SlotForce, CHUNK};
+use super::{ForceInputs, SlotForce, CHUNK};
 use crate::contact::ContactParams;
 use crate::math::Real;
 use crate::neighbor::{PairSlot, WallSlot};
@@ -638,11 +638,10 @@ const _: () = assert!(std::mem::offset_of!(WallSlot, spring) == 8);
 pub unsafe fn wall_chunk<const FRICTION: bool>(
     walls: &mut [WallSlot],
     out: &mut [SlotForce],
-    p: &Particles,
     scene: &Scene,
-    fp: &ForceParams,
-    spring_dt: Real,
+    at: ForceInputs,
 ) {
+    let ForceInputs { p, fp, spring_dt } = at;
     assert!(walls.len() <= CHUNK && walls.len() == out.len());
     let n = p.pos.len();
     assert!(p.vel.len() == n && p.omega.len() == n && 3 * n < i32::MAX as usize);

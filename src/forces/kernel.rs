@@ -6,7 +6,7 @@
 #[cfg(target_arch = "x86_64")]
 use super::avx512;
 use super::chunk_sums::{add_packed, PackBuf, PairSum};
-use super::{ForceParams, SlotForce, CHUNK};
+use super::{ForceInputs, ForceParams, SlotForce, CHUNK};
 use crate::contact::{contact_force, ContactParams};
 use crate::math::{Real, Vec3};
 use crate::neighbor::{PairSlot, WallSlot};
@@ -128,19 +128,18 @@ pub fn wall_chunk<const FRICTION: bool>(
     kernel: Kernel,
     walls: &mut [WallSlot],
     out: &mut [SlotForce],
-    p: &Particles,
     scene: &Scene,
-    fp: &ForceParams,
-    spring_dt: Real,
+    at: ForceInputs,
 ) {
     #[cfg(target_arch = "x86_64")]
     if kernel == Kernel::Avx512 {
         for (s, o) in walls.chunks_mut(CHUNK).zip(out.chunks_mut(CHUNK)) {
             // SAFETY: as in pair_chunk.
-            unsafe { avx512::wall_chunk::<FRICTION>(s, o, p, scene, fp, spring_dt) };
+            unsafe { avx512::wall_chunk::<FRICTION>(s, o, scene, at) };
         }
         return;
     }
+    let ForceInputs { p, fp, spring_dt } = at;
     for (s, o) in walls.iter_mut().zip(out) {
         *o = wall_slot::<FRICTION>(s, p, scene, fp, spring_dt);
     }

@@ -41,6 +41,16 @@ pub struct ForceParams {
     pub radius: Real,
 }
 
+/// What every force evaluation reads: the particles, the contact
+/// parameters, and the step the springs advance by (0 for the very first
+/// evaluation of a new state).
+#[derive(Clone, Copy)]
+pub struct ForceInputs<'a> {
+    pub p: &'a Particles,
+    pub fp: &'a ForceParams,
+    pub spring_dt: Real,
+}
+
 /// Slots per task and per packing pass (the packed buffers live on
 /// the stack): large enough to amortise scheduling.
 pub const CHUNK: usize = 2048;
@@ -83,29 +93,22 @@ impl<'a> PairTasks<'a> {
     ///
     /// # Safety
     /// One task per k in a phase.
-    unsafe fn listed(
-        &self,
-        k: usize,
-        record: bool,
-        p: &Particles,
-        fp: &ForceParams,
-        spring_dt: Real,
-    ) {
+    unsafe fn listed(&self, k: usize, record: bool, at: ForceInputs) {
         // SAFETY: chunk k's task is the only one taking chunk k (this
         // fn's contract).
         let sums = Some((unsafe { self.sums.get(k) }, self.lo[k]));
         let (pairs, out) = unsafe { (self.pairs.get(k), self.out.get(k)) };
-        pair_chunk_of(self.kernel, pairs, out, record, sums, p, fp, spring_dt)
+        pair_chunk_of(self.kernel, pairs, out, record, sums, at)
     }
 
     /// The extra slots, always recorded (`accumulate` adds them last).
     ///
     /// # Safety
     /// One task in a phase.
-    unsafe fn extras(&self, p: &Particles, fp: &ForceParams, spring_dt: Real) {
+    unsafe fn extras(&self, at: ForceInputs) {
         // SAFETY: the one task taking the extra slots (this fn's contract).
         let (pairs, out) = unsafe { (self.extra_pairs.get(0), self.extra_out.get(0)) };
-        pair_chunk_of(self.kernel, pairs, out, true, None, p, fp, spring_dt)
+        pair_chunk_of(self.kernel, pairs, out, true, None, at)
     }
 }
 
@@ -130,18 +133,11 @@ impl<'a> WallTasks<'a> {
     ///
     /// # Safety
     /// One task per k in a phase.
-    unsafe fn chunk(
-        &self,
-        k: usize,
-        p: &Particles,
-        scene: &Scene,
-        fp: &ForceParams,
-        spring_dt: Real,
-    ) {
+    unsafe fn chunk(&self, k: usize, scene: &Scene, at: ForceInputs) {
         // SAFETY: chunk k's task is the only one taking chunk k (this
         // fn's contract).
         let (walls, out) = unsafe { (self.walls.get(k), self.out.get(k)) };
-        wall_pass_with(self.kernel, walls, out, p, scene, fp, spring_dt)
+        wall_pass_with(self.kernel, walls, out, scene, at)
     }
 }
 
@@ -154,18 +150,14 @@ pub const EXTRA_TASKS: usize = 2;
 /// Pair and wall forces at the current positions, as one team phase (so
 /// that a member done with its pairs takes walls): the listed pair slots
 /// into their chunk sums (and their slot forces when `record`), the extra
-/// pair slots and the wall slots into their slot forces. `spring_dt` is
-/// the step the springs advance by (0 for the very first evaluation of a
-/// new state). With `busy`, each task list's time is added to it.
-#[allow(clippy::too_many_arguments)]
+/// pair slots and the wall slots into their slot forces. With `busy`,
+/// each task list's time is added to it.
 pub fn contact_pass(
     team: &Team,
     lists: &mut NeighborLists,
     work: &mut ForceWorkspace,
-    p: &Particles,
     scene: &Scene,
-    fp: &ForceParams,
-    spring_dt: Real,
+    at: ForceInputs,
     record: bool,
     busy: Option<&Busy>,
 ) {
@@ -181,9 +173,9 @@ pub fn contact_pass(
     // SAFETY: the team runs each task of a phase once.
     team.run(&counts, busy, &|list, k| unsafe {
         match list {
-            PAIR_TASKS => pt.listed(k, record, p, fp, spring_dt),
-            WALL_TASKS => wt.chunk(k, p, scene, fp, spring_dt),
-            _ => pt.extras(p, fp, spring_dt),
+            PAIR_TASKS => pt.listed(k, record, at),
+            WALL_TASKS => wt.chunk(k, scene, at),
+            _ => pt.extras(at),
         }
     });
 }
@@ -191,15 +183,12 @@ pub fn contact_pass(
 /// The pair side of [`contact_pass`] alone: pair forces into the chunk
 /// sums (and `out` when `record`). Slots `[0, listed)` are the list, laid
 /// out in `sums`; the extra slots after them always get their slot forces.
-#[allow(clippy::too_many_arguments)]
 pub fn pair_pass(
     team: &Team,
     pairs: &mut [PairSlot],
     out: &mut [SlotForce],
     sums: &mut ChunkSums,
-    p: &Particles,
-    fp: &ForceParams,
-    spring_dt: Real,
+    at: ForceInputs,
     record: bool,
 ) {
     let pt = PairTasks::new(Kernel::detect(), pairs, out, sums);
@@ -207,8 +196,8 @@ pub fn pair_pass(
     // SAFETY: the team runs each task of a phase once.
     team.run(&counts, None, &|list, k| unsafe {
         match list {
-            PAIR_TASKS => pt.listed(k, record, p, fp, spring_dt),
-            _ => pt.extras(p, fp, spring_dt),
+            PAIR_TASKS => pt.listed(k, record, at),
+            _ => pt.extras(at),
         }
     });
 }
@@ -216,15 +205,12 @@ pub fn pair_pass(
 /// The pair pass with a given kernel, serial, chunk by chunk as the
 /// parallel pass splits it (the tests compare kernels with it: they give
 /// the same bits).
-#[allow(clippy::too_many_arguments)]
 pub fn pair_pass_with(
     kernel: Kernel,
     pairs: &mut [PairSlot],
     out: &mut [SlotForce],
     sums: &mut ChunkSums,
-    p: &Particles,
-    fp: &ForceParams,
-    spring_dt: Real,
+    at: ForceInputs,
     record: bool,
 ) {
     let ((listed_pairs, listed_out), (extra_pairs, extra_out)) = split_listed(pairs, out, sums);
@@ -235,9 +221,9 @@ pub fn pair_pass_with(
         .zip(sums.sums.chunks_mut(width).zip(&sums.lo))
     {
         let sums = Some((acc, lo));
-        pair_chunk_of(kernel, chunk, out, record, sums, p, fp, spring_dt);
+        pair_chunk_of(kernel, chunk, out, record, sums, at);
     }
-    pair_chunk_of(kernel, extra_pairs, extra_out, true, None, p, fp, spring_dt);
+    pair_chunk_of(kernel, extra_pairs, extra_out, true, None, at);
 }
 
 type Slots<'a> = (&'a mut [PairSlot], &'a mut [SlotForce]);
@@ -260,17 +246,15 @@ fn split_listed<'a>(
 }
 
 /// One chunk of listed slots (with its sums), or the extra slots (without).
-#[allow(clippy::too_many_arguments)]
 fn pair_chunk_of(
     kernel: Kernel,
     pairs: &mut [PairSlot],
     out: &mut [SlotForce],
     record: bool,
     sums: Option<(&mut [PairSum], u32)>,
-    p: &Particles,
-    fp: &ForceParams,
-    spring_dt: Real,
+    at: ForceInputs,
 ) {
+    let ForceInputs { p, fp, spring_dt } = at;
     let (c, r) = (&fp.pair, fp.radius);
     if c.mu > 0.0 {
         kernel::pair_chunk::<true>(kernel, pairs, out, record, sums, p, c, r, spring_dt)
@@ -285,15 +269,13 @@ pub fn wall_pass(
     team: &Team,
     walls: &mut [WallSlot],
     out: &mut [SlotForce],
-    p: &Particles,
     scene: &Scene,
-    fp: &ForceParams,
-    spring_dt: Real,
+    at: ForceInputs,
 ) {
     let wt = WallTasks::new(Kernel::detect(), walls, out);
     // SAFETY: the team runs each task of a phase once.
     team.run(&[0, wt.walls.count()], None, &|_, k| unsafe {
-        wt.chunk(k, p, scene, fp, spring_dt)
+        wt.chunk(k, scene, at)
     });
 }
 
@@ -303,14 +285,12 @@ pub fn wall_pass_with(
     kernel: Kernel,
     walls: &mut [WallSlot],
     out: &mut [SlotForce],
-    p: &Particles,
     scene: &Scene,
-    fp: &ForceParams,
-    spring_dt: Real,
+    at: ForceInputs,
 ) {
-    if fp.wall.mu > 0.0 {
-        kernel::wall_chunk::<true>(kernel, walls, out, p, scene, fp, spring_dt)
+    if at.fp.wall.mu > 0.0 {
+        kernel::wall_chunk::<true>(kernel, walls, out, scene, at)
     } else {
-        kernel::wall_chunk::<false>(kernel, walls, out, p, scene, fp, spring_dt)
+        kernel::wall_chunk::<false>(kernel, walls, out, scene, at)
     }
 }
