@@ -218,6 +218,9 @@ impl PackBuf {
         }
     }
 
+    // Called once per touching pair from the scalar kernel's loop: a call
+    // there costs more than the push.
+    #[inline(always)]
     pub fn push(&mut self, i: u32, j: u32, f: &SlotForce) {
         let k = self.len;
         assert!(k < CHUNK, "at most one chunk of pairs");

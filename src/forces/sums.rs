@@ -175,16 +175,23 @@ fn sum_chunk(
         }
         t[o] *= radius;
         let Some(h) = &kick else { continue };
-        let then = next.as_mut().map(|n| NextDrift {
-            x: &mut n.x[o],
-            reference: &n.reference[a + o],
-            dt: n.dt,
-            spin: n.spin,
-        });
-        if let Some(d2) = finish_step(h, &mut v[o], &mut om[o], &f[o], &t[o], then) {
-            let n = next.as_mut().expect("a drift was asked for");
-            n.flags[o] = d2 > n.limit2;
-            max2 = max2.max(d2);
+        // One call per arm, so that each inlines without the other's test.
+        match next.as_mut() {
+            None => {
+                finish_step(h, &mut v[o], &mut om[o], &f[o], &t[o], None);
+            }
+            Some(n) => {
+                let then = NextDrift {
+                    x: &mut n.x[o],
+                    reference: &n.reference[a + o],
+                    dt: n.dt,
+                    spin: n.spin,
+                };
+                if let Some(d2) = finish_step(h, &mut v[o], &mut om[o], &f[o], &t[o], Some(then)) {
+                    n.flags[o] = d2 > n.limit2;
+                    max2 = max2.max(d2);
+                }
+            }
         }
     }
     max2
