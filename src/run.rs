@@ -7,7 +7,7 @@ use crate::config::Config;
 use crate::diagnostics::{contact_force_sums, measure, worst_overlap};
 use crate::io::frames::FrameWriter;
 use crate::io::log::{Counters, ScalarLog};
-use crate::io::{read_checkpoint, write_checkpoint};
+use crate::io::{read_checkpoint, write_checkpoint, FolderLock};
 use crate::restart::{checkpoint_of, resume};
 use crate::step::{Clock, Simulation, StageTimers};
 use std::path::{Path, PathBuf};
@@ -162,6 +162,8 @@ pub fn run(
     }
     std::fs::create_dir_all(&opts.out)
         .map_err(|e| format!("cannot create {}: {e}", opts.out.display()))?;
+    // Held to the end of the run: one job per folder.
+    let _lock = FolderLock::acquire(&opts.out)?;
     let ck_path = opts.out.join("checkpoint.h5");
     let comments = vec![
         format!("silo {}", env!("CARGO_PKG_VERSION")),

@@ -494,3 +494,96 @@ fn sighup_checkpoints_and_exits_cleanly() {
     let t = read_checkpoint(r.join("checkpoint.h5")).unwrap().state.time;
     assert!(t > 0.0 && t < 0.2, "checkpoint at t = {t}");
 }
+
+#[test]
+fn a_second_job_in_a_running_jobs_folder_is_refused_and_a_killed_job_frees_it() {
+    let pack = packed().to_str().unwrap().to_owned();
+    let d = scratch("lock");
+    let r = d.join("r");
+    let rs = r.to_str().unwrap();
+    let first = Command::new(SILO)
+        .args(run_args(&pack, rs, "0.2"))
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_log_lines(&r, 30);
+    let second = silo(&run_args(&pack, rs, "0.02"));
+    let said = String::from_utf8_lossy(&second.stderr);
+    assert!(!second.status.success(), "a second job ran in the folder");
+    assert!(
+        said.contains("in use by another silo job")
+            && said.contains(&format!("pid {}", first.id()))
+            && said.contains("host"),
+        "{said}"
+    );
+    // The refused job touched nothing: the first goes on and stops cleanly
+    // with its log whole from t = 0.
+    Command::new("kill")
+        .args(["-TERM", &first.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(first.wait_with_output().unwrap().status.success());
+    let log = std::fs::read_to_string(r.join("log.csv")).unwrap();
+    let rows: Vec<&str> = log.lines().filter(|l| !l.starts_with(['#', 't'])).collect();
+    assert!(rows.len() >= 30 && rows[0].starts_with("0,"), "{log}");
+    let t = read_checkpoint(r.join("checkpoint.h5")).unwrap().state.time;
+    let last: f64 = rows
+        .last()
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        (last - t).abs() < 1e-9,
+        "log ends at {last} s, checkpoint at {t} s"
+    );
+
+    // A job killed outright leaves no stale lock: the kernel drops it.
+    let ck = r.join("checkpoint.h5");
+    let cks = ck.to_str().unwrap().to_owned();
+    let mut killed = Command::new(SILO)
+        .args(run_args(&cks, rs, "0.2"))
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    killed.kill().unwrap();
+    killed.wait().unwrap();
+    // (It may have written checkpoints of its own before the kill.)
+    let t = read_checkpoint(&ck).unwrap().state.time;
+    let again = silo(&run_args(&cks, rs, &format!("{}", t + 0.01)));
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+}
+
+#[test]
+fn a_fresh_run_at_another_rate_rewrites_the_log_header() {
+    let pack = packed().to_str().unwrap().to_owned();
+    let d = scratch("rate_header");
+    let r = d.join("r");
+    let rs = r.to_str().unwrap();
+    assert!(silo(&run_args(&pack, rs, "0.01")).status.success());
+    let mut args = run_args(&pack, rs, "0.01");
+    args.extend(["--rate", "600"]);
+    let out = silo(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let log = std::fs::read_to_string(r.join("log.csv")).unwrap();
+    assert!(
+        log.contains("# rate_per_min=600\n") && !log.contains("rate_per_min=6000"),
+        "{log}"
+    );
+    assert_eq!(
+        log.lines().filter(|l| l.starts_with("t,")).count(),
+        1,
+        "{log}"
+    );
+}

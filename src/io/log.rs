@@ -50,6 +50,22 @@ fn err(path: &Path, e: impl std::fmt::Display) -> String {
     format!("{}: {e}", path.display())
 }
 
+/// A `# key=value` comment of an existing log whose key this run sets to
+/// another value (a log holds one run: rows at 600/min under a 6000/min
+/// header would be misread), as a message.
+fn setting_clash(line: &str, comments: &[String]) -> Option<String> {
+    let (key, old) = line.trim_start_matches('#').trim().split_once('=')?;
+    let new = comments
+        .iter()
+        .find_map(|c| c.split_once('=').filter(|(k, _)| *k == key))?
+        .1;
+    (new != old).then(|| {
+        format!(
+            "was written by a run with {key}={old}, and this one has {key}={new}: a log holds one run, so give this one another output folder (-o)"
+        )
+    })
+}
+
 impl ScalarLog {
     /// Open `path` for a run resuming at time `t_resume`: a new file gets the
     /// comment lines and the header; an existing one is cut back after its
@@ -64,7 +80,11 @@ impl ScalarLog {
             .truncate(false)
             .open(path)
             .map_err(|e| err(path, e))?;
-        if exists {
+        if exists && t_resume == f64::NEG_INFINITY {
+            // A run from the start: the old log, header included, goes.
+            file.set_len(0).map_err(|e| err(path, e))?;
+        }
+        if exists && t_resume > f64::NEG_INFINITY {
             let mut keep: u64 = 0;
             let mut header = false;
             let mut reader = BufReader::new(&mut file);
@@ -79,6 +99,9 @@ impl ScalarLog {
                 offset += n as u64;
                 let text = line.trim_end();
                 if text.starts_with('#') || text.is_empty() {
+                    if let Some(clash) = setting_clash(text, comments) {
+                        return Err(err(path, clash));
+                    }
                     keep = offset;
                     continue;
                 }

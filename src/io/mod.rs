@@ -1,6 +1,7 @@
 //! Files: the restart checkpoint (HDF5), the frames (HDF5 + XDMF, written
 //! and read in `frames`), the scalar log (CSV), the coarse velocity fields
-//! of `silo-tools field` (HDF5, `fields`), and `describe`, the summary of
+//! of `silo-tools field` (HDF5, `fields`), the run folder's lock
+//! (`folder_lock`), and `describe`, the summary of
 //! a checkpoint or frames file that `silo info` prints.
 //!
 //! HDF5 is called from one thread only: the library serialises every call
@@ -11,6 +12,7 @@ mod checkpoint;
 mod describe;
 pub mod dump;
 pub mod fields;
+mod folder_lock;
 pub mod frames;
 mod h5;
 pub mod log;
@@ -21,6 +23,7 @@ pub use checkpoint::{
 };
 pub use describe::describe;
 pub use fields::{FIELDS_SCHEMA, FIELDS_VERSION};
+pub use folder_lock::{FolderLock, LOCK_FILE};
 pub use frames::{FRAMES_SCHEMA, FRAMES_VERSION};
 pub use h5::{waiting_for_lock, READER_PATIENCE, WRITER_PATIENCE};
 
