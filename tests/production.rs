@@ -587,3 +587,53 @@ fn a_fresh_run_at_another_rate_rewrites_the_log_header() {
         "{log}"
     );
 }
+
+/// A reader that keeps `frames.h5` open (an h5py session in a notebook)
+/// must not stop the job: HDF5 holds its file lock for as long as a file is
+/// open and refuses a locked file, so the writer used to wait 60 s for the
+/// lock and then end the run.
+#[test]
+fn a_reader_holding_the_frames_open_does_not_hold_up_the_job() {
+    let d = scratch("held");
+    let text = BED.replace("frame_interval: 0.05", "frame_interval: 0.002");
+    let bed = pack_in(&d, &text);
+    let o = d.join("run");
+    let child = Command::new(SILO)
+        .args(run_args(bed.to_str().unwrap(), o.to_str().unwrap(), "0.3"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_log_lines(&o, 20);
+    let rows = || {
+        std::fs::read_to_string(o.join("log.csv"))
+            .unwrap()
+            .lines()
+            .filter(|l| l.starts_with(|c: char| c.is_ascii_digit()))
+            .count()
+    };
+    // This process's HDF5 locks the file as any reader's does (h5py's).
+    let held = hdf5::File::open(o.join("frames.h5")).unwrap();
+    let before = rows();
+    // Frames every 2 log rows: the job must write several while it is held.
+    let t0 = Instant::now();
+    while rows() < before + 20 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "the job stalled while a reader held its frames ({} rows in 30 s)",
+            rows() - before
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    drop(held);
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "the job stopped: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let info =
+        String::from_utf8_lossy(&silo(&["info", o.join("frames.h5").to_str().unwrap()]).stdout)
+            .into_owned();
+    assert!(info.contains("frames            151"), "{info}");
+}

@@ -202,6 +202,8 @@ struct FieldArgs {
 }
 
 fn main() -> ExitCode {
+    // Before any thread or HDF5 call: a reader of our files must never stop a job.
+    silo::io::without_hdf5_file_locking();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         // --help and --version print and exit 0; usage errors become one line.

@@ -394,6 +394,8 @@ fn dispatch(cli: Cli) -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
+    // Before any thread or HDF5 call: a reader of our files must never stop a job.
+    silo::io::without_hdf5_file_locking();
     match dispatch(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

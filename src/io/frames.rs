@@ -10,11 +10,13 @@
 use super::checkpoint::check_schema;
 use super::h5::{
     dataset, get_attr, get_rows, group, open, put_attr, put_data, put_str_attr, waiting_for_lock,
-    WRITER_PATIENCE,
+    READER_PATIENCE, WRITER_PATIENCE,
 };
 use super::{IoError, IoErrorKind};
 use crate::particles::Particles;
+use std::fs::{File, OpenOptions, TryLockError};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 /// Schema name and version of frames files.
 pub const FRAMES_SCHEMA: &str = "silo-frames";
@@ -31,6 +33,78 @@ const VELOCITY: &str = "velocity";
 const ANGULAR_VELOCITY: &str = "angular_velocity";
 const FORCE_SUM: &str = "force_sum";
 
+/// silo's own lock on a frames file: `frames.h5.lock` beside it, taken
+/// exclusive while the writer appends or trims frames and shared while a
+/// reader opens the file or reads a frame, so that no silo reader sees a
+/// frame half written. HDF5's own file locks are off (see
+/// `h5::without_hdf5_file_locking`): they are held for as long as a file
+/// is open, so a reader left open (h5py in a notebook) stopped the job.
+/// A reader that does not know this lock (h5py) never blocks the writer;
+/// it may see the last frame unfinished, and a reopen sees it whole.
+struct FrameLock(File);
+
+/// A held [`FrameLock`], released when dropped.
+struct Held<'a>(&'a File);
+
+impl Drop for Held<'_> {
+    fn drop(&mut self) {
+        let _ = self.0.unlock();
+    }
+}
+
+impl FrameLock {
+    fn path_of(frames: &Path) -> PathBuf {
+        let mut p = frames.as_os_str().to_owned();
+        p.push(".lock");
+        PathBuf::from(p)
+    }
+
+    /// The writer's: the lock file is made if missing.
+    fn for_writer(frames: &Path) -> Result<FrameLock, String> {
+        let path = Self::path_of(frames);
+        OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .map(FrameLock)
+            .map_err(|e| err(&path, e))
+    }
+
+    /// A reader's: none for a file without a lock file beside it (a copy,
+    /// or a folder the reader may not write to); there is no writer to
+    /// wait for then.
+    fn for_reader(frames: &Path) -> Option<FrameLock> {
+        File::open(Self::path_of(frames)).ok().map(FrameLock)
+    }
+
+    /// Take it, exclusive or shared, waiting at most `patience` (a silo
+    /// process holds it for one frame's read or write).
+    fn take(&self, exclusive: bool, patience: Duration) -> std::io::Result<Held<'_>> {
+        let start = Instant::now();
+        loop {
+            let tried = if exclusive {
+                self.0.try_lock()
+            } else {
+                self.0.try_lock_shared()
+            };
+            match tried {
+                Ok(()) => return Ok(Held(&self.0)),
+                Err(TryLockError::WouldBlock) if start.elapsed() < patience => {
+                    std::thread::sleep(Duration::from_millis(5))
+                }
+                Err(TryLockError::WouldBlock) => {
+                    return Err(std::io::Error::other(format!(
+                        "another silo process held the frames lock for {} s",
+                        patience.as_secs()
+                    )))
+                }
+                Err(TryLockError::Error(e)) => return Err(e),
+            }
+        }
+    }
+}
+
 /// The frame groups of `file` in the order they were written (their names
 /// count up).
 fn frame_names(file: &hdf5::File) -> hdf5::Result<Vec<String>> {
@@ -41,12 +115,12 @@ fn frame_names(file: &hdf5::File) -> hdf5::Result<Vec<String>> {
 }
 
 /// A frames file being appended to. The HDF5 file is opened for each frame
-/// and closed after it: between frames it holds no lock (so `silo-tools
-/// field` can read a running job's frames) and a crash cannot leave it open
-/// mid-write except during that one frame. Readers and the writer wait for
-/// each other's lock (`h5::waiting_for_lock`).
+/// and closed after it, so a crash cannot leave it open mid-write except
+/// during that one frame; silo's readers wait for the frame being written
+/// ([`FrameLock`]), other readers never stop the writer.
 pub struct FrameWriter {
     path: PathBuf,
+    lock: FrameLock,
     /// (group name, time, particles) of every frame in the file.
     frames: Vec<(String, f64, usize)>,
     flat: Vec<f64>,
@@ -60,6 +134,10 @@ impl FrameWriter {
     /// Create `path`, or open it and drop the frames later than `t_resume`.
     pub fn open(path: &Path, depth: f64, t_resume: f64) -> Result<FrameWriter, String> {
         let mut frames = Vec::new();
+        let lock = FrameLock::for_writer(path)?;
+        let _held = lock
+            .take(true, WRITER_PATIENCE)
+            .map_err(|e| err(&FrameLock::path_of(path), e))?;
         if path.exists() {
             let file = waiting_for_lock(WRITER_PATIENCE, || hdf5::File::open_rw(path))
                 .map_err(|e| err(path, e))?;
@@ -84,8 +162,10 @@ impl FrameWriter {
             put_attr(&file, "schema_version", &FRAMES_VERSION).map_err(|e| err(path, e))?;
             put_attr(&file, DEPTH, &depth).map_err(|e| err(path, e))?;
         }
+        drop(_held);
         Ok(FrameWriter {
             path: path.to_path_buf(),
+            lock,
             frames,
             flat: Vec::new(),
         })
@@ -103,6 +183,10 @@ impl FrameWriter {
         let path = self.path.clone();
         let e = |x: hdf5::Error| err(&path, x);
         let name = format!("{FRAME_PREFIX}{:06}", self.frames.len());
+        let _held = self
+            .lock
+            .take(true, WRITER_PATIENCE)
+            .map_err(|x| err(&FrameLock::path_of(&path), x))?;
         let file = waiting_for_lock(WRITER_PATIENCE, || hdf5::File::open_rw(&path)).map_err(e)?;
         let g = file.create_group(&name).map_err(e)?;
         put_attr(&g, TIME, &time).map_err(e)?;
@@ -123,6 +207,7 @@ impl FrameWriter {
         put_data(&g, FORCE_SUM, force_sum, &[n], "N").map_err(e)?;
         drop(g);
         file.close().map_err(e)?;
+        drop(_held);
         self.frames.push((name, time, n));
         self.write_xdmf()
     }
@@ -194,11 +279,13 @@ pub struct Frame {
 }
 
 /// An open frames file whose schema, version, depth and frame list are
-/// checked; [`FramesFile::read`] reads a frame. The file stays open (and
-/// a running job's writer waits for it) until this is dropped.
+/// checked; [`FramesFile::read`] reads a frame. The file stays open until
+/// this is dropped; a running job's writer waits only while a frame is
+/// read.
 pub struct FramesFile {
     path: PathBuf,
     file: hdf5::File,
+    lock: Option<FrameLock>,
     /// Depth of the bed (x extent), m.
     pub depth: f64,
     /// The frames in the order written (time increasing).
@@ -211,17 +298,35 @@ pub struct FramesFile {
 /// schema version, a missing or mistyped attribute or `id`.
 pub fn open_frames(path: impl AsRef<Path>) -> Result<FramesFile, IoError> {
     let path = path.as_ref();
+    let lock = FrameLock::for_reader(path);
+    let held = lock
+        .as_ref()
+        .map(|l| l.take(false, READER_PATIENCE))
+        .transpose()
+        .map_err(|e| locked(path, e))?;
     let file = open(path)?;
     check_schema(path, &file, FRAMES_SCHEMA, &[FRAMES_VERSION])?;
     let invalid = |m: String| IoError::new(path, IoErrorKind::Invalid, m);
     let depth: f64 = get_attr(&file, DEPTH).map_err(invalid)?;
     let frames = list_frames(&file).map_err(invalid)?;
+    drop(held);
     Ok(FramesFile {
         path: path.to_path_buf(),
         file,
+        lock,
         depth,
         frames,
     })
+}
+
+/// The frames lock could not be had: named after the lock file.
+fn locked(path: &Path, e: std::io::Error) -> IoError {
+    let lock = FrameLock::path_of(path);
+    IoError::new(
+        path,
+        IoErrorKind::NotFound,
+        format!("{}: {e}", lock.display()),
+    )
 }
 
 /// Name, time, step and particle count of every frame. Only the shape of
@@ -281,6 +386,12 @@ impl FramesFile {
     /// Read a listed frame's ids, positions and velocities, each checked for
     /// its type and for `info.particles` rows.
     pub fn read(&self, info: &FrameInfo) -> Result<Frame, IoError> {
+        let _held = self
+            .lock
+            .as_ref()
+            .map(|l| l.take(false, READER_PATIENCE))
+            .transpose()
+            .map_err(|e| locked(&self.path, e))?;
         let read = || -> Result<Frame, String> {
             let g = group(&self.file, &info.name)?;
             let n = Some(info.particles);

@@ -16,6 +16,26 @@ pub const WRITER_PATIENCE: Duration = Duration::from_secs(60);
 /// How long a reader waits for the writer of a running job's frames.
 pub const READER_PATIENCE: Duration = Duration::from_secs(10);
 
+/// The environment variable through which HDF5 (1.10.1 and later) turns
+/// its own file locks off.
+pub const HDF5_LOCKING_VAR: &str = "HDF5_USE_FILE_LOCKING";
+
+/// Turn HDF5's file locking off for this process, unless the user set
+/// `HDF5_USE_FILE_LOCKING` themselves. HDF5 locks a whole file for as long
+/// as any process has it open, and refuses (never waits for) a locked
+/// file: an h5py session left open on a running job's `frames.h5` would
+/// stop the job at its next frame. silo's own writer and readers exclude
+/// each other instead with a lock of their own beside the file, held only
+/// while a frame is written or read (`frames::FrameLock`).
+///
+/// Call it first thing in `main`, while the process has one thread: it
+/// sets an environment variable.
+pub fn without_hdf5_file_locking() {
+    if std::env::var_os(HDF5_LOCKING_VAR).is_none() {
+        std::env::set_var(HDF5_LOCKING_VAR, "FALSE");
+    }
+}
+
 /// Whether HDF5 refused a file because another process holds its lock.
 fn is_lock_error(e: &hdf5::Error) -> bool {
     e.to_string().contains("unable to lock file")

@@ -25,7 +25,9 @@ pub use describe::describe;
 pub use fields::{FIELDS_SCHEMA, FIELDS_VERSION};
 pub use folder_lock::{FolderLock, LOCK_FILE};
 pub use frames::{FRAMES_SCHEMA, FRAMES_VERSION};
-pub use h5::{waiting_for_lock, READER_PATIENCE, WRITER_PATIENCE};
+pub use h5::{
+    waiting_for_lock, without_hdf5_file_locking, HDF5_LOCKING_VAR, READER_PATIENCE, WRITER_PATIENCE,
+};
 
 use std::fmt;
 use std::path::{Path, PathBuf};
