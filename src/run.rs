@@ -53,6 +53,9 @@ pub struct RunSummary {
     pub output: Duration,
     /// Wall time of the step loop (steps and output).
     pub wall: Duration,
+    /// What was repaired in the outputs before the run went on (damaged
+    /// frames dropped), one line each.
+    pub repaired: Vec<String>,
 }
 
 impl RunSummary {
@@ -158,6 +161,7 @@ pub fn run(
             split: StageTimers::default(),
             output: Duration::ZERO,
             wall: Duration::ZERO,
+            repaired: Vec::new(),
         });
     }
     std::fs::create_dir_all(&opts.out)
@@ -181,6 +185,7 @@ pub fn run(
     let mut log = ScalarLog::open(&opts.out.join("log.csv"), &comments, keep_until)?;
     let mut frames =
         FrameWriter::open(&opts.out.join("frames.h5"), cfg.geometry.depth, keep_until)?;
+    let repaired = std::mem::take(&mut frames.repaired);
     let dt = cfg.time.dt;
     let (log_every, frame_every, ck_every) = (
         steps_of(cfg.output.log_interval, dt),
@@ -211,6 +216,8 @@ pub fn run(
         log.row(sim.time, &measure(&sim), &counters(&sim))?;
         frame(&mut frames, &sim)?;
     }
+    // An output that fails stops the run: say what is left to resume from.
+    let stopped = |e: String| format!("{e}; stopped, {}", kept(&ck_path));
     let start = Instant::now();
     let (step0, mut last_ck_wall, mut last_report) = (sim.step, Instant::now(), Instant::now());
     let timers0 = sim.timers;
@@ -240,10 +247,10 @@ pub fn run(
                     kept(&ck_path)
                 ));
             }
-            log.row(sim.time, &d, &counters(&sim))?;
+            log.row(sim.time, &d, &counters(&sim)).map_err(&stopped)?;
         }
         if sim.step.is_multiple_of(frame_every) {
-            frame(&mut frames, &sim)?;
+            frame(&mut frames, &sim).map_err(&stopped)?;
         }
         let wall_due = last_ck_wall.elapsed().as_secs_f64() >= cfg.output.checkpoint_wall_interval;
         let asked = stop.load(Ordering::Relaxed)
@@ -251,8 +258,8 @@ pub fn run(
                 .wall_limit
                 .is_some_and(|w| start.elapsed().as_secs_f64() >= w);
         if sim.step.is_multiple_of(ck_every) || wall_due || asked {
-            log.flush()?;
-            save(&ck_path, &cfg, &sim)?;
+            log.flush().map_err(&stopped)?;
+            save(&ck_path, &cfg, &sim).map_err(&stopped)?;
             last_ck_wall = Instant::now();
         }
         output += t_out.elapsed();
@@ -285,5 +292,6 @@ pub fn run(
         split: sim.timers.since(&timers0),
         output,
         wall,
+        repaired,
     })
 }

@@ -637,3 +637,110 @@ fn a_reader_holding_the_frames_open_does_not_hold_up_the_job() {
             .into_owned();
     assert!(info.contains("frames            151"), "{info}");
 }
+
+/// `silo run` under a file-size limit of `blocks` x 512 bytes: writes past
+/// it fail as on a full disk (EFBIG instead of ENOSPC; SIGXFSZ ignored).
+fn run_limited(blocks: u64, args: &[&str]) -> Output {
+    let mut script = format!("trap '' XFSZ; ulimit -f {blocks}; exec \"{SILO}\"");
+    for a in args {
+        script += &format!(" '{a}'");
+    }
+    Command::new("sh").args(["-c", &script]).output().unwrap()
+}
+
+/// A full disk during a frame or a checkpoint: the run stops with one line
+/// saying what is kept, the last good checkpoint stays readable, readers
+/// read every intact frame, and the run resumes in place (repairing the
+/// frames file) to the same frames an unlimited run writes.
+#[test]
+fn a_full_disk_costs_no_checkpoint_and_the_run_resumes_in_place() {
+    let d = scratch("full");
+    let text = BED.replace("frame_interval: 0.05", "frame_interval: 0.002");
+    let bed = pack_in(&d, &text);
+    let beds = bed.to_str().unwrap();
+    let whole = d.join("whole");
+    assert!(silo(&run_args(beds, whole.to_str().unwrap(), "0.1"))
+        .status
+        .success());
+    let full_size = std::fs::metadata(whole.join("frames.h5")).unwrap().len();
+    let frames_of = |o: &Path| {
+        let info =
+            String::from_utf8_lossy(&silo(&["info", o.join("frames.h5").to_str().unwrap()]).stdout)
+                .into_owned();
+        info.lines()
+            .filter(|l| l.contains("frames  ") || l.contains("last  ") || l.contains("damaged"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let expected = frames_of(&whole);
+    assert!(expected.contains("frames            51"), "{expected}");
+    // Limits past the first checkpoint (t = 0.05 s, half the frames).
+    for percent in [60, 64, 68, 72, 76, 80] {
+        let o = d.join(format!("cut{percent}"));
+        let os = o.to_str().unwrap();
+        let blocks = full_size * percent / 100 / 512;
+        let cut = run_limited(blocks, &run_args(beds, os, "0.1"));
+        let said = String::from_utf8_lossy(&cut.stderr);
+        assert!(!cut.status.success(), "{percent} %: ran through: {said}");
+        let last = said.lines().last().unwrap_or("");
+        assert!(
+            last.contains("stopped, the last good checkpoint")
+                && !last.contains("18446744073709551615")
+                && !last.contains("time = "),
+            "{percent} %: {said}"
+        );
+        let ck = o.join("checkpoint.h5");
+        let t = read_checkpoint(&ck).unwrap().state.time;
+        assert!(t >= 0.05 - 1e-9, "{percent} %: checkpoint at {t} s");
+        // Readers: whatever is intact, and the damage named, never a refusal
+        // of a file HDF5 can open.
+        let info = silo(&["info", o.join("frames.h5").to_str().unwrap()]);
+        let read = String::from_utf8_lossy(&info.stdout).into_owned()
+            + &String::from_utf8_lossy(&info.stderr);
+        assert!(
+            info.status.success() || read.contains("truncated"),
+            "{percent} %: {read}"
+        );
+        let again = silo(&run_args(ck.to_str().unwrap(), os, "0.1"));
+        assert!(
+            again.status.success(),
+            "{percent} %: resume failed: {}",
+            String::from_utf8_lossy(&again.stderr)
+        );
+        let now = frames_of(&o);
+        assert!(
+            now.contains("last              t = 0.1 s") && !now.contains("damaged"),
+            "{percent} %: {now}"
+        );
+        assert_same_state(&whole.join("checkpoint.h5"), &ck);
+    }
+
+    // A checkpoint that cannot be written whole never replaces the last
+    // good one: frames off, so the checkpoint is the largest file.
+    let text = BED.replace("frame_interval: 0.05", "frame_interval: 10");
+    let d2 = scratch("full_ck");
+    let bed = pack_in(&d2, &text);
+    let o = d2.join("r");
+    let os = o.to_str().unwrap();
+    assert!(silo(&run_args(bed.to_str().unwrap(), os, "0.05"))
+        .status
+        .success());
+    let ck = o.join("checkpoint.h5");
+    let good = read_checkpoint(&ck).unwrap();
+    let blocks = std::fs::metadata(&ck).unwrap().len() * 9 / 10 / 512;
+    let cut = run_limited(blocks, &run_args(ck.to_str().unwrap(), os, "0.1"));
+    let said = String::from_utf8_lossy(&cut.stderr);
+    assert!(!cut.status.success(), "{said}");
+    assert!(
+        said.contains("checkpoint.h5") && said.contains("is kept"),
+        "{said}"
+    );
+    assert!(
+        read_checkpoint(&ck).unwrap() == good,
+        "the last good checkpoint changed"
+    );
+    assert!(
+        !o.join("checkpoint.h5.tmp").exists(),
+        "a stale temporary file"
+    );
+}

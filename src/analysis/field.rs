@@ -83,6 +83,9 @@ pub fn write_fields(
     let cell = spec.cell()?;
     let width = spec.width;
     let ff = crate::io::frames::open_frames(path)?;
+    for d in &ff.damaged {
+        note(&format!("{}: damaged frame {d}: skipped", path.display()));
+    }
     let mut frames = Vec::new();
     for &t in times {
         let info = ff.nearest(t)?.clone();

@@ -254,6 +254,9 @@ fn dispatch(cli: Cli) -> Result<(), String> {
                 );
                 return Ok(());
             }
+            for r in &s.repaired {
+                eprintln!("silo: repaired: {r}");
+            }
             println!(
                 "t = {:.4} s after {} steps at {:.3e} particle-steps/s; checkpoint {}",
                 s.time,

@@ -5,7 +5,7 @@
 //! Layout, units and the schema-version policy: `docs/checkpoint.md`.
 
 use super::h5::{
-    create, get_attr, get_rows, get_str_attr, get_text, group, open, put_attr, put_data,
+    brief, create, get_attr, get_rows, get_str_attr, get_text, group, open, put_attr, put_data,
     put_str_attr, put_text,
 };
 use super::{seal, IoError, IoErrorKind};
@@ -96,8 +96,17 @@ pub fn write_checkpoint(path: impl AsRef<Path>, ck: &Checkpoint) -> Result<(), I
         .map_err(|e| fail(format!("cannot create {}: {e}", tmp.display())))?;
     let result = (|| {
         hdf5::silence_errors(true);
-        write_h5(&tmp, ck).map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
+        write_h5(&tmp, ck).map_err(|e| format!("cannot write {}: {}", tmp.display(), brief(&e)))?;
         seal::seal(&tmp).map_err(|e| format!("cannot seal {}: {e}", tmp.display()))?;
+        // HDF5 1.10 can lose a failed write at close and report success (a
+        // full disk left holes of zeros in a sealed checkpoint): read the
+        // file back from the disk and compare before it replaces anything.
+        read_back(&tmp, ck).map_err(|e| {
+            format!(
+                "{} did not reach the disk intact (is it full?): {e}",
+                tmp.display()
+            )
+        })?;
         std::fs::File::open(&tmp)
             .and_then(|f| f.sync_all())
             .map_err(|e| format!("cannot sync {}: {e}", tmp.display()))?;
@@ -116,6 +125,17 @@ pub fn write_checkpoint(path: impl AsRef<Path>, ck: &Checkpoint) -> Result<(), I
         let _ = std::fs::remove_file(&tmp);
     }
     result.map_err(fail)
+}
+
+/// Read a just-written checkpoint back and compare it with what was
+/// written, value for value.
+fn read_back(tmp: &Path, ck: &Checkpoint) -> Result<(), String> {
+    let back = read_checkpoint(tmp).map_err(|e| e.message)?;
+    if back == *ck {
+        Ok(())
+    } else {
+        Err("what reads back differs from what was written".into())
+    }
 }
 
 /// Recompute the seal (length and CRC-32) of a checkpoint after a

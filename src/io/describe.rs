@@ -106,6 +106,9 @@ fn describe_frames(f: &FramesFile) -> String {
         let _ = writeln!(o, "  last              t = {t1} s (step {s1}, {n1})");
         let _ = writeln!(o, "  particles         {}", first.particles);
     }
+    for d in &f.damaged {
+        let _ = writeln!(o, "  damaged           {d}: not read");
+    }
     let _ = writeln!(o, "  depth             {} m", f.depth);
     o
 }

@@ -36,6 +36,26 @@ pub fn without_hdf5_file_locking() {
     }
 }
 
+/// An HDF5 error as one line a user can read: HDF5's I/O errors carry the
+/// whole write call ("time = ..., file descriptor = 6, errno = 28, ...,
+/// bytes actually written = 18446744073709551615, offset = 0"); this
+/// keeps the failing call and the system's message ("No space left on
+/// device").
+pub fn brief(e: &dyn std::fmt::Display) -> String {
+    let s = e.to_string().replace(['\n', '\r'], " ");
+    let Some((head, detail)) = s.split_once(": time = ") else {
+        return s.split_whitespace().collect::<Vec<_>>().join(" ");
+    };
+    let os = detail
+        .split_once("error message = '")
+        .and_then(|(_, m)| m.split_once('\''))
+        .map(|(m, _)| m.trim());
+    match os {
+        Some(m) if !m.is_empty() => format!("{}: {m}", head.trim()),
+        _ => head.trim().to_string(),
+    }
+}
+
 /// Whether HDF5 refused a file because another process holds its lock.
 fn is_lock_error(e: &hdf5::Error) -> bool {
     e.to_string().contains("unable to lock file")
@@ -122,7 +142,11 @@ pub fn open(path: &Path) -> Result<hdf5::File, IoError> {
         IoError::new(
             path,
             IoErrorKind::Damaged,
-            format!("damaged or truncated HDF5 file ({} bytes): {e}", meta.len()),
+            format!(
+                "damaged or truncated HDF5 file ({} bytes): {}",
+                meta.len(),
+                brief(&e)
+            ),
         )
     })
 }
