@@ -19,3 +19,4 @@ cargo fmt --check
 cargo clippy --release --locked --all-targets -- -D warnings
 cargo build --release --locked --all-targets
 cargo test --release --locked
+./tools/slurm-test.sh
