@@ -75,7 +75,7 @@ trap cleanup EXIT
 fail() { say "FAIL: $*"; exit 1; }
 
 cd "$T"
-"$SILO" pack "$ROOT/inputs/demo.yaml" -o bed.h5 >/dev/null
+"$SILO" pack "$ROOT/inputs/demo.yaml" -o bed.h5 >pack.log 2>&1 || fail "silo pack: $(cat pack.log)"
 
 # 0. No SLURM needed: signals in quick succession (SLURM's USR1 then its
 # SIGTERM, a scancel on top) must not make the script exit before silo has.
