@@ -15,7 +15,7 @@
 #      left running.
 # Needs root (it installs slurm-wlm, munge and hdf5-tools with apt-get where
 # missing and runs the daemons); anywhere else it says SKIPPED and why, and
-# SILO_SLURM_TEST=require turns a skip into a failure. It takes 3-5 minutes.
+# SILO_SLURM_TEST=require turns a skip into a failure. It takes about 3 minutes.
 #
 #   tools/slurm-test.sh                 # the binary: SILO or target/release/silo
 #   KEEP=1 tools/slurm-test.sh          # keep the cluster's folder afterwards
@@ -164,13 +164,15 @@ done
 [ "$(sinfo -h -o %T 2>/dev/null)" = idle ] || fail "the node did not come up idle: $(sinfo 2>&1)"
 say "SLURM $(sinfo -V | awk '{print $2}') up on $name ($(sed -n 's/.*CPUs=\([0-9]*\).*/\1/p' <<<"$node") CPUs), config $SLURM_CONF"
 
-# The target: about 2.5 jobs' worth of work at this machine's speed, so the
-# chain needs 3 or more 1-minute jobs (silo runs 44 s of each, 60 s less a
-# 15 s margin, and the first one less: its USR1 comes early).
+# The target: 2.2 jobs' worth of work at this machine's full speed, so the
+# chain needs 3 or more 1-minute jobs: silo runs 44 s of each (60 s less a
+# 15 s margin), and 30 s at most of the first one (its USR1 comes at
+# SLURM's first look after the start). Beside the reference run and part 3
+# on 2 cores the jobs run slower, and the chain is longer.
 c0=$(date +%s.%N)
 "$SILO" --threads 1 run --restart bed.h5 -o calibrate --rate 6000 --until 0.1 >/dev/null
 c1=$(date +%s.%N)
-UNTIL=$(awk -v a="$c0" -v b="$c1" 'BEGIN {printf "%.2f", 2.5 * 44 * 0.1 / (b - a)}')
+UNTIL=$(awk -v a="$c0" -v b="$c1" 'BEGIN {printf "%.2f", 2.2 * 44 * 0.1 / (b - a)}')
 say "target --until $UNTIL s (0.1 s took $(awk -v a="$c0" -v b="$c1" 'BEGIN {printf "%.1f", b - a}') s)"
 
 job_field() { scontrol show job -o "$1" | tr ' ' '\n' | sed -n "s|^$2=||p"; }
