@@ -257,13 +257,36 @@ impl AccuracySpec {
     /// past the stability bound would only measure a blow-up.
     pub fn check(&self, cfg: &Config) -> Result<(), String> {
         let bound = stability_bound(cfg);
-        for &k in self.dts.iter().chain(std::iter::once(&self.reference)) {
+        let named = self.dts.iter().map(|k| ("--dts", *k));
+        for (name, k) in named.chain(std::iter::once(("--reference", self.reference))) {
             let dt = k * 1e-5;
             if !(dt > 0.0 && dt <= bound.dt_max) {
                 return Err(format!(
-                    "--dts: {dt:e} s is not in (0, {:.4e}] (the stability bound)",
+                    "{name}: {dt:e} s is not in (0, {:.4e}] (the stability bound)",
                     bound.dt_max
                 ));
+            }
+        }
+        // Each of these made a table of NaN that exited 0.
+        for &k in &self.skins {
+            if !(k.is_finite() && k > 0.0) {
+                return Err(format!(
+                    "--skins must be positive numbers of particle diameters, got {k}"
+                ));
+            }
+        }
+        for (name, v, zero_ok) in [
+            ("--v0", self.v0, false),
+            ("--duration", self.duration, false),
+            ("--settle", self.settle, true),
+        ] {
+            if !(v.is_finite() && (v > 0.0 || zero_ok && v == 0.0)) {
+                let what = if zero_ok {
+                    "zero or positive"
+                } else {
+                    "positive"
+                };
+                return Err(format!("{name} must be a {what} number, got {v}"));
             }
         }
         Ok(())

@@ -150,7 +150,7 @@ fn accuracy_steps_past_the_stability_bound_are_refused() {
         skins: vec![],
         v0: 1.0,
         settle: 0.0,
-        duration: 0.0,
+        duration: 1.0,
     };
     assert_eq!(spec.check(&cfg), Ok(()));
     let over = AccuracySpec {
@@ -167,4 +167,195 @@ fn accuracy_steps_past_the_stability_bound_are_refused() {
         ..spec
     };
     assert!(zero.check(&cfg).is_err(), "the reference is checked too");
+}
+
+/// Issue 17 item 15: `--v0 0`, `-1` or `NaN`, `--duration 0`, `--settle -1`
+/// and `--skins 0` or `NaN` printed tables of NaN and exited 0.
+#[test]
+fn accuracy_options_that_make_nan_tables_are_refused() {
+    use silo::accuracy::AccuracySpec;
+    let cfg = Config::from_yaml(GOOD).unwrap();
+    let spec = AccuracySpec {
+        dts: vec![1.0],
+        reference: 0.25,
+        skins: vec![0.25],
+        v0: 1.0,
+        settle: 0.0,
+        duration: 1.0,
+    };
+    assert_eq!(spec.check(&cfg), Ok(()));
+    let e = |s: AccuracySpec| s.check(&cfg).unwrap_err();
+    for v0 in [0.0, -1.0, f64::NAN] {
+        let m = e(AccuracySpec { v0, ..spec.clone() });
+        assert!(m.starts_with("--v0 must be a positive number, got"), "{m}");
+    }
+    let m = e(AccuracySpec {
+        duration: 0.0,
+        ..spec.clone()
+    });
+    assert_eq!(m, "--duration must be a positive number, got 0");
+    let m = e(AccuracySpec {
+        settle: -1.0,
+        ..spec.clone()
+    });
+    assert_eq!(m, "--settle must be a zero or positive number, got -1");
+    for k in [0.0, f64::NAN] {
+        let m = e(AccuracySpec {
+            skins: vec![0.25, k],
+            ..spec.clone()
+        });
+        assert!(m.starts_with("--skins must be positive"), "{m}");
+    }
+    let m = e(AccuracySpec {
+        reference: -1.0,
+        ..spec.clone()
+    });
+    assert!(m.starts_with("--reference: "), "{m}");
+}
+
+/// Issue 17 item 13: a size of 1e300 passed validation and panicked with
+/// a capacity overflow when `silo pack` allocated its grid; item 16: the
+/// number was printed with 301 digits.
+#[test]
+fn beds_too_big_for_the_grids_are_refused_naming_the_field() {
+    for (from, to, field, size) in [
+        (
+            "depth: 0.04",
+            "depth: 1e300",
+            "geometry.depth",
+            "1e300 m deep",
+        ),
+        (
+            "height: 0.5",
+            "height: 1e300",
+            "geometry.silo.height",
+            "1e300 m tall",
+        ),
+        // (A width of 1e300 loses the 0.06 m orifice to rounding: refused
+        // as a zero-length wall.)
+        (
+            "width: 0.3, height: 0.5, hopper_angle_deg: 30",
+            "width: 1e7, height: 0.5, hopper_angle_deg: 0",
+            "geometry.silo.width",
+            "1e7 m wide",
+        ),
+        (
+            "orifice_width: 0.06}",
+            "orifice_width: 0.06, outlet_channel_depth: 1e300}",
+            "geometry.silo.outlet_channel_depth",
+            "1e300 m tall",
+        ),
+    ] {
+        let e = refused(&GOOD.replace(from, to));
+        assert!(
+            e.starts_with(&format!("{field}: the bed, {size}, spans ")),
+            "{e}"
+        );
+        assert!(e.contains("above the limit of 1e7 cells"), "{e}");
+        assert!(e.len() < 300, "{e}");
+    }
+    let e = refused(&GOOD.replace("width: 0.3", "width: 1e300"));
+    assert!(
+        e.starts_with("geometry.silo.height: 0.5 does not clear the wedge base (2.886"),
+        "{e}"
+    );
+    assert!(e.len() < 120, "{e}");
+    let e = refused(&GOOD.replace("density: 2500", "density: -1e300"));
+    assert_eq!(
+        e,
+        "particles.density: must be a positive number, got -1e300"
+    );
+}
+
+/// Issue 17 item 14: density 1e300 packed for minutes: springs that cannot
+/// carry one particle's weight are refused.
+#[test]
+fn springs_too_soft_for_the_weight_are_refused() {
+    let e = refused(&GOOD.replace("density: 2500", "density: 1e300"));
+    assert!(
+        e.starts_with("particles.density: 1e300: a particle's weight"),
+        "{e}"
+    );
+    assert!(e.contains("output.max_overlap_fraction"), "{e}");
+    let e = refused(&GOOD.replace("stiffness: 1.0e4", "stiffness: 1.0e-3"));
+    assert!(e.starts_with("particles.density"), "{e}");
+}
+
+/// Issue 17 item 14: 100,000 nested `a: [` took 64 s to be refused, and a
+/// 600k-point profile ran for minutes.
+#[test]
+fn huge_or_deeply_nested_inputs_are_refused_at_once() {
+    let t0 = std::time::Instant::now();
+    let e = refused(&"a: [".repeat(100_000));
+    assert!(e.contains("nested more than 32 deep"), "{e}");
+    let e = refused(&format!("{GOOD}# {}\n", "x".repeat(2 << 20)));
+    assert!(e.contains("above the limit of 1048576 bytes"), "{e}");
+    // Brackets in quotes and comments do not count.
+    let ok = format!(
+        "name: 'it''s [[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[['  # {}\n{GOOD}",
+        "{".repeat(40)
+    );
+    assert!(
+        Config::from_yaml(&ok).is_ok(),
+        "{:?}",
+        Config::from_yaml(&ok)
+    );
+    let mut pts = vec!["[0, 0.5]".to_owned()];
+    let n = 1998;
+    for k in 0..n {
+        let y = 0.3 * k as f64 / (n - 1) as f64;
+        pts.push(format!("[{y}, {}]", 0.001 * (k % 2) as f64));
+    }
+    pts.push("[0.3, 0.5]".to_owned());
+    let big = GOOD.replace(
+        "silo: {width: 0.3, height: 0.5, hopper_angle_deg: 30, orifice_width: 0.06}",
+        "profile: [[0, 0.5], [0, 0], [0.3, 0], [0.3, 0.5]]",
+    );
+    let e = refused(&big.replace(
+        "[[0, 0.5], [0, 0], [0.3, 0], [0.3, 0.5]]",
+        &format!("[{}]", pts.join(", ")),
+    ));
+    assert!(
+        e.starts_with("geometry.profile: 2000 points, above the limit of 1000"),
+        "{e}"
+    );
+    assert!(t0.elapsed().as_secs() < 10, "{:?}", t0.elapsed());
+}
+
+/// Issue 17 item 15: an orifice outside the bed removed nothing at 6000/min;
+/// a floor above the bottom removed particles from mid-bed.
+#[test]
+fn orifices_off_the_bottom_of_the_bed_are_refused() {
+    let t = GOOD.replace(
+        "silo: {width: 0.3, height: 0.5, hopper_angle_deg: 30, orifice_width: 0.06}",
+        "profile: [[0, 0.5], [0, 0], [0.3, 0], [0.3, 0.5]]\n  orifice: ORIFICE",
+    );
+    let with = |o: &str| {
+        format!(
+            "{}discharge: {{rate_per_min: 6000}}\n",
+            t.replace("ORIFICE", o)
+        )
+    };
+    assert!(Config::from_yaml(&with("{y_min: 0.12, y_max: 0.18, floor: 0}")).is_ok());
+    let e = refused(&with("{y_min: 1.12, y_max: 1.18, floor: 0}"));
+    assert!(
+        e.starts_with("geometry.orifice: the slot y = [1.12, 1.18] is not inside"),
+        "{e}"
+    );
+    let e = refused(&with("{y_min: 0.12, y_max: 0.18, floor: 0.3}"));
+    assert!(
+        e.starts_with("geometry.orifice.floor: z = 0.3 is above the slot's bottom"),
+        "{e}"
+    );
+    let e = refused(&with("{y_min: 0.12, y_max: 0.18, floor: -0.1}"));
+    assert!(
+        e.starts_with("geometry.orifice.floor: z = -0.1 is too far below"),
+        "{e}"
+    );
+    // The shipped silo shapes pass, with and without an outlet channel.
+    let c = GOOD.replace(
+        "orifice_width: 0.06}",
+        "orifice_width: 0.06, outlet_channel_depth: 0.05}",
+    );
+    assert!(Config::from_yaml(&format!("{c}discharge: {{rate_per_min: 6000}}\n")).is_ok());
 }

@@ -2,9 +2,13 @@
 //! silo description or given point by point, and the walls of an input.
 //! Errors name the YAML field; the scene itself knows nothing of the input.
 
-use super::{Config, ConfigError, Geometry};
+use super::{num, Config, ConfigError, Geometry};
 use crate::math::Real;
 use crate::scene::{Orifice, Profile, Scene};
+
+/// Most points of an explicit profile (a 600k-point profile took minutes
+/// to be checked).
+pub const MAX_PROFILE_POINTS: usize = 1000;
 
 impl Geometry {
     /// The wall profile of this geometry (built from `silo`, or `profile`
@@ -35,7 +39,7 @@ impl Geometry {
                     if !v.is_finite() || v <= 0.0 {
                         Err(ConfigError::new(
                             format!("geometry.silo.{name}"),
-                            format!("must be a positive number, got {v}"),
+                            format!("must be a positive number, got {}", num(v)),
                         ))
                     } else {
                         Ok(())
@@ -47,13 +51,16 @@ impl Geometry {
                 if !(s.hopper_angle_deg.is_finite() && (0.0..90.0).contains(&s.hopper_angle_deg)) {
                     return Err(ConfigError::new(
                         "geometry.silo.hopper_angle_deg",
-                        format!("must be in [0, 90), got {}", s.hopper_angle_deg),
+                        format!("must be in [0, 90), got {}", num(s.hopper_angle_deg)),
                     ));
                 }
                 if !(s.outlet_channel_depth.is_finite() && s.outlet_channel_depth >= 0.0) {
                     return Err(ConfigError::new(
                         "geometry.silo.outlet_channel_depth",
-                        format!("must be zero or positive, got {}", s.outlet_channel_depth),
+                        format!(
+                            "must be zero or positive, got {}",
+                            num(s.outlet_channel_depth)
+                        ),
                     ));
                 }
                 if s.orifice_width >= s.width {
@@ -61,7 +68,8 @@ impl Geometry {
                         "geometry.silo.orifice_width",
                         format!(
                             "{} is not narrower than the bed width {}",
-                            s.orifice_width, s.width
+                            num(s.orifice_width),
+                            num(s.width)
                         ),
                     ));
                 }
@@ -72,8 +80,13 @@ impl Geometry {
                     return Err(ConfigError::new(
                         "geometry.silo.height",
                         format!(
-                            "{} does not clear the wedge base ({wedge:.5} m tall)",
-                            s.height
+                            "{} does not clear the wedge base ({} m tall)",
+                            num(s.height),
+                            if wedge < 1e6 {
+                                format!("{wedge:.5}")
+                            } else {
+                                num(wedge)
+                            }
                         ),
                     ));
                 }
@@ -106,6 +119,15 @@ impl Geometry {
                 (p, Some(orifice))
             }
             (None, Some(p)) => {
+                if p.len() > MAX_PROFILE_POINTS {
+                    return Err(ConfigError::new(
+                        "geometry.profile",
+                        format!(
+                            "{} points, above the limit of {MAX_PROFILE_POINTS}: the self-crossing check takes time in the square of the count, and every neighbour rebuild tests each particle against every wall",
+                            p.len()
+                        ),
+                    ));
+                }
                 let orifice = match &g.orifice {
                     None => None,
                     Some(o) => {
@@ -116,7 +138,8 @@ impl Geometry {
                                 "geometry.orifice",
                                 format!(
                                     "needs finite y_min < y_max, got {} and {}",
-                                    o.y_min, o.y_max
+                                    num(o.y_min),
+                                    num(o.y_max)
                                 ),
                             ));
                         }

@@ -43,6 +43,73 @@ impl fmt::Display for ConfigError {
 
 impl std::error::Error for ConfigError {}
 
+/// A number for a message: plain when it reads well, in exponent form when
+/// it is huge or tiny (1e300 is not printed as 301 digits).
+pub fn num(v: f64) -> String {
+    if v.is_finite() && v != 0.0 && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// Largest input file, bytes: the parser's time grows faster than the size
+/// on some inputs, and a real input is a few kB (a 1000-point profile is
+/// about 30 kB).
+pub const MAX_INPUT_BYTES: usize = 1 << 20;
+
+/// Deepest nesting of `[` and `{` in an input: the schema needs 3.
+pub const MAX_INPUT_NESTING: usize = 32;
+
+/// The size and the nesting depth of `text`, checked before it is parsed:
+/// deeply nested flow collections make the parser quadratic (100,000
+/// `a: [` took a minute to be refused).
+fn check_size(text: &str) -> Result<(), ConfigError> {
+    if text.len() > MAX_INPUT_BYTES {
+        return Err(ConfigError::new(
+            "",
+            format!(
+                "invalid input: {} bytes, above the limit of {MAX_INPUT_BYTES} bytes",
+                text.len()
+            ),
+        ));
+    }
+    let (mut depth, mut quote) = (0usize, None::<char>);
+    for (line, l) in text.lines().enumerate() {
+        // A quote opens a scalar only at its start (not `it's`).
+        let mut prev = ' ';
+        let mut comment = false;
+        for c in l.chars() {
+            match (quote, c) {
+                _ if comment => {}
+                (Some(q), c) if c == q => quote = None,
+                (Some(_), _) => {}
+                (None, '#') if prev.is_whitespace() => comment = true,
+                // (`''` inside single quotes is a quote: it reopens.)
+                (None, '"' | '\'') if " \t:,[{-".contains(prev) || c == '\'' && prev == c => {
+                    quote = Some(c)
+                }
+                (None, '[' | '{') => {
+                    depth += 1;
+                    if depth > MAX_INPUT_NESTING {
+                        return Err(ConfigError::new(
+                            "",
+                            format!(
+                                "invalid input (line {}): collections nested more than {MAX_INPUT_NESTING} deep",
+                                line + 1
+                            ),
+                        ));
+                    }
+                }
+                (None, ']' | '}') => depth = depth.saturating_sub(1),
+                _ => {}
+            }
+            prev = c;
+        }
+    }
+    Ok(())
+}
+
 /// The whole scene input.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -366,6 +433,7 @@ impl Config {
     }
     /// Parse and validate YAML text.
     pub fn from_yaml(text: &str) -> Result<Config, ConfigError> {
+        check_size(text)?;
         let cfg: Config = serde_yaml::from_str(text).map_err(|e| {
             let at = e
                 .location()

@@ -1,6 +1,6 @@
 //! Validation of a parsed input: every value checked, errors name the field.
 
-use super::{Config, ConfigError};
+use super::{num, Config, ConfigError};
 use crate::contact::{damping_ratio, ContactParams};
 use crate::scene::Scene;
 
@@ -58,7 +58,7 @@ fn positive(field: &str, v: f64) -> Result<(), ConfigError> {
     } else {
         Err(ConfigError::new(
             field,
-            format!("must be a positive number, got {v}"),
+            format!("must be a positive number, got {}", num(v)),
         ))
     }
 }
@@ -69,7 +69,7 @@ fn non_negative(field: &str, v: f64) -> Result<(), ConfigError> {
     } else {
         Err(ConfigError::new(
             field,
-            format!("must be zero or positive, got {v}"),
+            format!("must be zero or positive, got {}", num(v)),
         ))
     }
 }
@@ -77,6 +77,13 @@ fn non_negative(field: &str, v: f64) -> Result<(), ConfigError> {
 /// Fraction of a bed's volume that spheres can fill at most (random close
 /// packing); more particles than this cannot be placed.
 const MAX_FILL: f64 = 0.64;
+
+/// Most cells of one particle diameter in the box around the bed: the
+/// neighbour grid and the packing's placement grid allocate one per cell,
+/// and every rebuild visits them all. The paper's bed needs 2.3e4; 1e7
+/// cells hold about 1e7 particles (0.2 GB of grids). At 8.75e7 (a 1000 m
+/// deep demo bed) packing took 2 GB and 19 ms a step for 2000 particles.
+pub const MAX_CELLS: f64 = 1e7;
 
 /// Above this fraction of the bound a step is accepted with a warning.
 const WARN_FRACTION: f64 = 0.5;
@@ -97,7 +104,8 @@ impl Config {
                 "particles.diameter",
                 format!(
                     "{} does not fit in the bed depth {}",
-                    p.diameter, self.geometry.depth
+                    num(p.diameter),
+                    num(self.geometry.depth)
                 ),
             ));
         }
@@ -106,13 +114,13 @@ impl Config {
         if !(m.restitution.is_finite() && m.restitution > 0.0 && m.restitution <= 1.0) {
             return Err(ConfigError::new(
                 "material.restitution",
-                format!("must be in (0, 1], got {}", m.restitution),
+                format!("must be in (0, 1], got {}", num(m.restitution)),
             ));
         }
         if !(m.poisson_ratio.is_finite() && (0.0..0.5).contains(&m.poisson_ratio)) {
             return Err(ConfigError::new(
                 "material.poisson_ratio",
-                format!("must be in [0, 0.5), got {}", m.poisson_ratio),
+                format!("must be in [0, 0.5), got {}", num(m.poisson_ratio)),
             ));
         }
         non_negative("material.friction", m.friction)?;
@@ -139,7 +147,7 @@ impl Config {
                 "packing.fill_fraction",
                 format!(
                     "must be in (0, 0.4] (random placement jams near 0.38), got {}",
-                    pk.fill_fraction
+                    num(pk.fill_fraction)
                 ),
             ));
         }
@@ -178,11 +186,32 @@ impl Config {
         {
             return Err(ConfigError::new(
                 "output.max_overlap_fraction",
-                format!("must be in (0, 1], got {}", o.max_overlap_fraction),
+                format!("must be in (0, 1], got {}", num(o.max_overlap_fraction)),
             ));
         }
 
         let scene = Scene::new(self.geometry.depth, profile);
+        self.check_cells(&scene)?;
+        if let Some(o) = scene.orifice {
+            self.check_orifice(&scene, o)?;
+        }
+        // A particle resting on the floor overlaps it by m g / k_n under its
+        // own weight alone; past the overlap at which runs stop, the springs
+        // cannot hold the bed (density 1e300 packed for ever).
+        let g = self.gravity.iter().map(|g| g * g).sum::<f64>().sqrt();
+        let sag = self.mass() * g / m.stiffness / p.diameter;
+        if sag.is_nan() || sag > o.max_overlap_fraction {
+            return Err(ConfigError::new(
+                "particles.density",
+                format!(
+                    "{}: a particle's weight alone presses it {} d into the floor (m g / k_n with k_n = material.stiffness = {}), above output.max_overlap_fraction = {}",
+                    num(p.density),
+                    num(sag),
+                    num(m.stiffness),
+                    o.max_overlap_fraction
+                ),
+            ));
+        }
         let volume = scene.area() * self.geometry.depth;
         let r = self.radius();
         let v_particle = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
@@ -211,6 +240,116 @@ impl Config {
                     ),
                 ));
             }
+        }
+        Ok(())
+    }
+
+    /// The box around the bed, in cells of one particle diameter, must stay
+    /// under [`MAX_CELLS`]: the grids are allocated from it (a depth of 1e300
+    /// panicked with a capacity overflow). The error names the longest side.
+    fn check_cells(&self, scene: &Scene) -> Result<(), ConfigError> {
+        let d = self.particles.diameter;
+        let (y0, y1, z0) = scene.extent();
+        let sides = [
+            (self.geometry.depth, "deep"),
+            (y1 - y0, "wide"),
+            (scene.top() - z0, "tall"),
+        ];
+        let cells: f64 = sides.iter().map(|(l, _)| (l / d).ceil().max(1.0)).product();
+        if cells.is_finite() && cells <= MAX_CELLS {
+            return Ok(());
+        }
+        let (len, side) =
+            sides
+                .iter()
+                .copied()
+                .fold((0.0, ""), |a, b| if b.0 / d > a.0 / d { b } else { a });
+        let field = match (side, &self.geometry.silo) {
+            ("deep", _) => "geometry.depth".to_owned(),
+            ("wide", Some(_)) => "geometry.silo.width".to_owned(),
+            ("tall", Some(s)) if s.outlet_channel_depth > s.height => {
+                "geometry.silo.outlet_channel_depth".to_owned()
+            }
+            ("tall", Some(_)) => "geometry.silo.height".to_owned(),
+            _ => "geometry.profile".to_owned(),
+        };
+        Err(ConfigError::new(
+            field,
+            format!(
+                "the bed, {} m {side}, spans {} cells of one particle diameter ({} m), above the limit of {} cells the grids are allocated for",
+                num(len),
+                num(cells),
+                num(d),
+                num(MAX_CELLS)
+            ),
+        ))
+    }
+
+    /// The removal slot must lie on the bed's bottom: inside the walls'
+    /// y range, and its floor at the lowest wall over the slot, within
+    /// reach of the removal zone (a slot outside the bed removed nothing,
+    /// a floor above the bottom removed particles from mid-bed).
+    fn check_orifice(&self, scene: &Scene, o: crate::scene::Orifice) -> Result<(), ConfigError> {
+        let field = if self.geometry.silo.is_some() {
+            "geometry.silo"
+        } else {
+            "geometry.orifice"
+        };
+        let (y0, y1, _) = scene.extent();
+        let r = self.radius();
+        if o.y_min < y0 || o.y_max > y1 || o.y_max - o.y_min <= 0.0 {
+            return Err(ConfigError::new(
+                field,
+                format!(
+                    "the slot y = [{}, {}] is not inside the bed's walls, y = [{}, {}]",
+                    num(o.y_min),
+                    num(o.y_max),
+                    num(y0),
+                    num(y1)
+                ),
+            ));
+        }
+        // The lowest wall over the slot: profile segments clipped to it.
+        let mut bottom = f64::INFINITY;
+        let pts = &scene.points;
+        for w in pts.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let (lo, hi) = (a[0].min(b[0]), a[0].max(b[0]));
+            let (ya, yb) = (lo.max(o.y_min), hi.min(o.y_max));
+            if ya > yb {
+                continue;
+            }
+            let z_at = |y: f64| {
+                if b[0] == a[0] {
+                    a[1].min(b[1])
+                } else {
+                    a[1] + (y - a[0]) / (b[0] - a[0]) * (b[1] - a[1])
+                }
+            };
+            bottom = bottom.min(z_at(ya)).min(z_at(yb));
+        }
+        let zone = self.zone_height();
+        if o.floor + zone < bottom + r {
+            return Err(ConfigError::new(
+                format!("{field}.floor"),
+                format!(
+                    "z = {} is too far below the slot's bottom wall z = {}: no particle centre (at least z = {}) comes within discharge.zone_height = {} of it, so nothing would be removed",
+                    num(o.floor),
+                    num(bottom),
+                    num(bottom + r),
+                    num(zone)
+                ),
+            ));
+        }
+        if o.floor > bottom + self.particles.diameter {
+            return Err(ConfigError::new(
+                format!("{field}.floor"),
+                format!(
+                    "z = {} is above the slot's bottom wall z = {} by more than a particle diameter: particles would be removed from inside the bed",
+                    num(o.floor),
+                    num(bottom)
+                ),
+            ));
         }
         Ok(())
     }
