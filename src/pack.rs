@@ -191,6 +191,19 @@ pub fn import(
             input.display()
         ));
     }
+    // A particle faster than half the Verlet skin per step outruns the
+    // neighbour lists: its contacts are missed (1e6 m/s was imported).
+    let v_max = 0.5 * cfg.skin() / cfg.time.dt;
+    if let Some(k) = vel.iter().position(|v| v.norm() > v_max) {
+        return Err(format!(
+            "{}: particle {k} moves at {} m/s, above {} m/s (half the neighbor.skin {} m per time.dt {} s)",
+            dump.display(),
+            crate::config::num(vel[k].norm()),
+            crate::config::num(v_max),
+            cfg.skin(),
+            crate::config::num(cfg.time.dt)
+        ));
+    }
     let mut particles = Particles::at_rest(pos);
     particles.vel = vel;
     let mut bed = Simulation::new(cfg, scene, particles, cfg.time.dt);

@@ -90,3 +90,35 @@ fn an_import_that_does_not_fit_names_the_dump_and_the_input() {
     );
     std::fs::remove_file(&p).unwrap();
 }
+
+/// Issue 17 item 15: a dump with a duplicated id, or a speed of 1e6 m/s,
+/// was imported silently.
+#[test]
+fn duplicated_ids_and_impossible_speeds_are_refused() {
+    let p = write(
+        "dup",
+        "ITEM: ATOMS id x y z\n1 0.02 0.1 0.1\n2 0.02 0.3 0.1\n1 0.02 0.2 0.1\n",
+    );
+    let e = read_dump(&p).unwrap_err();
+    assert!(
+        e.ends_with("line 4: atom id 1 appears twice (first on line 2)"),
+        "{e}"
+    );
+    std::fs::remove_file(&p).unwrap();
+    let p = write("nan", "ITEM: ATOMS id x y z\n1 0.02 nan 0.1\n");
+    let e = read_dump(&p).unwrap_err();
+    assert!(
+        e.ends_with("line 2: atom id 1: y is not a finite number"),
+        "{e}"
+    );
+    std::fs::remove_file(&p).unwrap();
+    let cfg = common::box_config(0.04, 0.5, 0.5, 0.9, 0.3, [0.0, 0.0, -9.81], 2);
+    let p = write(
+        "fast",
+        "ITEM: ATOMS id x y z vx vy vz\n1 0.02 0.1 0.1 0 0 0\n2 0.02 0.3 0.1 0 1e6 0\n",
+    );
+    let e = import(&cfg, Path::new("box.yaml"), &p, 10).unwrap_err();
+    assert!(e.contains("particle 1 moves at 1e6 m/s, above"), "{e}");
+    assert!(e.contains("neighbor.skin"), "{e}");
+    std::fs::remove_file(&p).unwrap();
+}

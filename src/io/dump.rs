@@ -29,7 +29,7 @@ pub fn read_dump(path: &Path) -> Result<(Vec<Vec3>, Vec<Vec3>), String> {
         (Some(a), Some(b), Some(c)) => Some([a, b, c]),
         _ => None,
     };
-    let mut rows: Vec<(u64, Vec3, Vec3)> = Vec::new();
+    let mut rows: Vec<(u64, Vec3, Vec3, usize)> = Vec::new();
     for (n, l) in lines {
         if l.starts_with("ITEM:") {
             break; // a second snapshot: the first one is taken
@@ -61,12 +61,27 @@ pub fn read_dump(path: &Path) -> Result<(Vec<Vec3>, Vec<Vec3>), String> {
         let i = f[id]
             .parse::<u64>()
             .map_err(|_| e(format!("line {}: id `{}` is not an integer", n + 1, f[id])))?;
-        rows.push((i, pos, vel));
+        if let Some(k) = (0..3).find(|&k| !(pos[k].is_finite() && vel[k].is_finite())) {
+            return Err(e(format!(
+                "line {}: atom id {i}: {} is not a finite number",
+                n + 1,
+                ["x", "y", "z"][k]
+            )));
+        }
+        rows.push((i, pos, vel, n + 1));
     }
     if rows.is_empty() {
         return Err(e("no atoms".into()));
     }
-    rows.sort_by_key(|r| r.0);
+    rows.sort_by_key(|r| (r.0, r.3));
+    // Two atoms of one id: one would be dropped or both kept as different
+    // particles, silently.
+    if let Some(w) = rows.windows(2).find(|w| w[0].0 == w[1].0) {
+        return Err(e(format!(
+            "line {}: atom id {} appears twice (first on line {})",
+            w[1].3, w[1].0, w[0].3
+        )));
+    }
     Ok((
         rows.iter().map(|r| r.1).collect(),
         rows.iter().map(|r| r.2).collect(),
