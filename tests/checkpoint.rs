@@ -773,3 +773,42 @@ fn describe_summarises_checkpoints_and_frames_files() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Issue 17 item 15: a checkpoint with a particle 100 m above the silo was
+/// resumed silently (those queued for reinsertion are parked up there and
+/// pass), and a `step` near 2^64 wrapped to a run "after 0 steps".
+#[test]
+fn particles_outside_the_walls_and_huge_steps_are_refused() {
+    let dir = scratch_dir("outside");
+    let ck = packed();
+    let flat = |v: &[Vec3]| -> Vec<f64> { v.iter().flat_map(|p| [p.x, p.y, p.z]).collect() };
+    let mut pos = flat(&ck.state.particles.pos);
+    pos[2] += 100.0;
+    let id = ck.state.particles.id[0];
+    let p = edited(&dir, "above.h5", |f| {
+        replace(f, "particles", "position", &pos, &[ck.len(), 3]);
+    });
+    assert_refused(
+        &p,
+        IoErrorKind::Invalid,
+        &[&format!("particle id {id} at "), "outside the walls"],
+    );
+    // A queued particle may be parked there.
+    let mut parked = flat(&ck.state.particles.pos);
+    parked[3 * 3 + 2] += 100.0;
+    let p = edited(&dir, "parked.h5", |f| {
+        replace(f, "particles", "position", &parked, &[ck.len(), 3]);
+    });
+    assert!(read_checkpoint(&p).is_ok());
+    let p = edited(&dir, "step.h5", |f| {
+        f.delete_attr("step").unwrap();
+        let a = f.new_attr::<u64>().shape(()).create("step").unwrap();
+        a.write_scalar(&(u64::MAX - 5)).unwrap();
+    });
+    assert_refused(
+        &p,
+        IoErrorKind::Invalid,
+        &["step = 18446744073709551610 is above 2^53"],
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

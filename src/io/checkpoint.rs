@@ -73,6 +73,29 @@ pub(crate) fn tmp_path(path: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
+/// Whether a checkpoint can be written to `path`, found out before the work
+/// that makes it (`silo pack -o .` failed only after the whole pack): not a
+/// folder, and its `.tmp` file can be created in the folder (and is removed).
+pub fn check_writable(path: &Path) -> Result<(), String> {
+    if path.is_dir() {
+        return Err(format!(
+            "{}: is a folder; give the checkpoint's file name",
+            path.display()
+        ));
+    }
+    let tmp = tmp_path(path);
+    let existed = tmp.exists();
+    std::fs::OpenOptions::new()
+        .append(true)
+        .create(true)
+        .open(&tmp)
+        .map_err(|e| format!("{}: cannot be written: {e}", path.display()))?;
+    if !existed {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    Ok(())
+}
+
 /// Write `ck` to `path` atomically: the data goes to `<path>.tmp`, which is
 /// closed, sealed (length and CRC-32 in the user block) and fsynced, then renamed over `path`, then the directory is
 /// fsynced. Until the rename the previous file under `path` is untouched;
@@ -539,11 +562,17 @@ fn validate(ck: &Checkpoint) -> Result<(), String> {
             cfg.particles.count
         ));
     }
-    let features = cfg
+    if s.step > MAX_STEP {
+        return Err(format!(
+            "step = {} is above 2^53 (the step counter's exact range)",
+            s.step
+        ));
+    }
+    let scene = cfg
         .scene()
-        .map_err(|e| format!("input_yaml does not describe a scene: {e}"))?
-        .features
-        .len();
+        .map_err(|e| format!("input_yaml does not describe a scene: {e}"))?;
+    let features = scene.features.len();
+    check_inside(ck, &cfg, &scene)?;
     let h = &s.history;
     for (k, w) in h.pairs.windows(2).enumerate() {
         if (w[0].0, w[0].1) >= (w[1].0, w[1].1) {
@@ -585,6 +614,47 @@ fn validate(ck: &Checkpoint) -> Result<(), String> {
     }
     if let Some(d) = &ck.discharge {
         validate_discharge(d, n)?;
+    }
+    Ok(())
+}
+
+/// Largest step a checkpoint may hold: the clock counts steps exactly in
+/// an f64 up to 2^53, and a step near 2^64 wrapped to "after 0 steps".
+pub const MAX_STEP: u64 = 1 << 53;
+
+/// How far above the top of the walls a particle of a stored state may be,
+/// in particle diameters (the bed has no lid; a thrown particle falls back).
+pub const ABOVE_TOP_DIAMETERS: f64 = 10.0;
+
+/// Every particle of a stored state inside the walls of its input (those
+/// queued for reinsertion are parked far above and exempt): a particle
+/// 100 m above the silo used to be resumed silently.
+fn check_inside(ck: &Checkpoint, cfg: &Config, scene: &crate::scene::Scene) -> Result<(), String> {
+    let p = &ck.state.particles;
+    let queued: std::collections::HashSet<u32> = ck
+        .discharge
+        .as_ref()
+        .map(|d| d.queue.iter().copied().collect())
+        .unwrap_or_default();
+    let d = cfg.particles.diameter;
+    let top = scene.top();
+    let lid = top + ABOVE_TOP_DIAMETERS * d;
+    for (k, x) in p.pos.iter().enumerate() {
+        if queued.contains(&p.id[k]) {
+            continue;
+        }
+        // Above the top, the walls' cross-section just below it.
+        let below = crate::math::Vec3::new(x.x, x.y, x.z.min(top - 0.5 * d));
+        if !(x.z <= lid && scene.contains(&below)) {
+            return Err(format!(
+                "particle id {} at ({}, {}, {}) m is outside the walls of the stored input (up to {ABOVE_TOP_DIAMETERS} diameters above the top z = {} m are allowed)",
+                p.id[k],
+                crate::config::num(x.x),
+                crate::config::num(x.y),
+                crate::config::num(x.z),
+                crate::config::num(top)
+            ));
+        }
     }
     Ok(())
 }

@@ -19,7 +19,7 @@ pub mod log;
 mod seal;
 
 pub use checkpoint::{
-    read_checkpoint, reseal, write_checkpoint, Checkpoint, SCHEMA, SCHEMA_VERSION,
+    check_writable, read_checkpoint, reseal, write_checkpoint, Checkpoint, SCHEMA, SCHEMA_VERSION,
 };
 pub use describe::describe;
 pub use fields::{FIELDS_SCHEMA, FIELDS_VERSION};
