@@ -115,9 +115,29 @@ pub fn try_time_steps(
 
 /// A stored bed to time under the bench's own input `cfg` (its rate and
 /// step), not the input it was stored with: only its particles and springs
-/// are taken.
+/// are taken, so the stored input must describe the same bed (the same
+/// geometry and particles); another scene's bed used to be timed in this
+/// one's walls.
 pub fn bed_of(cfg: &Config, path: &std::path::Path) -> Result<Simulation, String> {
     let ck = crate::io::read_checkpoint(path).map_err(|e| e.to_string())?;
+    let stored = Config::from_yaml(&ck.config_yaml)
+        .map_err(|e| format!("--bed {}: stored input: {e}", path.display()))?;
+    let (a, b) = (&stored.particles, &cfg.particles);
+    let differs = if stored.geometry != cfg.geometry {
+        Some("geometry")
+    } else if a.count != b.count {
+        Some("particles.count")
+    } else if a.diameter != b.diameter {
+        Some("particles.diameter")
+    } else {
+        None
+    };
+    if let Some(field) = differs {
+        return Err(format!(
+            "--bed {}: this bed was packed for another scene ({field} differs from the bench input's); pack a bed of this input, or leave --bed out",
+            path.display()
+        ));
+    }
     let scene = cfg.scene().map_err(|e| e.to_string())?;
     Ok(Simulation::resume(cfg, scene, ck.state, cfg.time.dt))
 }

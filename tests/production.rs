@@ -365,6 +365,75 @@ fn bad_arguments_give_clear_errors() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("before the checkpoint's time"));
 }
 
+/// Issue 17 items 14-16: bad numbers and thread counts on the command line,
+/// another scene's bed in `bench`, and an output path that cannot be
+/// written, each refused in one line before any work (`pack -o .` failed
+/// only after the whole pack, `--wall-limit -5` and `NaN` were taken,
+/// `--threads 10000` could not be stopped, `--until 1e15` ran "0 steps").
+#[test]
+fn hostile_arguments_are_refused_in_one_line_before_the_work() {
+    let pack = packed().to_str().unwrap().to_owned();
+    let d = scratch("hostile");
+    let o = d.join("x");
+    let o = o.to_str().unwrap();
+    let bed = d.join("bed.yaml");
+    std::fs::write(&bed, BED).unwrap();
+    let bed = bed.to_str().unwrap();
+    let one_line = |args: &[&str], needle: &str| {
+        let t0 = Instant::now();
+        let out = silo(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} succeeded: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "{args:?} took {:?}",
+            t0.elapsed()
+        );
+    };
+    for v in ["-5", "NaN", "0"] {
+        one_line(
+            &["run", "--restart", &pack, "-o", o, "--wall-limit", v],
+            &format!("'--wall-limit <WALL_LIMIT>': must be a positive number of seconds, got {v}"),
+        );
+    }
+    one_line(
+        &["--threads", "10000", "run", "--restart", &pack, "-o", o],
+        "--threads 10000: at most ",
+    );
+    for v in ["inf", "NaN"] {
+        one_line(
+            &["run", "--restart", &pack, "-o", o, "--until", v],
+            &format!("--until must be a finite time in seconds, got {v}"),
+        );
+    }
+    one_line(
+        &["run", "--restart", &pack, "-o", o, "--until", "1e15"],
+        "--until 1e15 s is more than 2^53 steps",
+    );
+    one_line(&["pack", bed, "-o", "."], ".: is a folder");
+    one_line(
+        &["pack", bed, "-o", "/nonexistent/dir/p.h5"],
+        "/nonexistent/dir/p.h5: cannot be written",
+    );
+    for (opt, v) in [("--repeats", "0"), ("--steps", "0")] {
+        one_line(
+            &["bench", bed, "--bed", &pack, opt, v],
+            &format!("'{opt} <"),
+        );
+    }
+    one_line(
+        &["bench", "inputs/demo.yaml", "--bed", &pack],
+        "this bed was packed for another scene (geometry differs",
+    );
+    one_line(
+        &["bench", bed, "--bed", &pack, "--thread-counts", "1,9999"],
+        "--thread-counts 9999: at most",
+    );
+    assert!(!Path::new(o).exists());
+}
+
 /// HDF5 refuses a file another process has locked instead of waiting: a
 /// reader of a running job's frames that opened them just as the job
 /// appended one used to stop the job ("unable to lock file"). Readers now

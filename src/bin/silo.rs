@@ -20,7 +20,7 @@ use std::sync::Arc;
     about = "Discrete-element simulation of dense granular flow in silos"
 )]
 struct Cli {
-    /// Threads for the force loops (0 = one per core).
+    /// Threads for the force loops (0 = one per core; at most 4 per core).
     #[arg(long, global = true, default_value_t = 0)]
     threads: usize,
     #[command(subcommand)]
@@ -55,7 +55,7 @@ enum Command {
         #[arg(long)]
         until: Option<f64>,
         /// Wall-clock limit, s: checkpoint and exit 0 when reached.
-        #[arg(long)]
+        #[arg(long, value_parser = positive, allow_negative_numbers = true)]
         wall_limit: Option<f64>,
     },
     /// Speed against error: probes at several time steps and skins against a
@@ -88,10 +88,10 @@ enum Command {
         #[arg(long)]
         bed: Option<PathBuf>,
         /// Steps per timed repeat.
-        #[arg(long, default_value_t = 2000)]
+        #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(1..))]
         steps: u64,
         /// Timed repeats (the median is reported).
-        #[arg(long, default_value_t = 5)]
+        #[arg(long, default_value_t = 5, value_parser = at_least_one)]
         repeats: usize,
         /// Untimed steps before timing.
         #[arg(long, default_value_t = 200)]
@@ -128,6 +128,50 @@ struct AccuracyArgs {
     /// Production: seconds sampled (every 1e-3 s).
     #[arg(long, default_value_t = 2.0)]
     duration: f64,
+}
+
+/// A number option that must be finite and above zero (`--wall-limit -5`
+/// and `NaN` were taken).
+fn positive(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        Ok(_) => Err(format!("must be a positive number of seconds, got {s}")),
+        Err(e) => Err(format!("{e}")),
+    }
+}
+
+/// A count that must be at least 1 (`--repeats 0` timed nothing).
+fn at_least_one(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(0) => Err("must be at least 1, got 0".to_owned()),
+        Ok(v) => Ok(v),
+        Err(e) => Err(format!("{e}")),
+    }
+}
+
+/// Most threads a command may ask for, per core: more only slows the force
+/// loops (64 threads ran 40 times slower on 2 cores) and 10,000 took so
+/// long to start that the run could not be stopped.
+const THREADS_PER_CORE: usize = 4;
+/// ... and in all.
+const MAX_THREADS: usize = 1024;
+
+/// Refuse thread counts above the cap, naming the option, and warn about
+/// those above the core count.
+fn check_threads(option: &str, counts: &[usize]) -> Result<(), String> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cap = (THREADS_PER_CORE * cores).min(MAX_THREADS);
+    for &t in counts {
+        if t > cap {
+            return Err(format!(
+                "{option} {t}: at most {cap} threads ({THREADS_PER_CORE} per core on {cores} cores, {MAX_THREADS} in all)"
+            ));
+        }
+        if t > cores {
+            eprintln!("warning: {option} {t} is above the {cores} cores: the threads share cores and run slower");
+        }
+    }
+    Ok(())
 }
 
 fn load(path: &Path) -> Result<Config, String> {
@@ -167,6 +211,7 @@ fn pack_bed(cfg: &Config) -> Result<(silo::step::Simulation, PackStats), String>
 }
 
 fn dispatch(cli: Cli) -> Result<(), String> {
+    check_threads("--threads", &[cli.threads])?;
     match cli.command {
         Command::Pack {
             input,
@@ -177,6 +222,7 @@ fn dispatch(cli: Cli) -> Result<(), String> {
             if let Some(s) = seed {
                 cfg.seed = s;
             }
+            silo::io::check_writable(&output)?;
             let (bed, stats) = silo::threads::with_threads(cli.threads, || pack_bed(&cfg))?;
             print_stats(&stats);
             let mut ck = silo::restart::checkpoint_of(&cfg, &bed);
@@ -301,6 +347,7 @@ fn dispatch(cli: Cli) -> Result<(), String> {
             relax,
         } => {
             let cfg = load(&input)?;
+            silo::io::check_writable(&output)?;
             let (ck, s) = silo::threads::with_threads(cli.threads, || {
                 silo::pack::import(&cfg, &input, &dump, relax)
             })?;
@@ -322,6 +369,7 @@ fn dispatch(cli: Cli) -> Result<(), String> {
             warmup,
             thread_counts,
         } => {
+            check_threads("--thread-counts", &thread_counts)?;
             let mut cfg = load(&input)?;
             if let Some(r) = rate {
                 cfg.set_rate(r)?;
@@ -399,7 +447,26 @@ fn dispatch(cli: Cli) -> Result<(), String> {
 fn main() -> ExitCode {
     // Before any thread or HDF5 call: a reader of our files must never stop a job.
     silo::io::without_hdf5_file_locking();
-    match dispatch(Cli::parse()) {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        // --help and --version print and exit 0; usage errors become one
+        // line, as silo-tools' do.
+        Err(e)
+            if !e.use_stderr()
+                || e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand =>
+        {
+            e.exit()
+        }
+        Err(e) => {
+            let text = e.to_string();
+            let para = text.split("\n\n").next().unwrap_or("bad arguments");
+            let joined = para.split_whitespace().collect::<Vec<_>>().join(" ");
+            let reason = joined.trim_start_matches("error: ");
+            eprintln!("silo: {reason} (see silo --help)");
+            return ExitCode::from(2);
+        }
+    };
+    match dispatch(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("silo: {e}");
