@@ -221,3 +221,64 @@ fn field_writes_csv_and_png_for_each_time_and_the_difference() {
     // Uniform change of v_z by -0.01 m/s between the two frames, exact up to round-off.
     assert!((vz + 0.01).abs() < 1e-12, "{row}");
 }
+
+/// Issue 17 items 13 and 15: `--resample 1e-12` and `--cell 1e-7` aborted
+/// on allocation (and `field` left its folder behind), `field --time NaN`
+/// took the first frame, `--fmin` above `--fmax` is refused.
+#[test]
+fn sizes_and_numbers_out_of_range_are_refused_before_any_work() {
+    let dir = scratch("cli_sizes");
+    let log = dir.join("log.csv");
+    let n = 2001;
+    let t = times(n, 1e-3);
+    let f: Vec<f64> = (0..n).map(|k| 2.0 + 0.01 * (k % 7) as f64).collect();
+    let v: Vec<f64> = (0..n).map(|k| 0.002 + 1e-4 * (k % 5) as f64).collect();
+    std::fs::write(&log, log_text(&["silo 0.1.0"], &t, &f, &v)).unwrap();
+    let h5 = dir.join("frames.h5");
+    let pos = lattice(0.012, (0.0, 0.3), (0.0, 0.3), 3);
+    let frames: Vec<TestFrame> = (0..2)
+        .map(|k| TestFrame {
+            time: 0.01 * k as f64,
+            position: pos.clone(),
+            velocity: vec![[0.0, 0.0, 0.0]; pos.len()],
+        })
+        .collect();
+    {
+        let _guard = SPAWN.lock().unwrap_or_else(|e| e.into_inner());
+        write_frames(&h5, "silo-frames", 1, &frames);
+    }
+    let out = dir.join("out");
+    let (l, h, o) = (
+        log.to_str().unwrap(),
+        h5.to_str().unwrap(),
+        out.to_str().unwrap(),
+    );
+    for (args, needle) in [
+        (
+            vec!["spectra", l, "--from", "0", "--resample", "1e-12"],
+            "--resample 1e-12 s would make 2.000e12 samples of the 2 s window, above the limit of 1e7",
+        ),
+        (
+            vec!["spectra", l, "--from", "0", "--fmin", "100", "--fmax", "10"],
+            "--fmin 100 must be below --fmax 10",
+        ),
+        (
+            vec!["field", h, "--time", "0.01", "--cell", "1e-7", "-o", o],
+            "--cell 1e-7 m is below 1/20 of the kernel --width 0.012 m",
+        ),
+        (
+            vec!["field", h, "--time", "0.01", "--width", "5e-4", "--cell", "5e-5", "-o", o],
+            "cells, above the limit of 1e7",
+        ),
+        (
+            vec!["field", h, "--time", "NaN", "-o", o],
+            "--time must be a finite time in s, got NaN",
+        ),
+    ] {
+        let (ok, stdout, err) = tools(&args);
+        assert!(!ok, "{args:?} succeeded: {stdout}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?} left {o}");
+    }
+}

@@ -24,6 +24,14 @@ pub use crate::io::frames::{Frame, FrameInfo};
 
 /// Default kernel width, m: one particle diameter of the paper's bed.
 pub const DEFAULT_WIDTH: f64 = 0.012;
+
+/// Most cells of a field grid (each holds a few numbers in memory and a
+/// row of CSV): `--cell 1e-7` aborted on allocation.
+pub const MAX_CELLS: f64 = 1e7;
+
+/// Most grid cells per kernel width: each particle is spread over the
+/// cells within 3 widths, (6 x this)^2 of them.
+pub const MAX_CELLS_PER_WIDTH: f64 = 20.0;
 /// Kernel cutoff in widths.
 pub const CUTOFF_WIDTHS: f64 = 3.0;
 
@@ -65,6 +73,13 @@ impl FieldSpec {
                 "--cell must be > 0 m, got {cell}"
             )));
         }
+        if self.width / cell > MAX_CELLS_PER_WIDTH {
+            return Err(AnalysisError::new(format!(
+                "--cell {cell:e} m is below 1/{MAX_CELLS_PER_WIDTH} of the kernel --width {} m: each particle would be spread over more than {} cells",
+                self.width,
+                (6.0 * MAX_CELLS_PER_WIDTH).powi(2)
+            )));
+        }
         Ok(cell)
     }
 }
@@ -82,6 +97,11 @@ pub fn write_fields(
 ) -> Result<Grid> {
     let cell = spec.cell()?;
     let width = spec.width;
+    if let Some(t) = times.iter().find(|t| !t.is_finite()) {
+        return Err(AnalysisError::new(format!(
+            "--time must be a finite time in s, got {t}"
+        )));
+    }
     let ff = crate::io::frames::open_frames(path)?;
     for d in &ff.damaged {
         note(&format!("{}: damaged frame {d}: skipped", path.display()));
@@ -104,9 +124,18 @@ pub fn write_fields(
         ));
         frames.push(ff.read(&info)?);
     }
+    let grid = Grid::covering(&frames, cell);
+    let cells = grid.ny as f64 * grid.nz as f64;
+    if cells > MAX_CELLS {
+        return Err(AnalysisError::new(format!(
+            "--cell {cell:e} m: the grid over the particles ({:.3} x {:.3} m) would have {cells:.3e} cells, above the limit of {MAX_CELLS:e}",
+            grid.ny as f64 * cell,
+            grid.nz as f64 * cell
+        )));
+    }
+    // Only now that the work can be done: a refused grid left an empty folder.
     std::fs::create_dir_all(out)
         .map_err(|e| AnalysisError::new(format!("{}: cannot create: {e}", out.display())))?;
-    let grid = Grid::covering(&frames, cell);
     let bounds = (
         grid.y0,
         grid.y0 + grid.ny as f64 * cell,

@@ -21,6 +21,10 @@ pub const COL_SPEED: &str = "mean_speed";
 /// hold a peak, a background band and a DC bin, and a correlation means little.
 pub const MIN_SAMPLES: usize = 64;
 
+/// Most samples a resampled window may have (several copies of each are
+/// held by the spectra): `--resample 1e-12` aborted on allocation.
+pub const MAX_SAMPLES: f64 = 1e7;
+
 /// The three columns of one log file, as read.
 #[derive(Debug, Clone)]
 pub struct Log {
@@ -295,7 +299,14 @@ pub fn window(log: &Log, spec: &WindowSpec) -> Result<Series> {
                     "--resample must be a positive time step in s, got {step}"
                 )));
             }
-            let m = ((t[n - 1] - t[0]) / step).floor() as usize + 1;
+            let samples = ((t[n - 1] - t[0]) / step).floor() + 1.0;
+            if samples > MAX_SAMPLES {
+                return Err(AnalysisError::new(format!(
+                    "--resample {step:e} s would make {samples:.3e} samples of the {} s window, above the limit of {MAX_SAMPLES:e}",
+                    t[n - 1] - t[0]
+                )));
+            }
+            let m = samples as usize;
             if m < MIN_SAMPLES {
                 return Err(too_short(m));
             }
