@@ -35,6 +35,7 @@
 pub mod accuracy;
 pub mod analysis;
 pub mod bench;
+pub mod cli;
 pub mod clock;
 pub mod config;
 pub mod contact;

@@ -202,27 +202,9 @@ struct FieldArgs {
 }
 
 fn main() -> ExitCode {
-    // Before any thread or HDF5 call: a reader of our files must never stop a job.
-    silo::io::without_hdf5_file_locking();
-    let cli = match Cli::try_parse() {
+    let cli = match silo::cli::parse::<Cli>("silo-tools") {
         Ok(c) => c,
-        // --help and --version print and exit 0; usage errors become one line.
-        Err(e)
-            if !e.use_stderr()
-                || e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand =>
-        {
-            e.exit()
-        }
-        Err(e) => {
-            let text = e.to_string();
-            // The reason is clap's first paragraph (it may list several
-            // missing arguments on following lines); the usage block is left out.
-            let para = text.split("\n\n").next().unwrap_or("bad arguments");
-            let joined = para.split_whitespace().collect::<Vec<_>>().join(" ");
-            let reason = joined.trim_start_matches("error: ");
-            eprintln!("silo-tools: {reason} (see silo-tools --help)");
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
     let r = match cli.command {
         Command::Spectra(a) => spectra(a),

@@ -445,26 +445,9 @@ fn dispatch(cli: Cli) -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    // Before any thread or HDF5 call: a reader of our files must never stop a job.
-    silo::io::without_hdf5_file_locking();
-    let cli = match Cli::try_parse() {
+    let cli = match silo::cli::parse::<Cli>("silo") {
         Ok(c) => c,
-        // --help and --version print and exit 0; usage errors become one
-        // line, as silo-tools' do.
-        Err(e)
-            if !e.use_stderr()
-                || e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand =>
-        {
-            e.exit()
-        }
-        Err(e) => {
-            let text = e.to_string();
-            let para = text.split("\n\n").next().unwrap_or("bad arguments");
-            let joined = para.split_whitespace().collect::<Vec<_>>().join(" ");
-            let reason = joined.trim_start_matches("error: ");
-            eprintln!("silo: {reason} (see silo --help)");
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
     match dispatch(cli) {
         Ok(()) => ExitCode::SUCCESS,
