@@ -3,6 +3,7 @@
 //! Computed on demand from the state and the list slots, outside the step.
 
 use crate::contact::{positive_part, ContactParams};
+use crate::exact_sum::ExactSum;
 use crate::math::{Real, Vec3};
 use crate::step::Simulation;
 use rayon::prelude::*;
@@ -73,41 +74,52 @@ fn tangential_stored(p: &ContactParams, spring: &Vec3, normal_force: Real) -> Re
     0.5 * spring_force * spring_force / p.kt
 }
 
-/// Slots or particles per task of the measurement: the partial sums are
-/// added in task order, so the bits do not depend on the thread count.
+/// Slots or particles per task of the measurement.
 const MEASURE_CHUNK: usize = 1024;
 
-/// One task's share of the sums behind `Diagnostics`.
+/// One task's share of the sums behind `Diagnostics`. The sums are exact
+/// (`ExactSum`), so the scalars do not depend on the thread count, the
+/// particle layout or how the bed is split over processes.
 #[derive(Debug, Clone, Copy, Default)]
 struct Partial {
-    force_pp: Real,
-    force_wall: Real,
-    speed: Real,
-    d: Diagnostics,
+    force_pp: ExactSum,
+    force_wall: ExactSum,
+    speed: ExactSum,
+    ke_trans: ExactSum,
+    ke_rot: ExactSum,
+    potential: ExactSum,
+    elastic_normal: ExactSum,
+    elastic_tangential: ExactSum,
+    max_speed: Real,
+    contacts_pp: usize,
+    contacts_wall: usize,
+    max_overlap_d: Real,
 }
 
 impl Partial {
-    /// This task's sums followed by `o`'s (max for the maxima).
+    /// Both tasks' sums (max for the maxima).
     fn then(mut self, o: &Partial) -> Partial {
-        self.force_pp += o.force_pp;
-        self.force_wall += o.force_wall;
-        self.speed += o.speed;
-        let (d, e) = (&mut self.d, &o.d);
-        d.max_speed = d.max_speed.max(e.max_speed);
-        d.ke_trans += e.ke_trans;
-        d.ke_rot += e.ke_rot;
-        d.potential += e.potential;
-        d.elastic_normal += e.elastic_normal;
-        d.elastic_tangential += e.elastic_tangential;
-        d.contacts_pp += e.contacts_pp;
-        d.contacts_wall += e.contacts_wall;
-        d.max_overlap_d = d.max_overlap_d.max(e.max_overlap_d);
+        for (a, b) in [
+            (&mut self.force_pp, &o.force_pp),
+            (&mut self.force_wall, &o.force_wall),
+            (&mut self.speed, &o.speed),
+            (&mut self.ke_trans, &o.ke_trans),
+            (&mut self.ke_rot, &o.ke_rot),
+            (&mut self.potential, &o.potential),
+            (&mut self.elastic_normal, &o.elastic_normal),
+            (&mut self.elastic_tangential, &o.elastic_tangential),
+        ] {
+            a.merge(b);
+        }
+        self.max_speed = self.max_speed.max(o.max_speed);
+        self.contacts_pp += o.contacts_pp;
+        self.contacts_wall += o.contacts_wall;
+        self.max_overlap_d = self.max_overlap_d.max(o.max_overlap_d);
         self
     }
 }
 
-/// Partial sums of `items` in parallel tasks of MEASURE_CHUNK, then added
-/// in task order.
+/// Partial sums of `items` in parallel tasks of MEASURE_CHUNK, merged.
 fn in_chunks<T: Sync>(items: &[T], part: impl Fn(usize, &[T]) -> Partial + Sync) -> Partial {
     let parts: Vec<Partial> = items
         .par_chunks(MEASURE_CHUNK)
@@ -119,7 +131,7 @@ fn in_chunks<T: Sync>(items: &[T], part: impl Fn(usize, &[T]) -> Partial + Sync)
 
 /// Measure the bed now. Uses the slot forces of the last force evaluation,
 /// which must have recorded them (`Simulation::record_every`). Parallel,
-/// with the same bits on any number of threads.
+/// with the same bits on any number of threads and for any layout.
 pub fn measure(sim: &Simulation) -> Diagnostics {
     assert!(
         sim.slot_forces_current(),
@@ -143,15 +155,16 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
             let dist = gap.norm();
             if dist < 2.0 * r {
                 let delta = 2.0 * r - dist;
-                t.d.contacts_pp += 1;
-                t.d.max_overlap_d = t.d.max_overlap_d.max(delta / (2.0 * r));
+                t.contacts_pp += 1;
+                t.max_overlap_d = t.max_overlap_d.max(delta / (2.0 * r));
                 let c = &sim.params.pair;
                 // The force on i is -F_n n + F_t with n = gap / dist.
                 let normal_force = -f.force.dot(&gap) / dist;
-                t.d.elastic_normal += 0.5 * c.kn * delta * delta;
-                t.d.elastic_tangential += tangential_stored(c, &s.spring, normal_force);
+                t.elastic_normal.add(0.5 * c.kn * delta * delta);
+                t.elastic_tangential
+                    .add(tangential_stored(c, &s.spring, normal_force));
             }
-            t.force_pp += 2.0 * f.force.norm();
+            t.force_pp.add(2.0 * f.force.norm());
         }
         t
     });
@@ -161,15 +174,16 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
         for (s, f) in slots.iter().zip(forces) {
             let feature = sim.scene.features[s.feature as usize];
             if let Some(c) = sim.scene.touch(feature, &p.pos[s.i as usize], r) {
-                t.d.contacts_wall += 1;
-                t.d.max_overlap_d = t.d.max_overlap_d.max(c.delta / (2.0 * r));
+                t.contacts_wall += 1;
+                t.max_overlap_d = t.max_overlap_d.max(c.delta / (2.0 * r));
                 let w = &sim.params.wall;
                 // The force on the particle is F_n along the wall's normal, plus F_t.
                 let normal_force = f.force.dot(&c.normal);
-                t.d.elastic_normal += 0.5 * w.kn * c.delta * c.delta;
-                t.d.elastic_tangential += tangential_stored(w, &s.spring, normal_force);
+                t.elastic_normal.add(0.5 * w.kn * c.delta * c.delta);
+                t.elastic_tangential
+                    .add(tangential_stored(w, &s.spring, normal_force));
             }
-            t.force_wall += f.force.norm();
+            t.force_wall.add(f.force.norm());
         }
         t
     });
@@ -178,39 +192,63 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
         let range = first..first + pos.len();
         for ((x, v), w) in pos.iter().zip(&p.vel[range.clone()]).zip(&p.omega[range]) {
             let s = v.norm();
-            t.speed += s;
-            t.d.max_speed = t.d.max_speed.max(s);
-            t.d.ke_trans += 0.5 * k.mass * v.norm_squared();
-            t.d.potential -= k.mass * g.dot(x);
-            t.d.ke_rot += 0.5 * k.inertia * w.norm_squared();
+            t.speed.add(s);
+            t.max_speed = t.max_speed.max(s);
+            t.ke_trans.add(0.5 * k.mass * v.norm_squared());
+            t.potential.add(-(k.mass * g.dot(x)));
+            t.ke_rot.add(0.5 * k.inertia * w.norm_squared());
         }
         t
     });
     let all = pairs.then(&walls).then(&motion);
-    let mut d = all.d;
-    d.mean_force_pp = all.force_pp / n / unit;
-    d.mean_force_wall = all.force_wall / n / unit;
-    d.mean_force = d.mean_force_pp + d.mean_force_wall;
-    d.mean_speed = all.speed / n;
-    d
+    let mean_force_pp = all.force_pp.value() / n / unit;
+    let mean_force_wall = all.force_wall.value() / n / unit;
+    Diagnostics {
+        mean_force: mean_force_pp + mean_force_wall,
+        mean_force_pp,
+        mean_force_wall,
+        mean_speed: all.speed.value() / n,
+        max_speed: all.max_speed,
+        ke_trans: all.ke_trans.value(),
+        ke_rot: all.ke_rot.value(),
+        potential: all.potential.value(),
+        elastic_normal: all.elastic_normal.value(),
+        elastic_tangential: all.elastic_tangential.value(),
+        contacts_pp: all.contacts_pp,
+        contacts_wall: all.contacts_wall,
+        max_overlap_d: all.max_overlap_d,
+    }
 }
 
-/// Per particle, the sum of |F| over its contacts (the frames' `force_sum`).
+/// Per particle, the sum of |F| over its contacts (the frames' `force_sum`),
+/// added in the canonical order (partners by id, then wall features), so
+/// that the frames too do not depend on the particle layout.
 pub fn contact_force_sums(sim: &Simulation, out: &mut Vec<Real>) {
     assert!(
         sim.slot_forces_current(),
         "the force sums need the slot forces of step {}",
         sim.step
     );
-    out.clear();
-    out.resize(sim.particles.len(), 0.0);
+    let id = &sim.particles.id;
+    const WALL: u64 = 1 << 32;
+    let mut terms: Vec<(u32, u64, Real)> = Vec::new();
     for (s, f) in sim.lists.pairs.iter().zip(&sim.contact_forces.pair_force) {
-        let f = f.force.norm();
-        out[s.i as usize] += f;
-        out[s.j as usize] += f;
+        if f.force != Vec3::zeros() {
+            let f = f.force.norm();
+            terms.push((s.i, id[s.j as usize] as u64, f));
+            terms.push((s.j, id[s.i as usize] as u64, f));
+        }
     }
     for (s, f) in sim.lists.walls.iter().zip(&sim.contact_forces.wall_force) {
-        out[s.i as usize] += f.force.norm();
+        if f.force != Vec3::zeros() {
+            terms.push((s.i, WALL | s.feature as u64, f.force.norm()));
+        }
+    }
+    terms.sort_unstable_by_key(|e| (e.0, e.1));
+    out.clear();
+    out.resize(sim.particles.len(), 0.0);
+    for (k, _, f) in terms {
+        out[k as usize] += f;
     }
 }
 

@@ -41,6 +41,7 @@ pub mod config;
 pub mod contact;
 pub mod diagnostics;
 pub mod discharge;
+pub mod exact_sum;
 pub mod forces;
 pub mod integrate;
 pub mod io;

@@ -4,12 +4,12 @@
 //! parallel region); per-particle sums with the second half kick. Each
 //! stage has a timer.
 
-use crate::config::{Config, ConfigError};
+use crate::config::{Config, ConfigError, SumOrder};
 use crate::contact::ContactParams;
 use crate::discharge::{Discharge, DischargeEvents, DischargeGeometry};
 use crate::forces::{
-    accumulate, contact_pass, ForceInputs, ForceParams, ForceWorkspace, EXTRA_TASKS, PAIR_TASKS,
-    WALL_TASKS,
+    accumulate, accumulate_canonical, contact_pass, CanonicalOrder, ForceInputs, ForceParams,
+    ForceWorkspace, PassOutput, EXTRA_TASKS, PAIR_TASKS, WALL_TASKS,
 };
 use crate::integrate::{kick_drift, Drift, HalfKick};
 use crate::math::{Real, Vec3};
@@ -42,6 +42,10 @@ pub struct Simulation {
     pub lists: NeighborLists,
     /// The slot forces and chunk sums of the lists (fitted to them).
     pub contact_forces: ForceWorkspace,
+    /// The order of each particle's force sum (see `SumOrder`).
+    pub sum_order: SumOrder,
+    /// With `SumOrder::Canonical`: each particle's slots by partner id.
+    canonical: CanonicalOrder,
     /// Simulated time, s: `clock.at(step)`, never accumulated.
     pub time: Real,
     /// Steps taken.
@@ -147,7 +151,7 @@ impl Simulation {
         let ids = sim.particles.id.clone();
         sim.lists
             .build_from_history(&state.ref_pos, &ids, &sim.scene, &state.history);
-        sim.contact_forces.fit_build(&sim.lists);
+        sim.fit_workspace();
         sim.refresh_slot_forces();
         sim
     }
@@ -176,6 +180,8 @@ impl Simulation {
             particles,
             lists,
             contact_forces: ForceWorkspace::default(),
+            sum_order: cfg.sum_order,
+            canonical: CanonicalOrder::default(),
             time: 0.0,
             step: 0,
             clock: Clock::default(),
@@ -215,9 +221,17 @@ impl Simulation {
             &self.prev_ids,
             &self.scene,
         );
-        self.contact_forces.fit_build(&self.lists);
+        self.fit_workspace();
         self.rebuilds += 1;
         self.timers.neighbor += t0.elapsed();
+    }
+
+    /// The force workspace (and the canonical order) fitted to new lists.
+    fn fit_workspace(&mut self) {
+        self.contact_forces.fit_build(&self.lists);
+        if self.sum_order == SumOrder::Canonical {
+            self.canonical.fit_build(&self.lists, &self.particles.id);
+        }
     }
 
     fn first_bad_particle(&self) -> Instability {
@@ -265,6 +279,12 @@ impl Simulation {
     ) -> Option<Real> {
         let t_region = Instant::now();
         let busy = Busy::default();
+        let canonical = self.sum_order == SumOrder::Canonical;
+        let output = if canonical {
+            PassOutput::SlotForces
+        } else {
+            PassOutput::ChunkSums { record }
+        };
         contact_pass(
             team,
             &mut self.lists,
@@ -275,7 +295,7 @@ impl Simulation {
                 fp: &self.params,
                 spring_dt,
             },
-            record,
+            output,
             Some(&busy),
         );
         let t2 = Instant::now();
@@ -287,15 +307,28 @@ impl Simulation {
             beyond: &mut self.beyond,
         });
         let fused = drift.is_some();
-        let max2 = accumulate(
-            team,
-            &self.lists,
-            &mut self.contact_forces,
-            &mut self.particles,
-            self.kind.radius,
-            kick,
-            drift,
-        );
+        let max2 = if canonical {
+            accumulate_canonical(
+                team,
+                &self.lists,
+                &self.contact_forces,
+                &mut self.canonical,
+                &mut self.particles,
+                self.kind.radius,
+                kick,
+                drift,
+            )
+        } else {
+            accumulate(
+                team,
+                &self.lists,
+                &mut self.contact_forces,
+                &mut self.particles,
+                self.kind.radius,
+                kick,
+                drift,
+            )
+        };
         let t3 = Instant::now();
         self.timers.forces += t2 - t_region;
         // Task time per member: what is left of the region is waiting.
@@ -387,7 +420,9 @@ impl Simulation {
             self.fast_particle_steps += self.fast.len() as u64;
             self.timers.neighbor += t0.elapsed();
         }
-        let record = (self.step + 1).is_multiple_of(self.record_every.max(1));
+        // The canonical sums read every slot force: every step records.
+        let record = self.sum_order == SumOrder::Canonical
+            || (self.step + 1).is_multiple_of(self.record_every.max(1));
         self.drifted = self.forces_and_kick(team, self.dt, Some(kick), record, fuse_next);
         self.step += 1;
         if record {
@@ -450,6 +485,7 @@ impl Simulation {
             now,
             &mut self.particles,
             geo,
+            self.sum_order == SumOrder::Canonical,
             &mut self.candidates,
             &mut self.moved,
         );

@@ -37,27 +37,30 @@ const STRETCH: u64 = 20000;
 /// allocate nothing.
 #[test]
 fn production_steps_allocate_nothing() {
-    assert_eq!(allocations_of_a_batch(1), 0);
-    let n = allocations_of_a_batch(2);
-    eprintln!("{n} allocations in a 2-thread batch");
-    assert!(
-        n <= 2,
-        "{n} allocations in one 2-thread batch of {STRETCH} steps"
-    );
+    for order in ["list", "canonical"] {
+        assert_eq!(allocations_of_a_batch(1, order), 0, "sum_order: {order}");
+        let n = allocations_of_a_batch(2, order);
+        eprintln!("{n} allocations in a 2-thread batch (sum_order: {order})");
+        assert!(
+            n <= 2,
+            "{n} allocations in one 2-thread batch of {STRETCH} steps (sum_order: {order})"
+        );
+    }
 }
 
-fn allocations_of_a_batch(threads: usize) -> usize {
-    let cfg = Config::from_yaml(
+fn allocations_of_a_batch(threads: usize, order: &str) -> usize {
+    let cfg = Config::from_yaml(&format!(
         "geometry:
   depth: 0.04
-  silo: {width: 0.12, height: 0.3, hopper_angle_deg: 30, orifice_width: 0.036}
-particles: {count: 400, diameter: 0.012, density: 2500}
-material: {stiffness: 1.0e4, restitution: 0.9, friction: 0.3}
-time: {dt: 1.0e-5, end_time: 1.0}
-neighbor: {reorder_every: 2}
-discharge: {rate_per_min: 6000}
-",
-    )
+  silo: {{width: 0.12, height: 0.3, hopper_angle_deg: 30, orifice_width: 0.036}}
+particles: {{count: 400, diameter: 0.012, density: 2500}}
+material: {{stiffness: 1.0e4, restitution: 0.9, friction: 0.3}}
+time: {{dt: 1.0e-5, end_time: 1.0}}
+neighbor: {{reorder_every: 2}}
+discharge: {{rate_per_min: 6000}}
+sum_order: {order}
+"
+    ))
     .unwrap();
     silo::threads::with_threads(threads, || {
         let (mut sim, _) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();

@@ -143,6 +143,30 @@ pub struct Config {
     /// Seed of the PCG random stream (packing and recirculation). Default 1.
     #[serde(default = "default_seed")]
     pub seed: u64,
+    /// The order in which each particle's contact forces are added, and
+    /// with it what the bits of a run depend on. Default `list`.
+    #[serde(default, skip_serializing_if = "SumOrder::is_default")]
+    pub sum_order: SumOrder,
+}
+
+/// The order of each particle's force sum (docs/input.md, "sum_order").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SumOrder {
+    /// The neighbour list's order (the fastest): the same bits on any
+    /// thread count and after a restart, for one particle layout.
+    #[default]
+    List,
+    /// By the partner's id, then by wall feature: the same bits whatever
+    /// the layout, the skin, the rebuild history or the domain
+    /// decomposition (what runs over MPI ranks need to match threads).
+    Canonical,
+}
+
+impl SumOrder {
+    fn is_default(&self) -> bool {
+        *self == SumOrder::List
+    }
 }
 
 fn default_gravity() -> [f64; 3] {

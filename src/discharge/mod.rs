@@ -171,6 +171,8 @@ impl Discharge {
     }
 
     /// Remove what is due at `time` and put queued particles back.
+    /// With `by_id` the candidates are drawn from in id order (the same
+    /// sphere whatever the layout), else in index order.
     /// `candidates` is scratch; the indices of moved particles are appended
     /// to `moved` (their springs are the caller's to clear before it
     /// rebuilds the lists).
@@ -179,6 +181,7 @@ impl Discharge {
         time: Real,
         p: &mut Particles,
         geo: &DischargeGeometry,
+        by_id: bool,
         candidates: &mut Vec<u32>,
         moved: &mut Vec<u32>,
     ) -> DischargeEvents {
@@ -190,6 +193,10 @@ impl Discharge {
                 let x = &p.pos[k as usize];
                 x.y >= o.y_min && x.y <= o.y_max && x.z - o.floor <= geo.zone_height
             }));
+            if by_id {
+                // The draw then picks the same sphere whatever the layout.
+                candidates.sort_unstable_by_key(|&k| p.id[k as usize]);
+            }
             if !candidates.is_empty() {
                 let pick = candidates[self.rng.random_range(0..candidates.len())] as usize;
                 self.queue.push_back(p.id[pick]);

@@ -13,11 +13,13 @@
 
 #[cfg(target_arch = "x86_64")]
 mod avx512;
+mod canonical;
 mod chunk_sums;
 mod kernel;
 mod sums;
 mod workspace;
 
+pub use canonical::{accumulate_canonical, CanonicalOrder};
 pub use chunk_sums::{add_packed, ChunkSums, Packed, PairSum};
 pub use kernel::{Kernel, LANES};
 pub use sums::accumulate;
@@ -65,6 +67,9 @@ struct PairTasks<'a> {
     lo: &'a [u32],
     extra_pairs: Shards<'a, PairSlot>,
     extra_out: Shards<'a, SlotForce>,
+    /// Sum the listed chunks into their chunk arrays (the list order);
+    /// without, every slot only records its force (the canonical order).
+    chunk_sums: bool,
 }
 
 impl<'a> PairTasks<'a> {
@@ -85,6 +90,7 @@ impl<'a> PairTasks<'a> {
             lo: &sums.lo,
             extra_pairs: Shards::new(extra_pairs, extras),
             extra_out: Shards::new(extra_out, extras),
+            chunk_sums: true,
         }
     }
 
@@ -96,7 +102,9 @@ impl<'a> PairTasks<'a> {
     unsafe fn listed(&self, k: usize, record: bool, at: ForceInputs) {
         // SAFETY: chunk k's task is the only one taking chunk k (this
         // fn's contract).
-        let sums = Some((unsafe { self.sums.get(k) }, self.lo[k]));
+        let sums = self
+            .chunk_sums
+            .then(|| (unsafe { self.sums.get(k) }, self.lo[k]));
         let (pairs, out) = unsafe { (self.pairs.get(k), self.out.get(k)) };
         pair_chunk_of(self.kernel, pairs, out, record, sums, at)
     }
@@ -147,18 +155,27 @@ pub const PAIR_TASKS: usize = 0;
 pub const WALL_TASKS: usize = 1;
 pub const EXTRA_TASKS: usize = 2;
 
+/// What a contact pass leaves for the per-particle sums.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PassOutput {
+    /// The listed pairs summed into their chunk arrays (for `accumulate`),
+    /// with their slot forces too when `record` is set.
+    ChunkSums { record: bool },
+    /// Every slot's force, and no chunk sums (for `accumulate_canonical`).
+    SlotForces,
+}
+
 /// Pair and wall forces at the current positions, as one team phase (so
 /// that a member done with its pairs takes walls): the listed pair slots
-/// into their chunk sums (and their slot forces when `record`), the extra
-/// pair slots and the wall slots into their slot forces. With `busy`,
-/// each task list's time is added to it.
+/// as `output` says, the extra pair slots and the wall slots into their
+/// slot forces. With `busy`, each task list's time is added to it.
 pub fn contact_pass(
     team: &Team,
     lists: &mut NeighborLists,
     work: &mut ForceWorkspace,
     scene: &Scene,
     at: ForceInputs,
-    record: bool,
+    output: PassOutput,
     busy: Option<&Busy>,
 ) {
     let kernel = Kernel::detect();
@@ -167,7 +184,14 @@ pub fn contact_pass(
         wall_force,
         chunk_sums,
     } = work;
-    let pt = PairTasks::new(kernel, &mut lists.pairs, pair_force, chunk_sums);
+    let mut pt = PairTasks::new(kernel, &mut lists.pairs, pair_force, chunk_sums);
+    let record = match output {
+        PassOutput::ChunkSums { record } => record,
+        PassOutput::SlotForces => {
+            pt.chunk_sums = false;
+            true
+        }
+    };
     let wt = WallTasks::new(kernel, &mut lists.walls, wall_force);
     let counts = [pt.pairs.count(), wt.walls.count(), pt.extra_pairs.count()];
     // SAFETY: the team runs each task of a phase once.
