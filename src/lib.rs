@@ -39,6 +39,7 @@ pub mod cli;
 pub mod clock;
 pub mod config;
 pub mod contact;
+pub mod decomp;
 pub mod diagnostics;
 pub mod discharge;
 pub mod exact_sum;

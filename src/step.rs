@@ -380,21 +380,7 @@ impl Simulation {
         let kick = HalfKick::new(&self.kind, self.gravity, self.dt, self.spin);
         let max2 = match self.drifted.take() {
             Some(max2) => max2,
-            None => {
-                let t0 = Instant::now();
-                self.beyond.resize(self.particles.len(), false);
-                let max2 = kick_drift(
-                    &mut self.particles,
-                    &self.lists.ref_pos,
-                    &kick,
-                    self.dt,
-                    self.spin,
-                    half * half,
-                    &mut self.beyond,
-                );
-                self.timers.integrate += t0.elapsed();
-                max2
-            }
+            None => self.first_half(&kick),
         };
         if !max2.is_finite() {
             return Err(self.first_bad_particle());
@@ -430,6 +416,58 @@ impl Simulation {
         }
         self.time = self.clock.at(self.step, self.dt);
         Ok(())
+    }
+
+    /// The first half kick and drift of a step; the largest squared
+    /// displacement since the build.
+    fn first_half(&mut self, kick: &HalfKick) -> Real {
+        let t0 = Instant::now();
+        let half = 0.5 * self.skin;
+        self.beyond.resize(self.particles.len(), false);
+        let max2 = kick_drift(
+            &mut self.particles,
+            &self.lists.ref_pos,
+            kick,
+            self.dt,
+            self.spin,
+            half * half,
+            &mut self.beyond,
+        );
+        self.timers.integrate += t0.elapsed();
+        max2
+    }
+
+    /// The first half kick and drift of the next step alone: the next
+    /// `step` goes on from there. For a domain decomposition, which
+    /// updates its ghosts between the two (then `resync_drift`).
+    pub fn drift_first_half(&mut self) {
+        assert!(self.drifted.is_none(), "the first half is taken once");
+        let kick = HalfKick::new(&self.kind, self.gravity, self.dt, self.spin);
+        let max2 = self.first_half(&kick);
+        self.drifted = Some(max2);
+    }
+
+    /// After positions were set from outside between `drift_first_half`
+    /// and `step` (ghost updates, a new subdomain built mid-step): the
+    /// displacement flags and the largest displacement measured again.
+    pub fn resync_drift(&mut self) {
+        let half = 0.5 * self.skin;
+        let limit2 = half * half;
+        self.beyond.resize(self.particles.len(), false);
+        let mut max2: Real = 0.0;
+        for ((x, r), b) in self
+            .particles
+            .pos
+            .iter()
+            .zip(&self.lists.ref_pos)
+            .zip(&mut self.beyond)
+        {
+            let d2 = (x - r).norm_squared();
+            let d2 = if d2.is_nan() { Real::INFINITY } else { d2 };
+            *b = d2 > limit2;
+            max2 = max2.max(d2);
+        }
+        self.drifted = Some(max2);
     }
 
     /// Collect the fast particles when `any` says there may be some: those

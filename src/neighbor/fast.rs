@@ -169,7 +169,9 @@ impl NeighborLists {
     /// After a build from a stored history: the stored springs the list has
     /// no slot for were extra slots when the state was stored; put them back.
     pub(super) fn restore_extras(&mut self, ids: &[u32]) {
-        let mut index = vec![u32::MAX; ids.len()];
+        // Ids need not be 0..n (a subdomain holds some of the bed's).
+        let top = ids.iter().max().map_or(0, |&m| m as usize + 1);
+        let mut index = vec![u32::MAX; top];
         for (k, &id) in ids.iter().enumerate() {
             if let Some(slot) = index.get_mut(id as usize) {
                 *slot = k as u32;
