@@ -97,18 +97,35 @@ struct Partial {
 }
 
 impl Partial {
+    fn exact(&self) -> [&ExactSum; 8] {
+        [
+            &self.force_pp,
+            &self.force_wall,
+            &self.speed,
+            &self.ke_trans,
+            &self.ke_rot,
+            &self.potential,
+            &self.elastic_normal,
+            &self.elastic_tangential,
+        ]
+    }
+
+    fn exact_mut(&mut self) -> [&mut ExactSum; 8] {
+        [
+            &mut self.force_pp,
+            &mut self.force_wall,
+            &mut self.speed,
+            &mut self.ke_trans,
+            &mut self.ke_rot,
+            &mut self.potential,
+            &mut self.elastic_normal,
+            &mut self.elastic_tangential,
+        ]
+    }
+
     /// Both tasks' sums (max for the maxima).
     fn then(mut self, o: &Partial) -> Partial {
-        for (a, b) in [
-            (&mut self.force_pp, &o.force_pp),
-            (&mut self.force_wall, &o.force_wall),
-            (&mut self.speed, &o.speed),
-            (&mut self.ke_trans, &o.ke_trans),
-            (&mut self.ke_rot, &o.ke_rot),
-            (&mut self.potential, &o.potential),
-            (&mut self.elastic_normal, &o.elastic_normal),
-            (&mut self.elastic_tangential, &o.elastic_tangential),
-        ] {
+        for (a, b) in self.exact_mut().into_iter().zip(o.exact()) {
             a.merge(b);
         }
         self.max_speed = self.max_speed.max(o.max_speed);
@@ -129,10 +146,95 @@ fn in_chunks<T: Sync>(items: &[T], part: impl Fn(usize, &[T]) -> Partial + Sync)
     parts.iter().fold(Partial::default(), |acc, p| acc.then(p))
 }
 
+/// The sums behind `Diagnostics` of some of a bed's particles, exact, so
+/// that shares of a bed (the ranks of a decomposition) merge into the
+/// whole bed's without rounding.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct DiagnosticSums {
+    sums: Partial,
+    particles: usize,
+}
+
+impl DiagnosticSums {
+    /// Both shares.
+    pub fn merge(&mut self, o: &DiagnosticSums) {
+        self.sums = self.sums.then(&o.sums);
+        self.particles += o.particles;
+    }
+
+    /// As f64 words, for a transport between processes.
+    pub fn encode(&self) -> Vec<f64> {
+        let s = &self.sums;
+        let mut out = vec![
+            self.particles as f64,
+            s.max_speed,
+            s.contacts_pp as f64,
+            s.contacts_wall as f64,
+            s.max_overlap_d,
+        ];
+        for e in s.exact() {
+            e.encode(&mut out);
+        }
+        out
+    }
+
+    /// What `encode` wrote.
+    pub fn decode(words: &[f64]) -> DiagnosticSums {
+        let mut d = DiagnosticSums {
+            particles: words[0] as usize,
+            ..Default::default()
+        };
+        let s = &mut d.sums;
+        s.max_speed = words[1];
+        s.contacts_pp = words[2] as usize;
+        s.contacts_wall = words[3] as usize;
+        s.max_overlap_d = words[4];
+        let mut rest = &words[5..];
+        for e in s.exact_mut() {
+            rest = e.decode(rest);
+        }
+        d
+    }
+
+    /// The scalars, for the particle kind and gravity of `sim`.
+    pub fn finish(&self, sim: &Simulation) -> Diagnostics {
+        let k = &sim.kind;
+        let n = self.particles.max(1) as Real;
+        let g = Vec3::from(sim.gravity);
+        let gnorm = g.norm();
+        let unit = k.mass * if gnorm > 0.0 { gnorm } else { 1.0 };
+        let all = &self.sums;
+        let mean_force_pp = all.force_pp.value() / n / unit;
+        let mean_force_wall = all.force_wall.value() / n / unit;
+        Diagnostics {
+            mean_force: mean_force_pp + mean_force_wall,
+            mean_force_pp,
+            mean_force_wall,
+            mean_speed: all.speed.value() / n,
+            max_speed: all.max_speed,
+            ke_trans: all.ke_trans.value(),
+            ke_rot: all.ke_rot.value(),
+            potential: all.potential.value(),
+            elastic_normal: all.elastic_normal.value(),
+            elastic_tangential: all.elastic_tangential.value(),
+            contacts_pp: all.contacts_pp,
+            contacts_wall: all.contacts_wall,
+            max_overlap_d: all.max_overlap_d,
+        }
+    }
+}
+
 /// Measure the bed now. Uses the slot forces of the last force evaluation,
 /// which must have recorded them (`Simulation::record_every`). Parallel,
 /// with the same bits on any number of threads and for any layout.
 pub fn measure(sim: &Simulation) -> Diagnostics {
+    measure_share(sim, sim.particles.len()).finish(sim)
+}
+
+/// The sums of particles `[0, owned)` of `sim` (a rank's owned particles;
+/// the rest are ghosts): their motion, their wall contacts, and the pairs
+/// whose lower id is one of them (each pair once over the ranks).
+pub fn measure_share(sim: &Simulation, owned: usize) -> DiagnosticSums {
     assert!(
         sim.slot_forces_current(),
         "the diagnostics need the slot forces of step {} (record_every = {})",
@@ -141,16 +243,20 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
     );
     let p = &sim.particles;
     let k = &sim.kind;
-    let n = p.len().max(1) as Real;
     let r = k.radius;
     let g = Vec3::from(sim.gravity);
-    let gnorm = g.norm();
-    let unit = k.mass * if gnorm > 0.0 { gnorm } else { 1.0 };
     let lists = &sim.lists;
+    let counted = |i: usize, j: usize| {
+        let lower = if p.id[i] < p.id[j] { i } else { j };
+        lower < owned
+    };
     let pairs = in_chunks(&lists.pairs, |first, slots| {
         let mut t = Partial::default();
         let forces = &sim.contact_forces.pair_force[first..first + slots.len()];
         for (s, f) in slots.iter().zip(forces) {
+            if !counted(s.i as usize, s.j as usize) {
+                continue;
+            }
             let gap = p.pos[s.j as usize] - p.pos[s.i as usize];
             let dist = gap.norm();
             if dist < 2.0 * r {
@@ -172,6 +278,9 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
         let mut t = Partial::default();
         let forces = &sim.contact_forces.wall_force[first..first + slots.len()];
         for (s, f) in slots.iter().zip(forces) {
+            if s.i as usize >= owned {
+                continue;
+            }
             let feature = sim.scene.features[s.feature as usize];
             if let Some(c) = sim.scene.touch(feature, &p.pos[s.i as usize], r) {
                 t.contacts_wall += 1;
@@ -187,7 +296,7 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
         }
         t
     });
-    let motion = in_chunks(&p.pos, |first, pos| {
+    let motion = in_chunks(&p.pos[..owned], |first, pos| {
         let mut t = Partial::default();
         let range = first..first + pos.len();
         for ((x, v), w) in pos.iter().zip(&p.vel[range.clone()]).zip(&p.omega[range]) {
@@ -200,23 +309,9 @@ pub fn measure(sim: &Simulation) -> Diagnostics {
         }
         t
     });
-    let all = pairs.then(&walls).then(&motion);
-    let mean_force_pp = all.force_pp.value() / n / unit;
-    let mean_force_wall = all.force_wall.value() / n / unit;
-    Diagnostics {
-        mean_force: mean_force_pp + mean_force_wall,
-        mean_force_pp,
-        mean_force_wall,
-        mean_speed: all.speed.value() / n,
-        max_speed: all.max_speed,
-        ke_trans: all.ke_trans.value(),
-        ke_rot: all.ke_rot.value(),
-        potential: all.potential.value(),
-        elastic_normal: all.elastic_normal.value(),
-        elastic_tangential: all.elastic_tangential.value(),
-        contacts_pp: all.contacts_pp,
-        contacts_wall: all.contacts_wall,
-        max_overlap_d: all.max_overlap_d,
+    DiagnosticSums {
+        sums: pairs.then(&walls).then(&motion),
+        particles: owned,
     }
 }
 

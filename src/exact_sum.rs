@@ -118,6 +118,25 @@ impl ExactSum {
     }
 }
 
+impl ExactSum {
+    /// Append as f64 words: the partial count, the non-finite sum, the
+    /// partials (for a transport between processes).
+    pub fn encode(&self, out: &mut Vec<f64>) {
+        out.push(self.len as f64);
+        out.push(self.special);
+        out.extend_from_slice(&self.partials[..self.len]);
+    }
+
+    /// Read what `encode` wrote at the start of `words`; the rest after it.
+    pub fn decode<'a>(&mut self, words: &'a [f64]) -> &'a [f64] {
+        let len = (words[0] as usize).min(MAX_PARTIALS);
+        self.len = len;
+        self.special = words[1];
+        self.partials[..len].copy_from_slice(&words[2..2 + len]);
+        &words[2 + len..]
+    }
+}
+
 impl std::iter::FromIterator<f64> for ExactSum {
     fn from_iter<I: IntoIterator<Item = f64>>(terms: I) -> Self {
         let mut s = ExactSum::default();

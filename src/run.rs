@@ -4,12 +4,15 @@
 //! (keeping the last good checkpoint) when the state goes bad.
 
 use crate::config::Config;
+use crate::diagnostics::Diagnostics;
 use crate::diagnostics::{contact_force_sums, measure, worst_overlap};
 use crate::io::frames::FrameWriter;
 use crate::io::log::{Counters, ScalarLog};
-use crate::io::{read_checkpoint, write_checkpoint, FolderLock};
+use crate::io::{read_checkpoint, write_checkpoint, Checkpoint, FolderLock};
+use crate::math::Real;
+use crate::particles::Particles;
 use crate::restart::{checkpoint_of, resume};
-use crate::step::{Clock, Simulation, StageTimers};
+use crate::step::{Clock, Instability, Simulation, StageTimers};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -56,6 +59,8 @@ pub struct RunSummary {
     /// What was repaired in the outputs before the run went on (damaged
     /// frames dropped), one line each.
     pub repaired: Vec<String>,
+    /// On ranks: what the decomposition did (`decomp::SlabRun::report`).
+    pub decomposition: Option<String>,
 }
 
 impl RunSummary {
@@ -90,11 +95,6 @@ pub fn record_cadence(cfg: &Config) -> u64 {
         steps_of(cfg.output.log_interval, dt),
         steps_of(cfg.output.frame_interval, dt),
     )
-}
-
-/// Write the checkpoint of `sim` atomically.
-pub fn save(path: &Path, cfg: &Config, sim: &Simulation) -> Result<(), String> {
-    write_checkpoint(path, &checkpoint_of(cfg, sim)).map_err(|e| e.to_string())
 }
 
 /// What a failed run leaves to resume from, said truthfully: a fresh folder
@@ -136,16 +136,148 @@ fn end_step_of(until: f64, time: f64, step: u64, dt: f64) -> Result<u64, String>
     }
 }
 
-/// Run production. `stop` is raised by signal handlers; `progress` gets
-/// (simulated time, target time, particle-steps/s) now and then.
+/// Where a frame goes: (time, step, particles, per-particle contact force
+/// sums) into the frames file.
+pub type FrameSink<'a> = dyn FnMut(f64, u64, &Particles, &[Real]) -> Result<(), String> + 'a;
+
+/// What the production loop drives: one simulation in this process
+/// ([`Single`]), or this rank's slab of a decomposed one
+/// (`decomp::SlabRun`). Methods marked collective are called on every rank
+/// in the same order; on one process they are plain calls.
+pub trait Engine {
+    /// Steps taken since the bed was packed.
+    fn step_index(&self) -> u64;
+    /// Simulated time, s.
+    fn time(&self) -> f64;
+    /// Spheres in the whole bed.
+    fn bed_len(&self) -> usize;
+    /// Record the slot forces every `every` steps (the log's and frames'
+    /// cadence; `Simulation::record_every`).
+    fn set_record_every(&mut self, every: u64);
+    /// Take `n` steps. Collective.
+    fn advance(&mut self, n: u64) -> Result<(), Instability>;
+    /// The log's scalars of the whole bed. Collective.
+    fn diagnostics(&mut self) -> Diagnostics;
+    /// The worst overlap of the whole bed: (id, partner id or a wall,
+    /// overlap / d). Collective.
+    fn worst_overlap(&self) -> (u32, Option<u32>, Real);
+    /// The log's counters. Collective.
+    fn counters(&self) -> Counters;
+    /// Is `flag` set on any rank? Collective: every rank stops, or
+    /// checkpoints, at the same step.
+    fn any(&self, flag: bool) -> bool;
+    /// Does this process write the files (rank 0)?
+    fn writes(&self) -> bool;
+    /// Hand the frame of this step (time, step, particles, per-particle
+    /// contact force sums) to `write` on the writing rank. Collective.
+    fn frame(&mut self, write: &mut FrameSink) -> Result<(), String>;
+    /// The checkpoint of this step, on the writing rank. Collective.
+    fn checkpoint(&self, cfg: &Config) -> Option<Checkpoint>;
+    /// Stage times of this process's steps.
+    fn timers(&self) -> StageTimers;
+    /// What the decomposition did, one line (collective; none on one
+    /// process).
+    fn report(&self) -> Option<String> {
+        None
+    }
+}
+
+/// One simulation on the threads of this process.
+pub struct Single {
+    pub sim: Simulation,
+    force_sum: Vec<Real>,
+}
+
+impl Single {
+    pub fn new(sim: Simulation) -> Self {
+        let force_sum = Vec::with_capacity(sim.particles.len());
+        Single { sim, force_sum }
+    }
+}
+
+impl Engine for Single {
+    fn step_index(&self) -> u64 {
+        self.sim.step
+    }
+    fn time(&self) -> f64 {
+        self.sim.time
+    }
+    fn bed_len(&self) -> usize {
+        self.sim.particles.len()
+    }
+    fn set_record_every(&mut self, every: u64) {
+        self.sim.record_every = every;
+    }
+    fn advance(&mut self, n: u64) -> Result<(), Instability> {
+        self.sim.run_steps(n)
+    }
+    fn diagnostics(&mut self) -> Diagnostics {
+        measure(&self.sim)
+    }
+    fn worst_overlap(&self) -> (u32, Option<u32>, Real) {
+        worst_overlap(&self.sim)
+    }
+    fn counters(&self) -> Counters {
+        let s = &self.sim;
+        let (removed, inserted, queued) = s
+            .recirculation
+            .as_ref()
+            .map(|(d, _)| (d.removed, d.inserted, d.queue.len() as u64))
+            .unwrap_or_default();
+        Counters {
+            removed,
+            inserted,
+            queued,
+            rebuilds: s.rebuilds,
+        }
+    }
+    fn any(&self, flag: bool) -> bool {
+        flag
+    }
+    fn writes(&self) -> bool {
+        true
+    }
+    fn frame(&mut self, write: &mut FrameSink) -> Result<(), String> {
+        contact_force_sums(&self.sim, &mut self.force_sum);
+        write(
+            self.sim.time,
+            self.sim.step,
+            &self.sim.particles,
+            &self.force_sum,
+        )
+    }
+    fn checkpoint(&self, cfg: &Config) -> Option<Checkpoint> {
+        Some(checkpoint_of(cfg, &self.sim))
+    }
+    fn timers(&self) -> StageTimers {
+        self.sim.timers
+    }
+}
+
+/// Run production on the threads of this process. `stop` is raised by
+/// signal handlers; `progress` gets (simulated time, target time,
+/// particle-steps/s) now and then.
 pub fn run(
     opts: &RunOptions,
     stop: &AtomicBool,
+    progress: impl FnMut(f64, f64, f64),
+) -> Result<RunSummary, String> {
+    run_with(opts, stop, progress, |_, sim| Ok(Single::new(sim)))
+}
+
+/// Run production on the engine `engine_of` makes of the resumed input and
+/// simulation: the one loop of threads and ranks alike. On ranks, only
+/// rank 0 touches the output folder; every decision that changes what the
+/// ranks do next (stop, checkpoint) is agreed through `Engine::any`.
+pub fn run_with<E: Engine>(
+    opts: &RunOptions,
+    stop: &AtomicBool,
     mut progress: impl FnMut(f64, f64, f64),
+    engine_of: impl FnOnce(&Config, Simulation) -> Result<E, String>,
 ) -> Result<RunSummary, String> {
     let ck = read_checkpoint(&opts.restart).map_err(|e| e.to_string())?;
     let (stored_time, stored_step) = (ck.state.time, ck.state.step);
-    let (cfg, mut sim) =
+    let (cfg, sim) =
         resume(ck, opts.rate).map_err(|e| format!("{}: {e}", opts.restart.display()))?;
     let until = opts.until.unwrap_or(cfg.time.end_time);
     let end_step = end_step_of(until, stored_time, stored_step, cfg.time.dt)?;
@@ -162,104 +294,98 @@ pub fn run(
             output: Duration::ZERO,
             wall: Duration::ZERO,
             repaired: Vec::new(),
+            decomposition: None,
         });
     }
-    std::fs::create_dir_all(&opts.out)
-        .map_err(|e| format!("cannot create {}: {e}", opts.out.display()))?;
-    // Held to the end of the run: one job per folder.
-    let _lock = FolderLock::acquire(&opts.out)?;
+    let n = sim.particles.len();
+    let mut engine = engine_of(&cfg, sim)?;
     let ck_path = opts.out.join("checkpoint.h5");
-    let comments = vec![
-        format!("silo {}", env!("CARGO_PKG_VERSION")),
-        format!("rate_per_min={}", cfg.discharge.rate_per_min),
-        format!("dt={:e}", cfg.time.dt),
-        format!("particles={}", sim.particles.len()),
-    ];
-    // A run from step 0 (a packed bed) starts its outputs afresh, rows at
-    // t = 0 included; a resumed one keeps what came before its checkpoint.
-    let keep_until = if sim.step == 0 {
-        f64::NEG_INFINITY
+    // The files, on the writing rank; the others learn whether it could
+    // open them.
+    let opened = if engine.writes() {
+        Some(Outputs::open(opts, &cfg, &engine))
     } else {
-        sim.time
+        None
     };
-    let mut log = ScalarLog::open(&opts.out.join("log.csv"), &comments, keep_until)?;
-    let mut frames =
-        FrameWriter::open(&opts.out.join("frames.h5"), cfg.geometry.depth, keep_until)?;
-    let repaired = std::mem::take(&mut frames.repaired);
+    let failed = matches!(opened, Some(Err(_)));
+    if engine.any(failed) {
+        return Err(match opened {
+            Some(Err(e)) => e,
+            _ => "rank 0 could not open the output folder".into(),
+        });
+    }
+    let mut out = opened.and_then(Result::ok);
+    let repaired = out
+        .as_mut()
+        .map(|o| std::mem::take(&mut o.frames.repaired))
+        .unwrap_or_default();
     let dt = cfg.time.dt;
     let (log_every, frame_every, ck_every) = (
         steps_of(cfg.output.log_interval, dt),
         steps_of(cfg.output.frame_interval, dt),
         steps_of(cfg.output.checkpoint_interval, dt),
     );
-    sim.record_every = record_cadence(&cfg);
+    engine.set_record_every(record_cadence(&cfg));
     let limit = cfg.output.max_overlap_fraction;
-    let counters = |s: &Simulation| {
-        let (removed, inserted, queued) = s
-            .recirculation
-            .as_ref()
-            .map(|(d, _)| (d.removed, d.inserted, d.queue.len() as u64))
-            .unwrap_or_default();
-        Counters {
-            removed,
-            inserted,
-            queued,
-            rebuilds: s.rebuilds,
-        }
-    };
-    let mut force_sum = Vec::with_capacity(sim.particles.len());
-    let mut frame = |frames: &mut FrameWriter, sim: &Simulation| {
-        contact_force_sums(sim, &mut force_sum);
-        frames.write(sim.time, sim.step, &sim.particles, &force_sum)
-    };
-    if sim.step == 0 {
-        log.row(sim.time, &measure(&sim), &counters(&sim))?;
-        frame(&mut frames, &sim)?;
-    }
     // An output that fails stops the run: say what is left to resume from.
     let stopped = |e: String| format!("{e}; stopped, {}", kept(&ck_path));
+    if engine.step_index() == 0 {
+        let (d, c) = (engine.diagnostics(), engine.counters());
+        if let Some(o) = out.as_mut() {
+            o.log.row(engine.time(), &d, &c)?;
+        }
+        write_frame(&mut engine, out.as_mut())?;
+    }
     let start = Instant::now();
-    let (step0, mut last_ck_wall, mut last_report) = (sim.step, Instant::now(), Instant::now());
-    let timers0 = sim.timers;
+    let (step0, mut last_ck_wall, mut last_report) =
+        (engine.step_index(), Instant::now(), Instant::now());
+    let timers0 = engine.timers();
     let mut output = Duration::ZERO;
     let mut interrupted = false;
-    while sim.step < end_step {
+    while engine.step_index() < end_step {
+        let step = engine.step_index();
         // Fused steps up to the next output, the end, or a look at the
         // clock and the signals.
         let next = [log_every, frame_every, ck_every]
             .iter()
-            .map(|e| (sim.step / e + 1) * e)
-            .fold(end_step.min(sim.step + BATCH), u64::min);
-        sim.run_steps(next - sim.step)
+            .map(|e| (step / e + 1) * e)
+            .fold(end_step.min(step + BATCH), u64::min);
+        engine
+            .advance(next - step)
             .map_err(|e| format!("{e}; stopped, {}", kept(&ck_path)))?;
+        let step = engine.step_index();
         let t_out = Instant::now();
-        if sim.step.is_multiple_of(log_every) {
-            let d = measure(&sim);
+        if step.is_multiple_of(log_every) {
+            let d = engine.diagnostics();
             if d.max_overlap_d > limit {
-                let (a, b, o) = worst_overlap(&sim);
+                let (a, b, o) = engine.worst_overlap();
                 let with = b
                     .map(|b| format!("particle id {b}"))
                     .unwrap_or("a wall".into());
                 return Err(format!(
-                    "unstable at step {} (t = {:.6} s): particle id {a} overlaps {with} by {o:.4} d, above output.max_overlap_fraction = {limit}; stopped, {}",
-                    sim.step,
-                    sim.time,
+                    "unstable at step {step} (t = {:.6} s): particle id {a} overlaps {with} by {o:.4} d, above output.max_overlap_fraction = {limit}; stopped, {}",
+                    engine.time(),
                     kept(&ck_path)
                 ));
             }
-            log.row(sim.time, &d, &counters(&sim)).map_err(&stopped)?;
+            let c = engine.counters();
+            if let Some(o) = out.as_mut() {
+                o.log.row(engine.time(), &d, &c).map_err(&stopped)?;
+            }
         }
-        if sim.step.is_multiple_of(frame_every) {
-            frame(&mut frames, &sim).map_err(&stopped)?;
+        if step.is_multiple_of(frame_every) {
+            write_frame(&mut engine, out.as_mut()).map_err(&stopped)?;
         }
-        let wall_due = last_ck_wall.elapsed().as_secs_f64() >= cfg.output.checkpoint_wall_interval;
-        let asked = stop.load(Ordering::Relaxed)
-            || opts
-                .wall_limit
-                .is_some_and(|w| start.elapsed().as_secs_f64() >= w);
-        if sim.step.is_multiple_of(ck_every) || wall_due || asked {
-            log.flush().map_err(&stopped)?;
-            save(&ck_path, &cfg, &sim).map_err(&stopped)?;
+        let wall_due =
+            engine.any(last_ck_wall.elapsed().as_secs_f64() >= cfg.output.checkpoint_wall_interval);
+        let asked = engine.any(
+            stop.load(Ordering::Relaxed)
+                || opts
+                    .wall_limit
+                    .is_some_and(|w| start.elapsed().as_secs_f64() >= w),
+        );
+        if step.is_multiple_of(ck_every) || wall_due || asked {
+            save_checkpoint(&engine, &cfg, out.as_mut(), &ck_path).map_err(&stopped)?;
             last_ck_wall = Instant::now();
         }
         output += t_out.elapsed();
@@ -268,30 +394,95 @@ pub fn run(
             break;
         }
         if last_report.elapsed().as_secs_f64() >= 1.0 {
-            let speed = (sim.step - step0) as f64 * sim.particles.len() as f64
-                / start.elapsed().as_secs_f64();
-            progress(sim.time, until, speed);
+            let speed = (step - step0) as f64 * n as f64 / start.elapsed().as_secs_f64();
+            progress(engine.time(), until, speed);
             last_report = Instant::now();
         }
     }
     let t_out = Instant::now();
-    log.flush()?;
-    if !interrupted {
-        save(&ck_path, &cfg, &sim)?;
+    if interrupted {
+        if let Some(o) = out.as_mut() {
+            o.log.flush()?;
+        }
+    } else {
+        save_checkpoint(&engine, &cfg, out.as_mut(), &ck_path)?;
     }
     output += t_out.elapsed();
     let wall = start.elapsed();
     let secs = wall.as_secs_f64().max(1e-9);
+    let steps = engine.step_index() - step0;
     Ok(RunSummary {
-        time: sim.time,
-        steps: sim.step - step0,
+        time: engine.time(),
+        steps,
         interrupted,
         already_done: false,
         checkpoint: ck_path,
-        speed: (sim.step - step0) as f64 * sim.particles.len() as f64 / secs,
-        split: sim.timers.since(&timers0),
+        speed: steps as f64 * n as f64 / secs,
+        split: engine.timers().since(&timers0),
         output,
         wall,
         repaired,
+        decomposition: engine.report(),
     })
+}
+
+/// The output folder of a run: held by a lock to the end, its log and
+/// frames open.
+struct Outputs {
+    _lock: FolderLock,
+    log: ScalarLog,
+    frames: FrameWriter,
+}
+
+impl Outputs {
+    fn open(opts: &RunOptions, cfg: &Config, engine: &impl Engine) -> Result<Outputs, String> {
+        std::fs::create_dir_all(&opts.out)
+            .map_err(|e| format!("cannot create {}: {e}", opts.out.display()))?;
+        // Held to the end of the run: one job per folder.
+        let lock = FolderLock::acquire(&opts.out)?;
+        let comments = vec![
+            format!("silo {}", env!("CARGO_PKG_VERSION")),
+            format!("rate_per_min={}", cfg.discharge.rate_per_min),
+            format!("dt={:e}", cfg.time.dt),
+            format!("particles={}", engine.bed_len()),
+        ];
+        // A run from step 0 (a packed bed) starts its outputs afresh, rows
+        // at t = 0 included; a resumed one keeps what came before its
+        // checkpoint.
+        let keep_until = if engine.step_index() == 0 {
+            f64::NEG_INFINITY
+        } else {
+            engine.time()
+        };
+        let log = ScalarLog::open(&opts.out.join("log.csv"), &comments, keep_until)?;
+        let frames =
+            FrameWriter::open(&opts.out.join("frames.h5"), cfg.geometry.depth, keep_until)?;
+        Ok(Outputs {
+            _lock: lock,
+            log,
+            frames,
+        })
+    }
+}
+
+fn write_frame(engine: &mut impl Engine, out: Option<&mut Outputs>) -> Result<(), String> {
+    match out {
+        Some(o) => engine.frame(&mut |t, step, p, f| o.frames.write(t, step, p, f)),
+        None => engine.frame(&mut |_, _, _, _| Ok(())),
+    }
+}
+
+/// The log flushed, then the checkpoint written atomically (collective).
+fn save_checkpoint(
+    engine: &impl Engine,
+    cfg: &Config,
+    out: Option<&mut Outputs>,
+    path: &Path,
+) -> Result<(), String> {
+    let ck = engine.checkpoint(cfg);
+    if let (Some(o), Some(ck)) = (out, ck) {
+        o.log.flush()?;
+        write_checkpoint(path, &ck).map_err(|e| e.to_string())?;
+    }
+    Ok(())
 }

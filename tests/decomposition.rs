@@ -7,7 +7,8 @@
 mod common;
 
 use silo::config::Config;
-use silo::decomp::Subdomains;
+use silo::decomp::{SlabRun, ThreadTransport, Transport};
+use silo::diagnostics::{measure, Diagnostics};
 use silo::state::State;
 use silo::step::Simulation;
 
@@ -44,6 +45,50 @@ fn start(cfg: &Config, bed: &State) -> Simulation {
     sim
 }
 
+/// The bed `bed` run for STEPS in `k` thread ranks; the whole bed at the
+/// end (rank 0's gather), the redistributions, particles that changed
+/// rank, and the owned and ghost counts at the start.
+type Decomposed = (State, u64, usize, Vec<(usize, usize)>, Diagnostics);
+
+fn decomposed(cfg: &Config, bed: &State, k: usize, margin: f64) -> Decomposed {
+    let first = start(cfg, bed);
+    let recirculation = first.recirculation.clone();
+    let state = first.snapshot();
+    let handles: Vec<_> = ThreadTransport::ranks(k)
+        .into_iter()
+        .map(|t| {
+            let (cfg, state, recirculation) = (cfg.clone(), state.clone(), recirculation.clone());
+            std::thread::spawn(move || {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(1)
+                    .build()
+                    .unwrap();
+                pool.install(|| {
+                    let mut run = SlabRun::new(t, &cfg, state, recirculation, margin).unwrap();
+                    let counts = run.counts();
+                    let me = run.transport().rank();
+                    let mine: Vec<u32> = run.sim.particles.id[..run.owned].to_vec();
+                    for _ in 0..STEPS {
+                        run.step().unwrap();
+                    }
+                    let end = run.gather();
+                    let diagnostics = run.diagnostics();
+                    let moved = mine
+                        .iter()
+                        .filter(|&&id| run.slabs().owner(&end.particles.pos[id as usize]) != me)
+                        .count();
+                    (end, run.redistributions, moved, counts, diagnostics)
+                })
+            })
+        })
+        .collect();
+    let results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+    let moved = results.iter().map(|r| r.2).sum();
+    let counts = results.iter().map(|r| r.3).collect();
+    let (end, redistributions, _, _, diagnostics) = results.into_iter().next().unwrap();
+    (end, redistributions, moved, counts, diagnostics)
+}
+
 #[test]
 fn slabs_with_ghosts_give_the_bits_of_one_simulation() {
     let cfg = input();
@@ -56,46 +101,27 @@ fn slabs_with_ghosts_give_the_bits_of_one_simulation() {
     let (d, _) = one.recirculation.as_ref().unwrap();
     assert!(d.removed >= 10 && d.inserted >= 10, "recirculated");
     let reference = bits(&one.snapshot());
+    let log_row = measure(&one);
     for (k, margin) in [(1, 1.0), (2, 1.0), (3, 2.0), (4, 1.0)] {
-        let mut split = Subdomains::new(&cfg, start(&cfg, &bed), k, margin).unwrap();
-        let counts = split.counts();
+        let (end, redistributions, moved, counts, diagnostics) = decomposed(&cfg, &bed, k, margin);
+        eprintln!("K = {k}: owned and ghosts at the start {counts:?}, {redistributions} redistributions, {moved} particles changed rank");
         if k > 1 {
             assert!(
                 counts.iter().all(|&(_, g)| g > 0),
-                "K = {k}: every slab has ghosts: {counts:?}"
+                "K = {k}: every rank has ghosts: {counts:?}"
             );
-        }
-        let first_owner: Vec<usize> = {
-            let s = split.gather();
-            s.particles
-                .pos
-                .iter()
-                .map(|x| split.slabs().owner(x))
-                .collect()
-        };
-        for _ in 0..STEPS {
-            split.step().unwrap();
-        }
-        let end = split.gather();
-        let changed = end
-            .particles
-            .pos
-            .iter()
-            .zip(&first_owner)
-            .filter(|(x, &o)| split.slabs().owner(x) != o)
-            .count();
-        eprintln!(
-            "K = {k}: counts at the start {counts:?}, {} redistributions, {changed} particles changed slab",
-            split.redistributions
-        );
-        if k > 1 {
-            assert!(changed > 0, "K = {k}: particles must cross slab bounds");
+            assert!(moved > 0, "K = {k}: particles must change rank");
         }
         let got = bits(&end);
         let differing = got.iter().zip(&reference).filter(|(a, b)| a != b).count();
         assert_eq!(
             differing, 0,
             "K = {k}: {differing} particles differ from one simulation"
+        );
+        assert_eq!(
+            format!("{diagnostics:?}"),
+            format!("{log_row:?}"),
+            "K = {k}: the log's scalars differ"
         );
     }
 }
@@ -104,6 +130,9 @@ fn slabs_with_ghosts_give_the_bits_of_one_simulation() {
 fn the_list_order_is_refused() {
     let cfg = common::silo_config(common::SMALL_SILO, 100, "seed: 5\n");
     let (sim, _) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();
-    let err = Subdomains::new(&cfg, sim, 2, 1.0).err().expect("refused");
+    let t = ThreadTransport::ranks(1).pop().unwrap();
+    let err = SlabRun::new(t, &cfg, sim.snapshot(), None, 1.0)
+        .err()
+        .expect("refused");
     assert!(err.contains("sum_order"), "{err}");
 }

@@ -3,7 +3,8 @@
 # behind the quality gates: formatting, and clippy without warnings.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-./tools/setup.sh
+# The MPI packages too: the suite tests the `mpi` feature.
+./tools/setup.sh --mpi
 # The gates need rustfmt and clippy; rustup adds them where they are missing.
 for tool in rustfmt clippy; do
   if ! cargo "${tool/rustfmt/fmt}" --version >/dev/null 2>&1; then
@@ -17,6 +18,10 @@ for tool in rustfmt clippy; do
 done
 cargo fmt --check
 cargo clippy --release --locked --all-targets -- -D warnings
+cargo clippy --release --locked --features mpi --lib --bins --tests -- -D warnings
 cargo build --release --locked --all-targets
 cargo test --release --locked
+# The `mpi` feature: silo on 1-4 Open MPI ranks against threads
+# (tests/mpi.rs; oversubscribes the cores).
+cargo test --release --locked --features mpi --test mpi
 ./tools/slurm-test.sh

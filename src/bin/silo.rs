@@ -210,20 +210,57 @@ fn pack_bed(cfg: &Config) -> Result<(silo::step::Simulation, PackStats), String>
     pack(cfg, pack_progress()).map_err(|e| e.to_string())
 }
 
-fn dispatch(cli: Cli) -> Result<(), String> {
+/// Where this process runs: alone, or as rank `rank` of `size`.
+#[derive(Clone, Copy)]
+struct Ranks {
+    rank: usize,
+    size: usize,
+}
+
+impl Ranks {
+    const ALONE: Ranks = Ranks { rank: 0, size: 1 };
+
+    /// Refuse a command that runs on one process only.
+    fn one_process(&self, command: &str) -> Result<(), String> {
+        if self.size > 1 {
+            return Err(format!(
+                "`silo {command}` runs on one process (its threads), not on {} MPI ranks: start it without mpirun/srun",
+                self.size
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// `--threads 0` on ranks: the cores shared out among the node's ranks.
+fn threads_per_rank(threads: usize, ranks: Ranks) -> usize {
+    if threads != 0 || ranks.size == 1 {
+        return threads;
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let local = ["OMPI_COMM_WORLD_LOCAL_SIZE", "MPI_LOCALNRANKS"]
+        .iter()
+        .find_map(|v| std::env::var(v).ok()?.parse::<usize>().ok())
+        .unwrap_or(ranks.size);
+    (cores / local.max(1)).max(1)
+}
+
+fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
     check_threads("--threads", &[cli.threads])?;
+    let threads = threads_per_rank(cli.threads, ranks);
     match cli.command {
         Command::Pack {
             input,
             output,
             seed,
         } => {
+            ranks.one_process("pack")?;
             let mut cfg = load(&input)?;
             if let Some(s) = seed {
                 cfg.seed = s;
             }
             silo::io::check_writable(&output)?;
-            let (bed, stats) = silo::threads::with_threads(cli.threads, || pack_bed(&cfg))?;
+            let (bed, stats) = silo::threads::with_threads(threads, || pack_bed(&cfg))?;
             print_stats(&stats);
             let mut ck = silo::restart::checkpoint_of(&cfg, &bed);
             ck.pack_stats = Some(stats);
@@ -267,7 +304,7 @@ fn dispatch(cli: Cli) -> Result<(), String> {
                 until,
                 wall_limit,
             };
-            let tty = std::io::stderr().is_terminal();
+            let tty = ranks.rank == 0 && std::io::stderr().is_terminal();
             let bar = tty.then(|| {
                 let b = indicatif::ProgressBar::new(1000);
                 b.set_style(
@@ -277,21 +314,27 @@ fn dispatch(cli: Cli) -> Result<(), String> {
                 b
             });
             let mut last_line = std::time::Instant::now();
-            let summary = silo::threads::with_threads(cli.threads, || {
-                run(&opts, &stop, |t, until, speed| {
-                    if let Some(b) = &bar {
+            let report = ranks.rank == 0;
+            let summary = silo::threads::with_threads(threads, || {
+                let progress = |t: f64, until: f64, speed: f64| {
+                    if !report {
+                    } else if let Some(b) = &bar {
                         b.set_position((1000.0 * t / until.max(1e-12)) as u64);
                         b.set_message(format!("{t:.3} / {until} s, {speed:.3e} particle-steps/s"));
                     } else if last_line.elapsed().as_secs_f64() >= 10.0 {
                         eprintln!("t = {t:.3} / {until} s, {speed:.3e} particle-steps/s");
                         last_line = std::time::Instant::now();
                     }
-                })
+                };
+                run_on(ranks, &opts, &stop, progress)
             });
             if let Some(b) = &bar {
                 b.finish_and_clear();
             }
             let s = summary?;
+            if ranks.rank != 0 {
+                return Ok(());
+            }
             if s.already_done {
                 println!(
                     "{} is already at t = {} s (--until): nothing to do",
@@ -311,6 +354,9 @@ fn dispatch(cli: Cli) -> Result<(), String> {
                 s.checkpoint.display()
             );
             println!("{}", s.split_line());
+            if let Some(d) = &s.decomposition {
+                println!("decomposition: {d}");
+            }
             if s.interrupted {
                 println!(
                     "stopped early; resume with: silo run --restart {}",
@@ -320,6 +366,7 @@ fn dispatch(cli: Cli) -> Result<(), String> {
             Ok(())
         }
         Command::Accuracy(a) => {
+            ranks.one_process("accuracy")?;
             let cfg = load(&a.input)?;
             let spec = AccuracySpec {
                 dts: a.dts,
@@ -329,7 +376,7 @@ fn dispatch(cli: Cli) -> Result<(), String> {
                 settle: a.settle,
                 duration: a.duration,
             };
-            silo::threads::with_threads(cli.threads, || {
+            silo::threads::with_threads(threads, || {
                 silo::accuracy::report(
                     &cfg,
                     &a.input,
@@ -346,9 +393,10 @@ fn dispatch(cli: Cli) -> Result<(), String> {
             output,
             relax,
         } => {
+            ranks.one_process("import")?;
             let cfg = load(&input)?;
             silo::io::check_writable(&output)?;
-            let (ck, s) = silo::threads::with_threads(cli.threads, || {
+            let (ck, s) = silo::threads::with_threads(threads, || {
                 silo::pack::import(&cfg, &input, &dump, relax)
             })?;
             write_checkpoint(&output, &ck).map_err(|e| e.to_string())?;
@@ -357,6 +405,7 @@ fn dispatch(cli: Cli) -> Result<(), String> {
             Ok(())
         }
         Command::Info { file } => {
+            ranks.one_process("info")?;
             print!("{}", describe(&file).map_err(|e| e.to_string())?);
             Ok(())
         }
@@ -369,6 +418,7 @@ fn dispatch(cli: Cli) -> Result<(), String> {
             warmup,
             thread_counts,
         } => {
+            ranks.one_process("bench")?;
             check_threads("--thread-counts", &thread_counts)?;
             let mut cfg = load(&input)?;
             if let Some(r) = rate {
@@ -378,7 +428,7 @@ fn dispatch(cli: Cli) -> Result<(), String> {
                 Some(path) => silo::bench::bed_of(&cfg, &path)?,
                 None => {
                     eprintln!("packing the bed of {} ...", input.display());
-                    let (bed, stats) = silo::threads::with_threads(cli.threads, || pack_bed(&cfg))?;
+                    let (bed, stats) = silo::threads::with_threads(threads, || pack_bed(&cfg))?;
                     print_stats(&stats);
                     bed
                 }
@@ -444,15 +494,63 @@ fn dispatch(cli: Cli) -> Result<(), String> {
     }
 }
 
+/// Production on this process's threads, or on the MPI ranks it is one of.
+fn run_on(
+    ranks: Ranks,
+    opts: &RunOptions,
+    stop: &AtomicBool,
+    progress: impl FnMut(f64, f64, f64),
+) -> Result<silo::run::RunSummary, String> {
+    if ranks.size == 1 {
+        return run(opts, stop, progress);
+    }
+    #[cfg(feature = "mpi")]
+    return silo::decomp::mpi::run_on_ranks(opts, stop, progress);
+    #[cfg(not(feature = "mpi"))]
+    unreachable!("ranks without the mpi feature are refused at start-up")
+}
+
 fn main() -> ExitCode {
     let cli = match silo::cli::parse::<Cli>("silo") {
         Ok(c) => c,
         Err(code) => return code,
     };
-    match dispatch(cli) {
-        Ok(()) => ExitCode::SUCCESS,
+    let launched = silo::decomp::launch::launcher_ranks();
+    #[cfg(not(feature = "mpi"))]
+    let (ranks, _mpi) = match silo::decomp::launch::refuse_without_mpi(launched) {
+        Ok(()) => (Ranks::ALONE, ()),
         Err(e) => {
             eprintln!("silo: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    #[cfg(feature = "mpi")]
+    let (ranks, _mpi) = match launched.map(|_| silo::decomp::mpi::initialize()) {
+        None => (Ranks::ALONE, None),
+        Some(Ok(m)) => (
+            Ranks {
+                rank: m.rank,
+                size: m.size,
+            },
+            Some(m),
+        ),
+        Some(Err(e)) => {
+            eprintln!("silo: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match dispatch(cli, ranks) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            if ranks.rank == 0 {
+                eprintln!("silo: {e}");
+            }
+            // The other ranks may be waiting in a collective: end the job.
+            #[cfg(feature = "mpi")]
+            if ranks.size > 1 {
+                use mpi::traits::Communicator;
+                mpi::topology::SimpleCommunicator::world().abort(1);
+            }
             ExitCode::FAILURE
         }
     }

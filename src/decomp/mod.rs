@@ -1,0 +1,752 @@
+//! Domain decomposition: the bed split into slabs along its longest extent,
+//! each rank a simulation of its owned particles plus ghost copies of the
+//! particles within a halo (docs/mpi-design.md).
+//!
+//! `SlabRun` is one rank's side of the protocol, written against a
+//! `Transport`: `ThreadTransport` runs the ranks as threads of one process
+//! (what the tests use without MPI), `mpi::MpiTransport` (feature `mpi`)
+//! runs them as MPI ranks. With `sum_order: canonical` the ranks together
+//! give the bits of one simulation (tests/decomposition.rs).
+
+pub mod launch;
+#[cfg(feature = "mpi")]
+pub mod mpi;
+mod share;
+mod transport;
+
+pub use share::Share;
+pub use transport::{ThreadTransport, Transport};
+
+use crate::config::{Config, SumOrder};
+use crate::diagnostics::{
+    contact_force_sums, measure_share, worst_overlap, DiagnosticSums, Diagnostics,
+};
+use crate::discharge::{Discharge, DischargeGeometry};
+use crate::io::log::Counters;
+use crate::io::Checkpoint;
+use crate::math::{Real, Vec3};
+use crate::particles::Particles;
+use crate::run::{Engine, FrameSink};
+use crate::scene::Scene;
+use crate::state::{History, State};
+use crate::step::{Clock, Instability, Simulation, StageTimers};
+use std::time::{Duration, Instant};
+
+/// The ghost margin of production runs on ranks, in skins: ghosts within
+/// 2r + 2 margin of a slab; a redistribution once a sphere has moved more
+/// than the margin (docs/mpi-design.md).
+pub const MARGIN_SKINS: Real = 2.0;
+
+/// Slab bounds along one axis: slab s holds coordinates in
+/// `[bounds[s - 1], bounds[s])`, the first from minus infinity, the last
+/// to plus infinity.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Slabs {
+    /// 0, 1 or 2: x, y or z.
+    pub axis: usize,
+    /// The K - 1 inner bounds, ascending.
+    pub bounds: Vec<Real>,
+}
+
+impl Slabs {
+    /// K slabs along `axis` with (as nearly as ties allow) equal counts of
+    /// `pos`: each inner bound halfway between the two particles it
+    /// separates in the sorted order.
+    pub fn balanced(pos: &[Vec3], axis: usize, k: usize) -> Slabs {
+        assert!(k >= 1 && axis < 3, "at least one slab, along x, y or z");
+        let mut c: Vec<Real> = pos.iter().map(|p| p[axis]).collect();
+        c.sort_unstable_by(Real::total_cmp);
+        let n = c.len();
+        let bounds = (1..k)
+            .map(|s| {
+                let at = s * n / k;
+                match (at.checked_sub(1).and_then(|a| c.get(a)), c.get(at)) {
+                    (Some(a), Some(b)) => 0.5 * (a + b),
+                    (None, Some(b)) => *b,
+                    (Some(a), None) => *a,
+                    (None, None) => 0.0,
+                }
+            })
+            .collect();
+        Slabs { axis, bounds }
+    }
+
+    /// The longest side of a scene's box (depth x, the profile's y and z).
+    pub fn longest_axis(scene: &Scene) -> usize {
+        let (y0, y1, z0) = scene.extent();
+        let sides = [scene.depth, y1 - y0, scene.top() - z0];
+        (0..3).fold(0, |a, b| if sides[b] > sides[a] { b } else { a })
+    }
+
+    pub fn count(&self) -> usize {
+        self.bounds.len() + 1
+    }
+
+    /// The slab that owns a particle at `p`.
+    pub fn owner(&self, p: &Vec3) -> usize {
+        self.bounds.partition_point(|&b| b <= p[self.axis])
+    }
+
+    /// Is `p` within `halo` of slab s (and not inside it)?
+    pub fn is_ghost_of(&self, s: usize, p: &Vec3, halo: Real) -> bool {
+        let x = p[self.axis];
+        let lo = if s == 0 {
+            Real::NEG_INFINITY
+        } else {
+            self.bounds[s - 1]
+        };
+        let hi = self.bounds.get(s).copied().unwrap_or(Real::INFINITY);
+        (x < lo && x >= lo - halo) || (x >= hi && x < hi + halo)
+    }
+}
+
+/// One rank's slab of a decomposed run (see the module notes): its
+/// simulation holds the owned particles first, then the ghosts, both in
+/// ascending id.
+pub struct SlabRun<T: Transport> {
+    transport: T,
+    cfg: Config,
+    scene: Scene,
+    /// The slab's simulation (owned particles, then ghosts).
+    pub sim: Simulation,
+    /// Owned particles: `sim.particles[..owned]`.
+    pub owned: usize,
+    slabs: Slabs,
+    /// Ghosts are the particles within this distance of a slab, m.
+    halo: Real,
+    /// A redistribution is due when any particle has moved this far since
+    /// the last, m (halo = contact distance + 2 margin).
+    margin: Real,
+    /// Owned positions at the last redistribution.
+    since: Vec<Vec3>,
+    /// Per rank: the owned indices whose motion it holds as ghosts.
+    send: Vec<Vec<u32>>,
+    /// Per rank: the ghost indices it sends the motion of.
+    recv: Vec<Vec<u32>>,
+    send_buf: Vec<Vec<f64>>,
+    /// The recirculation, the same on every rank.
+    recirculation: Option<(Discharge, DischargeGeometry)>,
+    clock: Clock,
+    step: u64,
+    dt: Real,
+    /// Redistributions so far.
+    pub redistributions: u64,
+    /// What this rank's decomposition has done.
+    pub stats: SlabStats,
+    /// Slot forces every this many steps (`Simulation::record_every`).
+    record_every: u64,
+    /// List builds of this rank's earlier simulations (one per
+    /// redistribution), and of the stored run (counted on rank 0).
+    rebuilds_before: u64,
+    /// Spheres in the whole bed.
+    bed_len: usize,
+    /// Frame buffer: this rank's contact force sums.
+    force_sum: Vec<Real>,
+}
+
+impl<T: Transport> SlabRun<T> {
+    /// This rank's slab of the bed `state` (the same on every rank), run
+    /// with input `cfg` (which must say `sum_order: canonical`), with its
+    /// recirculation from `recirculation`, in `transport.size()` slabs
+    /// along the scene's longest side, with a margin of `margin_skins`
+    /// skins. Collective: every rank calls it with the same state.
+    pub fn new(
+        transport: T,
+        cfg: &Config,
+        state: State,
+        recirculation: Option<(Discharge, DischargeGeometry)>,
+        margin_skins: Real,
+    ) -> Result<Self, String> {
+        if cfg.sum_order != SumOrder::Canonical {
+            return Err("sum_order: ranks match one process only with sum_order: canonical; set it in the input (docs/input.md)".into());
+        }
+        if !(margin_skins > 0.0 && margin_skins.is_finite()) {
+            return Err(format!(
+                "the ghost margin must be a positive number of skins, got {margin_skins}"
+            ));
+        }
+        let scene = cfg.scene().map_err(|e| e.to_string())?;
+        let mut cfg = cfg.clone();
+        // Owned-then-ghosts stays as it is between redistributions: no
+        // reordering (the canonical order does not care about the layout).
+        cfg.neighbor.reorder_every = 0;
+        let skin = cfg.skin();
+        let margin = margin_skins * skin;
+        let radius = 0.5 * cfg.particles.diameter;
+        let clock = Clock::resumed(state.time, state.step, cfg.time.dt);
+        let axis = Slabs::longest_axis(&scene);
+        let k = transport.size();
+        let transport_rank = transport.rank();
+        if state.particles.len() < k {
+            return Err(format!(
+                "{} ranks for a bed of {} spheres: use at most one rank per sphere (fewer ranks)",
+                k,
+                state.particles.len()
+            ));
+        }
+        let empty = State {
+            particles: Particles::default(),
+            ref_pos: Vec::new(),
+            history: History::default(),
+            time: state.time,
+            step: state.step,
+            rebuilds: 0,
+        };
+        let sim = Simulation::resume(&cfg, scene.clone(), empty, cfg.time.dt);
+        let mut run = SlabRun {
+            transport,
+            scene,
+            sim,
+            owned: 0,
+            slabs: Slabs {
+                axis,
+                bounds: Vec::new(),
+            },
+            halo: 2.0 * radius + 2.0 * margin,
+            margin,
+            since: Vec::new(),
+            send: vec![Vec::new(); k],
+            recv: vec![Vec::new(); k],
+            send_buf: vec![Vec::new(); k],
+            recirculation,
+            clock,
+            step: state.step,
+            dt: cfg.time.dt,
+            redistributions: 0,
+            stats: SlabStats::default(),
+            record_every: 1,
+            rebuilds_before: if transport_rank == 0 {
+                state.rebuilds
+            } else {
+                0
+            },
+            bed_len: state.particles.len(),
+            force_sum: Vec::new(),
+            cfg,
+        };
+        run.split(state);
+        Ok(run)
+    }
+
+    pub fn transport(&self) -> &T {
+        &self.transport
+    }
+
+    pub fn slabs(&self) -> &Slabs {
+        &self.slabs
+    }
+
+    /// Steps taken.
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> Real {
+        self.clock.at(self.step, self.dt)
+    }
+
+    /// Owned and ghost counts of this rank.
+    pub fn counts(&self) -> (usize, usize) {
+        (self.owned, self.sim.particles.len() - self.owned)
+    }
+
+    /// The recirculation (the same on every rank).
+    pub fn recirculation(&self) -> Option<&Discharge> {
+        self.recirculation.as_ref().map(|(d, _)| d)
+    }
+
+    /// The whole bed by id, on every rank. Collective.
+    pub fn gather(&self) -> State {
+        let all = self
+            .transport
+            .all_gather(&Share::of(&self.sim, self.owned).encode());
+        let shares: Vec<Share> = all.iter().map(|b| Share::decode(b)).collect();
+        Share::assemble(&shares, self.time(), self.step)
+    }
+
+    /// The log's scalars of the whole bed, on every rank: each rank's exact
+    /// partial sums, merged. Collective.
+    pub fn diagnostics(&self) -> Diagnostics {
+        let mine = measure_share(&self.sim, self.owned);
+        let all = self.transport.all_gather(&mine.encode());
+        let mut sums = DiagnosticSums::default();
+        for b in &all {
+            sums.merge(&DiagnosticSums::decode(b));
+        }
+        sums.finish(&self.sim)
+    }
+
+    /// Take this rank's slab of the whole bed `state`.
+    fn split(&mut self, state: State) {
+        let k = self.transport.size();
+        let me = self.transport.rank();
+        let p = &state.particles;
+        self.slabs = Slabs::balanced(&p.pos, self.slabs.axis, k);
+        // Every rank sees the whole bed: who owns what, and who holds what
+        // as a ghost, in ascending id (the gathered state is by id).
+        let owner: Vec<usize> = p.pos.iter().map(|x| self.slabs.owner(x)).collect();
+        let mut local: Vec<usize> = (0..p.len()).filter(|&i| owner[i] == me).collect();
+        let owned = local.len();
+        let ghost_of = |s: usize, i: usize| self.slabs.is_ghost_of(s, &p.pos[i], self.halo);
+        local.extend((0..p.len()).filter(|&i| ghost_of(me, i)));
+        for q in 0..k {
+            self.send[q].clear();
+            self.recv[q].clear();
+            if q == me {
+                continue;
+            }
+            for (o, &i) in local[..owned].iter().enumerate() {
+                if ghost_of(q, i) {
+                    self.send[q].push(o as u32);
+                }
+            }
+            for (o, &i) in local.iter().enumerate().skip(owned) {
+                if owner[i] == q {
+                    self.recv[q].push(o as u32);
+                }
+            }
+        }
+        if self.redistributions > 0 {
+            // Arrivals: owned now, not before (ids are 0..n).
+            let mut before = vec![false; p.len()];
+            for &id in &self.sim.particles.id[..self.owned] {
+                before[id as usize] = true;
+            }
+            self.stats.arrived += local[..owned]
+                .iter()
+                .filter(|&&i| !before[p.id[i] as usize])
+                .count() as u64;
+        }
+        let mut q = Particles::default();
+        for &i in &local {
+            q.id.push(p.id[i]);
+            q.pos.push(p.pos[i]);
+            q.vel.push(p.vel[i]);
+            q.omega.push(p.omega[i]);
+            q.force.push(p.force[i]);
+            q.torque.push(p.torque[i]);
+            q.passes.push(p.passes[i]);
+        }
+        let n = state.particles.len();
+        let mut here = vec![false; n];
+        for &id in &q.id {
+            here[id as usize] = true;
+        }
+        let history = History {
+            pairs: state
+                .history
+                .pairs
+                .iter()
+                .filter(|e| here[e.0 as usize] && here[e.1 as usize])
+                .copied()
+                .collect(),
+            walls: state
+                .history
+                .walls
+                .iter()
+                .filter(|e| here[e.0 as usize])
+                .copied()
+                .collect(),
+        };
+        self.since = q.pos[..owned].to_vec();
+        let sub = State {
+            ref_pos: q.pos.clone(),
+            particles: q,
+            history,
+            time: state.time,
+            step: state.step,
+            rebuilds: 0,
+        };
+        let timers = self.sim.timers;
+        self.rebuilds_before += self.sim.rebuilds;
+        self.sim = Simulation::resume(&self.cfg, self.scene.clone(), sub, self.dt);
+        self.sim.timers = timers;
+        self.sim.record_every = self.record_every;
+        self.sim.clock = self.clock;
+        self.sim.time = self.clock.at(self.step, self.dt);
+        self.owned = owned;
+        self.redistributions += 1;
+    }
+
+    /// Copy each ghost's motion from its owner.
+    fn update_ghosts(&mut self) {
+        let p = &self.sim.particles;
+        for (buf, list) in self.send_buf.iter_mut().zip(&self.send) {
+            buf.clear();
+            for &k in list {
+                let k = k as usize;
+                for v in [p.pos[k], p.vel[k], p.omega[k]] {
+                    buf.extend_from_slice(v.as_slice());
+                }
+            }
+        }
+        let got = self.transport.exchange(&self.send_buf);
+        let p = &mut self.sim.particles;
+        for (buf, list) in got.iter().zip(&self.recv) {
+            assert_eq!(buf.len(), 9 * list.len(), "ghost motion from a rank");
+            for (row, &k) in buf.chunks_exact(9).zip(list) {
+                let k = k as usize;
+                p.pos[k] = Vec3::new(row[0], row[1], row[2]);
+                p.vel[k] = Vec3::new(row[3], row[4], row[5]);
+                p.omega[k] = Vec3::new(row[6], row[7], row[8]);
+            }
+        }
+        self.sim.resync_drift();
+    }
+
+    /// Has an owned particle moved more than the margin since the last
+    /// redistribution?
+    fn beyond_margin(&self) -> bool {
+        let m2 = self.margin * self.margin;
+        let p = &self.sim.particles;
+        p.pos[..self.owned].iter().zip(&self.since).any(|(x, s)| {
+            let d2 = (x - s).norm_squared();
+            // NaN counts as beyond.
+            d2 > m2 || d2.is_nan()
+        })
+    }
+
+    /// One step of `dt`, as `Simulation::step` takes it on one process.
+    /// Collective.
+    pub fn step(&mut self) -> Result<(), Instability> {
+        let t0 = Instant::now();
+        self.sim.drift_first_half();
+        self.update_ghosts();
+        // Recirculation acts in this step when a removal is due or a
+        // sphere waits: the same `now` as `Simulation::recirculate`.
+        let now = self.clock.at(self.step + 1, self.dt) + 0.5 * self.dt;
+        let recirculates = self
+            .recirculation
+            .as_ref()
+            .is_some_and(|(d, _)| now >= d.next_due || !d.queue.is_empty());
+        // Every rank takes the same branch: the flag is agreed on.
+        let due = self.transport.any(recirculates || self.beyond_margin());
+        let t1 = Instant::now();
+        self.stats.exchange += t1 - t0;
+        if due {
+            let mine = Share::of(&self.sim, self.owned).encode();
+            self.stats.redistribution_words += mine.len() as u64;
+            let all = self.transport.all_gather(&mine);
+            let shares: Vec<Share> = all.iter().map(|b| Share::decode(b)).collect();
+            let mut state = Share::assemble(&shares, self.time(), self.step);
+            let mut moves = Vec::new();
+            if let Some((d, geo)) = self.recirculation.as_mut() {
+                let (mut candidates, mut moved) = (Vec::new(), Vec::new());
+                let before = state.particles.pos.clone();
+                d.apply(
+                    now,
+                    &mut state.particles,
+                    geo,
+                    true,
+                    &mut candidates,
+                    &mut moved,
+                );
+                let mut moved_id = vec![false; state.particles.len()];
+                for &k in &moved {
+                    let k = k as usize;
+                    let id = state.particles.id[k] as usize;
+                    if !moved_id[id] {
+                        moved_id[id] = true;
+                        moves.push((self.slabs.owner(&before[k]), k));
+                    }
+                }
+                state
+                    .history
+                    .pairs
+                    .retain(|e| !moved_id[e.0 as usize] && !moved_id[e.1 as usize]);
+                state.history.walls.retain(|e| !moved_id[e.0 as usize]);
+            }
+            let moved_pos = state.particles.pos.clone();
+            self.split(state);
+            self.sim.resync_drift();
+            // Replicated: every rank counts the same moves.
+            self.stats.recirculated_across += moves
+                .iter()
+                .filter(|&&(from, k)| self.slabs.owner(&moved_pos[k]) != from)
+                .count() as u64;
+            self.stats.redistribute += t1.elapsed();
+        }
+        self.stats.steps += 1;
+        self.stats.owned_sum += self.owned as u64;
+        self.stats.ghost_sum += (self.sim.particles.len() - self.owned) as u64;
+        self.stats.ghost_words += self.send_buf.iter().map(|b| b.len() as u64).sum::<u64>();
+        // A rank that fails tells the others, which stop too.
+        let result = self.sim.step();
+        if let (Err(e), true) = (&result, self.transport.rank() != 0) {
+            // Rank 0 says the job failed; the reason is here.
+            eprintln!("silo: rank {}: {e}", self.transport.rank());
+        }
+        if self.transport.any(result.is_err()) {
+            return Err(result.err().unwrap_or_else(|| Instability {
+                message: format!(
+                    "another rank's state went bad at step {}; stopped with it",
+                    self.step
+                ),
+            }));
+        }
+        self.step += 1;
+        Ok(())
+    }
+}
+
+impl<T: Transport> Engine for SlabRun<T> {
+    fn step_index(&self) -> u64 {
+        self.step
+    }
+
+    fn time(&self) -> f64 {
+        SlabRun::time(self)
+    }
+
+    fn bed_len(&self) -> usize {
+        self.bed_len
+    }
+
+    fn set_record_every(&mut self, every: u64) {
+        self.record_every = every;
+        self.sim.record_every = every;
+    }
+
+    fn advance(&mut self, n: u64) -> Result<(), Instability> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    fn diagnostics(&mut self) -> Diagnostics {
+        SlabRun::diagnostics(self)
+    }
+
+    fn worst_overlap(&self) -> (u32, Option<u32>, Real) {
+        let (a, b, o) = worst_overlap(&self.sim);
+        let mine = [a as f64, b.map_or(-1.0, |b| b as f64), o];
+        let all = self.transport.all_gather(&mine);
+        // The largest; ties to the lowest rank.
+        let w = all
+            .iter()
+            .fold(&all[0], |w, x| if x[2] > w[2] { x } else { w });
+        (w[0] as u32, (w[1] >= 0.0).then_some(w[1] as u32), w[2])
+    }
+
+    fn counters(&self) -> Counters {
+        let mine = (self.rebuilds_before + self.sim.rebuilds) as f64;
+        let rebuilds = self
+            .transport
+            .all_gather(&[mine])
+            .iter()
+            .map(|w| w[0] as u64)
+            .sum();
+        let (removed, inserted, queued) = self
+            .recirculation()
+            .map(|d| (d.removed, d.inserted, d.queue.len() as u64))
+            .unwrap_or_default();
+        Counters {
+            removed,
+            inserted,
+            queued,
+            rebuilds,
+        }
+    }
+
+    fn any(&self, flag: bool) -> bool {
+        self.transport.any(flag)
+    }
+
+    fn writes(&self) -> bool {
+        self.transport.rank() == 0
+    }
+
+    fn frame(&mut self, write: &mut FrameSink) -> Result<(), String> {
+        // Each owned sphere's sum is complete on its rank (all its
+        // contacts are local) and in partner-id order, as on one process.
+        contact_force_sums(&self.sim, &mut self.force_sum);
+        let p = &self.sim.particles;
+        let mut mine = Vec::with_capacity(FRAME_WORDS * self.owned);
+        for k in 0..self.owned {
+            mine.push(p.id[k] as f64);
+            for v in [p.pos[k], p.vel[k], p.omega[k]] {
+                mine.extend_from_slice(v.as_slice());
+            }
+            mine.push(self.force_sum[k]);
+        }
+        let Some(all) = self.transport.gather_to_root(&mine) else {
+            return Ok(());
+        };
+        let n = self.bed_len;
+        let mut bed = Particles::at_rest(vec![Vec3::zeros(); n]);
+        let mut sums = vec![0.0; n];
+        for row in all.iter().flat_map(|w| w.chunks_exact(FRAME_WORDS)) {
+            let id = row[0] as usize;
+            bed.pos[id] = Vec3::new(row[1], row[2], row[3]);
+            bed.vel[id] = Vec3::new(row[4], row[5], row[6]);
+            bed.omega[id] = Vec3::new(row[7], row[8], row[9]);
+            sums[id] = row[10];
+        }
+        write(self.time(), self.step, &bed, &sums)
+    }
+
+    fn checkpoint(&self, cfg: &Config) -> Option<Checkpoint> {
+        let rebuilds = self.counters().rebuilds;
+        let mine = Share::of(&self.sim, self.owned).encode();
+        let all = self.transport.gather_to_root(&mine)?;
+        let shares: Vec<Share> = all.iter().map(|b| Share::decode(b)).collect();
+        let mut state = Share::assemble(&shares, self.time(), self.step);
+        state.rebuilds = rebuilds;
+        // The stored input says how these bits were summed.
+        let mut stored = cfg.clone();
+        stored.sum_order = SumOrder::Canonical;
+        let mut ck = Checkpoint::new(stored.to_yaml(), state, self.dt);
+        ck.discharge = self.recirculation().map(Discharge::state);
+        Some(ck)
+    }
+
+    fn timers(&self) -> StageTimers {
+        self.sim.timers
+    }
+
+    fn report(&self) -> Option<String> {
+        Some(SlabRun::report(self))
+    }
+}
+
+/// What one rank's decomposition did over a run: the cost of the
+/// exchanges, and evidence that spheres move between ranks.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SlabStats {
+    pub steps: u64,
+    /// Spheres that came to this rank at a redistribution.
+    pub arrived: u64,
+    /// Recirculated spheres put back on another rank than the one they
+    /// were taken from (the same count on every rank).
+    pub recirculated_across: u64,
+    /// Words (f64) of ghost motion this rank sent, over all steps.
+    pub ghost_words: u64,
+    /// Words of this rank's owned spheres in the redistributions' gathers.
+    pub redistribution_words: u64,
+    /// Owned and ghost counts summed over the steps (for the means).
+    pub owned_sum: u64,
+    pub ghost_sum: u64,
+    /// Wall time of the ghost update and the agreement, and of the
+    /// redistributions.
+    pub exchange: Duration,
+    pub redistribute: Duration,
+}
+
+impl SlabStats {
+    const WORDS: usize = 11;
+
+    fn encode(&self) -> [f64; Self::WORDS] {
+        [
+            self.steps as f64,
+            self.arrived as f64,
+            self.recirculated_across as f64,
+            self.ghost_words as f64,
+            self.redistribution_words as f64,
+            self.owned_sum as f64,
+            self.ghost_sum as f64,
+            self.exchange.as_secs_f64(),
+            self.redistribute.as_secs_f64(),
+            0.0,
+            0.0,
+        ]
+    }
+
+    fn decode(w: &[f64]) -> SlabStats {
+        SlabStats {
+            steps: w[0] as u64,
+            arrived: w[1] as u64,
+            recirculated_across: w[2] as u64,
+            ghost_words: w[3] as u64,
+            redistribution_words: w[4] as u64,
+            owned_sum: w[5] as u64,
+            ghost_sum: w[6] as u64,
+            exchange: Duration::from_secs_f64(w[7]),
+            redistribute: Duration::from_secs_f64(w[8]),
+        }
+    }
+}
+
+impl<T: Transport> SlabRun<T> {
+    /// Every rank's stats, in rank order (collective).
+    pub fn all_stats(&self) -> Vec<SlabStats> {
+        self.transport
+            .all_gather(&self.stats.encode())
+            .iter()
+            .map(|w| SlabStats::decode(w))
+            .collect()
+    }
+
+    /// The decomposition's report, one line (collective).
+    pub fn report(&self) -> String {
+        let all = self.all_stats();
+        let steps = all[0].steps.max(1) as f64;
+        let k = all.len();
+        let owned: Vec<String> = all
+            .iter()
+            .map(|s| format!("{:.0}", s.owned_sum as f64 / steps))
+            .collect();
+        let ghosts: Vec<String> = all
+            .iter()
+            .map(|s| format!("{:.0}", s.ghost_sum as f64 / steps))
+            .collect();
+        let ghost_share = all.iter().map(|s| s.ghost_sum).sum::<u64>() as f64
+            / all.iter().map(|s| s.owned_sum).sum::<u64>().max(1) as f64;
+        let bytes_per_step =
+            8.0 * all.iter().map(|s| s.ghost_words).sum::<u64>() as f64 / steps / k as f64;
+        let wall = |f: fn(&SlabStats) -> Duration| {
+            all.iter().map(|s| f(s).as_secs_f64()).sum::<f64>() / k as f64
+        };
+        format!(
+            "{k} ranks, slabs along {}: owned {} and ghosts {} per rank (mean; ghosts {:.1} % of owned); {} redistributions (one per {:.0} steps), {} spheres changed rank, {} of them recirculated; ghost motion {:.0} bytes sent per step per rank, redistributions {:.0} bytes gathered per step per rank; per rank {:.2} s in ghost updates and agreement, {:.2} s in redistributions",
+            ["x", "y", "z"][self.slabs.axis],
+            owned.join("/"),
+            ghosts.join("/"),
+            100.0 * ghost_share,
+            self.redistributions.saturating_sub(1),
+            steps / self.redistributions.saturating_sub(1).max(1) as f64,
+            all.iter().map(|s| s.arrived).sum::<u64>(),
+            all[0].recirculated_across,
+            bytes_per_step,
+            8.0 * all.iter().map(|s| s.redistribution_words).sum::<u64>() as f64 / steps,
+            wall(|s| s.exchange),
+            wall(|s| s.redistribute),
+        )
+    }
+}
+
+/// A frame's words per sphere: id, position, velocity, spin, force sum.
+const FRAME_WORDS: usize = 11;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn balanced_slabs_own_equal_counts_and_ghosts_lie_within_the_halo() {
+        let pos: Vec<Vec3> = (0..100)
+            .map(|k| Vec3::new(0.0, 0.0, (k * 37 % 100) as Real))
+            .collect();
+        let s = Slabs::balanced(&pos, 2, 4);
+        assert_eq!(s.bounds, vec![24.5, 49.5, 74.5]);
+        let mut owned = [0; 4];
+        for p in &pos {
+            owned[s.owner(p)] += 1;
+        }
+        assert_eq!(owned, [25; 4]);
+        let at = |z: Real| Vec3::new(0.0, 0.0, z);
+        assert_eq!(
+            (s.owner(&at(-1e9)), s.owner(&at(24.5)), s.owner(&at(1e9))),
+            (0, 1, 3)
+        );
+        // Slab 1 is [24.5, 49.5): ghosts within 2 of it on either side.
+        assert!(s.is_ghost_of(1, &at(23.0), 2.0) && s.is_ghost_of(1, &at(50.0), 2.0));
+        assert!(!s.is_ghost_of(1, &at(22.0), 2.0) && !s.is_ghost_of(1, &at(52.0), 2.0));
+        assert!(
+            !s.is_ghost_of(1, &at(30.0), 2.0),
+            "an owned particle is no ghost"
+        );
+        assert_eq!(Slabs::balanced(&pos, 2, 1).count(), 1);
+    }
+}

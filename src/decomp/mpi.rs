@@ -1,0 +1,190 @@
+//! The ranks of a decomposition as MPI processes (feature `mpi`, rsmpi on
+//! the system's MPI library).
+
+use super::{SlabRun, Transport};
+use crate::config::SumOrder;
+use crate::run::{run_with, RunOptions, RunSummary};
+use mpi::collective::SystemOperation;
+use mpi::datatype::{Partition, PartitionMut};
+use mpi::environment::Threading;
+use mpi::topology::SimpleCommunicator;
+use mpi::traits::*;
+use mpi::Count;
+use std::sync::atomic::AtomicBool;
+
+/// MPI_COMM_WORLD as a `Transport`.
+pub struct MpiTransport {
+    world: SimpleCommunicator,
+}
+
+impl MpiTransport {
+    /// Over MPI_COMM_WORLD. MPI must be initialised, for calls from any one
+    /// thread at a time (`Threading::Serialized`): the step loop runs on a
+    /// pool thread.
+    pub fn world() -> Self {
+        MpiTransport {
+            world: SimpleCommunicator::world(),
+        }
+    }
+
+    /// Abort the whole job (a rank that cannot go on must not leave the
+    /// others waiting in a collective).
+    pub fn abort(&self, code: i32) -> ! {
+        self.world.abort(code)
+    }
+}
+
+fn displacements(counts: &[Count]) -> Vec<Count> {
+    counts
+        .iter()
+        .scan(0, |at, &c| {
+            let d = *at;
+            *at += c;
+            Some(d)
+        })
+        .collect()
+}
+
+fn count_of(len: usize) -> Count {
+    Count::try_from(len).expect("a message of fewer than 2^31 words")
+}
+
+impl Transport for MpiTransport {
+    fn rank(&self) -> usize {
+        self.world.rank() as usize
+    }
+
+    fn size(&self) -> usize {
+        self.world.size() as usize
+    }
+
+    fn all_gather(&self, mine: &[f64]) -> Vec<Vec<f64>> {
+        let k = self.size();
+        let mut counts = vec![0 as Count; k];
+        self.world
+            .all_gather_into(&count_of(mine.len()), &mut counts[..]);
+        let displs = displacements(&counts);
+        let total: usize = counts.iter().map(|&c| c as usize).sum();
+        let mut buf = vec![0.0f64; total];
+        {
+            let mut part = PartitionMut::new(&mut buf[..], &counts[..], &displs[..]);
+            self.world.all_gather_varcount_into(mine, &mut part);
+        }
+        (0..k)
+            .map(|q| buf[displs[q] as usize..(displs[q] + counts[q]) as usize].to_vec())
+            .collect()
+    }
+
+    fn gather_to_root(&self, mine: &[f64]) -> Option<Vec<Vec<f64>>> {
+        let root = self.world.process_at_rank(0);
+        let count = count_of(mine.len());
+        if self.world.rank() != 0 {
+            root.gather_into(&count);
+            root.gather_varcount_into(mine);
+            return None;
+        }
+        let k = self.size();
+        let mut counts = vec![0 as Count; k];
+        root.gather_into_root(&count, &mut counts[..]);
+        let displs = displacements(&counts);
+        let total: usize = counts.iter().map(|&c| c as usize).sum();
+        let mut buf = vec![0.0f64; total];
+        {
+            let mut part = PartitionMut::new(&mut buf[..], &counts[..], &displs[..]);
+            root.gather_varcount_into_root(mine, &mut part);
+        }
+        Some(
+            (0..k)
+                .map(|q| buf[displs[q] as usize..(displs[q] + counts[q]) as usize].to_vec())
+                .collect(),
+        )
+    }
+
+    fn any(&self, flag: bool) -> bool {
+        let mut out = 0i32;
+        self.world
+            .all_reduce_into(&(flag as i32), &mut out, SystemOperation::max());
+        out != 0
+    }
+
+    fn exchange(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        let k = self.size();
+        assert_eq!(send.len(), k, "one message per rank");
+        let send_counts: Vec<Count> = send.iter().map(|m| count_of(m.len())).collect();
+        let mut recv_counts = vec![0 as Count; k];
+        self.world
+            .all_to_all_into(&send_counts[..], &mut recv_counts[..]);
+        let flat: Vec<f64> = send.concat();
+        let send_displs = displacements(&send_counts);
+        let recv_displs = displacements(&recv_counts);
+        let total: usize = recv_counts.iter().map(|&c| c as usize).sum();
+        let mut buf = vec![0.0f64; total];
+        {
+            let out = Partition::new(&flat[..], &send_counts[..], &send_displs[..]);
+            let mut inp = PartitionMut::new(&mut buf[..], &recv_counts[..], &recv_displs[..]);
+            self.world.all_to_all_varcount_into(&out, &mut inp);
+        }
+        (0..k)
+            .map(|q| {
+                buf[recv_displs[q] as usize..(recv_displs[q] + recv_counts[q]) as usize].to_vec()
+            })
+            .collect()
+    }
+}
+
+/// MPI, initialised for this process; finalised when dropped.
+pub struct Mpi {
+    _universe: mpi::environment::Universe,
+    /// This process's rank and the rank count of MPI_COMM_WORLD.
+    pub rank: usize,
+    pub size: usize,
+}
+
+/// Initialise MPI for silo's threads: the step loop calls MPI from a rayon
+/// pool thread, one call at a time, which needs `MPI_THREAD_SERIALIZED`.
+pub fn initialize() -> Result<Mpi, String> {
+    let (universe, level) = mpi::initialize_with_threading(Threading::Serialized)
+        .ok_or("MPI was already initialised in this process")?;
+    if level < Threading::Serialized {
+        return Err(format!(
+            "the MPI library offers thread level {level:?}; silo calls MPI from a pool thread and needs Serialized (rebuild Open MPI or MPICH with thread support)"
+        ));
+    }
+    let world = universe.world();
+    Ok(Mpi {
+        rank: world.rank() as usize,
+        size: world.size() as usize,
+        _universe: universe,
+    })
+}
+
+/// `silo run` on the ranks of MPI_COMM_WORLD: the bed in slabs, rank 0
+/// writing the files. The force sums run in the canonical order whatever
+/// the stored input says (ranks need it to give one process's bits), and
+/// the checkpoint records it.
+pub fn run_on_ranks(
+    opts: &RunOptions,
+    stop: &AtomicBool,
+    progress: impl FnMut(f64, f64, f64),
+) -> Result<RunSummary, String> {
+    run_with(opts, stop, progress, |cfg, mut sim| {
+        let transport = MpiTransport::world();
+        let mut cfg = cfg.clone();
+        if cfg.sum_order != SumOrder::Canonical && transport.rank() == 0 {
+            eprintln!(
+                "silo: note: the stored input sums forces in list order; on {} ranks they are summed in the canonical order from step {} on (sum_order: canonical, docs/input.md), which the checkpoint records",
+                transport.size(),
+                sim.step
+            );
+        }
+        cfg.sum_order = SumOrder::Canonical;
+        let recirculation = sim.recirculation.take();
+        SlabRun::new(
+            transport,
+            &cfg,
+            sim.snapshot(),
+            recirculation,
+            super::MARGIN_SKINS,
+        )
+    })
+}

@@ -1,0 +1,446 @@
+//! `silo` on MPI ranks (feature `mpi`, Open MPI's `mpirun` on the PATH;
+//! `tools/test.sh` installs it): 1 to 4 ranks give the bits of one process
+//! in the log, the checkpoint and the frames; spheres move between ranks,
+//! recirculated ones among them; a checkpoint of 2 ranks restarts on 3 and
+//! on threads; a signal stops every rank at one step; a rank that dies ends
+//! the job; launches that cannot work are refused with a clear error. The
+//! rank counts oversubscribe this machine's cores.
+//!
+//! Without the feature, only the refusal of a launch under mpirun is
+//! tested.
+
+use std::process::Command;
+
+const SILO: &str = env!("CARGO_BIN_EXE_silo");
+
+/// Without the feature, K > 1 ranks would each run the whole job over the
+/// same folder: the launch is refused before anything is read.
+#[cfg(not(feature = "mpi"))]
+#[test]
+fn a_build_without_mpi_refuses_to_run_as_ranks() {
+    let out = Command::new(SILO)
+        .args(["run", "--restart", "no-such.h5"])
+        .env("OMPI_COMM_WORLD_SIZE", "2")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("2 MPI ranks") && err.contains("--features mpi"),
+        "{err}"
+    );
+    let out = Command::new(SILO)
+        .args(["info", "no-such.h5"])
+        .env("OMPI_COMM_WORLD_SIZE", "1")
+        .output()
+        .unwrap();
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("no-such.h5"),
+        "one rank is one process: it runs"
+    );
+}
+
+#[cfg(feature = "mpi")]
+mod ranks {
+    use super::*;
+    use silo::io::frames::open_frames;
+    use silo::io::{read_checkpoint, Checkpoint};
+    use std::path::{Path, PathBuf};
+    use std::process::Output;
+    use std::sync::OnceLock;
+    use std::time::{Duration, Instant};
+
+    const INPUT: &str = "geometry:
+  depth: 0.04
+  silo: {width: 0.12, height: 0.3, hopper_angle_deg: 30, orifice_width: 0.036}
+particles: {count: 300, diameter: 0.012, density: 2500}
+material: {stiffness: 1.0e4, restitution: 0.9, friction: 0.3}
+time: {dt: 1.0e-5, end_time: 5.0}
+discharge: {rate_per_min: 6000}
+sum_order: canonical
+output: {log_interval: 1.0e-3, frame_interval: 0.01, checkpoint_interval: 0.05}
+seed: 5
+";
+
+    fn dir(name: &str) -> PathBuf {
+        let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+            .join("mpi")
+            .join(name);
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn ok(out: Output, what: &str) -> String {
+        let text = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(out.status.success(), "{what} failed: {text}");
+        text
+    }
+
+    /// The packed bed, once for all tests.
+    fn pack() -> &'static Path {
+        static PACK: OnceLock<PathBuf> = OnceLock::new();
+        PACK.get_or_init(|| {
+            let d = dir("pack");
+            let input = d.join("small.yaml");
+            std::fs::write(&input, INPUT).unwrap();
+            let pack = d.join("pack.h5");
+            let out = Command::new(SILO)
+                .args(["--threads", "1", "pack"])
+                .arg(&input)
+                .arg("-o")
+                .arg(&pack)
+                .output()
+                .unwrap();
+            ok(out, "silo pack");
+            pack
+        })
+    }
+
+    fn mpirun(k: usize) -> Command {
+        let mut c = Command::new("mpirun");
+        c.args(["--oversubscribe", "--allow-run-as-root", "-n"])
+            .arg(k.to_string())
+            .arg(SILO)
+            .args(["--threads", "1"]);
+        c
+    }
+
+    fn threads(t: usize) -> Command {
+        let mut c = Command::new(SILO);
+        c.args(["--threads", &t.to_string()]);
+        c
+    }
+
+    /// `silo run --restart from -o out --until until` through `cmd`.
+    fn run(mut cmd: Command, from: &Path, out: &Path, until: f64) -> String {
+        let o = cmd
+            .arg("run")
+            .arg("--restart")
+            .arg(from)
+            .arg("-o")
+            .arg(out)
+            .args(["--until", &until.to_string()])
+            .output()
+            .unwrap_or_else(|e| panic!("cannot start mpirun ({e}): install openmpi-bin"));
+        ok(o, &format!("run to {until} s in {}", out.display()))
+    }
+
+    /// The log's rows, without the neighbour-build count (each rank builds
+    /// its own lists when it needs to: bookkeeping, not physics).
+    fn log_rows(dir: &Path, from: f64) -> Vec<String> {
+        std::fs::read_to_string(dir.join("log.csv"))
+            .unwrap()
+            .lines()
+            .filter(|l| !l.starts_with('#') && !l.starts_with('t'))
+            .filter(|l| l.split(',').next().unwrap().parse::<f64>().unwrap() >= from)
+            .map(|l| l.rsplit_once(',').unwrap().0.to_string())
+            .collect()
+    }
+
+    /// Every sphere's bits by id: position, velocity, spin, force, torque,
+    /// passes; the open contacts with their springs; time, step and the
+    /// recirculation with its generator.
+    fn assert_same_bed(a: &Checkpoint, b: &Checkpoint, what: &str) {
+        let key = |c: &Checkpoint| {
+            let p = &c.state.particles;
+            let mut rows: Vec<(u32, Vec<u64>)> = (0..p.len())
+                .map(|k| {
+                    let mut bits: Vec<u64> =
+                        [p.pos[k], p.vel[k], p.omega[k], p.force[k], p.torque[k]]
+                            .iter()
+                            .flat_map(|v| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+                            .collect();
+                    bits.push(p.passes[k] as u64);
+                    (p.id[k], bits)
+                })
+                .collect();
+            rows.sort();
+            let mut pairs: Vec<_> = c
+                .state
+                .history
+                .pairs
+                .iter()
+                .map(|&(i, j, s)| (i, j, [s.x, s.y, s.z].map(f64::to_bits)))
+                .collect();
+            pairs.sort();
+            let mut walls: Vec<_> = c
+                .state
+                .history
+                .walls
+                .iter()
+                .map(|&(i, f, s)| (i, f, [s.x, s.y, s.z].map(f64::to_bits)))
+                .collect();
+            walls.sort();
+            (rows, pairs, walls)
+        };
+        let (ka, kb) = (key(a), key(b));
+        let differ = ka.0.iter().zip(&kb.0).filter(|(x, y)| x != y).count();
+        assert_eq!(differ, 0, "{what}: {differ} spheres differ");
+        assert!(ka.1 == kb.1, "{what}: the particle contacts differ");
+        assert!(ka.2 == kb.2, "{what}: the wall contacts differ");
+        assert_eq!(
+            (a.state.time.to_bits(), a.state.step),
+            (b.state.time.to_bits(), b.state.step),
+            "{what}: time"
+        );
+        assert_eq!(a.discharge, b.discharge, "{what}: recirculation");
+    }
+
+    fn checkpoint(dir: &Path) -> Checkpoint {
+        read_checkpoint(dir.join("checkpoint.h5")).unwrap()
+    }
+
+    /// The last frame's ids, positions and velocities, by id.
+    fn last_frame(dir: &Path) -> Vec<(u64, [u64; 6])> {
+        let f = open_frames(dir.join("frames.h5")).unwrap();
+        let fr = f.read(f.frames.last().unwrap()).unwrap();
+        let mut rows: Vec<_> = (0..fr.id.len())
+            .map(|k| {
+                let (p, v) = (fr.position[k], fr.velocity[k]);
+                (
+                    fr.id[k],
+                    [p[0], p[1], p[2], v[0], v[1], v[2]].map(f64::to_bits),
+                )
+            })
+            .collect();
+        rows.sort();
+        rows
+    }
+
+    /// "N spheres changed rank, M of them recirculated" from the report.
+    fn changed_rank(report: &str) -> (u64, u64) {
+        let line = report
+            .lines()
+            .find(|l| l.starts_with("decomposition:"))
+            .unwrap_or_else(|| panic!("no decomposition line in: {report}"));
+        let num_before = |what: &str| -> u64 {
+            let head = &line[..line.find(what).unwrap()];
+            head.split_whitespace().last().unwrap().parse().unwrap()
+        };
+        (
+            num_before(" spheres changed rank"),
+            num_before(" of them recirculated"),
+        )
+    }
+
+    #[test]
+    fn one_to_four_ranks_give_the_bits_of_threads() {
+        let d = dir("bits");
+        let reference = d.join("threads");
+        run(threads(2), pack(), &reference, 0.1);
+        let (ref_ck, ref_log, ref_frame) = (
+            checkpoint(&reference),
+            log_rows(&reference, 0.0),
+            last_frame(&reference),
+        );
+        assert_eq!(ref_log.len(), 101);
+        for k in 1..=4 {
+            let out = d.join(format!("ranks{k}"));
+            let report = run(mpirun(k), pack(), &out, 0.1);
+            let what = format!("{k} ranks");
+            assert_same_bed(&ref_ck, &checkpoint(&out), &what);
+            assert!(log_rows(&out, 0.0) == ref_log, "{what}: the log differs");
+            assert!(
+                last_frame(&out) == ref_frame,
+                "{what}: the last frame differs"
+            );
+            if k > 1 {
+                let (changed, recirculated) = changed_rank(&report);
+                // 10 removals in 0.1 s at 6000/min, each put back at the
+                // top: on the top slab's rank, not the orifice's.
+                assert!(recirculated >= 5, "{what}: {report}");
+                assert!(changed > recirculated, "{what}: {report}");
+            } else {
+                assert!(
+                    !report.contains("decomposition:"),
+                    "one rank is one process"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_checkpoint_of_two_ranks_restarts_on_three_and_on_threads() {
+        let d = dir("restart");
+        let reference = d.join("threads");
+        run(threads(1), pack(), &reference, 0.1);
+        let half = d.join("two");
+        run(mpirun(2), pack(), &half, 0.05);
+        let from = d.join("half.h5");
+        std::fs::copy(half.join("checkpoint.h5"), &from).unwrap();
+        let three = d.join("three");
+        run(mpirun(3), &from, &three, 0.1);
+        let alone = d.join("alone");
+        run(threads(2), &from, &alone, 0.1);
+        let ref_ck = checkpoint(&reference);
+        assert_same_bed(&ref_ck, &checkpoint(&three), "2 ranks, then 3");
+        assert_same_bed(&ref_ck, &checkpoint(&alone), "2 ranks, then threads");
+        // And back: threads, then 4 ranks.
+        let four = d.join("four");
+        let mid = d.join("mid.h5");
+        let first = d.join("first");
+        run(threads(1), pack(), &first, 0.05);
+        std::fs::copy(first.join("checkpoint.h5"), &mid).unwrap();
+        run(mpirun(4), &mid, &four, 0.1);
+        assert_same_bed(&ref_ck, &checkpoint(&four), "threads, then 4 ranks");
+        assert!(log_rows(&three, 0.0505) == log_rows(&reference, 0.0505));
+        assert_eq!(
+            log_rows(&three, 0.0).len(),
+            50,
+            "rows after the checkpoint only"
+        );
+    }
+
+    /// Wait for `child` at most `limit`; kill it and fail past that.
+    fn wait_at_most(child: &mut std::process::Child, limit: Duration, what: &str) -> i32 {
+        let start = Instant::now();
+        loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                return s.code().unwrap_or(-1);
+            }
+            if start.elapsed() > limit {
+                let _ = child.kill();
+                panic!("{what}: still running after {limit:?} (hung)");
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    /// Wait until `dir` holds a checkpoint at t > 0.
+    fn wait_for_checkpoint(dir: &Path, limit: Duration) {
+        let start = Instant::now();
+        while start.elapsed() < limit {
+            if read_checkpoint(dir.join("checkpoint.h5")).is_ok_and(|c| c.state.time > 0.0) {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        panic!("no checkpoint in {} after {limit:?}", dir.display());
+    }
+
+    #[test]
+    fn a_signal_stops_every_rank_at_one_step_and_the_run_resumes() {
+        let d = dir("signal");
+        let out = d.join("ranks");
+        let mut child = mpirun(3)
+            .arg("run")
+            .arg("--restart")
+            .arg(pack())
+            .arg("-o")
+            .arg(&out)
+            .args(["--until", "5"])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        wait_for_checkpoint(&out, Duration::from_secs(60));
+        // mpirun hands SIGTERM on to every rank.
+        Command::new("kill")
+            .args(["-TERM", &child.id().to_string()])
+            .status()
+            .unwrap();
+        wait_at_most(&mut child, Duration::from_secs(60), "mpirun after SIGTERM");
+        let stdout = String::from_utf8_lossy(&child.wait_with_output().unwrap().stdout).to_string();
+        assert!(stdout.contains("stopped early"), "{stdout}");
+        let stopped = checkpoint(&out);
+        let t = stopped.state.time;
+        assert!(t > 0.0 && t < 5.0);
+        // The log ends at the checkpoint's step: every rank stopped there.
+        let last: f64 = log_rows(&out, 0.0)
+            .last()
+            .unwrap()
+            .split(',')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert_eq!(last, t, "the log's last row is the checkpoint's time");
+        // Resumed on 2 ranks, the run is the uninterrupted one.
+        let until = ((t + 0.02) * 1000.0).round() / 1000.0;
+        run(mpirun(2), &out.join("checkpoint.h5"), &out, until);
+        let whole = d.join("whole");
+        run(threads(2), pack(), &whole, until);
+        assert_same_bed(
+            &checkpoint(&whole),
+            &checkpoint(&out),
+            "stopped by SIGTERM and resumed",
+        );
+        assert!(
+            log_rows(&out, 0.0) == log_rows(&whole, 0.0),
+            "the resumed log"
+        );
+    }
+
+    #[test]
+    fn a_rank_that_dies_ends_the_job_and_leaves_the_last_checkpoint() {
+        let d = dir("dies");
+        let out = d.join("ranks");
+        let mut child = mpirun(2)
+            .arg("run")
+            .arg("--restart")
+            .arg(pack())
+            .arg("-o")
+            .arg(&out)
+            .args(["--until", "5"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        wait_for_checkpoint(&out, Duration::from_secs(60));
+        // The ranks are mpirun's children; kill the last one outright.
+        let ranks = Command::new("pgrep")
+            .args(["-P", &child.id().to_string()])
+            .output()
+            .unwrap();
+        let pids: Vec<String> = String::from_utf8_lossy(&ranks.stdout)
+            .split_whitespace()
+            .map(String::from)
+            .collect();
+        assert_eq!(pids.len(), 2, "two ranks under mpirun: {pids:?}");
+        Command::new("kill")
+            .args(["-KILL", pids.last().unwrap()])
+            .status()
+            .unwrap();
+        let code = wait_at_most(
+            &mut child,
+            Duration::from_secs(60),
+            "mpirun after a rank died",
+        );
+        assert_ne!(code, 0, "a job that lost a rank must fail");
+        let ck = checkpoint(&out);
+        assert!(ck.state.time > 0.0, "the last good checkpoint is readable");
+    }
+
+    #[test]
+    fn launches_that_cannot_work_get_a_clear_error() {
+        let d = dir("refused");
+        for (args, says) in [
+            (
+                vec!["info".to_string(), pack().display().to_string()],
+                "`silo info` runs on one process",
+            ),
+            (
+                vec![
+                    "run".into(),
+                    "--restart".into(),
+                    "no-such.h5".into(),
+                    "-o".into(),
+                    d.join("x").display().to_string(),
+                ],
+                "no-such.h5",
+            ),
+        ] {
+            let out = mpirun(2).args(&args).output().unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(!out.status.success(), "{args:?} must fail");
+            assert!(err.contains(says), "{args:?}: {err}");
+            // One message, from rank 0, not one per rank.
+            assert_eq!(err.matches("silo: ").count(), 1, "{args:?}: {err}");
+        }
+    }
+}
