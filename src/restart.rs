@@ -7,7 +7,7 @@
 //! a checkpoint where they differ), so no input can change the step of a
 //! stored run; a new step means a new run from the packed bed.
 
-use crate::config::Config;
+use crate::config::{Config, SumOrder};
 use crate::discharge::Discharge;
 use crate::io::Checkpoint;
 use crate::step::Simulation;
@@ -24,9 +24,18 @@ pub fn checkpoint_of(cfg: &Config, sim: &Simulation) -> Checkpoint {
 /// it stopped, with recirculation on when the input discharges (from the
 /// stored schedule when there is one). `rate` sets the discharge rate of a
 /// state that has no recirculation yet (a packed bed); a stored run keeps
-/// its own, and another rate is refused.
-pub fn resume(ck: Checkpoint, rate: Option<f64>) -> Result<(Config, Simulation), String> {
+/// its own, and another rate is refused. `sum_order` replaces the stored
+/// input's order of the force sums from here on (it changes the rounding,
+/// not the model; the next checkpoint records it).
+pub fn resume(
+    ck: Checkpoint,
+    rate: Option<f64>,
+    sum_order: Option<SumOrder>,
+) -> Result<(Config, Simulation), String> {
     let mut cfg = Config::from_yaml(&ck.config_yaml).map_err(|e| format!("stored input: {e}"))?;
+    if let Some(order) = sum_order {
+        cfg.sum_order = order;
+    }
     let stored = ck
         .discharge
         .as_ref()

@@ -3,7 +3,7 @@
 //! cleanly on a signal or a wall-clock limit, and stop with a diagnostic
 //! (keeping the last good checkpoint) when the state goes bad.
 
-use crate::config::Config;
+use crate::config::{Config, SumOrder};
 use crate::diagnostics::Diagnostics;
 use crate::diagnostics::{contact_force_sums, measure, worst_overlap};
 use crate::io::frames::FrameWriter;
@@ -35,6 +35,9 @@ pub struct RunOptions {
     pub until: Option<f64>,
     /// Wall-clock seconds after which to checkpoint and stop.
     pub wall_limit: Option<f64>,
+    /// The order of the force sums from here on (default: the stored
+    /// input's).
+    pub sum_order: Option<SumOrder>,
 }
 
 /// How a run ended.
@@ -277,8 +280,8 @@ pub fn run_with<E: Engine>(
 ) -> Result<RunSummary, String> {
     let ck = read_checkpoint(&opts.restart).map_err(|e| e.to_string())?;
     let (stored_time, stored_step) = (ck.state.time, ck.state.step);
-    let (cfg, sim) =
-        resume(ck, opts.rate).map_err(|e| format!("{}: {e}", opts.restart.display()))?;
+    let (cfg, sim) = resume(ck, opts.rate, opts.sum_order)
+        .map_err(|e| format!("{}: {e}", opts.restart.display()))?;
     let until = opts.until.unwrap_or(cfg.time.end_time);
     let end_step = end_step_of(until, stored_time, stored_step, cfg.time.dt)?;
     if end_step == stored_step {

@@ -447,6 +447,21 @@ impl Simulation {
         self.drifted = Some(max2);
     }
 
+    /// One step whose sums also take the next step's first half kick and
+    /// drift, as `run_steps` does between its steps (bit for bit the same):
+    /// the next step's `drift_first_half` is then taken already. For a
+    /// caller that acts between the drift and the forces (a rank's ghost
+    /// update); the state is a whole step's again after a plain `step`.
+    pub fn step_and_drift(&mut self) -> Result<(), Instability> {
+        with_team(|team| self.advance(team, true))
+    }
+
+    /// Is the first half of the next step taken (`drift_first_half`, or
+    /// fused by `step_and_drift`)?
+    pub fn drift_taken(&self) -> bool {
+        self.drifted.is_some()
+    }
+
     /// After positions were set from outside between `drift_first_half`
     /// and `step` (ghost updates, a new subdomain built mid-step): the
     /// displacement flags and the largest displacement measured again.

@@ -233,7 +233,8 @@ fn resuming_from_the_file_continues_bit_for_bit() {
     }
     sim.run_steps(500).unwrap();
     write_checkpoint(&path, &silo::restart::checkpoint_of(&cfg, &sim)).unwrap();
-    let (cfg2, mut resumed) = silo::restart::resume(read_checkpoint(&path).unwrap(), None).unwrap();
+    let (cfg2, mut resumed) =
+        silo::restart::resume(read_checkpoint(&path).unwrap(), None, None).unwrap();
     assert_eq!(cfg2.to_yaml(), cfg.to_yaml());
     let builds = sim.rebuilds;
     sim.run_steps(2000).unwrap();

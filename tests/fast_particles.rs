@@ -112,7 +112,7 @@ fn a_restart_with_extra_slots_open_continues_bit_for_bit() {
     let path = dir.join("checkpoint.h5");
     write_checkpoint(&path, &checkpoint_of(&cfg, &sim)).unwrap();
     let removed = sim.recirculation.as_ref().unwrap().0.removed;
-    let (_, mut resumed) = resume(read_checkpoint(&path).unwrap(), None).unwrap();
+    let (_, mut resumed) = resume(read_checkpoint(&path).unwrap(), None, None).unwrap();
     assert_eq!(resumed.lists.extra_pairs(), sim.lists.extra_pairs());
     assert_eq!(resumed.lists.extra_walls(), sim.lists.extra_walls());
     sim.run_steps(3000).unwrap();

@@ -184,7 +184,7 @@ fn restart_in_the_middle_of_a_collision_continues_bit_for_bit() {
         .any(|f| f.force != Vec3::zeros()));
     let path = dir.join("mid.h5");
     write_checkpoint(&path, &checkpoint_of(&cfg, &first)).unwrap();
-    let (_, mut resumed) = resume(read_checkpoint(&path).unwrap(), None).unwrap();
+    let (_, mut resumed) = resume(read_checkpoint(&path).unwrap(), None, None).unwrap();
     resumed.run_steps(600 - n).unwrap();
     let bits = |s: &Simulation| -> Vec<u64> {
         let p = &s.particles;

@@ -3,7 +3,7 @@
 use clap::{Args, Parser, Subcommand};
 use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM, SIGUSR1};
 use silo::accuracy::AccuracySpec;
-use silo::config::Config;
+use silo::config::{Config, SumOrder};
 use silo::io::{describe, write_checkpoint};
 use silo::pack::{pack, PackStats};
 use silo::run::{run, RunOptions};
@@ -57,6 +57,11 @@ enum Command {
         /// Wall-clock limit, s: checkpoint and exit 0 when reached.
         #[arg(long, value_parser = positive, allow_negative_numbers = true)]
         wall_limit: Option<f64>,
+        /// Order of the force sums from here on, recorded in the checkpoint
+        /// (default: the stored input's `sum_order`; ranks always sum in
+        /// the canonical order).
+        #[arg(long, value_enum)]
+        sum_order: Option<SumOrder>,
     },
     /// Speed against error: probes at several time steps and skins against a
     /// small-step reference, and the stability bound (a markdown report).
@@ -274,6 +279,7 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
             rate,
             until,
             wall_limit,
+            sum_order,
         } => {
             let out = match out {
                 Some(o) => o,
@@ -303,6 +309,7 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
                 rate,
                 until,
                 wall_limit,
+                sum_order,
             };
             let tty = ranks.rank == 0 && std::io::stderr().is_terminal();
             let bar = tty.then(|| {

@@ -150,7 +150,7 @@ pub struct Config {
 }
 
 /// The order of each particle's force sum (docs/input.md, "sum_order").
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum SumOrder {
     /// The neighbour list's order (the fastest): the same bits on any

@@ -87,6 +87,19 @@ impl Slabs {
         self.bounds.partition_point(|&b| b <= p[self.axis])
     }
 
+    /// The distance from `p` (in slab s) to the nearest other slab along
+    /// the axis: infinite with one slab.
+    pub fn room(&self, s: usize, p: &Vec3) -> Real {
+        let x = p[self.axis];
+        let lo = if s == 0 {
+            Real::NEG_INFINITY
+        } else {
+            self.bounds[s - 1]
+        };
+        let hi = self.bounds.get(s).copied().unwrap_or(Real::INFINITY);
+        (x - lo).min(hi - x).max(0.0)
+    }
+
     /// Is `p` within `halo` of slab s (and not inside it)?
     pub fn is_ghost_of(&self, s: usize, p: &Vec3, halo: Real) -> bool {
         let x = p[self.axis];
@@ -101,8 +114,8 @@ impl Slabs {
 }
 
 /// One rank's slab of a decomposed run (see the module notes): its
-/// simulation holds the owned particles first, then the ghosts, both in
-/// ascending id.
+/// simulation holds the owned particles first, then the ghosts, each in
+/// the order of the cells they lie in.
 pub struct SlabRun<T: Transport> {
     transport: T,
     cfg: Config,
@@ -114,16 +127,21 @@ pub struct SlabRun<T: Transport> {
     slabs: Slabs,
     /// Ghosts are the particles within this distance of a slab, m.
     halo: Real,
+    /// The side of the cells the local particles are ordered by, m.
+    cell: Real,
     /// A redistribution is due when any particle has moved this far since
     /// the last, m (halo = contact distance + 2 margin).
     margin: Real,
     /// Owned positions at the last redistribution.
     since: Vec<Vec3>,
+    /// The squared distance each owned sphere may move from there.
+    allowed2: Vec<Real>,
     /// Per rank: the owned indices whose motion it holds as ghosts.
     send: Vec<Vec<u32>>,
     /// Per rank: the ghost indices it sends the motion of.
     recv: Vec<Vec<u32>>,
     send_buf: Vec<Vec<f64>>,
+    recv_words: Vec<usize>,
     /// The recirculation, the same on every rank.
     recirculation: Option<(Discharge, DischargeGeometry)>,
     clock: Clock,
@@ -133,6 +151,8 @@ pub struct SlabRun<T: Transport> {
     pub redistributions: u64,
     /// What this rank's decomposition has done.
     pub stats: SlabStats,
+    /// This rank's step failed (the others learn it at the next exchange).
+    failed: Option<Instability>,
     /// Slot forces every this many steps (`Simulation::record_every`).
     record_every: u64,
     /// List builds of this rank's earlier simulations (one per
@@ -203,17 +223,21 @@ impl<T: Transport> SlabRun<T> {
                 bounds: Vec::new(),
             },
             halo: 2.0 * radius + 2.0 * margin,
+            cell: 2.0 * radius + skin,
             margin,
             since: Vec::new(),
+            allowed2: Vec::new(),
             send: vec![Vec::new(); k],
             recv: vec![Vec::new(); k],
             send_buf: vec![Vec::new(); k],
+            recv_words: Vec::with_capacity(k),
             recirculation,
             clock,
             step: state.step,
             dt: cfg.time.dt,
             redistributions: 0,
             stats: SlabStats::default(),
+            failed: None,
             record_every: 1,
             rebuilds_before: if transport_rank == 0 {
                 state.rebuilds
@@ -290,6 +314,17 @@ impl<T: Transport> SlabRun<T> {
         let owned = local.len();
         let ghost_of = |s: usize, i: usize| self.slabs.is_ghost_of(s, &p.pos[i], self.halo);
         local.extend((0..p.len()).filter(|&i| ghost_of(me, i)));
+        // Owned, then ghosts, each in cell order: neighbours near in memory
+        // (ids carry no locality once the bed has flowed; the sums do not
+        // depend on the order).
+        let h = self.cell;
+        let cell = |i: usize| {
+            let x = &p.pos[i];
+            let c = |v: Real| (v / h).floor() as i64;
+            (c(x[2]), c(x[1]), c(x[0]))
+        };
+        local[..owned].sort_by_cached_key(|&i| cell(i));
+        local[owned..].sort_by_cached_key(|&i| cell(i));
         for q in 0..k {
             self.send[q].clear();
             self.recv[q].clear();
@@ -350,6 +385,17 @@ impl<T: Transport> SlabRun<T> {
                 .collect(),
         };
         self.since = q.pos[..owned].to_vec();
+        // How far each owned sphere may move before a redistribution is
+        // due: the margin, or more with room to the next slab (a sphere
+        // falling inside its slab needs none; docs/mpi-design.md).
+        let (r, m) = (0.5 * self.cfg.particles.diameter, self.margin);
+        self.allowed2 = q.pos[..owned]
+            .iter()
+            .map(|x| {
+                let a = m + (0.5 * self.slabs.room(me, x) - 2.0 * r - 2.0 * m).max(0.0);
+                a * a
+            })
+            .collect();
         let sub = State {
             ref_pos: q.pos.clone(),
             particles: q,
@@ -369,23 +415,45 @@ impl<T: Transport> SlabRun<T> {
         self.redistributions += 1;
     }
 
-    /// Copy each ghost's motion from its owner.
-    fn update_ghosts(&mut self) {
+    /// Copy each ghost's motion from its owner; each message carries the
+    /// sender's `flags` too (one collective a step for both). Returns the
+    /// flags of all ranks, or-ed.
+    fn update_ghosts(&mut self, flags: u32) -> u32 {
+        let me = self.transport.rank();
         let p = &self.sim.particles;
-        for (buf, list) in self.send_buf.iter_mut().zip(&self.send) {
+        for (q, (buf, list)) in self.send_buf.iter_mut().zip(&self.send).enumerate() {
             buf.clear();
+            if q == me {
+                continue;
+            }
             for &k in list {
                 let k = k as usize;
                 for v in [p.pos[k], p.vel[k], p.omega[k]] {
                     buf.extend_from_slice(v.as_slice());
                 }
             }
+            buf.push(flags as f64);
         }
-        let got = self.transport.exchange(&self.send_buf);
+        self.recv_words.clear();
+        self.recv_words
+            .extend(
+                self.recv
+                    .iter()
+                    .enumerate()
+                    .map(|(q, r)| if q == me { 0 } else { 9 * r.len() + 1 }),
+            );
+        let got = self
+            .transport
+            .exchange_sized(&self.send_buf, &self.recv_words);
         let p = &mut self.sim.particles;
-        for (buf, list) in got.iter().zip(&self.recv) {
-            assert_eq!(buf.len(), 9 * list.len(), "ghost motion from a rank");
-            for (row, &k) in buf.chunks_exact(9).zip(list) {
+        let mut all = flags;
+        for (q, (buf, list)) in got.iter().zip(&self.recv).enumerate() {
+            if q == me {
+                continue;
+            }
+            let (motion, flag) = buf.split_at(9 * list.len());
+            all |= flag[0] as u32;
+            for (row, &k) in motion.chunks_exact(9).zip(list) {
                 let k = k as usize;
                 p.pos[k] = Vec3::new(row[0], row[1], row[2]);
                 p.vel[k] = Vec3::new(row[3], row[4], row[5]);
@@ -393,26 +461,40 @@ impl<T: Transport> SlabRun<T> {
             }
         }
         self.sim.resync_drift();
+        all
     }
 
-    /// Has an owned particle moved more than the margin since the last
-    /// redistribution?
+    /// Has an owned particle moved farther than it may (`allowed2`) since
+    /// the last redistribution?
     fn beyond_margin(&self) -> bool {
-        let m2 = self.margin * self.margin;
         let p = &self.sim.particles;
-        p.pos[..self.owned].iter().zip(&self.since).any(|(x, s)| {
-            let d2 = (x - s).norm_squared();
-            // NaN counts as beyond.
-            d2 > m2 || d2.is_nan()
-        })
+        p.pos[..self.owned]
+            .iter()
+            .zip(&self.since)
+            .zip(&self.allowed2)
+            .any(|((x, s), &a2)| {
+                let d2 = (x - s).norm_squared();
+                // NaN counts as beyond.
+                d2 >= a2 || d2.is_nan()
+            })
     }
 
     /// One step of `dt`, as `Simulation::step` takes it on one process.
-    /// Collective.
+    /// Collective. A rank whose step fails says so in the next step's
+    /// ghost messages: that step, or `settle`, returns the error on every
+    /// rank, before any rank has used the bad state.
     pub fn step(&mut self) -> Result<(), Instability> {
+        self.step_fused(false)
+    }
+
+    /// `step`; with `fuse_next`, its sums take the next step's first half
+    /// too (`Simulation::step_and_drift`), and the state is a whole step's
+    /// only after an unfused step.
+    fn step_fused(&mut self, fuse_next: bool) -> Result<(), Instability> {
         let t0 = Instant::now();
-        self.sim.drift_first_half();
-        self.update_ghosts();
+        if !self.sim.drift_taken() {
+            self.sim.drift_first_half();
+        }
         // Recirculation acts in this step when a removal is due or a
         // sphere waits: the same `now` as `Simulation::recirculate`.
         let now = self.clock.at(self.step + 1, self.dt) + 0.5 * self.dt;
@@ -420,8 +502,18 @@ impl<T: Transport> SlabRun<T> {
             .recirculation
             .as_ref()
             .is_some_and(|(d, _)| now >= d.next_due || !d.queue.is_empty());
-        // Every rank takes the same branch: the flag is agreed on.
-        let due = self.transport.any(recirculates || self.beyond_margin());
+        let due_here = if recirculates || self.beyond_margin() {
+            DUE
+        } else {
+            0
+        };
+        let mine = due_here | if self.failed.is_some() { FAILED } else { 0 };
+        // Every rank takes the same branch: the flags are agreed on.
+        let flags = self.update_ghosts(mine);
+        if flags & FAILED != 0 {
+            return Err(self.failure());
+        }
+        let due = flags & DUE != 0;
         let t1 = Instant::now();
         self.stats.exchange += t1 - t0;
         if due {
@@ -471,24 +563,48 @@ impl<T: Transport> SlabRun<T> {
         self.stats.owned_sum += self.owned as u64;
         self.stats.ghost_sum += (self.sim.particles.len() - self.owned) as u64;
         self.stats.ghost_words += self.send_buf.iter().map(|b| b.len() as u64).sum::<u64>();
-        // A rank that fails tells the others, which stop too.
-        let result = self.sim.step();
-        if let (Err(e), true) = (&result, self.transport.rank() != 0) {
-            // Rank 0 says the job failed; the reason is here.
-            eprintln!("silo: rank {}: {e}", self.transport.rank());
+        let t2 = Instant::now();
+        let stepped = if fuse_next {
+            self.sim.step_and_drift()
+        } else {
+            self.sim.step()
+        };
+        if let Err(e) = stepped {
+            if self.transport.rank() != 0 {
+                // Rank 0 says the job failed; the reason is here.
+                eprintln!("silo: rank {}: {e}", self.transport.rank());
+            }
+            self.failed = Some(e);
         }
-        if self.transport.any(result.is_err()) {
-            return Err(result.err().unwrap_or_else(|| Instability {
-                message: format!(
-                    "another rank's state went bad at step {}; stopped with it",
-                    self.step
-                ),
-            }));
-        }
+        self.stats.compute += t2.elapsed();
         self.step += 1;
         Ok(())
     }
+
+    /// After the last step of a batch: the failure of any rank's last step,
+    /// on every rank. Collective.
+    pub fn settle(&mut self) -> Result<(), Instability> {
+        if self.transport.any(self.failed.is_some()) {
+            return Err(self.failure());
+        }
+        Ok(())
+    }
+
+    /// This rank's failure, or word that another rank failed.
+    fn failure(&self) -> Instability {
+        self.failed.clone().unwrap_or_else(|| Instability {
+            message: format!(
+                "another rank's state went bad before step {}; stopped with it",
+                self.step + 1
+            ),
+        })
+    }
 }
+
+/// The flags each rank sends with its ghosts: a redistribution is due; the
+/// last step failed.
+const DUE: u32 = 1;
+const FAILED: u32 = 2;
 
 impl<T: Transport> Engine for SlabRun<T> {
     fn step_index(&self) -> u64 {
@@ -509,10 +625,10 @@ impl<T: Transport> Engine for SlabRun<T> {
     }
 
     fn advance(&mut self, n: u64) -> Result<(), Instability> {
-        for _ in 0..n {
-            self.step()?;
+        for k in 0..n {
+            self.step_fused(k + 1 < n)?;
         }
-        Ok(())
+        self.settle()
     }
 
     fn diagnostics(&mut self) -> Diagnostics {
@@ -632,6 +748,8 @@ pub struct SlabStats {
     /// redistributions.
     pub exchange: Duration,
     pub redistribute: Duration,
+    /// Wall time of the rank's own steps (forces, sums, lists).
+    pub compute: Duration,
 }
 
 impl SlabStats {
@@ -648,7 +766,7 @@ impl SlabStats {
             self.ghost_sum as f64,
             self.exchange.as_secs_f64(),
             self.redistribute.as_secs_f64(),
-            0.0,
+            self.compute.as_secs_f64(),
             0.0,
         ]
     }
@@ -664,6 +782,7 @@ impl SlabStats {
             ghost_sum: w[6] as u64,
             exchange: Duration::from_secs_f64(w[7]),
             redistribute: Duration::from_secs_f64(w[8]),
+            compute: Duration::from_secs_f64(w[9]),
         }
     }
 }
@@ -699,7 +818,7 @@ impl<T: Transport> SlabRun<T> {
             all.iter().map(|s| f(s).as_secs_f64()).sum::<f64>() / k as f64
         };
         format!(
-            "{k} ranks, slabs along {}: owned {} and ghosts {} per rank (mean; ghosts {:.1} % of owned); {} redistributions (one per {:.0} steps), {} spheres changed rank, {} of them recirculated; ghost motion {:.0} bytes sent per step per rank, redistributions {:.0} bytes gathered per step per rank; per rank {:.2} s in ghost updates and agreement, {:.2} s in redistributions",
+            "{k} ranks, slabs along {}: owned {} and ghosts {} per rank (mean; ghosts {:.1} % of owned); {} redistributions (one per {:.0} steps), {} spheres changed rank, {} of them recirculated; ghost motion {:.0} bytes sent per step per rank, redistributions {:.0} bytes gathered per step per rank; per rank {:.2} s in ghost updates and agreement, {:.2} s in redistributions; the steps themselves {} s",
             ["x", "y", "z"][self.slabs.axis],
             owned.join("/"),
             ghosts.join("/"),
@@ -712,6 +831,10 @@ impl<T: Transport> SlabRun<T> {
             8.0 * all.iter().map(|s| s.redistribution_words).sum::<u64>() as f64 / steps,
             wall(|s| s.exchange),
             wall(|s| s.redistribute),
+            all.iter()
+                .map(|s| format!("{:.2}", s.compute.as_secs_f64()))
+                .collect::<Vec<_>>()
+                .join("/"),
         )
     }
 }

@@ -12,6 +12,15 @@ pub trait Transport {
     fn all_gather(&self, mine: &[f64]) -> Vec<Vec<f64>>;
     /// `send[q]` goes to rank q; what each rank sent to this one.
     fn exchange(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>>;
+    /// `exchange` when this rank knows how many words each rank sends it
+    /// (`recv_words[q]`): one collective instead of two.
+    fn exchange_sized(&self, send: &[Vec<f64>], recv_words: &[usize]) -> Vec<Vec<f64>> {
+        let got = self.exchange(send);
+        for (g, &n) in got.iter().zip(recv_words) {
+            assert_eq!(g.len(), n, "words from a rank");
+        }
+        got
+    }
     /// Every rank's words, in rank order, on rank 0 (`None` elsewhere).
     fn gather_to_root(&self, mine: &[f64]) -> Option<Vec<Vec<f64>>> {
         let all = self.all_gather(mine);
