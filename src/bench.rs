@@ -3,6 +3,7 @@
 //! before and outside the timed region.
 
 use crate::config::Config;
+use crate::run::{Engine, Single};
 use crate::step::{Simulation, StageTimers};
 use crate::threads::with_threads;
 use std::time::Instant;
@@ -23,6 +24,8 @@ pub struct BenchResult {
     pub rebuilds: u64,
     pub steps: u64,
     pub particles: usize,
+    /// On ranks: what the decomposition did (`decomp::SlabRun::report`).
+    pub decomposition: Option<String>,
 }
 
 fn median(v: &[f64]) -> f64 {
@@ -57,59 +60,81 @@ pub fn try_time_steps(
     threads: usize,
     plan: Plan,
 ) -> Result<BenchResult, String> {
+    with_threads(threads, || {
+        check_pool(threads)?;
+        let sim = fresh_copy(cfg, bed, threads)?;
+        time_engine(&mut Single::new(sim), cfg, threads, plan)
+    })
+}
+
+/// `with_threads` falls back to the global pool when it cannot start one;
+/// a timing under another thread count would be mislabelled.
+pub fn check_pool(threads: usize) -> Result<(), String> {
+    if threads > 0 && rayon::current_num_threads() != threads {
+        return Err(format!(
+            "bench: cannot start a pool of {threads} threads (running on {})",
+            rayon::current_num_threads()
+        ));
+    }
+    Ok(())
+}
+
+/// The bed to time: `bed` resumed, with recirculation at the input's rate.
+pub fn fresh_copy(cfg: &Config, bed: &Simulation, threads: usize) -> Result<Simulation, String> {
+    let mut sim = Simulation::resume(cfg, bed.scene.clone(), bed.snapshot(), bed.dt);
+    if cfg.discharge.rate_per_min > 0.0 {
+        sim.enable_discharge(cfg, None).map_err(|e| {
+            format!("bench on {threads} thread(s): cannot start recirculation: {e}")
+        })?;
+    }
+    Ok(sim)
+}
+
+/// Time `plan` on `engine` (threads or this rank's slab; on ranks every
+/// rank times the same steps, collectively).
+pub fn time_engine(
+    engine: &mut impl Engine,
+    cfg: &Config,
+    threads: usize,
+    plan: Plan,
+) -> Result<BenchResult, String> {
     let Plan {
         warmup,
         steps,
         repeats,
     } = plan;
-    with_threads(threads, || {
-        // `with_threads` falls back to the global pool when it cannot start
-        // one; a timing under another thread count would be mislabelled.
-        if threads > 0 && rayon::current_num_threads() != threads {
-            return Err(format!(
-                "bench: cannot start a pool of {threads} threads (running on {})",
-                rayon::current_num_threads()
-            ));
-        }
-        let mut sim = Simulation::resume(cfg, bed.scene.clone(), bed.snapshot(), bed.dt);
-        // Slot forces on production's output cadence.
-        sim.record_every = crate::run::record_cadence(cfg);
-        if cfg.discharge.rate_per_min > 0.0 {
-            sim.enable_discharge(cfg, None).map_err(|e| {
-                format!("bench on {threads} thread(s): cannot start recirculation: {e}")
-            })?;
-        }
-        sim.run_steps(warmup).map_err(|e| {
-            format!("bench on {threads} thread(s): unstable in the {warmup} warm-up steps: {e}")
+    // Slot forces on production's output cadence.
+    engine.set_record_every(crate::run::record_cadence(cfg));
+    engine.advance(warmup).map_err(|e| {
+        format!("bench on {threads} thread(s): unstable in the {warmup} warm-up steps: {e}")
+    })?;
+    let (t0, r0) = (engine.timers(), engine.counters().rebuilds);
+    let mut samples = Vec::with_capacity(repeats);
+    let mut wall = std::time::Duration::ZERO;
+    let n = engine.bed_len();
+    for k in 0..repeats {
+        let start = Instant::now();
+        // A bed that goes unstable here fails the same way in production.
+        engine.advance(steps).map_err(|e| {
+            format!(
+                "bench on {threads} thread(s): unstable in timed repeat {} of {repeats}: {e}",
+                k + 1
+            )
         })?;
-        let (t0, r0) = (sim.timers, sim.rebuilds);
-        let mut samples = Vec::with_capacity(repeats);
-        let mut wall = std::time::Duration::ZERO;
-        for k in 0..repeats {
-            let start = Instant::now();
-            // A bed that goes unstable here fails the same way in production.
-            sim.run_steps(steps).map_err(|e| {
-                format!(
-                    "bench on {threads} thread(s): unstable in timed repeat {} of {repeats}: {e}",
-                    k + 1
-                )
-            })?;
-            let took = start.elapsed();
-            wall += took;
-            let secs = took.as_secs_f64();
-            samples.push(sim.particles.len() as f64 * steps as f64 / secs);
-        }
-        let t = sim.timers;
-        Ok(BenchResult {
-            threads,
-            median: median(&samples),
-            samples,
-            split: t.since(&t0),
-            wall,
-            rebuilds: sim.rebuilds - r0,
-            steps: steps * repeats as u64,
-            particles: sim.particles.len(),
-        })
+        let took = start.elapsed();
+        wall += took;
+        samples.push(n as f64 * steps as f64 / took.as_secs_f64());
+    }
+    Ok(BenchResult {
+        threads,
+        median: median(&samples),
+        samples,
+        split: engine.timers().since(&t0),
+        wall,
+        rebuilds: engine.counters().rebuilds - r0,
+        steps: steps * repeats as u64,
+        particles: n,
+        decomposition: engine.report(),
     })
 }
 

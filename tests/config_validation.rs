@@ -20,7 +20,12 @@ fn refused(text: &str) -> String {
 
 #[test]
 fn the_shipped_inputs_are_valid() {
-    for f in ["inputs/paper.yaml", "inputs/demo.yaml"] {
+    for f in [
+        "inputs/paper.yaml",
+        "inputs/demo.yaml",
+        "inputs/paper-channel.yaml",
+        "inputs/large.yaml",
+    ] {
         let cfg = Config::from_file(std::path::Path::new(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
         assert!(cfg.warnings().is_empty(), "{f}: {:?}", cfg.warnings());
     }

@@ -417,8 +417,30 @@ seed: 5
     }
 
     #[test]
+    fn bench_times_the_ranks_and_reports_the_decomposition() {
+        let input = pack().with_file_name("small.yaml");
+        let out = mpirun(2)
+            .arg("bench")
+            .arg(&input)
+            .arg("--bed")
+            .arg(pack())
+            .args(["--steps", "200", "--repeats", "2", "--thread-counts", "1"])
+            .output()
+            .unwrap();
+        let text = ok(out, "bench on 2 ranks");
+        assert!(text.contains("2 MPI ranks"), "{text}");
+        assert_eq!(
+            text.matches("p-steps/s").count(),
+            1,
+            "one table, from rank 0: {text}"
+        );
+        assert!(text.contains("decomposition: 2 ranks"), "{text}");
+    }
+
+    #[test]
     fn launches_that_cannot_work_get_a_clear_error() {
         let d = dir("refused");
+        let input = pack().with_file_name("small.yaml");
         for (args, says) in [
             (
                 vec!["info".to_string(), pack().display().to_string()],
@@ -433,6 +455,19 @@ seed: 5
                     d.join("x").display().to_string(),
                 ],
                 "no-such.h5",
+            ),
+            (
+                vec![
+                    "pack".into(),
+                    input.display().to_string(),
+                    "-o".into(),
+                    d.join("p.h5").display().to_string(),
+                ],
+                "`silo pack` runs on one process",
+            ),
+            (
+                vec!["bench".into(), input.display().to_string()],
+                "needs --bed",
             ),
         ] {
             let out = mpirun(2).args(&args).output().unwrap();

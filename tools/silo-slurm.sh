@@ -9,6 +9,10 @@
 #
 # Arguments: packed bed (silo pack output), output folder, discharge rate
 # (particles/min, used by the first job only), target time (s).
+# MPI: a job of --ntasks=K > 1 runs silo on K ranks through srun, each
+# with --cpus-per-task threads (silo built with `--features mpi`):
+#   sbatch --ntasks=8 --cpus-per-task=4 tools/silo-slurm.sh pack.h5 runs/big 6000 200
+# srun passes the job's signals on to every rank; the ranks stop at one step.
 # Environment: SILO, the silo binary (default: silo on PATH); SILO_MARGIN,
 # seconds before the job's end at which silo checkpoints and stops (default
 # 120, at most a quarter of the job's time), or `off` to run until SLURM
@@ -90,8 +94,15 @@ if [ -n "$JOB" ] && [ "$MARGIN" != off ]; then
   fi
 fi
 
+TASKS=${SLURM_NTASKS:-1}
+LAUNCH=()
+if [ "$TASKS" -gt 1 ]; then
+  # One rank per task; a rank that fails ends the step at once.
+  LAUNCH=(srun --kill-on-bad-exit=1 --ntasks="$TASKS" --cpus-per-task="${SLURM_CPUS_PER_TASK:-1}")
+fi
+
 if [ -z "$got" ]; then
-  "$SILO" --threads "${SLURM_CPUS_PER_TASK:-0}" run --restart "$START" -o "$OUT" \
+  "${LAUNCH[@]}" "$SILO" --threads "${SLURM_CPUS_PER_TASK:-0}" run --restart "$START" -o "$OUT" \
     "${RATE_ARG[@]}" --until "$UNTIL" "${LIMIT_ARG[@]}" &
   pid=$!
   # Wait for silo whatever arrives: a trapped signal makes `wait` return
@@ -135,6 +146,7 @@ if ! awk -v a="$t0" -v b="$t" 'BEGIN {exit !(b > a)}'; then
 fi
 
 next=(--dependency="afterany:$JOB" --cpus-per-task="${SLURM_CPUS_PER_TASK:-1}")
+[ "$TASKS" -le 1 ] || next+=(--ntasks="$TASKS")
 [ -z "${limit:-}" ] || next+=(--time="$limit")
 [ -z "${partition:-}" ] || next+=(--partition="$partition")
 [ -z "${account:-}" ] || [ "$account" = "(null)" ] || next+=(--account="$account")

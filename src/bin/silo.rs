@@ -13,6 +13,15 @@ use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
+/// `println!` on rank 0 only (the ranks of one job share one output).
+macro_rules! say {
+    ($ranks:expr, $($t:tt)*) => {
+        if $ranks.rank == 0 {
+            println!($($t)*)
+        }
+    };
+}
+
 #[derive(Parser)]
 #[command(
     name = "silo",
@@ -425,7 +434,6 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
             warmup,
             thread_counts,
         } => {
-            ranks.one_process("bench")?;
             check_threads("--thread-counts", &thread_counts)?;
             let mut cfg = load(&input)?;
             if let Some(r) = rate {
@@ -433,6 +441,12 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
             }
             let bed = match bed {
                 Some(path) => silo::bench::bed_of(&cfg, &path)?,
+                None if ranks.size > 1 => {
+                    return Err(format!(
+                        "bench on {} ranks needs --bed (a packed bed): packing runs on one process (`silo pack`)",
+                        ranks.size
+                    ))
+                }
                 None => {
                     eprintln!("packing the bed of {} ...", input.display());
                     let (bed, stats) = silo::threads::with_threads(threads, || pack_bed(&cfg))?;
@@ -440,17 +454,23 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
                     bed
                 }
             };
-            println!(
-                "\n{} particles, dt = {:e} s, recirculation {} /min, {steps} steps x {repeats} repeats after {warmup} warm-up steps, {} pair kernel",
+            say!(ranks,
+                "\n{}{} particles, dt = {:e} s, recirculation {} /min, {steps} steps x {repeats} repeats after {warmup} warm-up steps, {} pair kernel",
+                if ranks.size > 1 {
+                    format!("{} MPI ranks, threads per rank below; ", ranks.size)
+                } else {
+                    String::new()
+                },
                 bed.particles.len(),
                 bed.dt,
                 cfg.discharge.rate_per_min,
                 silo::forces::Kernel::detect().name()
             );
-            println!(
+            say!(ranks,
                 "percent of the timed wall time; pairs and walls are their tasks' time per thread inside the force phase, whose rest is waiting"
             );
-            println!(
+            say!(
+                ranks,
                 "{:>7} {:>14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
                 "threads",
                 "p-steps/s",
@@ -471,9 +491,9 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
                     steps,
                     repeats,
                 };
-                let r = silo::bench::try_time_steps(&cfg, &bed, t, plan)?;
+                let r = bench_on(ranks, &cfg, &bed, t, plan)?;
                 let s = r.split.shares(r.wall, std::time::Duration::ZERO);
-                println!(
+                say!(ranks,
                     "{:>7} {:>14.4e} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9}",
                     t,
                     r.median,
@@ -487,9 +507,13 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
                     s.other,
                     r.rebuilds
                 );
+                if let Some(d) = &r.decomposition {
+                    say!(ranks, "        decomposition: {d}");
+                }
                 let b = *base.get_or_insert(r.median);
                 if t != thread_counts[0] {
-                    println!(
+                    say!(
+                        ranks,
                         "        speed-up over {} thread(s): {:.2}x",
                         thread_counts[0],
                         r.median / b
@@ -499,6 +523,23 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
             Ok(())
         }
     }
+}
+
+/// `bench` on this process's threads, or on the MPI ranks it is one of.
+fn bench_on(
+    ranks: Ranks,
+    cfg: &Config,
+    bed: &silo::step::Simulation,
+    threads: usize,
+    plan: silo::bench::Plan,
+) -> Result<silo::bench::BenchResult, String> {
+    if ranks.size == 1 {
+        return silo::bench::try_time_steps(cfg, bed, threads, plan);
+    }
+    #[cfg(feature = "mpi")]
+    return silo::decomp::mpi::bench_on_ranks(cfg, bed, threads, plan);
+    #[cfg(not(feature = "mpi"))]
+    unreachable!("ranks without the mpi feature are refused at start-up")
 }
 
 /// Production on this process's threads, or on the MPI ranks it is one of.
@@ -531,16 +572,25 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    // One rank is one process: MPI is not even started (K = 1 costs nothing).
     #[cfg(feature = "mpi")]
-    let (ranks, _mpi) = match launched.map(|_| silo::decomp::mpi::initialize()) {
+    let several = launched.filter(|&k| k != 1);
+    #[cfg(feature = "mpi")]
+    let (ranks, _mpi) = match several.map(|_| silo::decomp::mpi::initialize()) {
         None => (Ranks::ALONE, None),
-        Some(Ok(m)) => (
-            Ranks {
-                rank: m.rank,
-                size: m.size,
-            },
-            Some(m),
-        ),
+        Some(Ok(m)) => {
+            if let Err(e) = silo::decomp::launch::check_world(launched, m.size) {
+                eprintln!("silo: {e}");
+                return ExitCode::from(2);
+            }
+            (
+                Ranks {
+                    rank: m.rank,
+                    size: m.size,
+                },
+                Some(m),
+            )
+        }
         Some(Err(e)) => {
             eprintln!("silo: {e}");
             return ExitCode::from(2);

@@ -3,12 +3,15 @@
 //! launchers set before MPI is initialised.
 
 /// The environment variables that carry the rank count: Open MPI's
-/// `mpirun`, the PMI ones (MPICH's Hydra, `srun --mpi=pmi2`), and a PMIx
-/// launch (`srun --mpi=pmix`, which says the count in Slurm's variable).
-const SIZE_VARIABLES: [(&str, &str); 3] = [
+/// `mpirun`, the PMI ones (MPICH's Hydra, `srun --mpi=pmi2`), a PMIx
+/// launch (`srun --mpi=pmix`, which says the count in Slurm's variable),
+/// and any `srun` step of several tasks (with no MPI plugin each task
+/// would otherwise run the whole job alone).
+const SIZE_VARIABLES: [(&str, &str); 4] = [
     ("OMPI_COMM_WORLD_SIZE", "OMPI_COMM_WORLD_SIZE"),
     ("PMI_SIZE", "PMI_SIZE"),
     ("PMIX_RANK", "SLURM_STEP_NUM_TASKS"),
+    ("SLURM_STEP_NUM_TASKS", "SLURM_STEP_NUM_TASKS"),
 ];
 
 /// The rank count a launcher announced, if this process was started by
@@ -32,6 +35,17 @@ pub fn refuse_without_mpi(ranks: Option<usize>) -> Result<(), String> {
     match ranks {
         Some(k) if k > 1 => Err(format!(
             "started as one of {k} MPI ranks, but this silo was built without MPI: each rank would run the whole job. Build it with `cargo build --release --features mpi` (needs libopenmpi-dev and libclang-dev), or run it without mpirun/srun"
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// After MPI is initialised: does it see the ranks the launcher started?
+/// `srun` without an MPI plugin starts K singletons of one rank each.
+pub fn check_world(launched: Option<usize>, world_size: usize) -> Result<(), String> {
+    match launched {
+        Some(k) if k > 1 && k != world_size => Err(format!(
+            "the launcher started {k} tasks but MPI sees {world_size} rank(s): with srun, give it the MPI plugin (srun --mpi=pmix or --mpi=pmi2; `srun --mpi=list` shows them)"
         )),
         _ => Ok(()),
     }
@@ -63,9 +77,14 @@ mod tests {
             Some(8)
         );
         assert_eq!(
-            launcher_ranks_in(env(&[("SLURM_STEP_NUM_TASKS", "8")])),
+            launcher_ranks_in(env(&[("SLURM_NTASKS", "8")])),
             None,
-            "Slurm alone is no MPI launch"
+            "a batch script is no launch"
+        );
+        assert_eq!(
+            launcher_ranks_in(env(&[("SLURM_STEP_NUM_TASKS", "8")])),
+            Some(8),
+            "an srun step of 8 tasks, MPI plugin or not"
         );
         assert!(refuse_without_mpi(None).is_ok());
         assert!(refuse_without_mpi(Some(1)).is_ok());

@@ -818,13 +818,16 @@ impl<T: Transport> SlabRun<T> {
             all.iter().map(|s| f(s).as_secs_f64()).sum::<f64>() / k as f64
         };
         format!(
-            "{k} ranks, slabs along {}: owned {} and ghosts {} per rank (mean; ghosts {:.1} % of owned); {} redistributions (one per {:.0} steps), {} spheres changed rank, {} of them recirculated; ghost motion {:.0} bytes sent per step per rank, redistributions {:.0} bytes gathered per step per rank; per rank {:.2} s in ghost updates and agreement, {:.2} s in redistributions; the steps themselves {} s",
+            "{k} ranks, slabs along {}: owned {} and ghosts {} per rank (mean; ghosts {:.1} % of owned); {} redistributions{}, {} spheres changed rank, {} of them recirculated; ghost motion {:.0} bytes sent per step per rank, redistributions {:.0} bytes gathered per step per rank; per rank {:.2} s in ghost updates and agreement, {:.2} s in redistributions; the steps themselves {} s",
             ["x", "y", "z"][self.slabs.axis],
             owned.join("/"),
             ghosts.join("/"),
             100.0 * ghost_share,
-            self.redistributions.saturating_sub(1),
-            steps / self.redistributions.saturating_sub(1).max(1) as f64,
+            self.redistributions - 1,
+            match self.redistributions - 1 {
+                0 => String::new(),
+                r => format!(" (one per {:.0} steps)", steps / r as f64),
+            },
             all.iter().map(|s| s.arrived).sum::<u64>(),
             all[0].recirculated_across,
             bytes_per_step,

@@ -2,8 +2,11 @@
 //! the system's MPI library).
 
 use super::{SlabRun, Transport};
-use crate::config::SumOrder;
+use crate::bench::{check_pool, fresh_copy, time_engine, BenchResult, Plan};
+use crate::config::{Config, SumOrder};
 use crate::run::{run_with, RunOptions, RunSummary};
+use crate::step::Simulation;
+use crate::threads::with_threads;
 use mpi::collective::SystemOperation;
 use mpi::datatype::{Partition, PartitionMut};
 use mpi::environment::Threading;
@@ -205,5 +208,30 @@ pub fn run_on_ranks(
             recirculation,
             super::MARGIN_SKINS,
         )
+    })
+}
+
+/// `silo bench` on the ranks of MPI_COMM_WORLD, `threads` threads each:
+/// the bed in slabs, timed as production runs it (canonical sums).
+pub fn bench_on_ranks(
+    cfg: &Config,
+    bed: &Simulation,
+    threads: usize,
+    plan: Plan,
+) -> Result<BenchResult, String> {
+    with_threads(threads, || {
+        check_pool(threads)?;
+        let mut cfg = cfg.clone();
+        cfg.sum_order = SumOrder::Canonical;
+        let mut sim = fresh_copy(&cfg, bed, threads)?;
+        let recirculation = sim.recirculation.take();
+        let mut run = SlabRun::new(
+            MpiTransport::world(),
+            &cfg,
+            sim.snapshot(),
+            recirculation,
+            super::MARGIN_SKINS,
+        )?;
+        time_engine(&mut run, &cfg, threads, plan)
     })
 }
