@@ -323,21 +323,31 @@ seed: 5
         panic!("no checkpoint in {} after {limit:?}", dir.display());
     }
 
-    #[test]
-    fn a_signal_stops_every_rank_at_one_step_and_the_run_resumes() {
-        let d = dir("signal");
-        let out = d.join("ranks");
-        let mut child = mpirun(3)
+    /// A run on `k` ranks from the pack to 5 s (far longer than a test
+    /// waits), its output to `out`, stdout and stderr to `io`.
+    fn spawn_long_run(
+        k: usize,
+        out: &Path,
+        io: impl Fn() -> std::process::Stdio,
+    ) -> std::process::Child {
+        mpirun(k)
             .arg("run")
             .arg("--restart")
             .arg(pack())
             .arg("-o")
-            .arg(&out)
+            .arg(out)
             .args(["--until", "5"])
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::piped())
+            .stdout(io())
+            .stderr(io())
             .spawn()
-            .unwrap();
+            .unwrap()
+    }
+
+    #[test]
+    fn a_signal_stops_every_rank_at_one_step_and_the_run_resumes() {
+        let d = dir("signal");
+        let out = d.join("ranks");
+        let mut child = spawn_long_run(3, &out, std::process::Stdio::piped);
         wait_for_checkpoint(&out, Duration::from_secs(60));
         // mpirun hands SIGTERM on to every rank.
         Command::new("kill")
@@ -380,17 +390,7 @@ seed: 5
     fn a_rank_that_dies_ends_the_job_and_leaves_the_last_checkpoint() {
         let d = dir("dies");
         let out = d.join("ranks");
-        let mut child = mpirun(2)
-            .arg("run")
-            .arg("--restart")
-            .arg(pack())
-            .arg("-o")
-            .arg(&out)
-            .args(["--until", "5"])
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
+        let mut child = spawn_long_run(2, &out, std::process::Stdio::null);
         wait_for_checkpoint(&out, Duration::from_secs(60));
         // The ranks are mpirun's children; kill the last one outright.
         let ranks = Command::new("pgrep")

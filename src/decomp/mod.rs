@@ -90,25 +90,23 @@ impl Slabs {
     /// The distance from `p` (in slab s) to the nearest other slab along
     /// the axis: infinite with one slab.
     pub fn room(&self, s: usize, p: &Vec3) -> Real {
-        let x = p[self.axis];
+        let (x, (lo, hi)) = (p[self.axis], self.range(s));
+        (x - lo).min(hi - x).max(0.0)
+    }
+
+    /// Slab s along the axis: `[lo, hi)`, open to infinity at the ends.
+    fn range(&self, s: usize) -> (Real, Real) {
         let lo = if s == 0 {
             Real::NEG_INFINITY
         } else {
             self.bounds[s - 1]
         };
-        let hi = self.bounds.get(s).copied().unwrap_or(Real::INFINITY);
-        (x - lo).min(hi - x).max(0.0)
+        (lo, self.bounds.get(s).copied().unwrap_or(Real::INFINITY))
     }
 
     /// Is `p` within `halo` of slab s (and not inside it)?
     pub fn is_ghost_of(&self, s: usize, p: &Vec3, halo: Real) -> bool {
-        let x = p[self.axis];
-        let lo = if s == 0 {
-            Real::NEG_INFINITY
-        } else {
-            self.bounds[s - 1]
-        };
-        let hi = self.bounds.get(s).copied().unwrap_or(Real::INFINITY);
+        let (x, (lo, hi)) = (p[self.axis], self.range(s));
         (x < lo && x >= lo - halo) || (x >= hi && x < hi + halo)
     }
 }
