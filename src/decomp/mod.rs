@@ -53,21 +53,34 @@ impl Slabs {
     /// `pos`: each inner bound halfway between the two particles it
     /// separates in the sorted order.
     pub fn balanced(pos: &[Vec3], axis: usize, k: usize) -> Slabs {
+        Slabs::weighted(pos, |_| 1.0, axis, k)
+    }
+
+    /// K slabs along `axis` with (as nearly as the spheres allow) equal
+    /// sums of `weight(i)` (a sphere's cost): each inner bound halfway
+    /// between the two spheres where the running sum crosses s / K of the
+    /// total.
+    pub fn weighted(pos: &[Vec3], weight: impl Fn(usize) -> Real, axis: usize, k: usize) -> Slabs {
         assert!(k >= 1 && axis < 3, "at least one slab, along x, y or z");
-        let mut c: Vec<Real> = pos.iter().map(|p| p[axis]).collect();
-        c.sort_unstable_by(Real::total_cmp);
-        let n = c.len();
-        let bounds = (1..k)
-            .map(|s| {
-                let at = s * n / k;
-                match (at.checked_sub(1).and_then(|a| c.get(a)), c.get(at)) {
-                    (Some(a), Some(b)) => 0.5 * (a + b),
-                    (None, Some(b)) => *b,
-                    (Some(a), None) => *a,
-                    (None, None) => 0.0,
-                }
-            })
-            .collect();
+        let mut order: Vec<usize> = (0..pos.len()).collect();
+        order.sort_unstable_by(|&a, &b| pos[a][axis].total_cmp(&pos[b][axis]));
+        let total: Real = order.iter().map(|&i| weight(i)).sum();
+        let mut bounds = Vec::with_capacity(k.saturating_sub(1));
+        let (mut sum, mut at) = (0.0, 0);
+        for s in 1..k {
+            let target = total * s as Real / k as Real;
+            while at < order.len() && sum + 0.5 * weight(order[at]) < target {
+                sum += weight(order[at]);
+                at += 1;
+            }
+            let x = |j: usize| pos[order[j]][axis];
+            bounds.push(match (at.checked_sub(1), at < order.len()) {
+                (Some(a), true) => 0.5 * (x(a) + x(at)),
+                (None, true) => x(at),
+                (Some(a), false) => x(a),
+                (None, false) => 0.0,
+            });
+        }
         Slabs { axis, bounds }
     }
 
@@ -151,6 +164,11 @@ pub struct SlabRun<T: Transport> {
     pub stats: SlabStats,
     /// This rank's step failed (the others learn it at the next exchange).
     failed: Option<Instability>,
+    /// Each rank's relative cost per sphere (the slabs balance it).
+    cost: Vec<Real>,
+    /// `stats.steps` and `stats.compute` at the last split.
+    steps_at_split: u64,
+    compute_at_split: Duration,
     /// Slot forces every this many steps (`Simulation::record_every`).
     record_every: u64,
     /// List builds of this rank's earlier simulations (one per
@@ -236,6 +254,9 @@ impl<T: Transport> SlabRun<T> {
             redistributions: 0,
             stats: SlabStats::default(),
             failed: None,
+            cost: Vec::new(),
+            steps_at_split: 0,
+            compute_at_split: Duration::ZERO,
             record_every: 1,
             rebuilds_before: if transport_rank == 0 {
                 state.rebuilds
@@ -304,7 +325,24 @@ impl<T: Transport> SlabRun<T> {
         let k = self.transport.size();
         let me = self.transport.rank();
         let p = &state.particles;
-        self.slabs = Slabs::balanced(&p.pos, self.slabs.axis, k);
+        // Balance the cost: each sphere weighs what a sphere of the rank
+        // that held it cost per step since the last split (the bits do not
+        // depend on where the bounds fall).
+        let cost = self.measured_costs();
+        let old = self.slabs.clone();
+        let first = old.count() != k;
+        self.slabs = Slabs::weighted(
+            &p.pos,
+            |i| {
+                if first {
+                    1.0
+                } else {
+                    cost[old.owner(&p.pos[i])]
+                }
+            },
+            self.slabs.axis,
+            k,
+        );
         // Every rank sees the whole bed: who owns what, and who holds what
         // as a ghost, in ascending id (the gathered state is by id).
         let owner: Vec<usize> = p.pos.iter().map(|x| self.slabs.owner(x)).collect();
@@ -411,6 +449,33 @@ impl<T: Transport> SlabRun<T> {
         self.sim.time = self.clock.at(self.step, self.dt);
         self.owned = owned;
         self.redistributions += 1;
+    }
+
+    /// Each rank's cost per owned sphere and step relative to the mean,
+    /// from the steps since the last split, smoothed and kept within a
+    /// factor 2 (collective).
+    fn measured_costs(&mut self) -> Vec<Real> {
+        let k = self.transport.size();
+        let steps = self.stats.steps - self.steps_at_split;
+        let secs = (self.stats.compute - self.compute_at_split).as_secs_f64();
+        let mine = [secs / ((self.owned as Real).max(1.0) * steps.max(1) as Real)];
+        let all = self.transport.all_gather(&mine);
+        self.steps_at_split = self.stats.steps;
+        self.compute_at_split = self.stats.compute;
+        if self.cost.len() != k {
+            self.cost = vec![1.0; k];
+        }
+        // Too few steps to say (the first split, or two in a row): as before.
+        if steps >= MIN_STEPS_FOR_COST {
+            let mean = all.iter().map(|w| w[0]).sum::<Real>() / k as Real;
+            if mean > 0.0 && mean.is_finite() {
+                for (c, w) in self.cost.iter_mut().zip(&all) {
+                    let now = (w[0] / mean).clamp(0.5, 2.0);
+                    *c = 0.5 * (*c + now);
+                }
+            }
+        }
+        self.cost.clone()
     }
 
     /// Copy each ghost's motion from its owner; each message carries the
@@ -598,6 +663,9 @@ impl<T: Transport> SlabRun<T> {
         })
     }
 }
+
+/// Steps between splits below which the measured cost is not trusted.
+const MIN_STEPS_FOR_COST: u64 = 100;
 
 /// The flags each rank sends with its ghosts: a redistribution is due; the
 /// last step failed.
