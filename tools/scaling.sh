@@ -13,8 +13,7 @@ export LC_ALL=C
 cd "$(dirname "$0")/.."
 DIR=${1:-/var/tmp/silo-scaling}
 shift || true
-sizes=("${@:-15210 60840}")
-[ $# -gt 0 ] && sizes=("$@")
+if [ $# -gt 0 ]; then sizes=("$@"); else sizes=(15210 60840); fi
 command -v /usr/bin/time >/dev/null || { echo "needs GNU time (apt-get install time)" >&2; exit 1; }
 mkdir -p "$DIR"
 cargo build --release --locked --features mpi --bins >/dev/null
