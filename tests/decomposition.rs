@@ -1,8 +1,9 @@
-//! The bed in K slabs with ghosts (`decomp::Subdomains`, the protocol of
-//! the MPI ranks run in one process) gives the bits of one simulation with
-//! `sum_order: canonical`: every particle's position, velocity, spin and
-//! force, through removals and reinsertions at 6000/min, for K = 1 to 4,
-//! with particles moving between slabs.
+//! The bed in K slabs with ghosts (`decomp::SlabRun` over
+//! `ThreadTransport`: the protocol of the MPI ranks, run as threads of one
+//! process) gives the bits of one simulation with `sum_order: canonical`:
+//! every particle's position, velocity, spin and force, through removals
+//! and reinsertions at 6000/min, for K = 1 to 4, with particles moving
+//! between slabs.
 
 mod common;
 
