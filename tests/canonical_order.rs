@@ -57,18 +57,7 @@ fn run(cfg: &Config, state: State, threads: usize) -> Outcome {
         let (d, _) = sim.recirculation.as_ref().unwrap();
         let counts = (d.removed, d.inserted);
         let p = &sim.particles;
-        let mut by_id = vec![[0u64; 12]; p.len()];
-        for k in 0..p.len() {
-            let row = &mut by_id[p.id[k] as usize];
-            for (c, v) in [p.pos[k], p.vel[k], p.omega[k], p.force[k]]
-                .iter()
-                .enumerate()
-            {
-                for a in 0..3 {
-                    row[3 * c + a] = v[a].to_bits();
-                }
-            }
-        }
+        let by_id = common::bits_by_id(p);
         let diagnostics = if sim.slot_forces_current() {
             let d = measure(&sim);
             [

@@ -24,20 +24,7 @@ fn input() -> Config {
 }
 
 fn bits(s: &State) -> Vec<[u64; 12]> {
-    let p = &s.particles;
-    let mut by_id = vec![[0u64; 12]; p.len()];
-    for k in 0..p.len() {
-        let row = &mut by_id[p.id[k] as usize];
-        for (c, v) in [p.pos[k], p.vel[k], p.omega[k], p.force[k]]
-            .iter()
-            .enumerate()
-        {
-            for a in 0..3 {
-                row[3 * c + a] = v[a].to_bits();
-            }
-        }
-    }
-    by_id
+    common::bits_by_id(&s.particles)
 }
 
 fn start(cfg: &Config, bed: &State) -> Simulation {

@@ -67,3 +67,22 @@ time: {{dt: 1.0e-5, end_time: 1.0}}
     ))
     .expect("test input is valid")
 }
+
+/// Each particle's position, velocity, spin and force bits, indexed by id
+/// (ids 0..n): what "the same bits whatever the layout" compares.
+#[allow(dead_code)]
+pub fn bits_by_id(p: &silo::particles::Particles) -> Vec<[u64; 12]> {
+    let mut by_id = vec![[0u64; 12]; p.len()];
+    for k in 0..p.len() {
+        let row = &mut by_id[p.id[k] as usize];
+        for (c, v) in [p.pos[k], p.vel[k], p.omega[k], p.force[k]]
+            .iter()
+            .enumerate()
+        {
+            for a in 0..3 {
+                row[3 * c + a] = v[a].to_bits();
+            }
+        }
+    }
+    by_id
+}
