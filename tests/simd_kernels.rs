@@ -1,11 +1,12 @@
-//! Every pair and wall kernel this CPU runs (AVX-512 blocks, the scalar
-//! loop) and the parallel passes give the same bits as the scalar contact law,
-//! slot by slot: touching and open pairs, sticking and slipping springs,
-//! springs along the normal, with and without friction.
+//! Every pair and wall kernel this CPU runs (AVX-512 blocks, the AVX2
+//! lanes, the scalar loop) and the parallel passes give the same bits as
+//! the scalar contact law, slot by slot: touching and open pairs, sticking
+//! and slipping springs, springs along the normal, with and without
+//! friction.
 //!
-//! On a CPU without AVX-512 that is the scalar loop against itself: the
-//! tests say so on stderr. On one with AVX-512 they fail unless the
-//! AVX-512 kernel is offered and chosen (`SILO_KERNEL=scalar` excepted).
+//! On a CPU without AVX2 that is the scalar loop against itself: the
+//! tests say so on stderr. They fail unless every SIMD kernel the CPU has
+//! is offered, and the widest is chosen (unless `SILO_KERNEL` names one).
 
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
@@ -42,31 +43,55 @@ fn cpu_has_avx512() -> bool {
     }
 }
 
-/// The kernels to compare with the scalar law, after checking that the
-/// AVX-512 one is among them (and is the passes' choice) wherever the CPU
-/// has AVX-512, and warning loudly where it cannot be.
+/// Does this CPU have AVX2 (the 4-lane kernels)?
+fn cpu_has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// The kernels to compare with the scalar law, after checking that each
+/// SIMD kernel the CPU can run is among them and that the widest is the
+/// passes' choice (unless `SILO_KERNEL` asks for one), and warning loudly
+/// where none can be compared.
 fn kernels() -> Vec<Kernel> {
     static WARN: std::sync::Once = std::sync::Once::new();
     let available = Kernel::available();
-    let forced_scalar = std::env::var("SILO_KERNEL").is_ok_and(|v| v == "scalar");
-    if cpu_has_avx512() {
+    let asked = std::env::var("SILO_KERNEL").is_ok();
+    for (has, kernel) in [
+        (cpu_has_avx2(), Kernel::Avx2),
+        (cpu_has_avx512(), Kernel::Avx512),
+    ] {
         assert!(
-            available.contains(&Kernel::Avx512),
-            "this CPU has AVX-512F and VL, but Kernel::available() is {available:?}"
+            !has || available.contains(&kernel),
+            "this CPU runs {kernel:?}, but Kernel::available() is {available:?}"
         );
-        assert!(
-            forced_scalar || Kernel::detect() == Kernel::Avx512,
-            "this CPU has AVX-512F and VL, but Kernel::detect() is {:?}",
-            Kernel::detect()
-        );
+    }
+    let widest = if cpu_has_avx512() {
+        Kernel::Avx512
+    } else if cpu_has_avx2() {
+        Kernel::Avx2
     } else {
+        Kernel::Scalar
+    };
+    assert!(
+        asked || Kernel::detect() == widest,
+        "this CPU's widest kernel is {widest:?}, but Kernel::detect() is {:?}",
+        Kernel::detect()
+    );
+    if available.len() == 1 {
         // Straight to stderr: the test harness captures eprintln!.
         WARN.call_once(|| {
             use std::io::Write;
             let _ = writeln!(
                 std::io::stderr(),
-                "simd_kernels: AVX-512 COMPARISON SKIPPED: this CPU lacks AVX-512F/VL \
-                 (or is not x86_64), so only the scalar loop is compared with itself"
+                "simd_kernels: SIMD COMPARISON SKIPPED: this CPU has neither AVX2 nor \
+                 AVX-512 (or is not x86_64), so only the scalar loop is compared with itself"
             );
         });
     }

@@ -1,11 +1,11 @@
 //! Which pair and wall kernel runs (`Kernel`, chosen once per process), the
 //! dispatch to it, and the scalar kernels, one slot at a time: the
-//! reference that any CPU runs and that the AVX-512 kernels
-//! (`super::avx512`) match bit for bit.
+//! reference that any CPU runs and that the AVX-512 and AVX2 kernels
+//! (`super::avx512`, `super::avx2`) match bit for bit.
 
-#[cfg(target_arch = "x86_64")]
-use super::avx512;
 use super::chunk_sums::{add_packed, PackBuf, PairSum};
+#[cfg(target_arch = "x86_64")]
+use super::{avx2, avx512};
 use super::{ForceInputs, ForceParams, SlotForce, CHUNK};
 use crate::contact::{contact_force, ContactParams};
 use crate::math::{Real, Vec3};
@@ -23,6 +23,8 @@ pub enum Kernel {
     Scalar,
     /// Blocks of 8 slots in AVX-512 registers.
     Avx512,
+    /// The contact law over 4 packed contacts in AVX2 registers.
+    Avx2,
 }
 
 /// Does this CPU (and OS) run the AVX-512 kernels?
@@ -38,24 +40,41 @@ fn has_avx512() -> bool {
     }
 }
 
+/// Does this CPU (and OS) run the AVX2 kernels?
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 impl Kernel {
-    /// The fastest kernel this CPU runs. `SILO_KERNEL=scalar` in the
-    /// environment forces the scalar loop (for comparisons).
+    /// The widest kernel this CPU runs (AVX-512, then AVX2, then scalar).
+    /// `SILO_KERNEL=scalar|avx2|avx512` in the environment picks one (for
+    /// comparisons; all give the same bits); a name this CPU cannot run,
+    /// or no name at all, leaves the choice to the CPU.
     pub fn detect() -> Kernel {
         static KERNEL: std::sync::OnceLock<Kernel> = std::sync::OnceLock::new();
         *KERNEL.get_or_init(|| {
-            let forced_scalar = std::env::var("SILO_KERNEL").is_ok_and(|v| v == "scalar");
-            if has_avx512() && !forced_scalar {
-                Kernel::Avx512
-            } else {
-                Kernel::Scalar
-            }
+            let available = Kernel::available();
+            let asked = std::env::var("SILO_KERNEL").ok();
+            asked
+                .and_then(|name| available.iter().copied().find(|k| k.name() == name))
+                .unwrap_or(*available.last().expect("the scalar kernel"))
         })
     }
 
-    /// The kernels this CPU can run (for tests and benchmarks).
+    /// The kernels this CPU can run, narrowest first (for tests and
+    /// benchmarks).
     pub fn available() -> Vec<Kernel> {
         let mut v = vec![Kernel::Scalar];
+        if has_avx2() {
+            v.push(Kernel::Avx2);
+        }
         if has_avx512() {
             v.push(Kernel::Avx512);
         }
@@ -65,6 +84,7 @@ impl Kernel {
     pub fn name(self) -> &'static str {
         match self {
             Kernel::Scalar => "scalar",
+            Kernel::Avx2 => "avx2",
             Kernel::Avx512 => "avx512",
         }
     }
@@ -97,6 +117,15 @@ pub fn pair_chunk<const FRICTION: bool>(
             // SAFETY: Kernel::Avx512 is only chosen when the CPU has
             // AVX-512F and VL; chunks_mut keeps each under CHUNK.
             unsafe { avx512::chunk::<FRICTION>(s, o, record, sums.as_mut(), p, c, r, spring_dt) };
+        }
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
+    if kernel == Kernel::Avx2 {
+        for (s, o) in slots.chunks_mut(CHUNK).zip(out.chunks_mut(CHUNK)) {
+            // SAFETY: Kernel::Avx2 is only chosen when the CPU has AVX2;
+            // chunks_mut keeps each under CHUNK.
+            unsafe { avx2::chunk::<FRICTION>(s, o, record, sums.as_mut(), p, c, r, spring_dt) };
         }
         return;
     }
@@ -136,6 +165,14 @@ pub fn wall_chunk<const FRICTION: bool>(
         for (s, o) in walls.chunks_mut(CHUNK).zip(out.chunks_mut(CHUNK)) {
             // SAFETY: as in pair_chunk.
             unsafe { avx512::wall_chunk::<FRICTION>(s, o, scene, at) };
+        }
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
+    if kernel == Kernel::Avx2 {
+        for (s, o) in walls.chunks_mut(CHUNK).zip(out.chunks_mut(CHUNK)) {
+            // SAFETY: as in pair_chunk.
+            unsafe { avx2::wall_chunk::<FRICTION>(s, o, scene, at) };
         }
         return;
     }

@@ -8,9 +8,11 @@
 //! size, which makes the result independent of the thread count.
 //!
 //! The passes are here; the kernel they run per chunk is chosen in
-//! `kernel` (the scalar loop, or `avx512`); the per-particle sums are in
+//! `kernel` (the scalar loop, `avx2` or `avx512`); the per-particle sums are in
 //! `sums`.
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod avx512;
 mod canonical;
