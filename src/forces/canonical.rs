@@ -17,16 +17,13 @@
 //! The price: every step records its slot forces, and each particle reads
 //! them through an index instead of a few chunk rows (docs/performance.md).
 
+use super::sums::{finish_particle, ParticleShards};
 use super::{ForceWorkspace, SlotForce};
-use crate::integrate::{finish_step, Drift, HalfKick, NextDrift};
+use crate::integrate::{Drift, HalfKick};
 use crate::math::{Real, Vec3};
 use crate::neighbor::NeighborLists;
 use crate::particles::Particles;
-use crate::team::{Shards, Team};
-use std::sync::atomic::{AtomicU64, Ordering};
-
-/// Particles per task.
-const SUM_CHUNK: usize = 256;
+use crate::team::Team;
 
 /// High bit of an entry's slot: the particle is the slot's j (it gets
 /// minus the slot's force).
@@ -227,28 +224,11 @@ pub fn accumulate_canonical(
     let (pair_force, wall_force) = (&work.pair_force, &work.wall_force);
     let marks = &lists.extra_mark;
     let mut drift = drift.filter(|_| kick.is_some());
-    let next_of = drift.as_ref().map(|d| (d.dt, d.spin, d.limit2));
-    let ref_pos = &lists.ref_pos;
-    let f = Shards::new(&mut p.force, SUM_CHUNK);
-    let t = Shards::new(&mut p.torque, SUM_CHUNK);
-    let v = Shards::new(&mut p.vel, SUM_CHUNK);
-    let om = Shards::new(&mut p.omega, SUM_CHUNK);
-    let x = Shards::new(&mut p.pos, SUM_CHUNK);
-    let mut no_flags = [];
-    let flags = match &mut drift {
-        Some(d) => Shards::new(&mut *d.beyond, SUM_CHUNK),
-        None => Shards::new(&mut no_flags, SUM_CHUNK),
-    };
-    let max2_bits = AtomicU64::new(0.0f64.to_bits());
-    // SAFETY: the team runs each task of a phase once: chunk c of every
-    // particle array is task c's alone.
-    team.run(&[f.count()], None, &|_, c| unsafe {
-        let (f, t, v, om) = (f.get(c), t.get(c), v.get(c), om.get(c));
-        let mut next = next_of.map(|(dt, spin, limit2)| (x.get(c), flags.get(c), dt, spin, limit2));
-        let a = c * SUM_CHUNK;
+    let shards = ParticleShards::new(p, drift.as_mut(), &lists.ref_pos);
+    shards.run(team, &|mut s, mut next| {
         let mut max2: Real = 0.0;
-        for o in 0..f.len() {
-            let k = a + o;
+        for o in 0..s.f.len() {
+            let k = s.a + o;
             let own = order.start[k] as usize..order.start[k + 1] as usize;
             let w = lists.wall_start[k]..lists.wall_start[k + 1];
             let (fk, tk) = if marks[k] {
@@ -271,30 +251,11 @@ pub fn accumulate_canonical(
                 let listed = order.slots[own].iter().copied();
                 sum_of(listed, w, pair_force, wall_force)
             };
-            f[o] = fk;
-            t[o] = tk * radius;
+            s.f[o] = fk;
+            s.t[o] = tk * radius;
             let Some(h) = &kick else { continue };
-            match next.as_mut() {
-                None => {
-                    finish_step(h, &mut v[o], &mut om[o], &f[o], &t[o], None);
-                }
-                Some((x, flags, dt, spin, limit2)) => {
-                    let then = NextDrift {
-                        x: &mut x[o],
-                        reference: &ref_pos[k],
-                        dt: *dt,
-                        spin: *spin,
-                    };
-                    if let Some(d2) =
-                        finish_step(h, &mut v[o], &mut om[o], &f[o], &t[o], Some(then))
-                    {
-                        flags[o] = d2 > *limit2;
-                        max2 = max2.max(d2);
-                    }
-                }
-            }
+            max2 = max2.max(finish_particle(h, &mut s, o, next.as_mut()));
         }
-        max2_bits.fetch_max(max2.to_bits(), Ordering::Relaxed);
-    });
-    f64::from_bits(max2_bits.into_inner())
+        max2
+    })
 }

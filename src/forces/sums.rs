@@ -14,7 +14,7 @@ use crate::team::{Shards, Team};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Particles per task of the sums.
-const SUM_CHUNK: usize = 256;
+pub(super) const SUM_CHUNK: usize = 256;
 
 /// Sum the chunk sums and the wall slots into each particle's force and
 /// torque, and apply the second half kick with them when `kick` is given:
@@ -60,42 +60,8 @@ pub fn accumulate(
             "drift arrays of the particles"
         );
     }
-    let next_of = drift.as_ref().map(|d| (d.dt, d.spin, d.limit2));
-    let f = Shards::new(&mut p.force, SUM_CHUNK);
-    let t = Shards::new(&mut p.torque, SUM_CHUNK);
-    let v = Shards::new(&mut p.vel, SUM_CHUNK);
-    let om = Shards::new(&mut p.omega, SUM_CHUNK);
-    let x = Shards::new(&mut p.pos, SUM_CHUNK);
-    let mut no_flags = [];
-    let flags = match &mut drift {
-        Some(d) => Shards::new(&mut *d.beyond, SUM_CHUNK),
-        None => Shards::new(&mut no_flags, SUM_CHUNK),
-    };
-    // Squared displacements are never negative (NaN is made infinite), so
-    // the order of their bits is the order of their values.
-    let max2_bits = AtomicU64::new(0.0f64.to_bits());
-    // SAFETY: the team runs each task of a phase once: chunk c of every
-    // particle array is task c's alone.
-    team.run(&[f.count()], None, &|_, c| unsafe {
-        let s = ParticleChunk {
-            a: c * SUM_CHUNK,
-            f: f.get(c),
-            t: t.get(c),
-            v: v.get(c),
-            om: om.get(c),
-        };
-        let next = next_of.map(|(dt, spin, limit2)| NextHalf {
-            x: x.get(c),
-            flags: flags.get(c),
-            reference: ref_pos,
-            dt,
-            spin,
-            limit2,
-        });
-        let max2 = sum_chunk(&sl, s, radius, kick, next);
-        max2_bits.fetch_max(max2.to_bits(), Ordering::Relaxed);
-    });
-    let max2 = f64::from_bits(max2_bits.into_inner());
+    let shards = ParticleShards::new(p, drift.as_mut(), ref_pos);
+    let max2 = shards.run(team, &|s, next| sum_chunk(&sl, s, radius, kick, next));
     max2.max(add_extras(
         lists, pair_force, wall_force, p, radius, kick, drift,
     ))
@@ -113,16 +79,16 @@ struct SumLists<'a> {
 
 /// One task's particles `[a, a + f.len())`: their force, torque, velocity
 /// and angular velocity.
-struct ParticleChunk<'a> {
-    a: usize,
-    f: &'a mut [Vec3],
-    t: &'a mut [Vec3],
-    v: &'a mut [Vec3],
-    om: &'a mut [Vec3],
+pub(super) struct ParticleChunk<'a> {
+    pub a: usize,
+    pub f: &'a mut [Vec3],
+    pub t: &'a mut [Vec3],
+    pub v: &'a mut [Vec3],
+    pub om: &'a mut [Vec3],
 }
 
 /// The fused next half step of one task's particles (see [`Drift`]).
-struct NextHalf<'a> {
+pub(super) struct NextHalf<'a> {
     x: &'a mut [Vec3],
     flags: &'a mut [bool],
     reference: &'a [Vec3],
@@ -131,28 +97,137 @@ struct NextHalf<'a> {
     limit2: Real,
 }
 
+/// The particle arrays of one sums phase, lent in tasks of `SUM_CHUNK`
+/// particles: what both sum orders (`accumulate` and
+/// `super::accumulate_canonical`) hand to each task.
+pub(super) struct ParticleShards<'a> {
+    f: Shards<'a, Vec3>,
+    t: Shards<'a, Vec3>,
+    v: Shards<'a, Vec3>,
+    om: Shards<'a, Vec3>,
+    x: Shards<'a, Vec3>,
+    flags: Shards<'a, bool>,
+    reference: &'a [Vec3],
+    /// The fused drift's dt, spin and limit2, when there is one.
+    next: Option<(Real, bool, Real)>,
+}
+
+impl<'a> ParticleShards<'a> {
+    /// `p`'s arrays, and with `drift` its flags, for a phase whose drift
+    /// measures displacements from `reference`.
+    pub(super) fn new(
+        p: &'a mut Particles,
+        drift: Option<&'a mut Drift>,
+        reference: &'a [Vec3],
+    ) -> Self {
+        let next = drift.as_ref().map(|d| (d.dt, d.spin, d.limit2));
+        let flags = match drift {
+            Some(d) => Shards::new(&mut *d.beyond, SUM_CHUNK),
+            None => Shards::new(&mut [], SUM_CHUNK),
+        };
+        ParticleShards {
+            f: Shards::new(&mut p.force, SUM_CHUNK),
+            t: Shards::new(&mut p.torque, SUM_CHUNK),
+            v: Shards::new(&mut p.vel, SUM_CHUNK),
+            om: Shards::new(&mut p.omega, SUM_CHUNK),
+            x: Shards::new(&mut p.pos, SUM_CHUNK),
+            flags,
+            reference,
+            next,
+        }
+    }
+
+    /// `task` on every task's particles over the team; the largest squared
+    /// displacement any task returned (0 without a drift).
+    pub(super) fn run(
+        &self,
+        team: &Team,
+        task: &(dyn Fn(ParticleChunk, Option<NextHalf>) -> Real + Sync),
+    ) -> Real {
+        // Squared displacements are never negative (NaN is made infinite),
+        // so the order of their bits is the order of their values.
+        let max2_bits = AtomicU64::new(0.0f64.to_bits());
+        // SAFETY: the team runs each task of a phase once: chunk c of every
+        // particle array is task c's alone.
+        team.run(&[self.f.count()], None, &|_, c| unsafe {
+            let s = ParticleChunk {
+                a: c * SUM_CHUNK,
+                f: self.f.get(c),
+                t: self.t.get(c),
+                v: self.v.get(c),
+                om: self.om.get(c),
+            };
+            let next = self.next.map(|(dt, spin, limit2)| NextHalf {
+                x: self.x.get(c),
+                flags: self.flags.get(c),
+                reference: self.reference,
+                dt,
+                spin,
+                limit2,
+            });
+            let max2 = task(s, next);
+            max2_bits.fetch_max(max2.to_bits(), Ordering::Relaxed);
+        });
+        f64::from_bits(max2_bits.into_inner())
+    }
+}
+
+/// Task particle `o` (force and torque summed): the second half kick and,
+/// with `next`, the next step's first half kick and drift, flagging it past
+/// the limit; its squared displacement (0 without a drift).
+#[inline(always)]
+pub(super) fn finish_particle(
+    h: &HalfKick,
+    s: &mut ParticleChunk,
+    o: usize,
+    next: Option<&mut NextHalf>,
+) -> Real {
+    // One call per arm, so that each inlines without the other's test.
+    match next {
+        None => {
+            finish_step(h, &mut s.v[o], &mut s.om[o], &s.f[o], &s.t[o], None);
+            0.0
+        }
+        Some(n) => {
+            let then = NextDrift {
+                x: &mut n.x[o],
+                reference: &n.reference[s.a + o],
+                dt: n.dt,
+                spin: n.spin,
+            };
+            match finish_step(h, &mut s.v[o], &mut s.om[o], &s.f[o], &s.t[o], Some(then)) {
+                Some(d2) => {
+                    n.flags[o] = d2 > n.limit2;
+                    d2
+                }
+                None => 0.0,
+            }
+        }
+    }
+}
+
 /// The sums (and kicks, and fused drift) of one task's particles; the
 /// largest squared displacement of the drift.
 fn sum_chunk(
     lists: &SumLists,
-    s: ParticleChunk,
+    mut s: ParticleChunk,
     radius: Real,
     kick: Option<HalfKick>,
     mut next: Option<NextHalf>,
 ) -> Real {
-    let ParticleChunk { a, f, t, v, om } = s;
+    let a = s.a;
     let sums = &lists.sums;
-    let b = a + f.len();
-    f.fill(Vec3::zeros());
-    t.fill(Vec3::zeros());
+    let b = a + s.f.len();
+    s.f.fill(Vec3::zeros());
+    s.t.fill(Vec3::zeros());
     for chunk in sums.reaching(a, b) {
         // SAFETY: this task's particles [a, b) are its own; no other task
         // takes their entries.
         let (acc, from) = unsafe { sums.take(chunk, a, b) };
         let to = from + acc.len();
-        for ((f, t), e) in f[from - a..to - a]
+        for ((f, t), e) in s.f[from - a..to - a]
             .iter_mut()
-            .zip(&mut t[from - a..to - a])
+            .zip(&mut s.t[from - a..to - a])
             .zip(acc)
         {
             *f += e.force;
@@ -161,38 +236,21 @@ fn sum_chunk(
         }
     }
     let w = lists.wall_start[a] as usize..lists.wall_start[b] as usize;
-    for (s, wf) in lists.walls[w.clone()].iter().zip(&lists.wall_force[w]) {
-        let o = s.i as usize - a;
-        f[o] += wf.force;
-        t[o] += wf.torque_dir;
+    for (w, wf) in lists.walls[w.clone()].iter().zip(&lists.wall_force[w]) {
+        let o = w.i as usize - a;
+        s.f[o] += wf.force;
+        s.t[o] += wf.torque_dir;
     }
     let marks = &lists.marks[a..b];
     let mut max2: Real = 0.0;
-    for o in 0..f.len() {
-        if marks[o] {
+    for (o, &marked) in marks.iter().enumerate() {
+        if marked {
             // Partial sums; `add_extras` finishes this particle.
             continue;
         }
-        t[o] *= radius;
+        s.t[o] *= radius;
         let Some(h) = &kick else { continue };
-        // One call per arm, so that each inlines without the other's test.
-        match next.as_mut() {
-            None => {
-                finish_step(h, &mut v[o], &mut om[o], &f[o], &t[o], None);
-            }
-            Some(n) => {
-                let then = NextDrift {
-                    x: &mut n.x[o],
-                    reference: &n.reference[a + o],
-                    dt: n.dt,
-                    spin: n.spin,
-                };
-                if let Some(d2) = finish_step(h, &mut v[o], &mut om[o], &f[o], &t[o], Some(then)) {
-                    n.flags[o] = d2 > n.limit2;
-                    max2 = max2.max(d2);
-                }
-            }
-        }
+        max2 = max2.max(finish_particle(h, &mut s, o, next.as_mut()));
     }
     max2
 }
