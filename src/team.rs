@@ -1,5 +1,5 @@
 //! A team of the pool's threads held through a batch of steps: the leader
-//! hands each parallel phase to the others through an atomic epoch, and
+//! hands each parallel phase to the others through an atomic phase word, and
 //! between phases they spin instead of sleeping.
 //!
 //! Why: a rayon worker with nothing to do goes to sleep after a few
@@ -20,13 +20,22 @@
 //! While they wait, members let rayon run pending jobs (`rayon::yield_now`),
 //! so that a parallel iterator the leader starts between phases (a
 //! neighbour rebuild) still gets every thread.
+//!
+//! A member that has waited longer than `PARK_AFTER` parks (futex) until
+//! the member it waits for wakes it: a helper until the next phase, the
+//! leader until the helpers are done. On a quiet machine that happens only
+//! around the output, where a wake-up is cheap against the gap. When
+//! another process holds a core, the member that is not scheduled is
+//! usually the one the others wait for: spinning kept its core away from
+//! it, parking hands the core over.
 
 use std::any::Any;
 use std::cell::UnsafeCell;
 use std::panic::{self, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
-use std::sync::Mutex;
-use std::time::Instant;
+use std::sync::{Mutex, OnceLock};
+use std::thread::Thread;
+use std::time::{Duration, Instant};
 
 /// Most task lists in one phase.
 pub const MAX_LISTS: usize = 4;
@@ -41,6 +50,38 @@ const SPINS_PER_YIELD: u32 = 32;
 /// matter when there are more threads than cores).
 const YIELDS_PER_OS_YIELD: u32 = 16;
 
+/// Waiting longer than this, a member parks (see the module notes):
+/// longer than the members' waits inside a batch on a quiet machine (a few
+/// microseconds), shorter than the scheduler's time slices (milliseconds).
+const PARK_AFTER: Duration = Duration::from_micros(100);
+
+/// `Team::phase`: the phase number's shift, the closed flag, the count.
+const PHASE_SHIFT: u32 = 32;
+const CLOSED: u64 = 1 << 31;
+const ENTERED: u64 = CLOSED - 1;
+
+/// Whether a member is parked, and its thread to wake it.
+#[derive(Default)]
+struct Member {
+    /// Set by the member before it parks and cleared when it wakes;
+    /// whoever changes what it waits for unparks it when this is set.
+    parked: AtomicBool,
+    /// Set once, as the member joins.
+    thread: OnceLock<Thread>,
+}
+
+impl Member {
+    /// Wake the member if it is parked (or about to park: `unpark` before
+    /// `park` makes the park return at once).
+    fn wake(&self) {
+        if self.parked.load(Ordering::SeqCst) {
+            if let Some(t) = self.thread.get() {
+                t.unpark();
+            }
+        }
+    }
+}
+
 /// A task cursor on a cache line of its own (the members hammer them).
 #[repr(align(128))]
 struct Cursor(AtomicUsize);
@@ -50,10 +91,15 @@ type Job = dyn Fn(usize) + Sync;
 /// The threads of a batch; see the module notes.
 pub struct Team {
     size: usize,
-    /// Bumped by the leader to start a phase.
-    epoch: AtomicUsize,
-    /// The phase's work for member k, valid from an epoch bump until every
-    /// helper has counted itself `done`.
+    /// The current phase: its number (high 32 bits), `CLOSED` once the
+    /// leader has run out of tasks, and the helpers that entered it before
+    /// that (low bits). A helper enters by counting itself in while the
+    /// phase is open; one that comes later skips the phase, so the leader
+    /// never waits for a helper that is not scheduled, only for those
+    /// inside a task.
+    phase: AtomicU64,
+    /// The phase's work for member k, valid from the phase's start until
+    /// every helper that entered has counted itself `done`.
     job: UnsafeCell<Option<&'static Job>>,
     /// Helpers done with the current phase.
     done: AtomicUsize,
@@ -66,10 +112,14 @@ pub struct Team {
     counts: [AtomicUsize; MAX_LISTS],
     /// Next task of list l in member h's share: `cursors[l * size + h]`.
     cursors: Vec<Cursor>,
+    /// Member h's park state (the leader is member 0). Inline, so that a
+    /// team allocates nothing more than its cursors.
+    members: [Member; MAX_MEMBERS],
 }
 
 // SAFETY: `job` is written by the leader only while no helper reads it
-// (before the epoch bump that publishes it, after every helper is done).
+// (before the phase start that publishes it, after every helper that
+// entered the phase is done; the others never read it).
 unsafe impl Sync for Team {}
 
 /// Time each member spent in the tasks of each list of a phase, summed
@@ -95,7 +145,7 @@ impl Team {
     fn new(size: usize) -> Team {
         Team {
             size,
-            epoch: AtomicUsize::new(0),
+            phase: AtomicU64::new(CLOSED),
             job: UnsafeCell::new(None),
             done: AtomicUsize::new(0),
             arrived: AtomicUsize::new(0),
@@ -111,6 +161,7 @@ impl Team {
             } else {
                 Vec::new()
             },
+            members: std::array::from_fn(|_| Member::default()),
         }
     }
 
@@ -165,17 +216,31 @@ impl Team {
             >(job));
         }
         self.done.store(0, Ordering::Relaxed);
-        self.epoch.fetch_add(1, Ordering::Release);
+        // Open the next phase with no one in it. SeqCst, as the helpers'
+        // `parked` flags: a helper either sees the new phase before it
+        // parks, or is seen parked here and woken.
+        let number = (self.phase.load(Ordering::Relaxed) >> PHASE_SHIFT) + 1;
+        self.phase.store(number << PHASE_SHIFT, Ordering::SeqCst);
+        for m in &self.members[1..self.size] {
+            m.wake();
+        }
         // A panicking task must not unwind past this frame while helpers
         // still run `work`, which borrows it: wait for them, then go on
         // unwinding.
         let mine = panic::catch_unwind(AssertUnwindSafe(|| work(0)));
-        let mut spins = 0u32;
-        while self.done.load(Ordering::Acquire) < self.size - 1 {
-            wait(&mut spins, true);
+        // No task is left to take: close the phase. The helpers that
+        // entered may still be in a task; the others will skip it.
+        let entered = (self.phase.fetch_or(CLOSED, Ordering::SeqCst) & ENTERED) as usize;
+        let all_done = || self.done.load(Ordering::SeqCst) >= entered;
+        let mut idle = Idle::default();
+        while !all_done() {
+            if idle.wait(true) {
+                self.park(0, &all_done);
+                idle = Idle::default();
+            }
         }
-        // SAFETY: every helper has counted itself done with this phase, so
-        // none reads `job` any more.
+        // SAFETY: every helper that entered this phase has counted itself
+        // done with it, and none can enter it now, so none reads `job`.
         unsafe {
             *self.job.get() = None;
         }
@@ -223,15 +288,28 @@ impl Team {
 
     /// A helper's loop: run each phase the leader starts, until stopped.
     fn serve(&self, me: usize) {
-        let mut seen = self.epoch.load(Ordering::Acquire);
+        self.members[me].thread.get_or_init(std::thread::current);
+        let number = |w: u64| w >> PHASE_SHIFT;
+        let mut seen = number(self.phase.load(Ordering::Acquire));
         self.arrived.fetch_add(1, Ordering::Release);
-        let mut spins = 0u32;
+        let mut idle = Idle::default();
         loop {
-            let e = self.epoch.load(Ordering::Acquire);
-            if e != seen {
-                seen = e;
-                // SAFETY: published by the epoch bump just seen; valid
-                // until this helper counts itself done.
+            let w = self.phase.load(Ordering::Acquire);
+            if number(w) != seen {
+                seen = number(w);
+                // Enter while the phase is open, or skip it.
+                let entered = w & CLOSED == 0
+                    && self
+                        .phase
+                        .fetch_update(Ordering::SeqCst, Ordering::Acquire, |w| {
+                            (w & CLOSED == 0 && number(w) == seen).then_some(w + 1)
+                        })
+                        .is_ok();
+                if !entered {
+                    continue;
+                }
+                // SAFETY: published before the phase opened; valid until
+                // this helper, counted in, counts itself done.
                 let job = unsafe { (*self.job.get()).expect("a phase's job") };
                 // A panic goes to the leader, which raises it after the
                 // phase; this helper serves on until stopped.
@@ -240,17 +318,67 @@ impl Team {
                         p.get_or_insert(payload);
                     }
                 }
-                self.done.fetch_add(1, Ordering::Release);
-                spins = 0;
+                // SeqCst, as the leader's `parked` flag (see `run`).
+                self.done.fetch_add(1, Ordering::SeqCst);
+                self.members[0].wake();
+                idle = Idle::default();
             } else if self.stop.load(Ordering::Acquire) {
                 return;
             } else {
                 // Until every helper has its loop, the pending rayon jobs
                 // include other helpers' loops, which this one must not run.
                 let all_in = self.arrived.load(Ordering::Acquire) == self.size - 1;
-                wait(&mut spins, all_in);
+                if idle.wait(all_in) {
+                    let news = || {
+                        number(self.phase.load(Ordering::SeqCst)) != seen
+                            || self.stop.load(Ordering::SeqCst)
+                    };
+                    self.park(me, &news);
+                    idle = Idle::default();
+                }
             }
         }
+    }
+
+    /// Member `me` parks until `ready()`: it announces itself parked, then
+    /// looks once more (whoever makes `ready` true after that look sees the
+    /// flag and unparks it), and parks again after a spurious wake-up.
+    fn park(&self, me: usize, ready: &dyn Fn() -> bool) {
+        let m = &self.members[me];
+        m.thread.get_or_init(std::thread::current);
+        m.parked.store(true, Ordering::SeqCst);
+        while !ready() {
+            std::thread::park();
+        }
+        m.parked.store(false, Ordering::SeqCst);
+    }
+
+    /// Wake every parked helper (the team is stopping).
+    fn wake_all(&self) {
+        for m in &self.members[1..self.size] {
+            m.wake();
+        }
+    }
+}
+
+/// How long a member has waited: spins, and the time since it began to
+/// wait (read every `SPINS_PER_YIELD` spins).
+#[derive(Default)]
+struct Idle {
+    spins: u32,
+    since: Option<Instant>,
+}
+
+impl Idle {
+    /// One round of waiting (`wait`); true once the member has waited
+    /// `PARK_AFTER` and should park.
+    fn wait(&mut self, rayon_jobs: bool) -> bool {
+        wait(&mut self.spins, rayon_jobs);
+        if !self.spins.is_multiple_of(SPINS_PER_YIELD) {
+            return false;
+        }
+        let since = *self.since.get_or_insert_with(Instant::now);
+        since.elapsed() >= PARK_AFTER
     }
 }
 
@@ -268,13 +396,14 @@ fn wait(spins: &mut u32, rayon_jobs: bool) {
     }
 }
 
-/// Sets `stop` when the leader's work ends, panicking or not, so that the
-/// helpers leave and the scope can end.
-struct StopOnDrop<'a>(&'a AtomicBool);
+/// Sets `stop` when the leader's work ends, panicking or not, and wakes
+/// the parked helpers, so that they leave and the scope can end.
+struct StopOnDrop<'a>(&'a Team);
 
 impl Drop for StopOnDrop<'_> {
     fn drop(&mut self) {
-        self.0.store(true, Ordering::Release);
+        self.0.stop.store(true, Ordering::SeqCst);
+        self.0.wake_all();
     }
 }
 
@@ -295,7 +424,8 @@ pub fn with_team<R: Send>(f: impl FnOnce(&Team) -> R + Send) -> R {
         for h in 1..size {
             s.spawn(move |_| team.serve(h));
         }
-        let _stop = StopOnDrop(&team.stop);
+        team.members[0].thread.get_or_init(std::thread::current);
+        let _stop = StopOnDrop(team);
         // The helpers' jobs wait in this thread's queue until stolen: wait
         // without running rayon jobs, or this thread would take one itself.
         let mut spins = 0u32;

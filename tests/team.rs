@@ -1,7 +1,8 @@
 //! The team that runs a batch's parallel phases (`silo::team`): every task
 //! of a phase runs exactly once on any team size, members take each other's
-//! shares, a rayon iterator started inside a batch still finishes, and a
-//! panicking task reaches the caller instead of hanging the team.
+//! shares, a rayon iterator started inside a batch still finishes, the
+//! leader does not wait for a helper that is away, and a panicking task
+//! reaches the caller instead of hanging the team.
 
 use rayon::prelude::*;
 use silo::team::{with_team, Busy, Shards, Team};
@@ -113,6 +114,55 @@ fn a_rayon_iterator_inside_a_batch_finishes_on_all_threads() {
                     .collect::<Vec<_>>();
                 assert_eq!(threads.len(), 10_000);
             }
+        })
+    });
+}
+
+/// A rayon job that holds the first member other than `leader` to take it
+/// for 3 s (the leader, waiting in a phase, runs pending jobs too: it puts
+/// the job back).
+fn hold_a_helper(leader: usize, away: std::sync::Arc<std::sync::atomic::AtomicBool>) {
+    rayon::spawn(move || {
+        if rayon::current_thread_index() == Some(leader) {
+            return hold_a_helper(leader, away);
+        }
+        away.store(true, Ordering::SeqCst);
+        std::thread::sleep(std::time::Duration::from_secs(3));
+    });
+}
+
+#[test]
+fn the_leader_runs_every_task_once_without_waiting_for_a_helper_that_is_away() {
+    use std::sync::atomic::AtomicBool;
+    use std::time::{Duration, Instant};
+    with_threads(2, || {
+        with_team(|team| {
+            // A job in the leader's queue, which the waiting helper takes
+            // (it runs pending rayon jobs while it spins; the empty phases
+            // wake it should it have parked): it holds the helper for 3 s,
+            // as a process that takes its core would.
+            let away = std::sync::Arc::new(AtomicBool::new(false));
+            let leader = rayon::current_thread_index().expect("a pool thread");
+            hold_a_helper(leader, away.clone());
+            // Phases wake the helper, should it have parked, until it
+            // takes the job.
+            let t0 = Instant::now();
+            while !away.load(Ordering::SeqCst) {
+                assert!(
+                    t0.elapsed() < Duration::from_secs(20),
+                    "the helper took the job"
+                );
+                team.run(&[8], None, &|_, _| {});
+            }
+            let t0 = Instant::now();
+            // 200 phases while the helper sleeps: a leader that waited for
+            // it to count itself done would take about 3 s.
+            every_task_once(team);
+            assert!(
+                t0.elapsed() < Duration::from_secs(1),
+                "the leader waited for the helper ({:?})",
+                t0.elapsed()
+            );
         })
     });
 }
