@@ -153,6 +153,9 @@ pub struct SlabRun<T: Transport> {
     recv: Vec<Vec<u32>>,
     send_buf: Vec<Vec<f64>>,
     recv_words: Vec<usize>,
+    /// What each rank sent this one in the last ghost exchange (kept, so
+    /// that the exchange allocates nothing once the buffers have grown).
+    recv_buf: Vec<Vec<f64>>,
     /// The recirculation, the same on every rank.
     recirculation: Option<(Discharge, DischargeGeometry)>,
     clock: Clock,
@@ -247,6 +250,7 @@ impl<T: Transport> SlabRun<T> {
             recv: vec![Vec::new(); k],
             send_buf: vec![Vec::new(); k],
             recv_words: Vec::with_capacity(k),
+            recv_buf: vec![Vec::new(); k],
             recirculation,
             clock,
             step: state.step,
@@ -505,12 +509,11 @@ impl<T: Transport> SlabRun<T> {
                     .enumerate()
                     .map(|(q, r)| if q == me { 0 } else { 9 * r.len() + 1 }),
             );
-        let got = self
-            .transport
-            .exchange_sized(&self.send_buf, &self.recv_words);
+        self.transport
+            .exchange_into(&self.send_buf, &self.recv_words, &mut self.recv_buf);
         let p = &mut self.sim.particles;
         let mut all = flags;
-        for (q, (buf, list)) in got.iter().zip(&self.recv).enumerate() {
+        for (q, (buf, list)) in self.recv_buf.iter().zip(&self.recv).enumerate() {
             if q == me {
                 continue;
             }

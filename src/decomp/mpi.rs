@@ -13,11 +13,25 @@ use mpi::environment::Threading;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use mpi::Count;
+use std::cell::RefCell;
 use std::sync::atomic::AtomicBool;
 
 /// MPI_COMM_WORLD as a `Transport`.
 pub struct MpiTransport {
     world: SimpleCommunicator,
+    /// The ghost exchange's flat buffers and counts, kept between steps.
+    scratch: RefCell<Scratch>,
+}
+
+/// What one all-to-all of `exchange_into` needs besides the messages.
+#[derive(Default)]
+struct Scratch {
+    send: Vec<f64>,
+    recv: Vec<f64>,
+    send_counts: Vec<Count>,
+    recv_counts: Vec<Count>,
+    send_displs: Vec<Count>,
+    recv_displs: Vec<Count>,
 }
 
 impl MpiTransport {
@@ -27,6 +41,7 @@ impl MpiTransport {
     pub fn world() -> Self {
         MpiTransport {
             world: SimpleCommunicator::world(),
+            scratch: RefCell::new(Scratch::default()),
         }
     }
 
@@ -38,14 +53,19 @@ impl MpiTransport {
 }
 
 fn displacements(counts: &[Count]) -> Vec<Count> {
-    counts
-        .iter()
-        .scan(0, |at, &c| {
-            let d = *at;
-            *at += c;
-            Some(d)
-        })
-        .collect()
+    let mut displs = Vec::with_capacity(counts.len());
+    displacements_into(counts, &mut displs);
+    displs
+}
+
+/// Each count's offset in the flat buffer, into `displs` (reused).
+fn displacements_into(counts: &[Count], displs: &mut Vec<Count>) {
+    displs.clear();
+    displs.extend(counts.iter().scan(0, |at, &c| {
+        let d = *at;
+        *at += c;
+        Some(d)
+    }));
 }
 
 fn count_of(len: usize) -> Count {
@@ -118,6 +138,45 @@ impl Transport for MpiTransport {
         self.world
             .all_to_all_into(&send_counts[..], &mut recv_counts[..]);
         self.all_to_all(send, &send_counts, &recv_counts)
+    }
+
+    fn exchange_into(&self, send: &[Vec<f64>], recv_words: &[usize], recv: &mut [Vec<f64>]) {
+        let k = self.size();
+        assert!(
+            send.len() == k && recv_words.len() == k && recv.len() == k,
+            "one message per rank"
+        );
+        let mut scratch = self.scratch.borrow_mut();
+        let Scratch {
+            send: flat_send,
+            recv: flat_recv,
+            send_counts,
+            recv_counts,
+            send_displs,
+            recv_displs,
+        } = &mut *scratch;
+        send_counts.clear();
+        send_counts.extend(send.iter().map(|m| count_of(m.len())));
+        recv_counts.clear();
+        recv_counts.extend(recv_words.iter().map(|&n| count_of(n)));
+        displacements_into(send_counts, send_displs);
+        displacements_into(recv_counts, recv_displs);
+        flat_send.clear();
+        for m in send {
+            flat_send.extend_from_slice(m);
+        }
+        flat_recv.clear();
+        flat_recv.resize(recv_words.iter().sum(), 0.0);
+        {
+            let out = Partition::new(&flat_send[..], &send_counts[..], &send_displs[..]);
+            let mut inp = PartitionMut::new(&mut flat_recv[..], &recv_counts[..], &recv_displs[..]);
+            self.world.all_to_all_varcount_into(&out, &mut inp);
+        }
+        for (q, r) in recv.iter_mut().enumerate() {
+            let at = recv_displs[q] as usize;
+            r.clear();
+            r.extend_from_slice(&flat_recv[at..at + recv_words[q]]);
+        }
     }
 
     fn exchange_sized(&self, send: &[Vec<f64>], recv_words: &[usize]) -> Vec<Vec<f64>> {

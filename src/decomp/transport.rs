@@ -21,6 +21,18 @@ pub trait Transport {
         }
         got
     }
+    /// `exchange_sized` into the caller's buffers: `recv[q]` is cleared and
+    /// filled with what rank q sent, keeping its capacity, so that a step
+    /// loop that reuses them allocates nothing once they have grown (the
+    /// MPI transport; this default allocates, as `exchange` does).
+    fn exchange_into(&self, send: &[Vec<f64>], recv_words: &[usize], recv: &mut [Vec<f64>]) {
+        let got = self.exchange_sized(send, recv_words);
+        assert_eq!(recv.len(), got.len(), "one buffer per rank");
+        for (r, g) in recv.iter_mut().zip(got) {
+            r.clear();
+            r.extend_from_slice(&g);
+        }
+    }
     /// Every rank's words, in rank order, on rank 0 (`None` elsewhere).
     fn gather_to_root(&self, mine: &[f64]) -> Option<Vec<Vec<f64>>> {
         let all = self.all_gather(mine);
