@@ -119,6 +119,33 @@ unsafe fn load(col: *const f64, b: usize) -> __m256d {
     unsafe { _mm256_loadu_pd(col.add(b)) }
 }
 
+/// Rows `b..b + 4` of three packed columns as a 3-vector per lane.
+///
+/// # Safety
+/// Words `b..b + 4` of each column must be readable.
+#[inline]
+#[target_feature(enable = "avx2")]
+unsafe fn load3(cols: [*mut f64; 3], b: usize) -> V3 {
+    // SAFETY: this fn's contract.
+    unsafe {
+        V3 {
+            x: load(cols[0], b),
+            y: load(cols[1], b),
+            z: load(cols[2], b),
+        }
+    }
+}
+
+/// Row `b` of three packed columns.
+///
+/// # Safety
+/// Word `b` of each column must be readable.
+#[inline]
+unsafe fn row3(cols: [*mut f64; 3], b: usize) -> Vec3 {
+    // SAFETY: this fn's contract.
+    unsafe { Vec3::new(*cols[0].add(b), *cols[1].add(b), *cols[2].add(b)) }
+}
+
 /// The 3-vectors of 4 particles (f64 word offsets 3 i, from `idx`).
 ///
 /// # Safety
@@ -365,11 +392,7 @@ pub unsafe fn chunk<const FRICTION: bool>(
         for b in (0..full).step_by(LANES) {
             let ii = _mm_mullo_epi32(_mm_loadu_si128(pi.add(b) as *const __m128i), three);
             let jj = _mm_mullo_epi32(_mm_loadu_si128(pj.add(b) as *const __m128i), three);
-            let d = V3 {
-                x: load(sep[0], b),
-                y: load(sep[1], b),
-                z: load(sep[2], b),
-            };
+            let d = load3(sep, b);
             let dist = _mm256_sqrt_pd(dot(d, d));
             // One division, as the scalar n = d * (1 / |d|).
             let nrm = scale(_mm256_div_pd(unit, dist), d);
@@ -379,11 +402,7 @@ pub unsafe fn chunk<const FRICTION: bool>(
                 v_rel = add(v_rel, cross(w, nrm));
             }
             let delta = _mm256_sub_pd(two_r, dist);
-            let sp_old = V3 {
-                x: load(old[0], b),
-                y: load(old[1], b),
-                z: load(old[2], b),
-            };
+            let sp_old = load3(old, b);
             let (force, torque, sp) = law.apply::<FRICTION>(nrm, delta, v_rel, sp_old);
             store(sep, b, force);
             store(old, b, sp);
@@ -396,7 +415,7 @@ pub unsafe fn chunk<const FRICTION: bool>(
         for b in full..count {
             let k = *packed.add(b) as usize;
             let s = &mut slots[k];
-            s.spring = Vec3::new(*old[0].add(b), *old[1].add(b), *old[2].add(b));
+            s.spring = row3(old, b);
             let f = pair_slot::<FRICTION>(s, p, c, r, spring_dt).expect("a packed slot touches");
             for (col, v) in sep
                 .iter()
@@ -413,16 +432,13 @@ pub unsafe fn chunk<const FRICTION: bool>(
     // The packed results back to their slots.
     // SAFETY: rows < count, written above; the packed slots are < slots.len().
     unsafe {
-        let at = |cols: &[*mut f64; 3], b: usize| {
-            Vec3::new(*cols[0].add(b), *cols[1].add(b), *cols[2].add(b))
-        };
         for b in 0..count {
             let k = *packed.add(b) as usize;
-            slots[k].spring = at(&old, b);
+            slots[k].spring = row3(old, b);
             if record {
                 out[k] = SlotForce {
-                    force: at(&sep, b),
-                    torque_dir: at(&tq, b),
+                    force: row3(sep, b),
+                    torque_dir: row3(tq, b),
                 };
             }
         }
@@ -504,22 +520,14 @@ pub unsafe fn wall_chunk<const FRICTION: bool>(
     unsafe {
         for b in (0..full).step_by(LANES) {
             let ii = _mm_loadu_si128(part.add(b) as *const __m128i);
-            let nrm = V3 {
-                x: load(nrm_of[0], b),
-                y: load(nrm_of[1], b),
-                z: load(nrm_of[2], b),
-            };
+            let nrm = load3(nrm_of, b);
             let delta = load(delta_of, b);
             let mut v_rel = gather(vel, ii);
             if FRICTION {
                 v_rel = add(v_rel, cross(scale(rr, gather(omega, ii)), nrm));
             }
             // Without friction the law hands the stored spring back.
-            let sp_old = V3 {
-                x: load(old[0], b),
-                y: load(old[1], b),
-                z: load(old[2], b),
-            };
+            let sp_old = load3(old, b);
             let (force, torque, sp) = law.apply::<FRICTION>(nrm, delta, v_rel, sp_old);
             store(nrm_of, b, force);
             store(old, b, sp);
@@ -531,18 +539,15 @@ pub unsafe fn wall_chunk<const FRICTION: bool>(
         for b in full..count {
             let k = *packed.add(b) as usize;
             let s = &mut walls[k];
-            s.spring = Vec3::new(*old[0].add(b), *old[1].add(b), *old[2].add(b));
+            s.spring = row3(old, b);
             out[k] = wall_slot::<FRICTION>(s, p, scene, fp, spring_dt);
         }
-        let at = |cols: &[*mut f64; 3], b: usize| {
-            Vec3::new(*cols[0].add(b), *cols[1].add(b), *cols[2].add(b))
-        };
         for b in 0..full {
             let k = *packed.add(b) as usize;
-            walls[k].spring = at(&old, b);
+            walls[k].spring = row3(old, b);
             out[k] = SlotForce {
-                force: at(&nrm_of, b),
-                torque_dir: at(&tq, b),
+                force: row3(nrm_of, b),
+                torque_dir: row3(tq, b),
             };
         }
     }
