@@ -130,16 +130,6 @@ impl Transport for MpiTransport {
         out != 0
     }
 
-    fn exchange(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
-        let k = self.size();
-        assert_eq!(send.len(), k, "one message per rank");
-        let send_counts: Vec<Count> = send.iter().map(|m| count_of(m.len())).collect();
-        let mut recv_counts = vec![0 as Count; k];
-        self.world
-            .all_to_all_into(&send_counts[..], &mut recv_counts[..]);
-        self.all_to_all(send, &send_counts, &recv_counts)
-    }
-
     fn exchange_into(&self, send: &[Vec<f64>], recv_words: &[usize], recv: &mut [Vec<f64>]) {
         let k = self.size();
         assert!(
@@ -177,39 +167,6 @@ impl Transport for MpiTransport {
             r.clear();
             r.extend_from_slice(&flat_recv[at..at + recv_words[q]]);
         }
-    }
-
-    fn exchange_sized(&self, send: &[Vec<f64>], recv_words: &[usize]) -> Vec<Vec<f64>> {
-        assert_eq!(send.len(), self.size(), "one message per rank");
-        let send_counts: Vec<Count> = send.iter().map(|m| count_of(m.len())).collect();
-        let recv_counts: Vec<Count> = recv_words.iter().map(|&n| count_of(n)).collect();
-        self.all_to_all(send, &send_counts, &recv_counts)
-    }
-}
-
-impl MpiTransport {
-    fn all_to_all(
-        &self,
-        send: &[Vec<f64>],
-        send_counts: &[Count],
-        recv_counts: &[Count],
-    ) -> Vec<Vec<f64>> {
-        let k = self.size();
-        let flat: Vec<f64> = send.concat();
-        let send_displs = displacements(send_counts);
-        let recv_displs = displacements(recv_counts);
-        let total: usize = recv_counts.iter().map(|&c| c as usize).sum();
-        let mut buf = vec![0.0f64; total];
-        {
-            let out = Partition::new(&flat[..], send_counts, &send_displs[..]);
-            let mut inp = PartitionMut::new(&mut buf[..], recv_counts, &recv_displs[..]);
-            self.world.all_to_all_varcount_into(&out, &mut inp);
-        }
-        (0..k)
-            .map(|q| {
-                buf[recv_displs[q] as usize..(recv_displs[q] + recv_counts[q]) as usize].to_vec()
-            })
-            .collect()
     }
 }
 

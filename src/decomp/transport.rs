@@ -10,29 +10,12 @@ pub trait Transport {
     fn size(&self) -> usize;
     /// Every rank's words, in rank order, on every rank.
     fn all_gather(&self, mine: &[f64]) -> Vec<Vec<f64>>;
-    /// `send[q]` goes to rank q; what each rank sent to this one.
-    fn exchange(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>>;
-    /// `exchange` when this rank knows how many words each rank sends it
-    /// (`recv_words[q]`): one collective instead of two.
-    fn exchange_sized(&self, send: &[Vec<f64>], recv_words: &[usize]) -> Vec<Vec<f64>> {
-        let got = self.exchange(send);
-        for (g, &n) in got.iter().zip(recv_words) {
-            assert_eq!(g.len(), n, "words from a rank");
-        }
-        got
-    }
-    /// `exchange_sized` into the caller's buffers: `recv[q]` is cleared and
-    /// filled with what rank q sent, keeping its capacity, so that a step
-    /// loop that reuses them allocates nothing once they have grown (the
-    /// MPI transport; this default allocates, as `exchange` does).
-    fn exchange_into(&self, send: &[Vec<f64>], recv_words: &[usize], recv: &mut [Vec<f64>]) {
-        let got = self.exchange_sized(send, recv_words);
-        assert_eq!(recv.len(), got.len(), "one buffer per rank");
-        for (r, g) in recv.iter_mut().zip(got) {
-            r.clear();
-            r.extend_from_slice(&g);
-        }
-    }
+    /// `send[q]` goes to rank q, which expects `recv_words[q]` words from
+    /// this one: `recv[q]` is cleared and filled with what rank q sent,
+    /// keeping its capacity, so that a step loop that reuses the buffers
+    /// allocates nothing once they have grown (on MPI; the thread
+    /// transport of the tests allocates).
+    fn exchange_into(&self, send: &[Vec<f64>], recv_words: &[usize], recv: &mut [Vec<f64>]);
     /// Every rank's words, in rank order, on rank 0 (`None` elsewhere).
     fn gather_to_root(&self, mine: &[f64]) -> Option<Vec<Vec<f64>>> {
         let all = self.all_gather(mine);
@@ -107,8 +90,16 @@ impl Transport for ThreadTransport {
         self.post_and_collect(&send)
     }
 
-    fn exchange(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
-        assert_eq!(send.len(), self.size, "one message per rank");
-        self.post_and_collect(send)
+    fn exchange_into(&self, send: &[Vec<f64>], recv_words: &[usize], recv: &mut [Vec<f64>]) {
+        assert!(
+            send.len() == self.size && recv_words.len() == self.size && recv.len() == self.size,
+            "one message per rank"
+        );
+        let got = self.post_and_collect(send);
+        for ((r, g), &n) in recv.iter_mut().zip(got).zip(recv_words) {
+            assert_eq!(g.len(), n, "words from a rank");
+            r.clear();
+            r.extend_from_slice(&g);
+        }
     }
 }
