@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# The spread between runs: the paper's bed packed with other seeds and run
+# at one rate, so that a figure of one run can be read against what another
+# realisation of the same flow gives (issue 18, item 4). Each seed packs
+# once and resumes from its checkpoint when started again; a finished seed
+# is a no-op.
+#
+#   tools/paper-ensemble.sh        SEEDS="2 3" RATE=6000 UNTIL=30 OUT=/var/tmp/silo-ensemble
+#   BIN=/path/to/silo tools/paper-ensemble.sh   a fixed binary (a long job must not
+#                                              pick up a rebuild half way)
+#
+# The seeds run side by side, THREADS (default 1) threads each; with FROM
+# (default 10) the spectra of each seed are written beside its log, and
+# `silo-tools compare` of all of them to $OUT/compare.txt.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+OUT=${OUT:-/var/tmp/silo-ensemble}
+SEEDS=${SEEDS:-2 3}
+RATE=${RATE:-6000}
+UNTIL=${UNTIL:-30}
+FROM=${FROM:-10}
+THREADS=${THREADS:-1}
+INPUT=${INPUT:-inputs/paper.yaml}
+if [ -z "${BIN:-}" ]; then
+  ./tools/setup.sh
+  cargo build --release --locked --bins
+  BIN=$PWD/target/release/silo
+fi
+TOOLS=${TOOLS:-$(dirname "$BIN")/silo-tools}
+mkdir -p "$OUT"
+
+one_seed() {
+  local seed=$1 dir="$OUT/s$1"
+  mkdir -p "$dir"
+  [ -f "$dir/pack.h5" ] || "$BIN" --threads "$THREADS" pack "$INPUT" --seed "$seed" -o "$dir/pack.h5"
+  if [ -f "$dir/checkpoint.h5" ]; then
+    "$BIN" --threads "$THREADS" run --restart "$dir/checkpoint.h5" -o "$dir" --until "$UNTIL"
+  else
+    "$BIN" --threads "$THREADS" run --restart "$dir/pack.h5" --rate "$RATE" --until "$UNTIL" -o "$dir"
+  fi
+  "$TOOLS" spectra "$dir/log.csv" --from "$FROM" > "$dir/spectra.txt"
+}
+
+pids=()
+for seed in $SEEDS; do
+  one_seed "$seed" > "$OUT/s$seed.out" 2>&1 &
+  pids+=($!)
+done
+status=0
+for p in "${pids[@]}"; do wait "$p" || status=$?; done
+if [ "$status" -ne 0 ]; then
+  echo "a seed failed (exit $status); see $OUT/s*.out" >&2
+  exit "$status"
+fi
+logs=()
+for seed in $SEEDS; do logs+=("$OUT/s$seed/log.csv"); done
+"$TOOLS" compare "${logs[@]}" --from "$FROM" | tee "$OUT/compare.txt"
