@@ -8,6 +8,7 @@ use crate::io::Checkpoint;
 use crate::math::{Real, Vec3};
 use crate::neighbor::CellGrid;
 use crate::particles::Particles;
+use crate::state::State;
 use crate::step::{Instability, Simulation};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
@@ -109,54 +110,114 @@ fn cloud_top(cfg: &Config) -> Result<Real, PackError> {
 /// (simulated time, mean speed, max speed).
 pub fn pack(
     cfg: &Config,
-    mut progress: impl FnMut(Real, Real, Real),
+    progress: impl FnMut(Real, Real, Real),
 ) -> Result<(Simulation, PackStats), PackError> {
     let wall0 = Instant::now();
+    let mut sim = start(cfg)?;
+    settle(cfg, &mut sim, progress)?;
+    let (time, steps) = (sim.time, sim.step);
+    finish(cfg, sim.snapshot(), time, steps, wall0)
+}
+
+/// A bed being settled: one simulation on threads, or one rank's slab of
+/// it (`decomp::SlabRun`), whose speeds are then the whole bed's.
+pub trait Settling {
+    /// Take `n` steps (collective on ranks).
+    fn settle_steps(&mut self, n: u64) -> Result<(), Instability>;
+    /// The whole bed's mean and largest speed, m/s (collective on ranks).
+    fn speeds(&mut self) -> (Real, Real);
+    /// Simulated time, s.
+    fn settle_time(&self) -> Real;
+}
+
+impl Settling for Simulation {
+    fn settle_steps(&mut self, n: u64) -> Result<(), Instability> {
+        self.run_steps(n)
+    }
+
+    fn speeds(&mut self) -> (Real, Real) {
+        let d = measure(self);
+        (d.mean_speed, d.max_speed)
+    }
+
+    fn settle_time(&self) -> Real {
+        self.time
+    }
+}
+
+/// The random cloud at rest under the raised walls, at the packing step:
+/// what settling starts from (every rank of a decomposed pack builds the
+/// same one from the seed).
+pub fn start(cfg: &Config) -> Result<Simulation, PackError> {
     let mut rng = Pcg64::seed_from_u64(cfg.seed);
     let top = cloud_top(cfg)?;
     let pos = place(cfg, top, &mut rng)?;
-    let scene = cfg.scene().map_err(PackError::Config)?;
-    let raised = scene.with_top(top);
-    let mut sim = Simulation::new(cfg, raised, Particles::at_rest(pos), cfg.packing.dt);
+    let raised = cfg.scene().map_err(PackError::Config)?.with_top(top);
+    Ok(Simulation::new(
+        cfg,
+        raised,
+        Particles::at_rest(pos),
+        cfg.packing.dt,
+    ))
+}
+
+/// Step `bed` until it is at rest (`packing.rest_*` for `rest_hold_time`),
+/// or fail past `packing.max_time`. Every rank of a decomposed pack
+/// decides alike: the speeds are the whole bed's.
+pub fn settle(
+    cfg: &Config,
+    bed: &mut impl Settling,
+    mut progress: impl FnMut(Real, Real, Real),
+) -> Result<(), PackError> {
     let pk = &cfg.packing;
     let check_every = ((0.01 / pk.dt).round() as u64).max(1);
     let mut rest_since: Option<Real> = None;
     loop {
-        sim.run_steps(check_every).map_err(PackError::Unstable)?;
-        let d = measure(&sim);
-        progress(sim.time, d.mean_speed, d.max_speed);
-        if d.mean_speed < pk.rest_mean_speed && d.max_speed < pk.rest_max_speed {
-            let since = *rest_since.get_or_insert(sim.time);
-            if sim.time - since >= pk.rest_hold_time {
-                break;
+        bed.settle_steps(check_every).map_err(PackError::Unstable)?;
+        let (mean, max) = bed.speeds();
+        let t = bed.settle_time();
+        progress(t, mean, max);
+        if mean < pk.rest_mean_speed && max < pk.rest_max_speed {
+            let since = *rest_since.get_or_insert(t);
+            if t - since >= pk.rest_hold_time {
+                return Ok(());
             }
         } else {
             rest_since = None;
         }
-        if sim.time > pk.max_time {
+        if t > pk.max_time {
             return Err(PackError::Failed(format!(
-                "the bed did not come to rest within packing.max_time = {} s (mean speed {:.3e} m/s, max {:.3e} m/s)",
-                pk.max_time, d.mean_speed, d.max_speed
+                "the bed did not come to rest within packing.max_time = {} s (mean speed {mean:.3e} m/s, max {max:.3e} m/s)",
+                pk.max_time
             )));
         }
     }
-    if let Some(k) = sim.particles.pos.iter().position(|p| !scene.contains(p)) {
+}
+
+/// The settled bed `state` (after `time` s and `steps` steps of settling)
+/// handed over to the real walls, springs and forces as they are, at time
+/// and step zero, with its statistics; `wall0` is when packing started.
+pub fn finish(
+    cfg: &Config,
+    mut state: State,
+    time: Real,
+    steps: u64,
+    wall0: Instant,
+) -> Result<(Simulation, PackStats), PackError> {
+    let scene = cfg.scene().map_err(PackError::Config)?;
+    if let Some(k) = state.particles.pos.iter().position(|p| !scene.contains(p)) {
         return Err(PackError::Failed(format!(
             "the settled bed does not fit below the top z = {}: particle id {} rests at z = {:.4}",
             scene.top(),
-            sim.particles.id[k],
-            sim.particles.pos[k].z
+            state.particles.id[k],
+            state.particles.pos[k].z
         )));
     }
-    let settle_time = sim.time;
-    let steps = sim.step;
-    // Hand the bed over to the real walls, springs and forces as they are.
-    let mut state = sim.snapshot();
     state.time = 0.0;
     state.step = 0;
     let bed = Simulation::resume(cfg, scene, state, cfg.time.dt);
     let mut stats = bed_stats(&bed);
-    stats.settle_time = settle_time;
+    stats.settle_time = time;
     stats.steps = steps;
     stats.wall_time = wall0.elapsed().as_secs_f64();
     Ok((bed, stats))

@@ -124,3 +124,60 @@ fn the_list_order_is_refused() {
         .expect("refused");
     assert!(err.contains("sum_order"), "{err}");
 }
+
+/// `silo pack` on K ranks (here threads speaking the ranks' protocol):
+/// every rank places the same cloud, the slabs settle it, and rank 0's bed
+/// has the bits of one process packing with `sum_order: canonical`: every
+/// sphere, every open contact, the settling time and the statistics.
+#[test]
+fn a_decomposed_pack_gives_the_bed_of_one_process() {
+    let cfg = input();
+    let (one, stats) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();
+    let reference = one.snapshot();
+    for k in [2, 3] {
+        let handles: Vec<_> = ThreadTransport::ranks(k)
+            .into_iter()
+            .map(|t| {
+                let cfg = cfg.clone();
+                std::thread::spawn(move || {
+                    let pool = rayon::ThreadPoolBuilder::new()
+                        .num_threads(1)
+                        .build()
+                        .unwrap();
+                    pool.install(|| silo::decomp::pack_decomposed(t, &cfg, |_, _, _| {}).unwrap())
+                })
+            })
+            .collect();
+        let mut results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+        assert!(
+            results[1..].iter().all(Option::is_none),
+            "K = {k}: only rank 0 gets the bed"
+        );
+        let (bed, got) = results.swap_remove(0).expect("rank 0 gets the bed");
+        let end = bed.snapshot();
+        assert_eq!(bits(&end), bits(&reference), "K = {k}: the spheres differ");
+        assert!(
+            end.history == reference.history,
+            "K = {k}: the open contacts differ"
+        );
+        assert!(!end.history.pairs.is_empty(), "a settled bed has contacts");
+        assert_eq!(
+            (
+                got.settle_time.to_bits(),
+                got.steps,
+                got.bulk_fraction.to_bits()
+            ),
+            (
+                stats.settle_time.to_bits(),
+                stats.steps,
+                stats.bulk_fraction.to_bits()
+            ),
+            "K = {k}: the statistics differ"
+        );
+        assert_eq!(
+            got.max_overlap_d.to_bits(),
+            stats.max_overlap_d.to_bits(),
+            "K = {k}"
+        );
+    }
+}

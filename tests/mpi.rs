@@ -192,7 +192,11 @@ seed: 5
     }
 
     fn checkpoint(dir: &Path) -> Checkpoint {
-        read_checkpoint(dir.join("checkpoint.h5")).unwrap()
+        checkpoint_at(&dir.join("checkpoint.h5"))
+    }
+
+    fn checkpoint_at(path: &Path) -> Checkpoint {
+        read_checkpoint(path).unwrap()
     }
 
     /// The last frame's ids, positions and velocities, by id.
@@ -437,6 +441,53 @@ seed: 5
         assert!(text.contains("decomposition: 2 ranks"), "{text}");
     }
 
+    /// `mpirun -n K silo pack`: rank 0 writes the bed one process packs
+    /// with the same input (canonical sums), bit for bit, with the same
+    /// statistics; the other ranks write nothing.
+    #[test]
+    fn a_pack_on_ranks_is_the_pack_of_one_process() {
+        let d = dir("pack-on-ranks");
+        let input = pack().with_file_name("small.yaml");
+        let one = checkpoint_at(pack());
+        for k in [2, 3] {
+            let out = d.join(format!("pack{k}.h5"));
+            let text = ok(
+                mpirun(k)
+                    .arg("pack")
+                    .arg(&input)
+                    .arg("-o")
+                    .arg(&out)
+                    .output()
+                    .unwrap(),
+                &format!("pack on {k} ranks"),
+            );
+            assert_eq!(text.matches("wrote ").count(), 1, "rank 0 writes: {text}");
+            let got = checkpoint_at(&out);
+            assert_same_bed(&one, &got, &format!("pack on {k} ranks"));
+            let (a, b) = (one.pack_stats.unwrap(), got.pack_stats.unwrap());
+            assert_eq!(
+                [
+                    a.bulk_fraction,
+                    a.bed_height,
+                    a.coordination,
+                    a.max_overlap_d,
+                    a.settle_time
+                ]
+                .map(f64::to_bits),
+                [
+                    b.bulk_fraction,
+                    b.bed_height,
+                    b.coordination,
+                    b.max_overlap_d,
+                    b.settle_time
+                ]
+                .map(f64::to_bits),
+                "pack on {k} ranks: the statistics"
+            );
+            assert_eq!(a.steps, b.steps);
+        }
+    }
+
     #[test]
     fn launches_that_cannot_work_get_a_clear_error() {
         let d = dir("refused");
@@ -455,15 +506,6 @@ seed: 5
                     d.join("x").display().to_string(),
                 ],
                 "no-such.h5",
-            ),
-            (
-                vec![
-                    "pack".into(),
-                    input.display().to_string(),
-                    "-o".into(),
-                    d.join("p.h5").display().to_string(),
-                ],
-                "`silo pack` runs on one process",
             ),
             (
                 vec!["bench".into(), input.display().to_string()],

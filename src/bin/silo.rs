@@ -209,9 +209,12 @@ fn print_stats(s: &PackStats) {
 
 /// `pack`'s progress on stderr, at most every 2 s from its first report
 /// (a report that packs late must not print at once).
-fn pack_progress() -> impl FnMut(f64, f64, f64) {
+fn pack_progress(report: bool) -> impl FnMut(f64, f64, f64) {
     let mut last = None;
     move |t, mean, max| {
+        if !report {
+            return;
+        }
         let since = last.get_or_insert_with(std::time::Instant::now);
         if since.elapsed().as_secs_f64() > 2.0 {
             eprintln!("packing: t = {t:.2} s, mean speed {mean:.2e} m/s, max {max:.2e} m/s");
@@ -220,8 +223,20 @@ fn pack_progress() -> impl FnMut(f64, f64, f64) {
     }
 }
 
-fn pack_bed(cfg: &Config) -> Result<(silo::step::Simulation, PackStats), String> {
-    pack(cfg, pack_progress()).map_err(|e| e.to_string())
+type Packed = Option<(Config, silo::step::Simulation, PackStats)>;
+
+/// `pack` on this process's threads, or on the MPI ranks it is one of:
+/// the bed, with the input it was packed with, on rank 0.
+fn pack_on(ranks: Ranks, cfg: &Config) -> Result<Packed, String> {
+    let progress = pack_progress(ranks.rank == 0);
+    if ranks.size == 1 {
+        let (bed, stats) = pack(cfg, progress).map_err(|e| e.to_string())?;
+        return Ok(Some((cfg.clone(), bed, stats)));
+    }
+    #[cfg(feature = "mpi")]
+    return silo::decomp::mpi::pack_on_ranks(cfg, progress);
+    #[cfg(not(feature = "mpi"))]
+    unreachable!("ranks without the mpi feature are refused at start-up")
 }
 
 /// Where this process runs: alone, or as rank `rank` of `size`.
@@ -268,13 +283,18 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
             output,
             seed,
         } => {
-            ranks.one_process("pack")?;
             let mut cfg = load(&input)?;
             if let Some(s) = seed {
                 cfg.seed = s;
             }
-            silo::io::check_writable(&output)?;
-            let (bed, stats) = silo::threads::with_threads(threads, || pack_bed(&cfg))?;
+            if ranks.rank == 0 {
+                silo::io::check_writable(&output)?;
+            }
+            let packed = silo::threads::with_threads(threads, || pack_on(ranks, &cfg))?;
+            // Rank 0 writes; the others are done.
+            let Some((cfg, bed, stats)) = packed else {
+                return Ok(());
+            };
             print_stats(&stats);
             let mut ck = silo::restart::checkpoint_of(&cfg, &bed);
             ck.pack_stats = Some(stats);
@@ -399,7 +419,7 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
                     &spec,
                     |line| println!("{line}"),
                     |stage| eprintln!("{stage}"),
-                    pack_progress(),
+                    pack_progress(true),
                 )
             })
         }
@@ -443,13 +463,15 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
                 Some(path) => silo::bench::bed_of(&cfg, &path)?,
                 None if ranks.size > 1 => {
                     return Err(format!(
-                        "bench on {} ranks needs --bed (a packed bed): packing runs on one process (`silo pack`)",
+                        "bench on {} ranks needs --bed (a packed bed): pack it first (`silo pack`, or `mpirun -n K silo pack`)",
                         ranks.size
                     ))
                 }
                 None => {
                     eprintln!("packing the bed of {} ...", input.display());
-                    let (bed, stats) = silo::threads::with_threads(threads, || pack_bed(&cfg))?;
+                    let (bed, stats) = silo::threads::with_threads(threads, || {
+                        pack(&cfg, pack_progress(true)).map_err(|e| e.to_string())
+                    })?;
                     print_stats(&stats);
                     bed
                 }

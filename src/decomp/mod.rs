@@ -196,6 +196,30 @@ impl<T: Transport> SlabRun<T> {
         recirculation: Option<(Discharge, DischargeGeometry)>,
         margin_skins: Real,
     ) -> Result<Self, String> {
+        let scene = cfg.scene().map_err(|e| e.to_string())?;
+        let dt = cfg.time.dt;
+        SlabRun::with_scene(
+            transport,
+            cfg,
+            scene,
+            dt,
+            state,
+            recirculation,
+            margin_skins,
+        )
+    }
+
+    /// `new` inside `scene` at step `dt` instead of the input's (packing:
+    /// the raised walls and the packing step). Collective.
+    pub fn with_scene(
+        transport: T,
+        cfg: &Config,
+        scene: Scene,
+        dt: Real,
+        state: State,
+        recirculation: Option<(Discharge, DischargeGeometry)>,
+        margin_skins: Real,
+    ) -> Result<Self, String> {
         if cfg.sum_order != SumOrder::Canonical {
             return Err("sum_order: ranks match one process only with sum_order: canonical; set it in the input (docs/input.md)".into());
         }
@@ -204,7 +228,6 @@ impl<T: Transport> SlabRun<T> {
                 "the ghost margin must be a positive number of skins, got {margin_skins}"
             ));
         }
-        let scene = cfg.scene().map_err(|e| e.to_string())?;
         let mut cfg = cfg.clone();
         // Owned-then-ghosts stays as it is between redistributions: no
         // reordering (the canonical order does not care about the layout).
@@ -212,7 +235,7 @@ impl<T: Transport> SlabRun<T> {
         let skin = cfg.skin();
         let margin = margin_skins * skin;
         let radius = 0.5 * cfg.particles.diameter;
-        let clock = Clock::resumed(state.time, state.step, cfg.time.dt);
+        let clock = Clock::resumed(state.time, state.step, dt);
         let axis = Slabs::longest_axis(&scene);
         let k = transport.size();
         let transport_rank = transport.rank();
@@ -231,7 +254,7 @@ impl<T: Transport> SlabRun<T> {
             step: state.step,
             rebuilds: 0,
         };
-        let sim = Simulation::resume(&cfg, scene.clone(), empty, cfg.time.dt);
+        let sim = Simulation::resume(&cfg, scene.clone(), empty, dt);
         let mut run = SlabRun {
             transport,
             scene,
@@ -254,7 +277,7 @@ impl<T: Transport> SlabRun<T> {
             recirculation,
             clock,
             step: state.step,
-            dt: cfg.time.dt,
+            dt,
             redistributions: 0,
             stats: SlabStats::default(),
             failed: None,
@@ -793,6 +816,57 @@ impl<T: Transport> Engine for SlabRun<T> {
 
     fn report(&self) -> Option<String> {
         Some(SlabRun::report(self))
+    }
+}
+
+/// `silo pack` on the ranks of `transport`: every rank places the same
+/// random cloud from the seed, the ranks settle it slab by slab (`cfg`
+/// must say `sum_order: canonical`: then the bed has the bits of
+/// `pack::pack` on one process with that input), and rank 0 gets the bed
+/// and its statistics, the others `None`. `progress` as `pack::pack`'s, on
+/// every rank. Collective.
+pub fn pack_decomposed<T: Transport>(
+    transport: T,
+    cfg: &Config,
+    progress: impl FnMut(Real, Real, Real),
+) -> Result<Option<(Simulation, crate::pack::PackStats)>, String> {
+    let wall0 = Instant::now();
+    let cloud = crate::pack::start(cfg).map_err(|e| e.to_string())?;
+    let raised = cloud.scene.clone();
+    let mut run = SlabRun::with_scene(
+        transport,
+        cfg,
+        raised,
+        cfg.packing.dt,
+        cloud.snapshot(),
+        None,
+        MARGIN_SKINS,
+    )?;
+    drop(cloud);
+    crate::pack::settle(cfg, &mut run, progress).map_err(|e| e.to_string())?;
+    let (time, steps) = (run.time(), run.step_count());
+    let bed = run.gather();
+    if run.transport().rank() != 0 {
+        return Ok(None);
+    }
+    crate::pack::finish(cfg, bed, time, steps, wall0)
+        .map(Some)
+        .map_err(|e| e.to_string())
+}
+
+/// A decomposed pack settles slab by slab; the speeds are the whole bed's.
+impl<T: Transport> crate::pack::Settling for SlabRun<T> {
+    fn settle_steps(&mut self, n: u64) -> Result<(), Instability> {
+        Engine::advance(self, n)
+    }
+
+    fn speeds(&mut self) -> (Real, Real) {
+        let d = SlabRun::diagnostics(self);
+        (d.mean_speed, d.max_speed)
+    }
+
+    fn settle_time(&self) -> Real {
+        self.time()
     }
 }
 

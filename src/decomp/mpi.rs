@@ -4,6 +4,7 @@
 use super::{SlabRun, Transport};
 use crate::bench::{check_pool, fresh_copy, time_engine, BenchResult, Plan};
 use crate::config::{Config, SumOrder};
+use crate::pack::PackStats;
 use crate::run::{run_with, RunOptions, RunSummary};
 use crate::step::Simulation;
 use crate::threads::with_threads;
@@ -225,6 +226,26 @@ pub fn run_on_ranks(
             super::MARGIN_SKINS,
         )
     })
+}
+
+/// `silo pack` on the ranks of MPI_COMM_WORLD (`super::pack_decomposed`),
+/// in the canonical order whatever the input says; rank 0 gets the bed
+/// and its statistics, with the input it was packed with.
+pub fn pack_on_ranks(
+    cfg: &Config,
+    progress: impl FnMut(f64, f64, f64),
+) -> Result<Option<(Config, Simulation, PackStats)>, String> {
+    let transport = MpiTransport::world();
+    let mut cfg = cfg.clone();
+    if cfg.sum_order != SumOrder::Canonical && transport.rank() == 0 {
+        eprintln!(
+            "silo: note: on {} ranks the forces are summed in the canonical order (sum_order: canonical, docs/input.md), which the checkpoint records; `silo pack` on threads gives the same bed with that input",
+            transport.size()
+        );
+    }
+    cfg.sum_order = SumOrder::Canonical;
+    let packed = super::pack_decomposed(transport, &cfg, progress)?;
+    Ok(packed.map(|(bed, stats)| (cfg, bed, stats)))
 }
 
 /// `silo bench` on the ranks of MPI_COMM_WORLD, `threads` threads each:
