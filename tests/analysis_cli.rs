@@ -96,6 +96,31 @@ fn spectra_compare_events_on_a_constructed_log() {
         out.contains("rho(dF/dt, dV/dt)") && out.contains("f* <F> (Hz)"),
         "{out}"
     );
+    // Runs at one rate (seeds, sensitivity cases) get labels of their own.
+    let (ok, out, err) = tools(&[
+        "compare",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--labels",
+        "seed 1,seed 2",
+    ]);
+    assert!(ok, "{err}");
+    let first = out.lines().next().unwrap();
+    assert!(
+        first.contains("seed 1") && first.contains("seed 2") && !first.contains("600/min"),
+        "{out}"
+    );
+    let (ok, _, err) = tools(&[
+        "compare",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--labels",
+        "one",
+    ]);
+    assert!(
+        !ok && err.contains("--labels: 1 labels for 2 logs"),
+        "{err}"
+    );
 
     let (ok, out, err) = tools(&["events", a.to_str().unwrap(), "--json"]);
     assert!(ok, "{err}");

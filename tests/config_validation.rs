@@ -364,3 +364,43 @@ fn orifices_off_the_bottom_of_the_bed_are_refused() {
     );
     assert!(Config::from_yaml(&format!("{c}discharge: {{rate_per_min: 6000}}\n")).is_ok());
 }
+
+/// `silo pack --set FIELD=VALUE`: a dotted field of the input changed (or
+/// added with its section), then the whole input validated as a file is.
+#[test]
+fn set_changes_one_field_and_the_result_is_validated() {
+    let sets = |s: &[&str]| s.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+    let c = Config::from_yaml_with(
+        GOOD,
+        &sets(&[
+            "particles.density=1500",
+            "material.wall_friction=0.15",
+            "discharge.zone_height=0.024",
+            "gravity=[0, 0, -9.8]",
+        ]),
+    )
+    .unwrap();
+    assert_eq!(c.particles.density, 1500.0);
+    assert_eq!(c.material.wall_friction, Some(0.15));
+    assert_eq!(c.zone_height(), 0.024, "a section the input leaves out");
+    assert_eq!(c.gravity, [0.0, 0.0, -9.8]);
+    assert_eq!(c.particles.count, 2000, "the rest as it was");
+    // The stored input carries the change.
+    let again = Config::from_yaml(&c.to_yaml()).unwrap();
+    assert_eq!(again.particles.density, 1500.0);
+    for (set, says) in [
+        ("particles.densty=1500", "densty"),
+        ("material.restitution=1.5", "material.restitution"),
+        ("particles.density", "FIELD=VALUE"),
+        ("particles..density=1", "dotted field path"),
+        ("time.dt.x=1", "time.dt is a value"),
+        ("seed.value=3", "seed"),
+        ("particles.density=[1", "not a YAML value"),
+    ] {
+        let e = Config::from_yaml_with(GOOD, &sets(&[set]))
+            .err()
+            .unwrap_or_else(|| panic!("--set {set} accepted"))
+            .to_string();
+        assert!(e.contains(says), "--set {set}: {e}");
+    }
+}

@@ -8,6 +8,7 @@
 #   tools/paper-ensemble.sh        SEEDS="2 3" RATE=6000 UNTIL=30 OUT=/var/tmp/silo-ensemble
 #   BIN=/path/to/silo tools/paper-ensemble.sh   a fixed binary (a long job must not
 #                                              pick up a rebuild half way)
+#   REF=/var/tmp/silo-paper/r6000/log.csv ...   the main run (seed 1) beside them
 #
 # The seeds run side by side, THREADS (default 1) threads each; with FROM
 # (default 10) the spectra of each seed are written beside its log, and
@@ -52,6 +53,9 @@ if [ "$status" -ne 0 ]; then
   echo "a seed failed (exit $status); see $OUT/s*.out" >&2
   exit "$status"
 fi
-logs=()
-for seed in $SEEDS; do logs+=("$OUT/s$seed/log.csv"); done
-"$TOOLS" compare "${logs[@]}" --from "$FROM" | tee "$OUT/compare.txt"
+logs=() labels=()
+if [ -n "${REF:-}" ]; then logs+=("$REF"); labels+=("seed 1 (REF)"); fi
+for seed in $SEEDS; do logs+=("$OUT/s$seed/log.csv"); labels+=("seed $seed"); done
+label_list=$(IFS=,; echo "${labels[*]}")
+"$TOOLS" compare "${logs[@]}" --labels "$label_list" --from "$FROM" --to "$UNTIL" | tee "$OUT/compare.txt"
+"$TOOLS" compare "${logs[@]}" --labels "$label_list" --from "$FROM" --to "$UNTIL" --json > "$OUT/compare.json"

@@ -139,6 +139,10 @@ struct CompareArgs {
     /// Scalar logs, one per run (labelled by a `# rate=...` comment or the path).
     #[arg(required = true)]
     logs: Vec<PathBuf>,
+    /// The runs' labels, one per log, comma separated (runs at one rate,
+    /// such as seeds or sensitivity cases, share the rate's label).
+    #[arg(long, value_delimiter = ',', value_name = "LABELS")]
+    labels: Vec<String>,
     #[command(flatten)]
     window: WindowArgs,
     #[command(flatten)]
@@ -246,10 +250,20 @@ fn spectra(a: SpectraArgs) -> Result<()> {
 
 fn compare(a: CompareArgs) -> Result<()> {
     let spec = a.peak.spec(a.window.spec())?;
+    if !a.labels.is_empty() && a.labels.len() != a.logs.len() {
+        return Err(AnalysisError::new(format!(
+            "--labels: {} labels for {} logs (one per log, comma separated)",
+            a.labels.len(),
+            a.logs.len()
+        )));
+    }
     let mut reports = Vec::new();
     let mut logs = Vec::new();
-    for path in &a.logs {
-        let log = read_log(path)?;
+    for (k, path) in a.logs.iter().enumerate() {
+        let mut log = read_log(path)?;
+        if let Some(label) = a.labels.get(k) {
+            log.label = label.clone();
+        }
         reports.push(analyse(&log, &spec)?.report);
         logs.push(log);
     }

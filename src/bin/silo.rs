@@ -48,6 +48,12 @@ enum Command {
         /// Seed of the random placement (default: the input's `seed`).
         #[arg(long)]
         seed: Option<u64>,
+        /// Change one field of the input, FIELD=VALUE with a dotted path
+        /// (e.g. --set particles.density=1500 --set material.wall_friction=0.15);
+        /// repeatable. The checkpoint stores the input as changed, so runs
+        /// from it inherit the change.
+        #[arg(long = "set", value_name = "FIELD=VALUE")]
+        set: Vec<String>,
     },
     /// Production from a checkpoint: recirculation, log, frames, checkpoints.
     Run {
@@ -189,7 +195,12 @@ fn check_threads(option: &str, counts: &[usize]) -> Result<(), String> {
 }
 
 fn load(path: &Path) -> Result<Config, String> {
-    let cfg = Config::from_file(path).map_err(|e| e.to_string())?;
+    load_with(path, &[])
+}
+
+/// `load` with `--set` changes applied.
+fn load_with(path: &Path, sets: &[String]) -> Result<Config, String> {
+    let cfg = Config::from_file_with(path, sets).map_err(|e| e.to_string())?;
     for w in cfg.warnings() {
         eprintln!("warning: {w}");
     }
@@ -282,8 +293,9 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
             input,
             output,
             seed,
+            set,
         } => {
-            let mut cfg = load(&input)?;
+            let mut cfg = load_with(&input, &set)?;
             if let Some(s) = seed {
                 cfg.seed = s;
             }

@@ -64,6 +64,48 @@ pub const MAX_INPUT_NESTING: usize = 32;
 /// The size and the nesting depth of `text`, checked before it is parsed:
 /// deeply nested flow collections make the parser quadratic (100,000
 /// `a: [` took a minute to be refused).
+/// One `a.b.c=value` into the parsed input `doc`.
+fn apply_set(doc: &mut serde_yaml::Value, set: &str) -> Result<(), ConfigError> {
+    use serde_yaml::Value;
+    let Some((path, value)) = set.split_once('=') else {
+        return Err(ConfigError::new(
+            "",
+            format!("--set {set}: expected FIELD=VALUE, e.g. particles.density=1500"),
+        ));
+    };
+    let path = path.trim();
+    let keys: Vec<&str> = path.split('.').collect();
+    if keys.iter().any(|k| k.is_empty()) {
+        return Err(ConfigError::new(
+            path,
+            format!("--set {set}: a dotted field path such as material.wall_friction"),
+        ));
+    }
+    let value: Value = serde_yaml::from_str(value)
+        .map_err(|e| ConfigError::new(path, format!("--set {set}: not a YAML value: {e}")))?;
+    let mut at = doc;
+    for (n, key) in keys.iter().enumerate() {
+        let Value::Mapping(map) = at else {
+            return Err(ConfigError::new(
+                path,
+                format!(
+                    "--set {set}: {} is a value, not a section with fields",
+                    keys[..n].join(".")
+                ),
+            ));
+        };
+        let key = Value::String(key.to_string());
+        if n + 1 == keys.len() {
+            map.insert(key, value);
+            return Ok(());
+        }
+        at = map
+            .entry(key)
+            .or_insert_with(|| Value::Mapping(Default::default()));
+    }
+    unreachable!("the path has at least one key")
+}
+
 fn check_size(text: &str) -> Result<(), ConfigError> {
     if text.len() > MAX_INPUT_BYTES {
         return Err(ConfigError::new(
@@ -469,11 +511,49 @@ impl Config {
         Ok(cfg)
     }
 
+    /// The parsed input with `--set` changes, checked as `from_yaml` does;
+    /// no line numbers (they would be the rewritten text's, not the file's).
+    fn from_value(doc: serde_yaml::Value, sets: &[String]) -> Result<Config, ConfigError> {
+        let cfg: Config = serde_yaml::from_value(doc).map_err(|e| {
+            let sets = sets.join(" --set ");
+            ConfigError::new("", format!("invalid input with --set {sets}: {e}"))
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// `from_yaml` with `sets` applied first, each `a.b.c=value`: the
+    /// field at that dotted path of the input takes the YAML `value`
+    /// (created with its parents where the input leaves it out), and the
+    /// result is parsed and validated as a whole, so an unknown or wrong
+    /// field is refused as in a file. For parameter sweeps (one input,
+    /// several cases) without a file per case.
+    pub fn from_yaml_with(text: &str, sets: &[String]) -> Result<Config, ConfigError> {
+        if sets.is_empty() {
+            return Config::from_yaml(text);
+        }
+        check_size(text)?;
+        let mut doc: serde_yaml::Value = serde_yaml::from_str(text)
+            .map_err(|e| ConfigError::new("", format!("invalid input: {e}")))?;
+        if doc.is_null() {
+            doc = serde_yaml::Value::Mapping(Default::default());
+        }
+        for set in sets {
+            apply_set(&mut doc, set)?;
+        }
+        Config::from_value(doc, sets)
+    }
+
     /// Read, parse and validate a YAML file; errors name the file.
     pub fn from_file(path: &Path) -> Result<Config, ConfigError> {
+        Config::from_file_with(path, &[])
+    }
+
+    /// `from_file` with `sets` applied (see `from_yaml_with`).
+    pub fn from_file_with(path: &Path, sets: &[String]) -> Result<Config, ConfigError> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| ConfigError::new("", format!("cannot read {}: {e}", path.display())))?;
-        Config::from_yaml(&text).map_err(|e| ConfigError {
+        Config::from_yaml_with(&text, sets).map_err(|e| ConfigError {
             field: e.field,
             reason: format!("{} (in {})", e.reason, path.display()),
         })
