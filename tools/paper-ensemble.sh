@@ -22,29 +22,13 @@ UNTIL=${UNTIL:-30}
 FROM=${FROM:-10}
 THREADS=${THREADS:-1}
 INPUT=${INPUT:-inputs/paper.yaml}
-if [ -z "${BIN:-}" ]; then
-  ./tools/setup.sh
-  cargo build --release --locked --bins
-  BIN=$PWD/target/release/silo
-fi
-TOOLS=${TOOLS:-$(dirname "$BIN")/silo-tools}
+source tools/cases.sh
+silo_binaries
 mkdir -p "$OUT"
-
-one_seed() {
-  local seed=$1 dir="$OUT/s$1"
-  mkdir -p "$dir"
-  [ -f "$dir/pack.h5" ] || "$BIN" --threads "$THREADS" pack "$INPUT" --seed "$seed" -o "$dir/pack.h5"
-  if [ -f "$dir/checkpoint.h5" ]; then
-    "$BIN" --threads "$THREADS" run --restart "$dir/checkpoint.h5" -o "$dir" --until "$UNTIL"
-  else
-    "$BIN" --threads "$THREADS" run --restart "$dir/pack.h5" --rate "$RATE" --until "$UNTIL" -o "$dir"
-  fi
-  "$TOOLS" spectra "$dir/log.csv" --from "$FROM" > "$dir/spectra.txt"
-}
 
 pids=()
 for seed in $SEEDS; do
-  one_seed "$seed" > "$OUT/s$seed.out" 2>&1 &
+  run_case "$OUT/s$seed" --seed "$seed" > "$OUT/s$seed.out" 2>&1 &
   pids+=($!)
 done
 status=0
@@ -56,6 +40,4 @@ fi
 logs=() labels=()
 if [ -n "${REF:-}" ]; then logs+=("$REF"); labels+=("seed 1 (REF)"); fi
 for seed in $SEEDS; do logs+=("$OUT/s$seed/log.csv"); labels+=("seed $seed"); done
-label_list=$(IFS=,; echo "${labels[*]}")
-"$TOOLS" compare "${logs[@]}" --labels "$label_list" --from "$FROM" --to "$UNTIL" | tee "$OUT/compare.txt"
-"$TOOLS" compare "${logs[@]}" --labels "$label_list" --from "$FROM" --to "$UNTIL" --json > "$OUT/compare.json"
+compare_cases "$OUT" "$(IFS=,; echo "${labels[*]}")" "${logs[@]}"

@@ -27,29 +27,9 @@ JOBS=${JOBS:-2}
 THREADS=${THREADS:-1}
 INPUT=${INPUT:-inputs/paper.yaml}
 CASES=${CASES:-density-1500:particles.density=1500 density-3500:particles.density=3500 wall-mu-0.15:material.wall_friction=0.15 wall-mu-0.5:material.wall_friction=0.5 zone-2d:discharge.zone_height=0.024 count-0.9:particles.count=13689}
-if [ -z "${BIN:-}" ]; then
-  ./tools/setup.sh
-  cargo build --release --locked --bins
-  BIN=$PWD/target/release/silo
-fi
-TOOLS=${TOOLS:-$(dirname "$BIN")/silo-tools}
+source tools/cases.sh
+silo_binaries
 mkdir -p "$OUT"
-
-one_case() {
-  local name=${1%%:*} changes=${1#*:} dir
-  dir="$OUT/$name"
-  mkdir -p "$dir"
-  local sets=()
-  IFS=, read -r -a pairs <<< "$changes"
-  for p in "${pairs[@]}"; do sets+=(--set "$p"); done
-  [ -f "$dir/pack.h5" ] || "$BIN" --threads "$THREADS" pack "$INPUT" "${sets[@]}" -o "$dir/pack.h5"
-  if [ -f "$dir/checkpoint.h5" ]; then
-    "$BIN" --threads "$THREADS" run --restart "$dir/checkpoint.h5" -o "$dir" --until "$UNTIL"
-  else
-    "$BIN" --threads "$THREADS" run --restart "$dir/pack.h5" --rate "$RATE" --until "$UNTIL" -o "$dir"
-  fi
-  "$TOOLS" spectra "$dir/log.csv" --from "$FROM" > "$dir/spectra.txt"
-}
 
 pids=()
 status=0
@@ -60,7 +40,10 @@ for c in $CASES; do
     *) echo "case '$c': expected NAME:FIELD=VALUE[,FIELD=VALUE...]" >&2; exit 2 ;;
   esac
   names+=("${c%%:*}")
-  one_case "$c" > "$OUT/${c%%:*}.out" 2>&1 &
+  sets=()
+  IFS=, read -r -a changes <<< "${c#*:}"
+  for p in "${changes[@]}"; do sets+=(--set "$p"); done
+  run_case "$OUT/${c%%:*}" "${sets[@]}" > "$OUT/${c%%:*}.out" 2>&1 &
   pids+=($!)
   while [ "$(jobs -rp | wc -l)" -ge "$JOBS" ]; do wait -n || status=$?; done
 done
@@ -72,6 +55,4 @@ fi
 logs=() labels=()
 if [ -n "${REF:-}" ]; then logs+=("$REF"); labels+=(reference); fi
 for n in "${names[@]}"; do logs+=("$OUT/$n/log.csv"); labels+=("$n"); done
-label_list=$(IFS=,; echo "${labels[*]}")
-"$TOOLS" compare "${logs[@]}" --labels "$label_list" --from "$FROM" --to "$UNTIL" | tee "$OUT/compare.txt"
-"$TOOLS" compare "${logs[@]}" --labels "$label_list" --from "$FROM" --to "$UNTIL" --json > "$OUT/compare.json"
+compare_cases "$OUT" "$(IFS=,; echo "${labels[*]}")" "${logs[@]}"

@@ -1,0 +1,40 @@
+# Shared by the scripts that run several variants of one bed side by side
+# (tools/paper-ensemble.sh, tools/paper-sensitivity.sh); sourced, not run.
+#
+# silo_binaries: BIN (built here unless given) and TOOLS beside it.
+# run_case DIR [PACK ARGS...]: pack $INPUT into DIR/pack.h5 once (with the
+#   extra `silo pack` arguments), run it at $RATE to $UNTIL on $THREADS
+#   threads, resuming from DIR/checkpoint.h5 when there is one, then write
+#   DIR/spectra.txt from $FROM on.
+# compare_cases OUT LABELS LOGS...: `silo-tools compare` of the logs with
+#   those labels (comma separated) over $FROM..$UNTIL, into OUT/compare.txt
+#   (also printed) and OUT/compare.json.
+
+silo_binaries() {
+  if [ -z "${BIN:-}" ]; then
+    ./tools/setup.sh
+    cargo build --release --locked --bins
+    BIN=$PWD/target/release/silo
+  fi
+  TOOLS=${TOOLS:-$(dirname "$BIN")/silo-tools}
+}
+
+run_case() {
+  local dir=$1
+  shift
+  mkdir -p "$dir"
+  [ -f "$dir/pack.h5" ] || "$BIN" --threads "$THREADS" pack "$INPUT" "$@" -o "$dir/pack.h5"
+  if [ -f "$dir/checkpoint.h5" ]; then
+    "$BIN" --threads "$THREADS" run --restart "$dir/checkpoint.h5" -o "$dir" --until "$UNTIL"
+  else
+    "$BIN" --threads "$THREADS" run --restart "$dir/pack.h5" --rate "$RATE" --until "$UNTIL" -o "$dir"
+  fi
+  "$TOOLS" spectra "$dir/log.csv" --from "$FROM" > "$dir/spectra.txt"
+}
+
+compare_cases() {
+  local out=$1 labels=$2
+  shift 2
+  "$TOOLS" compare "$@" --labels "$labels" --from "$FROM" --to "$UNTIL" | tee "$out/compare.txt"
+  "$TOOLS" compare "$@" --labels "$labels" --from "$FROM" --to "$UNTIL" --json > "$out/compare.json"
+}
