@@ -61,9 +61,6 @@ pub const MAX_INPUT_BYTES: usize = 1 << 20;
 /// Deepest nesting of `[` and `{` in an input: the schema needs 3.
 pub const MAX_INPUT_NESTING: usize = 32;
 
-/// The size and the nesting depth of `text`, checked before it is parsed:
-/// deeply nested flow collections make the parser quadratic (100,000
-/// `a: [` took a minute to be refused).
 /// One `a.b.c=value` into the parsed input `doc`.
 fn apply_set(doc: &mut serde_yaml::Value, set: &str) -> Result<(), ConfigError> {
     use serde_yaml::Value;
@@ -81,6 +78,7 @@ fn apply_set(doc: &mut serde_yaml::Value, set: &str) -> Result<(), ConfigError> 
             format!("--set {set}: a dotted field path such as material.wall_friction"),
         ));
     }
+    check_size(value)?;
     let value: Value = serde_yaml::from_str(value)
         .map_err(|e| ConfigError::new(path, format!("--set {set}: not a YAML value: {e}")))?;
     let mut at = doc;
@@ -106,6 +104,9 @@ fn apply_set(doc: &mut serde_yaml::Value, set: &str) -> Result<(), ConfigError> 
     unreachable!("the path has at least one key")
 }
 
+/// The size and the nesting depth of `text`, checked before it is parsed:
+/// deeply nested flow collections make the parser quadratic (100,000
+/// `a: [` took a minute to be refused).
 fn check_size(text: &str) -> Result<(), ConfigError> {
     if text.len() > MAX_INPUT_BYTES {
         return Err(ConfigError::new(
