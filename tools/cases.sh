@@ -2,10 +2,10 @@
 # (tools/paper-ensemble.sh, tools/paper-sensitivity.sh); sourced, not run.
 #
 # silo_binaries: BIN (built here unless given) and TOOLS beside it.
-# run_case DIR [PACK ARGS...]: pack $INPUT into DIR/pack.h5 once (with the
-#   extra `silo pack` arguments), run it at $RATE to $UNTIL on $THREADS
-#   threads, resuming from DIR/checkpoint.h5 when there is one, then write
-#   DIR/spectra.txt from $FROM on.
+# run_case DIR [PACK ARGS...]: resume DIR/checkpoint.h5 to $UNTIL when there
+#   is one; else pack $INPUT into DIR/pack.h5 once (with the extra `silo
+#   pack` arguments) and run it at $RATE to $UNTIL; on $THREADS threads;
+#   then write DIR/spectra.txt from $FROM on.
 # compare_cases OUT LABELS LOGS...: `silo-tools compare` of the logs with
 #   those labels (comma separated) over $FROM..$UNTIL, into OUT/compare.txt
 #   (also printed) and OUT/compare.json.
@@ -23,10 +23,11 @@ run_case() {
   local dir=$1
   shift
   mkdir -p "$dir"
-  [ -f "$dir/pack.h5" ] || "$BIN" --threads "$THREADS" pack "$INPUT" "$@" -o "$dir/pack.h5"
   if [ -f "$dir/checkpoint.h5" ]; then
     "$BIN" --threads "$THREADS" run --restart "$dir/checkpoint.h5" -o "$dir" --until "$UNTIL"
   else
+    # A stash restores the checkpoint without the pack: no pack needed then.
+    [ -f "$dir/pack.h5" ] || "$BIN" --threads "$THREADS" pack "$INPUT" "$@" -o "$dir/pack.h5"
     "$BIN" --threads "$THREADS" run --restart "$dir/pack.h5" --rate "$RATE" --until "$UNTIL" -o "$dir"
   fi
   "$TOOLS" spectra "$dir/log.csv" --from "$FROM" > "$dir/spectra.txt"

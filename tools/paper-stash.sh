@@ -2,8 +2,11 @@
 # Carry unfinished paper runs across machines through the repository: a
 # 200 s case takes longer than one session on a slow host, and the run
 # folders under /var/tmp do not always survive to the next session.
-#   tools/paper-stash.sh save    [RUNS=/var/tmp/silo-paper]   run folders -> docs/reproduction/resume
-#   tools/paper-stash.sh restore [RUNS=/var/tmp/silo-paper]   the other way (never over a newer run)
+#   tools/paper-stash.sh save    [RUNS=/var/tmp/silo-paper] [STASH]   run folders -> STASH
+#   tools/paper-stash.sh restore [RUNS=/var/tmp/silo-paper] [STASH]   the other way (never over a newer run)
+# STASH defaults to docs/reproduction/resume; the ensemble's seeds go to
+# docs/reproduction/resume/ensemble (RUNS=/var/tmp/silo-ensemble). Every
+# folder of RUNS with a checkpoint.h5 is a run.
 # Saved per rate: checkpoint.h5 and the whole log.csv, xz-compressed
 # (about 3 MB plus 0.25 MB per simulated second). Frames are not carried:
 # a restored run writes its frames afresh from the checkpoint's time on.
@@ -14,7 +17,7 @@ export LC_ALL=C
 cd "$(dirname "$0")/.."
 what=${1:?save or restore}
 RUNS=${2:-/var/tmp/silo-paper}
-STASH=docs/reproduction/resume
+STASH=${3:-docs/reproduction/resume}
 command -v xz >/dev/null || { echo "needs xz (apt-get install xz-utils)" >&2; exit 1; }
 ck_time() { ./target/release/silo info "$1" | awk '$1 == "time" {print $2}'; }
 last_row() { awk -F, '!/^#/ && $1 != "t" {t = $1} END {print t}' "$1"; }
@@ -22,7 +25,7 @@ cargo build --release --locked --bins >/dev/null
 case $what in
 save)
   mkdir -p "$STASH"
-  for dir in "$RUNS"/r*/; do
+  for dir in "$RUNS"/*/; do
     [ -f "$dir/checkpoint.h5" ] || continue
     name=$(basename "$dir")
     t=$(ck_time "$dir/checkpoint.h5")
@@ -34,7 +37,7 @@ save)
   [ -f "$RUNS/pack.h5" ] && xz -9 -T1 -c "$RUNS/pack.h5" > "$STASH/pack.h5.xz"
   ;;
 restore)
-  for ck in "$STASH"/r*-checkpoint.h5.xz; do
+  for ck in "$STASH"/*-checkpoint.h5.xz; do
     [ -f "$ck" ] || continue
     name=$(basename "$ck" -checkpoint.h5.xz)
     dir="$RUNS/$name"
