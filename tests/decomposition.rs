@@ -148,12 +148,15 @@ fn a_decomposed_pack_gives_the_bed_of_one_process() {
                 })
             })
             .collect();
-        let mut results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+        let results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+        let rank0 = bits(&results[0].0.snapshot());
         assert!(
-            results[1..].iter().all(Option::is_none),
-            "K = {k}: only rank 0 gets the bed"
+            results[1..]
+                .iter()
+                .all(|(b, _)| bits(&b.snapshot()) == rank0),
+            "K = {k}: every rank gets the same bed"
         );
-        let (bed, got) = results.swap_remove(0).expect("rank 0 gets the bed");
+        let (bed, got) = &results[0];
         let end = bed.snapshot();
         assert_eq!(bits(&end), bits(&reference), "K = {k}: the spheres differ");
         assert!(

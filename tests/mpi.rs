@@ -439,6 +439,17 @@ seed: 5
             "one table, from rank 0: {text}"
         );
         assert!(text.contains("decomposition: 2 ranks"), "{text}");
+        // Without --bed the ranks pack the bed first, together.
+        let out = mpirun(2)
+            .arg("bench")
+            .arg(&input)
+            .args(["--steps", "100", "--repeats", "1", "--thread-counts", "1"])
+            .output()
+            .unwrap();
+        let text = ok(out, "bench on 2 ranks without --bed");
+        assert_eq!(text.matches("packing the bed").count(), 1, "{text}");
+        assert_eq!(text.matches("bulk solid fraction").count(), 1, "{text}");
+        assert!(text.contains("decomposition: 2 ranks"), "{text}");
     }
 
     /// `mpirun -n K silo pack`: rank 0 writes the bed one process packs
@@ -508,8 +519,8 @@ seed: 5
                 "no-such.h5",
             ),
             (
-                vec!["bench".into(), input.display().to_string()],
-                "needs --bed",
+                vec!["accuracy".into(), input.display().to_string()],
+                "`silo accuracy` runs on one process",
             ),
         ] {
             let out = mpirun(2).args(&args).output().unwrap();

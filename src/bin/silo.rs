@@ -234,15 +234,16 @@ fn pack_progress(report: bool) -> impl FnMut(f64, f64, f64) {
     }
 }
 
-type Packed = Option<(Config, silo::step::Simulation, PackStats)>;
+type Packed = (Config, silo::step::Simulation, PackStats);
 
 /// `pack` on this process's threads, or on the MPI ranks it is one of:
-/// the bed, with the input it was packed with, on rank 0.
+/// the bed, with the input it was packed with (canonical on ranks), on
+/// every rank.
 fn pack_on(ranks: Ranks, cfg: &Config) -> Result<Packed, String> {
     let progress = pack_progress(ranks.rank == 0);
     if ranks.size == 1 {
         let (bed, stats) = pack(cfg, progress).map_err(|e| e.to_string())?;
-        return Ok(Some((cfg.clone(), bed, stats)));
+        return Ok((cfg.clone(), bed, stats));
     }
     #[cfg(feature = "mpi")]
     return silo::decomp::mpi::pack_on_ranks(cfg, progress);
@@ -302,11 +303,11 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
             if ranks.rank == 0 {
                 silo::io::check_writable(&output)?;
             }
-            let packed = silo::threads::with_threads(threads, || pack_on(ranks, &cfg))?;
+            let (cfg, bed, stats) = silo::threads::with_threads(threads, || pack_on(ranks, &cfg))?;
             // Rank 0 writes; the others are done.
-            let Some((cfg, bed, stats)) = packed else {
+            if ranks.rank != 0 {
                 return Ok(());
-            };
+            }
             print_stats(&stats);
             let mut ck = silo::restart::checkpoint_of(&cfg, &bed);
             ck.pack_stats = Some(stats);
@@ -473,18 +474,15 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
             }
             let bed = match bed {
                 Some(path) => silo::bench::bed_of(&cfg, &path)?,
-                None if ranks.size > 1 => {
-                    return Err(format!(
-                        "bench on {} ranks needs --bed (a packed bed): pack it first (`silo pack`, or `mpirun -n K silo pack`)",
-                        ranks.size
-                    ))
-                }
                 None => {
-                    eprintln!("packing the bed of {} ...", input.display());
-                    let (bed, stats) = silo::threads::with_threads(threads, || {
-                        pack(&cfg, pack_progress(true)).map_err(|e| e.to_string())
-                    })?;
-                    print_stats(&stats);
+                    if ranks.rank == 0 {
+                        eprintln!("packing the bed of {} ...", input.display());
+                    }
+                    let (_, bed, stats) =
+                        silo::threads::with_threads(threads, || pack_on(ranks, &cfg))?;
+                    if ranks.rank == 0 {
+                        print_stats(&stats);
+                    }
                     bed
                 }
             };

@@ -822,14 +822,14 @@ impl<T: Transport> Engine for SlabRun<T> {
 /// `silo pack` on the ranks of `transport`: every rank places the same
 /// random cloud from the seed, the ranks settle it slab by slab (`cfg`
 /// must say `sum_order: canonical`: then the bed has the bits of
-/// `pack::pack` on one process with that input), and rank 0 gets the bed
-/// and its statistics, the others `None`. `progress` as `pack::pack`'s, on
-/// every rank. Collective.
+/// `pack::pack` on one process with that input), and every rank gets the
+/// whole bed and its statistics (rank 0 writes it; a bench on ranks times
+/// it). `progress` as `pack::pack`'s, on every rank. Collective.
 pub fn pack_decomposed<T: Transport>(
     transport: T,
     cfg: &Config,
     progress: impl FnMut(Real, Real, Real),
-) -> Result<Option<(Simulation, crate::pack::PackStats)>, String> {
+) -> Result<(Simulation, crate::pack::PackStats), String> {
     let wall0 = Instant::now();
     let cloud = crate::pack::start(cfg).map_err(|e| e.to_string())?;
     let raised = cloud.scene.clone();
@@ -846,12 +846,7 @@ pub fn pack_decomposed<T: Transport>(
     crate::pack::settle(cfg, &mut run, progress).map_err(|e| e.to_string())?;
     let (time, steps) = (run.time(), run.step_count());
     let bed = run.gather();
-    if run.transport().rank() != 0 {
-        return Ok(None);
-    }
-    crate::pack::finish(cfg, bed, time, steps, wall0)
-        .map(Some)
-        .map_err(|e| e.to_string())
+    crate::pack::finish(cfg, bed, time, steps, wall0).map_err(|e| e.to_string())
 }
 
 /// A decomposed pack settles slab by slab; the speeds are the whole bed's.

@@ -229,12 +229,12 @@ pub fn run_on_ranks(
 }
 
 /// `silo pack` on the ranks of MPI_COMM_WORLD (`super::pack_decomposed`),
-/// in the canonical order whatever the input says; rank 0 gets the bed
-/// and its statistics, with the input it was packed with.
+/// in the canonical order whatever the input says; every rank gets the
+/// bed and its statistics, with the input it was packed with.
 pub fn pack_on_ranks(
     cfg: &Config,
     progress: impl FnMut(f64, f64, f64),
-) -> Result<Option<(Config, Simulation, PackStats)>, String> {
+) -> Result<(Config, Simulation, PackStats), String> {
     let transport = MpiTransport::world();
     let mut cfg = cfg.clone();
     if cfg.sum_order != SumOrder::Canonical && transport.rank() == 0 {
@@ -244,8 +244,8 @@ pub fn pack_on_ranks(
         );
     }
     cfg.sum_order = SumOrder::Canonical;
-    let packed = super::pack_decomposed(transport, &cfg, progress)?;
-    Ok(packed.map(|(bed, stats)| (cfg, bed, stats)))
+    let (bed, stats) = super::pack_decomposed(transport, &cfg, progress)?;
+    Ok((cfg, bed, stats))
 }
 
 /// `silo bench` on the ranks of MPI_COMM_WORLD, `threads` threads each:
