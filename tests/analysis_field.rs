@@ -78,6 +78,23 @@ fn rigid_translation_gives_a_uniform_coarse_field() {
         (rho / expected - 1.0).abs() < 0.01,
         "density {rho} vs {expected}"
     );
+    // Two times on one frame are refused before any output is written.
+    let out = dir.join("same-frame");
+    let spec = FieldSpec {
+        width,
+        cell: None,
+        arrow_percentile: 90.0,
+    };
+    let Err(e) = silo::analysis::field::write_fields(&path, &[72.41, 72.43], &spec, &out, |_| {})
+    else {
+        panic!("two times on one frame are refused");
+    };
+    let e = e.to_string();
+    assert!(
+        e.contains("--time 72.41 and --time 72.43 both fall on frame_000000"),
+        "{e}"
+    );
+    assert!(!out.exists(), "nothing written");
 }
 
 /// Replace dataset `name` of a frames file's first frame by `data`: a

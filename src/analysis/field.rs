@@ -106,9 +106,17 @@ pub fn write_fields(
     for d in &ff.damaged {
         note(&format!("{}: damaged frame {d}: skipped", path.display()));
     }
-    let mut frames = Vec::new();
+    let mut frames: Vec<crate::io::frames::Frame> = Vec::new();
     for &t in times {
         let info = ff.nearest(t)?.clone();
+        // Two times on one frame would write its fields twice (and its
+        // difference with itself): refuse them before any work.
+        if let Some(j) = frames.iter().position(|f| f.info.name == info.name) {
+            return Err(AnalysisError::new(format!(
+                "--time {} and --time {t} both fall on {} (t = {} s): give times on different frames",
+                times[j], info.name, info.time
+            )));
+        }
         // Say how far off the frame is when that exceeds the frame spacing:
         // a time outside the run silently mapped to its last frame would mislead.
         let spacing = median_spacing(&ff.frames).unwrap_or(f64::INFINITY);
