@@ -8,7 +8,7 @@
 mod common;
 
 use silo::config::Config;
-use silo::decomp::{SlabRun, ThreadTransport, Transport};
+use silo::decomp::{Rebalance, SlabRun, ThreadTransport, Transport};
 use silo::diagnostics::{measure, Diagnostics};
 use silo::state::State;
 use silo::step::Simulation;
@@ -34,11 +34,18 @@ fn start(cfg: &Config, bed: &State) -> Simulation {
 }
 
 /// The bed `bed` run for STEPS in `k` thread ranks; the whole bed at the
-/// end (rank 0's gather), the redistributions, particles that changed
-/// rank, and the owned and ghost counts at the start.
-type Decomposed = (State, u64, usize, Vec<(usize, usize)>, Diagnostics);
+/// end (rank 0's gather), the redistributions (and how many of them for
+/// an imbalance), particles that changed rank, and the owned and ghost
+/// counts at the start.
+type Decomposed = (State, (u64, u64), usize, Vec<(usize, usize)>, Diagnostics);
 
-fn decomposed(cfg: &Config, bed: &State, k: usize, margin: f64) -> Decomposed {
+fn decomposed(
+    cfg: &Config,
+    bed: &State,
+    k: usize,
+    margin: f64,
+    rebalance: Rebalance,
+) -> Decomposed {
     let first = start(cfg, bed);
     let recirculation = first.recirculation.clone();
     let state = first.snapshot();
@@ -53,6 +60,7 @@ fn decomposed(cfg: &Config, bed: &State, k: usize, margin: f64) -> Decomposed {
                     .unwrap();
                 pool.install(|| {
                     let mut run = SlabRun::new(t, &cfg, state, recirculation, margin).unwrap();
+                    run.set_rebalance(rebalance);
                     let counts = run.counts();
                     let me = run.transport().rank();
                     let mine: Vec<u32> = run.sim.particles.id[..run.owned].to_vec();
@@ -65,7 +73,14 @@ fn decomposed(cfg: &Config, bed: &State, k: usize, margin: f64) -> Decomposed {
                         .iter()
                         .filter(|&&id| run.slabs().owner(&end.particles.pos[id as usize]) != me)
                         .count();
-                    (end, run.redistributions, moved, counts, diagnostics)
+                    let rebalances = run.stats.rebalances;
+                    (
+                        end,
+                        (run.redistributions, rebalances),
+                        moved,
+                        counts,
+                        diagnostics,
+                    )
                 })
             })
         })
@@ -90,9 +105,32 @@ fn slabs_with_ghosts_give_the_bits_of_one_simulation() {
     assert!(d.removed >= 10 && d.inserted >= 10, "recirculated");
     let reference = bits(&one.snapshot());
     let log_row = measure(&one);
-    for (k, margin) in [(1, 1.0), (2, 1.0), (3, 2.0), (4, 1.0)] {
-        let (end, redistributions, moved, counts, diagnostics) = decomposed(&cfg, &bed, k, margin);
-        eprintln!("K = {k}: owned and ghosts at the start {counts:?}, {redistributions} redistributions, {moved} particles changed rank");
+    // The last case moves the slab bounds every 40 steps on the measured
+    // cost, whatever it is (timing decides where they fall, never the bits).
+    let every = Rebalance {
+        after_steps: 40,
+        imbalance: -1.0,
+    };
+    let cases = [
+        (1, 1.0, Rebalance::default()),
+        (2, 1.0, Rebalance::NEVER),
+        (3, 2.0, Rebalance::default()),
+        (4, 1.0, Rebalance::NEVER),
+        (3, 1.0, every),
+    ];
+    for (k, margin, rebalance) in cases {
+        let (end, (redistributions, rebalances), moved, counts, diagnostics) =
+            decomposed(&cfg, &bed, k, margin, rebalance);
+        eprintln!("K = {k}: owned and ghosts at the start {counts:?}, {redistributions} redistributions ({rebalances} for an imbalance), {moved} particles changed rank");
+        if rebalance == every {
+            assert!(
+                rebalances > STEPS / 40 / 2,
+                "K = {k}: {rebalances} rebalances in {STEPS} steps, one due every 40"
+            );
+        }
+        if rebalance == Rebalance::NEVER {
+            assert_eq!(rebalances, 0, "K = {k}: no rebalance asked for");
+        }
         if k > 1 {
             assert!(
                 counts.iter().all(|&(_, g)| g > 0),

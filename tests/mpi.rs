@@ -315,6 +315,20 @@ seed: 5
         }
     }
 
+    /// The ranks of the job `mpirun` runs: its children, in start order.
+    fn rank_pids(mpirun: &std::process::Child) -> Vec<String> {
+        let ranks = Command::new("pgrep")
+            .args(["-P", &mpirun.id().to_string()])
+            .output()
+            .unwrap();
+        let mut pids: Vec<String> = String::from_utf8_lossy(&ranks.stdout)
+            .split_whitespace()
+            .map(String::from)
+            .collect();
+        pids.sort_by_key(|p| p.parse::<u32>().unwrap_or(0));
+        pids
+    }
+
     /// Wait until `dir` holds a checkpoint at t > 0.
     fn wait_for_checkpoint(dir: &Path, limit: Duration) {
         let start = Instant::now();
@@ -353,12 +367,18 @@ seed: 5
         let out = d.join("ranks");
         let mut child = spawn_long_run(3, &out, std::process::Stdio::piped);
         wait_for_checkpoint(&out, Duration::from_secs(60));
-        // mpirun hands SIGTERM on to every rank.
+        // SIGTERM to one rank only: the others learn it at
+        // the next look at the signals and all stop at that step. (Not
+        // through mpirun: Open MPI's mpirun, signalled while its ranks are
+        // slow to finish, sometimes crashes and drops their output.)
+        let ranks = rank_pids(&child);
+        assert_eq!(ranks.len(), 3, "three ranks under mpirun: {ranks:?}");
         Command::new("kill")
-            .args(["-TERM", &child.id().to_string()])
+            .args(["-TERM", &ranks[1]])
             .status()
             .unwrap();
-        wait_at_most(&mut child, Duration::from_secs(60), "mpirun after SIGTERM");
+        let code = wait_at_most(&mut child, Duration::from_secs(60), "mpirun after SIGTERM");
+        assert_eq!(code, 0, "a job stopped by a signal ends well");
         let stdout = String::from_utf8_lossy(&child.wait_with_output().unwrap().stdout).to_string();
         assert!(stdout.contains("stopped early"), "{stdout}");
         let stopped = checkpoint(&out);
@@ -396,15 +416,8 @@ seed: 5
         let out = d.join("ranks");
         let mut child = spawn_long_run(2, &out, std::process::Stdio::null);
         wait_for_checkpoint(&out, Duration::from_secs(60));
-        // The ranks are mpirun's children; kill the last one outright.
-        let ranks = Command::new("pgrep")
-            .args(["-P", &child.id().to_string()])
-            .output()
-            .unwrap();
-        let pids: Vec<String> = String::from_utf8_lossy(&ranks.stdout)
-            .split_whitespace()
-            .map(String::from)
-            .collect();
+        // Kill the last rank outright.
+        let pids = rank_pids(&child);
         assert_eq!(pids.len(), 2, "two ranks under mpirun: {pids:?}");
         Command::new("kill")
             .args(["-KILL", pids.last().unwrap()])

@@ -11,11 +11,14 @@
 #   PAUSE='silo.bin --threads 1 run' tools/ranks-vs-threads.sh ...
 #       SIGSTOP the processes matching PAUSE for the timings (resumed at exit)
 #
+#   BEFORE=/path/to/older/silo tools/ranks-vs-threads.sh ...
+#       adds the ranks of that build as a fourth column (before/after)
+#
 # Needs the `mpi` build (`cargo build --release --features mpi`); BIN picks
 # another binary, OUT the scratch folder (default /var/tmp/silo-ranks-vs-threads).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-[ $# -ge 2 ] || { sed -n 2,16p "$0"; exit 2; }
+[ $# -ge 2 ] || { sed -n 2,19p "$0"; exit 2; }
 CK=$1 UNTIL=$2 ROUNDS=${3:-5}
 BIN=${BIN:-$PWD/target/release/silo}
 OUT=${OUT:-/var/tmp/silo-ranks-vs-threads}
@@ -29,10 +32,11 @@ trap '[ -n "$pids" ] && kill -CONT $pids' EXIT
 speed() { grep -o "at [0-9.e+]* particle-steps/s" | tail -1 | awk '{print $2}'; }
 declare -A all
 for round in $(seq 1 "$ROUNDS"); do
-  for who in ranks canonical list; do
+  for who in ranks canonical list ${BEFORE:+before}; do
     rm -rf "$OUT/$who"
     case $who in
       ranks) out=$(mpirun --oversubscribe --allow-run-as-root -n 2 "$BIN" --threads 1 run --restart "$CK" --until "$UNTIL" -o "$OUT/$who" 2>&1) ;;
+      before) out=$(mpirun --oversubscribe --allow-run-as-root -n 2 "$BEFORE" --threads 1 run --restart "$CK" --until "$UNTIL" -o "$OUT/$who" 2>&1) ;;
       canonical) out=$("$BIN" --threads 2 run --sum-order canonical --restart "$CK" --until "$UNTIL" -o "$OUT/$who" 2>&1) ;;
       list) out=$("$BIN" --threads 2 run --restart "$CK" --until "$UNTIL" -o "$OUT/$who" 2>&1) ;;
     esac
@@ -50,3 +54,7 @@ done
 median() { tr ' ' '\n' | grep . | sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2}'; }
 r=$(echo "${all[ranks]}" | median); c=$(echo "${all[canonical]}" | median); l=$(echo "${all[list]}" | median)
 echo "medians: ranks $r, 2 threads canonical $c, 2 threads list $l; ranks/canonical $(awk "BEGIN{printf \"%.2f\", $r/$c}"), ranks/list $(awk "BEGIN{printf \"%.2f\", $r/$l}")"
+if [ -n "${BEFORE:-}" ]; then
+  b=$(echo "${all[before]}" | median)
+  echo "medians: ranks of $BEFORE $b; ranks/before $(awk "BEGIN{printf \"%.2f\", $r/$b}"), before/canonical $(awk "BEGIN{printf \"%.2f\", $b/$c}")"
+fi

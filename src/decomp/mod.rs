@@ -169,9 +169,14 @@ pub struct SlabRun<T: Transport> {
     failed: Option<Instability>,
     /// Each rank's relative cost per sphere (the slabs balance it).
     cost: Vec<Real>,
-    /// `stats.steps` and `stats.compute` at the last split.
+    /// `stats.steps` and `stats.compute_cpu` at the last split.
     steps_at_split: u64,
     compute_at_split: Duration,
+    /// Each rank's own compute CPU time since the last split, s, as it sent
+    /// it in the last ghost exchange (the same numbers on every rank).
+    window: Vec<f64>,
+    /// When the ranks' steps drift apart, rebalance early (`Rebalance`).
+    rebalance: Rebalance,
     /// Slot forces every this many steps (`Simulation::record_every`).
     record_every: u64,
     /// List builds of this rank's earlier simulations (one per
@@ -284,6 +289,8 @@ impl<T: Transport> SlabRun<T> {
             cost: Vec::new(),
             steps_at_split: 0,
             compute_at_split: Duration::ZERO,
+            window: vec![0.0; k],
+            rebalance: Rebalance::default(),
             record_every: 1,
             rebuilds_before: if transport_rank == 0 {
                 state.rebuilds
@@ -300,6 +307,12 @@ impl<T: Transport> SlabRun<T> {
 
     pub fn transport(&self) -> &T {
         &self.transport
+    }
+
+    /// Change when an imbalance makes the ranks redistribute early (the
+    /// bits do not depend on it). Collective: the same on every rank.
+    pub fn set_rebalance(&mut self, rebalance: Rebalance) {
+        self.rebalance = rebalance;
     }
 
     pub fn slabs(&self) -> &Slabs {
@@ -484,21 +497,25 @@ impl<T: Transport> SlabRun<T> {
     fn measured_costs(&mut self) -> Vec<Real> {
         let k = self.transport.size();
         let steps = self.stats.steps - self.steps_at_split;
-        let secs = (self.stats.compute - self.compute_at_split).as_secs_f64();
+        let secs = (self.stats.compute_cpu - self.compute_at_split).as_secs_f64();
         let mine = [secs / ((self.owned as Real).max(1.0) * steps.max(1) as Real)];
         let all = self.transport.all_gather(&mine);
         self.steps_at_split = self.stats.steps;
-        self.compute_at_split = self.stats.compute;
+        self.compute_at_split = self.stats.compute_cpu;
         if self.cost.len() != k {
             self.cost = vec![1.0; k];
         }
-        // Too few steps to say (the first split, or two in a row): as before.
+        // Too few steps to say (the first split, or two in a row): as
+        // before. A window long enough to trigger a rebalance is what the
+        // cores cost now (the host's cores drift apart for seconds:
+        // docs/performance.md); a shorter one is smoothed.
         if steps >= MIN_STEPS_FOR_COST {
             let mean = all.iter().map(|w| w[0]).sum::<Real>() / k as Real;
+            let trusted = steps >= self.rebalance.after_steps;
             if mean > 0.0 && mean.is_finite() {
                 for (c, w) in self.cost.iter_mut().zip(&all) {
                     let now = (w[0] / mean).clamp(0.5, 2.0);
-                    *c = 0.5 * (*c + now);
+                    *c = if trusted { now } else { 0.5 * (*c + now) };
                 }
             }
         }
@@ -506,10 +523,13 @@ impl<T: Transport> SlabRun<T> {
     }
 
     /// Copy each ghost's motion from its owner; each message carries the
-    /// sender's `flags` too (one collective a step for both). Returns the
-    /// flags of all ranks, or-ed.
+    /// sender's `flags` and its compute time since the last split too (one
+    /// collective a step for all three). Returns the flags of all ranks,
+    /// or-ed; `window` holds the compute times.
     fn update_ghosts(&mut self, flags: u32) -> u32 {
         let me = self.transport.rank();
+        let mine = (self.stats.compute_cpu - self.compute_at_split).as_secs_f64();
+        self.window[me] = mine;
         let p = &self.sim.particles;
         for (q, (buf, list)) in self.send_buf.iter_mut().zip(&self.send).enumerate() {
             buf.clear();
@@ -523,6 +543,7 @@ impl<T: Transport> SlabRun<T> {
                 }
             }
             buf.push(flags as f64);
+            buf.push(mine);
         }
         self.recv_words.clear();
         self.recv_words
@@ -530,7 +551,7 @@ impl<T: Transport> SlabRun<T> {
                 self.recv
                     .iter()
                     .enumerate()
-                    .map(|(q, r)| if q == me { 0 } else { 9 * r.len() + 1 }),
+                    .map(|(q, r)| if q == me { 0 } else { 9 * r.len() + 2 }),
             );
         self.transport
             .exchange_into(&self.send_buf, &self.recv_words, &mut self.recv_buf);
@@ -540,8 +561,9 @@ impl<T: Transport> SlabRun<T> {
             if q == me {
                 continue;
             }
-            let (motion, flag) = buf.split_at(9 * list.len());
-            all |= flag[0] as u32;
+            let (motion, tail) = buf.split_at(9 * list.len());
+            all |= tail[0] as u32;
+            self.window[q] = tail[1];
             for (row, &k) in motion.chunks_exact(9).zip(list) {
                 let k = k as usize;
                 p.pos[k] = Vec3::new(row[0], row[1], row[2]);
@@ -602,7 +624,13 @@ impl<T: Transport> SlabRun<T> {
         if flags & FAILED != 0 {
             return Err(self.failure());
         }
-        let due = flags & DUE != 0;
+        // Every rank holds the same window, so all decide alike.
+        let steps = self.stats.steps - self.steps_at_split;
+        let rebalances = flags & DUE == 0 && self.rebalance.due(&self.window, steps);
+        if rebalances {
+            self.stats.rebalances += 1;
+        }
+        let due = flags & DUE != 0 || rebalances;
         let t1 = Instant::now();
         self.stats.exchange += t1 - t0;
         if due {
@@ -653,6 +681,7 @@ impl<T: Transport> SlabRun<T> {
         self.stats.ghost_sum += (self.sim.particles.len() - self.owned) as u64;
         self.stats.ghost_words += self.send_buf.iter().map(|b| b.len() as u64).sum::<u64>();
         let t2 = Instant::now();
+        let c2 = process_cpu_time();
         let stepped = if fuse_next {
             self.sim.step_and_drift()
         } else {
@@ -666,6 +695,7 @@ impl<T: Transport> SlabRun<T> {
             self.failed = Some(e);
         }
         self.stats.compute += t2.elapsed();
+        self.stats.compute_cpu += process_cpu_time().saturating_sub(c2);
         self.step += 1;
         Ok(())
     }
@@ -690,8 +720,66 @@ impl<T: Transport> SlabRun<T> {
     }
 }
 
+/// CPU time of this process so far (all threads), zero where the clock
+/// cannot be read (tests/cpu_clock.rs).
+pub fn process_cpu_time() -> Duration {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `t` is a valid timespec for the call to fill in.
+    let ok = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) } == 0;
+    if ok {
+        Duration::new(t.tv_sec as u64, t.tv_nsec as u32)
+    } else {
+        Duration::ZERO
+    }
+}
+
 /// Steps between splits below which the measured cost is not trusted.
 const MIN_STEPS_FOR_COST: u64 = 100;
+
+/// When ranks redistribute before a removal or the margin asks them to:
+/// once `after_steps` steps since the last split have taken the slowest
+/// rank `imbalance` more CPU time than the mean (its own steps, not its
+/// waits, nor the time the OS gave its core to another process).
+/// Fixed slabs cannot follow a core that slows down for seconds; this
+/// moves the bounds to the measured cost within a few hundred steps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rebalance {
+    pub after_steps: u64,
+    /// Relative excess of the slowest rank, e.g. 0.1 for 10 %; infinite:
+    /// never; -1: every `after_steps` (tests).
+    pub imbalance: Real,
+}
+
+impl Default for Rebalance {
+    fn default() -> Self {
+        Rebalance {
+            after_steps: 300,
+            imbalance: 0.1,
+        }
+    }
+}
+
+impl Rebalance {
+    /// Never early: splits at removals and margins only.
+    pub const NEVER: Rebalance = Rebalance {
+        after_steps: u64::MAX,
+        imbalance: Real::INFINITY,
+    };
+
+    /// Is a rebalance due, the ranks' compute times since the last split
+    /// being `window`, `steps` steps ago?
+    pub fn due(&self, window: &[f64], steps: u64) -> bool {
+        if steps < self.after_steps || window.len() < 2 {
+            return false;
+        }
+        let mean = window.iter().sum::<f64>() / window.len() as f64;
+        let slowest = window.iter().copied().fold(0.0, f64::max);
+        mean > 0.0 && slowest > (1.0 + self.imbalance) * mean
+    }
+}
 
 /// The flags each rank sends with its ghosts: a redistribution is due; the
 /// last step failed.
@@ -888,10 +976,17 @@ pub struct SlabStats {
     pub redistribute: Duration,
     /// Wall time of the rank's own steps (forces, sums, lists).
     pub compute: Duration,
+    /// CPU time of the same (all the rank's threads): what the slabs
+    /// balance. Wall time would count the time the OS gave the core to
+    /// another process, and a split by it would load the rank that does
+    /// run.
+    pub compute_cpu: Duration,
+    /// Redistributions for an imbalance alone (`Rebalance`).
+    pub rebalances: u64,
 }
 
 impl SlabStats {
-    const WORDS: usize = 11;
+    const WORDS: usize = 12;
 
     fn encode(&self) -> [f64; Self::WORDS] {
         [
@@ -905,7 +1000,8 @@ impl SlabStats {
             self.exchange.as_secs_f64(),
             self.redistribute.as_secs_f64(),
             self.compute.as_secs_f64(),
-            0.0,
+            self.rebalances as f64,
+            self.compute_cpu.as_secs_f64(),
         ]
     }
 
@@ -921,6 +1017,8 @@ impl SlabStats {
             exchange: Duration::from_secs_f64(w[7]),
             redistribute: Duration::from_secs_f64(w[8]),
             compute: Duration::from_secs_f64(w[9]),
+            rebalances: w[10] as u64,
+            compute_cpu: Duration::from_secs_f64(w[11]),
         }
     }
 }
@@ -956,7 +1054,7 @@ impl<T: Transport> SlabRun<T> {
             all.iter().map(|s| f(s).as_secs_f64()).sum::<f64>() / k as f64
         };
         format!(
-            "{k} ranks, slabs along {}: owned {} and ghosts {} per rank (mean; ghosts {:.1} % of owned); {} redistributions{}, {} spheres changed rank, {} of them recirculated; ghost motion {:.0} bytes sent per step per rank, redistributions {:.0} bytes gathered per step per rank; per rank {:.2} s in ghost updates and agreement, {:.2} s in redistributions; the steps themselves {} s",
+            "{k} ranks, slabs along {}: owned {} and ghosts {} per rank (mean; ghosts {:.1} % of owned); {} redistributions{}, {} spheres changed rank, {} of them recirculated; ghost motion {:.0} bytes sent per step per rank, redistributions {:.0} bytes gathered per step per rank; per rank {:.2} s in ghost updates and agreement, {:.2} s in redistributions; the steps themselves {} s ({} s CPU)",
             ["x", "y", "z"][self.slabs.axis],
             owned.join("/"),
             ghosts.join("/"),
@@ -964,7 +1062,11 @@ impl<T: Transport> SlabRun<T> {
             self.redistributions - 1,
             match self.redistributions - 1 {
                 0 => String::new(),
-                r => format!(" (one per {:.0} steps)", steps / r as f64),
+                r => format!(
+                    " (one per {:.0} steps; {} for an imbalance)",
+                    steps / r as f64,
+                    all[0].rebalances
+                ),
             },
             all.iter().map(|s| s.arrived).sum::<u64>(),
             all[0].recirculated_across,
@@ -974,6 +1076,10 @@ impl<T: Transport> SlabRun<T> {
             wall(|s| s.redistribute),
             all.iter()
                 .map(|s| format!("{:.2}", s.compute.as_secs_f64()))
+                .collect::<Vec<_>>()
+                .join("/"),
+            all.iter()
+                .map(|s| format!("{:.2}", s.compute_cpu.as_secs_f64()))
                 .collect::<Vec<_>>()
                 .join("/"),
         )
@@ -986,6 +1092,25 @@ const FRAME_WORDS: usize = 11;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_rebalance_is_due_only_for_a_lasting_imbalance() {
+        let r = Rebalance {
+            after_steps: 300,
+            imbalance: 0.1,
+        };
+        // Too early, however uneven.
+        assert!(!r.due(&[1.0, 2.0], 299));
+        // Slowest 1.2 against a mean of 1.1: 9 % over it, not yet.
+        assert!(!r.due(&[1.0, 1.2], 300));
+        // 1.3 against 1.15: 13 % over.
+        assert!(r.due(&[1.0, 1.3], 300));
+        assert!(r.due(&[1.0, 1.0, 1.5], 1000));
+        // No time measured, one rank, or never.
+        assert!(!r.due(&[0.0, 0.0], 1000));
+        assert!(!r.due(&[1.0], 1000));
+        assert!(!Rebalance::NEVER.due(&[1.0, 100.0], u64::MAX - 1));
+    }
 
     #[test]
     fn balanced_slabs_own_equal_counts_and_ghosts_lie_within_the_halo() {
