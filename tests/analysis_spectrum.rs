@@ -4,7 +4,8 @@
 mod analysis_common;
 use analysis_common::{gauss, rng, twice_integrated};
 use silo::analysis::spectrum::{
-    acf, acf_naive, fundamental, periodogram, periodogram_naive, white_noise_threshold, PeakSpec,
+    acf, acf_naive, ccf, ccf_naive, fundamental, periodogram, periodogram_naive,
+    white_noise_threshold, PeakSpec,
 };
 
 const DT: f64 = 0.01;
@@ -206,4 +207,59 @@ fn background_sides_are_the_octave_medians_less_the_guard_bins() {
     // k = 2: no room on the left; k = 98: the right side would start at bin 101, past bin 99.
     assert_eq!(background_sides(&s, 2).0, None);
     assert_eq!(background_sides(&s, 98).1, None);
+}
+
+#[test]
+fn ccf_matches_the_direct_sum() {
+    for n in [2_usize, 17, 500, 997] {
+        let a = gauss(&mut rng(n as u64), n);
+        let b = gauss(&mut rng(n as u64 + 1000), n);
+        for m in [0, 1, n / 3, n - 1, n + 5] {
+            let (f, d) = (ccf(&a, &b, m), ccf_naive(&a, &b, m));
+            assert_eq!(f.len(), 2 * m.min(n - 1) + 1);
+            for (k, (x, y)) in f.iter().zip(&d).enumerate() {
+                assert!((x - y).abs() < 1e-10, "n {n} m {m} index {k}: {x} vs {y}");
+            }
+        }
+    }
+    // A series with itself: the ACF, mirrored.
+    let x = gauss(&mut rng(3), 300);
+    let (c, r) = (ccf(&x, &x, 40), acf(&x));
+    for l in 0..=40 {
+        assert!((c[40 + l] - r[l]).abs() < 1e-12 && (c[40 - l] - r[l]).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn the_force_speed_ccf_finds_the_lags_it_was_built_with() {
+    // <V> red noise; <F> falls 0.2 s after <V> rises and comes back, at
+    // half the size, 0.8 s after: lowest at L = +0.2 s, highest at +0.8 s.
+    let n = 20_000;
+    let e = gauss(&mut rng(8), n);
+    let mut b = vec![0.0; n];
+    for i in 1..n {
+        b[i] = 0.5 * b[i - 1] + e[i];
+    }
+    let force: Vec<f64> = (0..n)
+        .map(|i| 10.0 - b[i.saturating_sub(20)] + 0.5 * b[i.saturating_sub(80)])
+        .collect();
+    let speed: Vec<f64> = b.iter().map(|v| 1.0 + 0.1 * v).collect();
+    let t = analysis_common::times(n, DT);
+    let text = analysis_common::log_text(&[], &t, &force, &speed);
+    let log = silo::analysis::series::parse_log(&text, "built").unwrap();
+    let spec = silo::analysis::report::SpectraSpec {
+        ccf_max_lag: 1.5,
+        ..Default::default()
+    };
+    let c = silo::analysis::report::analyse(&log, &spec)
+        .unwrap()
+        .report
+        .force_speed_ccf;
+    assert!((c.lowest.lag - 0.2).abs() < 1e-9, "{c:?}");
+    assert!((c.highest.lag - 0.8).abs() < 1e-9, "{c:?}");
+    // -1 / sqrt(1.25) and 0.5 / sqrt(1.25), within the estimate's noise.
+    assert!((c.lowest.value + 0.894).abs() < 0.03, "{c:?}");
+    assert!((c.highest.value - 0.447).abs() < 0.03, "{c:?}");
+    assert_eq!(c.lowest.subwindow_lags, vec![0.2; 4]);
+    assert!((c.max_lag - 1.5).abs() < 1e-9);
 }

@@ -55,3 +55,23 @@ fn constructed_correlation_is_recovered_within_0_02() {
         assert!((est - rho).abs() < 0.02, "rho {rho}: estimate {est}");
     }
 }
+
+#[test]
+fn detrending_removes_a_straight_line_and_keeps_the_rest() {
+    use silo::analysis::stats::detrended;
+    let n = 101;
+    let wave: Vec<f64> = (0..n)
+        .map(|k| (2.0 * std::f64::consts::PI * k as f64 / 20.0).sin())
+        .collect();
+    let line: Vec<f64> = (0..n).map(|k| 3.0 - 0.25 * k as f64).collect();
+    let x: Vec<f64> = wave.iter().zip(&line).map(|(w, l)| w + l).collect();
+    let d = detrended(&x);
+    // A line alone goes to zero.
+    assert!(detrended(&line).iter().all(|v| v.abs() < 1e-12));
+    // The wave comes back but for its own (small) least-squares line.
+    let wd = detrended(&wave);
+    for k in 0..n {
+        assert!((d[k] - wd[k]).abs() < 1e-10);
+    }
+    assert_eq!(detrended(&[5.0]), vec![0.0]);
+}

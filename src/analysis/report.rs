@@ -5,10 +5,10 @@ use super::error::{AnalysisError, Result};
 use super::multitaper::{detect, sine_multitaper, Detection, DEFAULT_FALSE_ALARM, DEFAULT_TAPERS};
 use super::regime::{classify, Classification};
 use super::series::{central_derivative, window, Log, Series, WindowSpec};
-use super::spectrum::{acf, fundamental, periodogram, Fundamental, PeakSpec, Spectrum};
-use super::stats::{mean, pearson, std_dev};
+use super::spectrum::{acf, ccf, fundamental, periodogram, Fundamental, PeakSpec, Spectrum};
+use super::stats::{detrended, mean, pearson, std_dev};
 use super::uncertainty::{
-    statistics, uncertainty, Aligned, Estimate, Uncertainty, UncertaintySpec,
+    se_of, statistics, uncertainty, Aligned, Estimate, Uncertainty, UncertaintySpec,
 };
 use serde::Serialize;
 use std::io::Write;
@@ -29,7 +29,13 @@ pub struct SpectraSpec {
     pub false_alarm: f64,
     /// Error bars.
     pub uncertainty: UncertaintySpec,
+    /// Lags of the cross-correlation of `<F>` with `<V>`: |L| up to this, s.
+    pub ccf_max_lag: f64,
 }
+
+/// Default `ccf_max_lag`, s: longer than the force-velocity cycles of the
+/// paper bed (tens to hundreds of ms), shorter than a 25 s sub-window.
+pub const DEFAULT_CCF_MAX_LAG: f64 = 0.5;
 
 impl Default for SpectraSpec {
     fn default() -> Self {
@@ -40,6 +46,7 @@ impl Default for SpectraSpec {
             tapers: DEFAULT_TAPERS,
             false_alarm: DEFAULT_FALSE_ALARM,
             uncertainty: UncertaintySpec::default(),
+            ccf_max_lag: DEFAULT_CCF_MAX_LAG,
         }
     }
 }
@@ -83,6 +90,12 @@ impl SpectraSpec {
                 return bad(format!("--block must be a positive time in s, got {b}"));
             }
         }
+        if !(self.ccf_max_lag.is_finite() && self.ccf_max_lag > 0.0) {
+            return bad(format!(
+                "--ccf-max-lag must be a positive time in s, got {}",
+                self.ccf_max_lag
+            ));
+        }
         if !(1..=100_000).contains(&u.replicates) {
             return bad(format!(
                 "--replicates must be 1 to 100000, got {}",
@@ -102,6 +115,78 @@ pub struct SubWindow {
     /// The test on `<F>` and on `<V>`.
     pub force: Option<Detection>,
     pub speed: Option<Detection>,
+}
+
+/// One extreme of the cross-correlation of `<F>` with `<V>`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CcfExtreme {
+    /// Lag L, s: corr(F(t + L), V(t)); L < 0: `<F>` leads `<V>`.
+    pub lag: f64,
+    pub value: f64,
+    /// The extreme of each sub-window, in time order.
+    pub subwindow_lags: Vec<f64>,
+    pub subwindow_values: Vec<f64>,
+    /// Standard errors from the sub-windows' spread (NaN without them).
+    pub lag_se: f64,
+    pub value_se: f64,
+}
+
+/// When `<F>` and `<V>` move together and in which order: the extremes of
+/// the cross-correlation of the two series, each less its straight-line
+/// trend over the window (a falling `<F>` would otherwise set every lag). A quarter-period lag (F following V) makes
+/// rho(dF/dt, V) high and rho(dF/dt, dV/dt) small, as the paper's Table 2;
+/// an anti-phase part makes rho(dF/dt, dV/dt) negative.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ForceSpeedCcf {
+    /// Lags searched, |L| up to this, s.
+    pub max_lag: f64,
+    /// corr(F(t), V(t)).
+    pub at_zero: f64,
+    pub lowest: CcfExtreme,
+    pub highest: CcfExtreme,
+}
+
+/// A lag (s) and the correlation there.
+type LagValue = (f64, f64);
+
+/// The lag (s) and value of the lowest and the highest entry of `c`
+/// (lags -m .. m samples of `dt`).
+fn extremes(c: &[f64], dt: f64) -> (LagValue, LagValue) {
+    let m = (c.len() / 2) as f64;
+    let at = |k: usize| ((k as f64 - m) * dt, c[k]);
+    let lo = (0..c.len())
+        .min_by(|&i, &j| c[i].total_cmp(&c[j]))
+        .unwrap_or(0);
+    let hi = (0..c.len())
+        .max_by(|&i, &j| c[i].total_cmp(&c[j]))
+        .unwrap_or(0);
+    (at(lo), at(hi))
+}
+
+impl ForceSpeedCcf {
+    /// From the whole window's ccf and the sub-windows' ones.
+    fn of(c: &[f64], subs: &[Vec<f64>], dt: f64) -> Self {
+        let (lo, hi) = extremes(c, dt);
+        let sub: Vec<_> = subs.iter().map(|s| extremes(s, dt)).collect();
+        let extreme = |(lag, value): LagValue, pick: fn(&(LagValue, LagValue)) -> LagValue| {
+            let lags: Vec<f64> = sub.iter().map(|e| pick(e).0).collect();
+            let values: Vec<f64> = sub.iter().map(|e| pick(e).1).collect();
+            CcfExtreme {
+                lag,
+                value,
+                lag_se: se_of(&lags),
+                value_se: se_of(&values),
+                subwindow_lags: lags,
+                subwindow_values: values,
+            }
+        };
+        ForceSpeedCcf {
+            max_lag: (c.len() / 2) as f64 * dt,
+            at_zero: c.get(c.len() / 2).copied().unwrap_or(f64::NAN),
+            lowest: extreme(lo, |e| e.0),
+            highest: extreme(hi, |e| e.1),
+        }
+    }
 }
 
 /// Mean and standard deviation of one quantity.
@@ -175,6 +260,8 @@ pub struct SpectraReport {
     pub subwindows: Vec<SubWindow>,
     /// Error bars of the moments and correlations.
     pub uncertainty: Uncertainty,
+    /// The cross-correlation of `<F>` with `<V>`: its extremes and lags.
+    pub force_speed_ccf: ForceSpeedCcf,
     /// Flow regime and the reason.
     pub regime: Classification,
 }
@@ -202,6 +289,8 @@ pub struct SpectraAnalysis {
     pub mt_force: Spectrum,
     /// Smoothed spectrum of `<V>`.
     pub mt_speed: Spectrum,
+    /// corr(F(t + L), V(t)), L = -m .. m samples (`force_speed_ccf.max_lag`).
+    pub ccf_force_speed: Vec<f64>,
 }
 
 /// The smoothed spectrum of `x` and its fundamental test.
@@ -229,6 +318,11 @@ fn aligned<'a>(s: &'a Series, dforce: &'a [f64], dspeed: &'a [f64]) -> Aligned<'
         dforce,
         dspeed,
     }
+}
+
+/// corr(F(t + L), V(t)) of the window's detrended series.
+fn force_speed_ccf(s: &Series, max_lag: usize) -> Vec<f64> {
+    ccf(&detrended(&s.force), &detrended(&s.speed), max_lag)
 }
 
 /// Runs the full `spectra` analysis on one log.
@@ -260,6 +354,8 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
     let part = n.checked_div(k).unwrap_or(0);
     let mut sub_stats = Vec::new();
     let mut subwindows = Vec::new();
+    let max_lag = (spec.ccf_max_lag / dt).round() as usize;
+    let mut sub_ccf = Vec::new();
     if k >= 2 && part >= super::series::MIN_SAMPLES {
         for j in 0..k {
             let sub = Series {
@@ -271,6 +367,7 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
             };
             let (df, dv) = derivatives(&sub);
             sub_stats.push(statistics(&aligned(&sub, &df, &dv)));
+            sub_ccf.push(force_speed_ccf(&sub, max_lag));
             subwindows.push(SubWindow {
                 t_from: sub.t0,
                 t_to: sub.time(part - 1),
@@ -279,6 +376,8 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
             });
         }
     }
+    let ccf_force_speed = force_speed_ccf(&series, max_lag);
+    let force_speed_ccf = ForceSpeedCcf::of(&ccf_force_speed, &sub_ccf, dt);
     let all = aligned(&series, &dforce, &dspeed);
     let uncertainty = uncertainty(&all, dt, statistics(&all), &sub_stats, &spec.uncertainty);
     let regime = classify(
@@ -311,6 +410,7 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
         speed_detection,
         subwindows,
         uncertainty,
+        force_speed_ccf,
         regime,
     };
     Ok(SpectraAnalysis {
@@ -324,6 +424,7 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
         psd_speed,
         mt_force,
         mt_speed,
+        ccf_force_speed,
     })
 }
 
@@ -416,6 +517,13 @@ impl SpectraAnalysis {
             .map_err(|e| err(&p, e))?;
         }
         w.flush().map_err(|e| err(&p, e))?;
+        let (mut w, p) = open("ccf.csv")?;
+        writeln!(w, "lag,rho_force_speed").map_err(|e| err(&p, e))?;
+        let m = (self.ccf_force_speed.len() / 2) as f64;
+        for (k, c) in self.ccf_force_speed.iter().enumerate() {
+            writeln!(w, "{:e},{:e}", (k as f64 - m) * self.series.dt, c).map_err(|e| err(&p, e))?;
+        }
+        w.flush().map_err(|e| err(&p, e))?;
         let (mut w, p) = open("psd.csv")?;
         writeln!(w, "f,psd_force,psd_speed").map_err(|e| err(&p, e))?;
         for k in 0..self.psd_force.power.len() {
@@ -501,6 +609,32 @@ impl SpectraReport {
         };
         line("rho(dF/dt, V)", rho(&u.rho_df_v));
         line("rho(dF/dt, dV/dt)", rho(&u.rho_df_dv));
+        let c = &self.force_speed_ccf;
+        let ext = |e: &CcfExtreme| {
+            format!(
+                "{:+.3} +- {:.3} at L = {:+.4} +- {:.4} s (sub-windows {})",
+                e.value,
+                e.value_se,
+                e.lag,
+                e.lag_se,
+                e.subwindow_values
+                    .iter()
+                    .zip(&e.subwindow_lags)
+                    .map(|(v, l)| format!("{v:+.3} at {l:+.3}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        };
+        line(
+            "corr(F(t+L), V(t))",
+            format!(
+                "lowest {}, highest {}, at L = 0 {:+.3} (|L| <= {:.3} s; L < 0: <F> leads; +- from the sub-windows)",
+                ext(&c.lowest),
+                ext(&c.highest),
+                c.at_zero,
+                c.max_lag
+            ),
+        );
         line(
             "error bars",
             format!(
@@ -569,6 +703,11 @@ impl SpectraReport {
     }
 }
 
+/// A `compare` cell for one extreme of the force-velocity ccf.
+fn ccf_cell(e: &CcfExtreme) -> String {
+    format!("{:+.3} at {:+.3} +- {:.3}", e.value, e.lag, e.lag_se)
+}
+
 /// One row of the `compare` table: its name and how to get a run's cell.
 type Row<'a> = (&'static str, Box<dyn Fn(&SpectraReport) -> String + 'a>);
 
@@ -626,6 +765,14 @@ pub fn compare_table(reports: &[SpectraReport]) -> String {
         (
             "rho(dF/dt, dV/dt)",
             Box::new(|r| pm(&r.uncertainty.rho_df_dv, 3)),
+        ),
+        (
+            "ccf F,V lowest (lag s)",
+            Box::new(|r| ccf_cell(&r.force_speed_ccf.lowest)),
+        ),
+        (
+            "ccf F,V highest (lag s)",
+            Box::new(|r| ccf_cell(&r.force_speed_ccf.highest)),
         ),
         ("f* <F> (Hz)", Box::new(move |r| fund(&r.force_fundamental))),
         (

@@ -53,6 +53,83 @@ pub fn acf_naive(x: &[f64]) -> Vec<f64> {
     )
 }
 
+/// Normalised cross-correlation of `a` with `b` (equal lengths n) at lags
+/// L = -max_lag .. max_lag samples, index L + max_lag:
+/// c(L) = (1/n) sum_i a'_{i+L} b'_i / (sigma_a sigma_b) over the overlap, of
+/// the mean-removed series (the biased estimator, as `acf`; L > 0: `a` later
+/// than `b`). Zero-padded FFT; all zeros when either series is constant.
+pub fn ccf(a: &[f64], b: &[f64], max_lag: usize) -> Vec<f64> {
+    assert_eq!(a.len(), b.len(), "ccf of series of unequal length");
+    let n = a.len();
+    let max_lag = max_lag.min(n.saturating_sub(1));
+    if n == 0 {
+        return Vec::new();
+    }
+    let len = (2 * n).next_power_of_two();
+    let padded = |x: &[f64]| -> Vec<Complex<f64>> {
+        let m = mean(x);
+        x.iter()
+            .map(|v| Complex::new(v - m, 0.0))
+            .chain(std::iter::repeat(Complex::new(0.0, 0.0)))
+            .take(len)
+            .collect()
+    };
+    let (mut fa, mut fb) = (padded(a), padded(b));
+    let mut planner = FftPlanner::new();
+    let forward = planner.plan_fft_forward(len);
+    forward.process(&mut fa);
+    forward.process(&mut fb);
+    // r[L] = sum_i a'_{i+L} b'_i: the inverse transform of A conj(B).
+    for (x, y) in fa.iter_mut().zip(&fb) {
+        *x *= y.conj();
+    }
+    planner.plan_fft_inverse(len).process(&mut fa);
+    let var = |x: &[f64]| {
+        let m = mean(x);
+        x.iter().map(|v| (v - m) * (v - m)).sum::<f64>()
+    };
+    // The FFT's unnormalised inverse carries a factor len.
+    let norm = (var(a) * var(b)).sqrt() * len as f64;
+    (0..=2 * max_lag)
+        .map(|k| {
+            let lag = k as isize - max_lag as isize;
+            let at = if lag >= 0 {
+                lag as usize
+            } else {
+                len - (-lag) as usize
+            };
+            if norm > 0.0 {
+                fa[at].re / norm
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+/// Direct-sum oracle for [`ccf`]: O(n max_lag), for tests only.
+pub fn ccf_naive(a: &[f64], b: &[f64], max_lag: usize) -> Vec<f64> {
+    let n = a.len();
+    let (ma, mb) = (mean(a), mean(b));
+    let sa = a.iter().map(|v| (v - ma) * (v - ma)).sum::<f64>();
+    let sb = b.iter().map(|v| (v - mb) * (v - mb)).sum::<f64>();
+    let norm = (sa * sb).sqrt();
+    let max_lag = max_lag.min(n.saturating_sub(1)) as isize;
+    (-max_lag..=max_lag)
+        .map(|lag| {
+            let s: f64 = (0..n as isize)
+                .filter(|&i| i + lag >= 0 && i + lag < n as isize)
+                .map(|i| (a[(i + lag) as usize] - ma) * (b[i as usize] - mb))
+                .sum();
+            if norm > 0.0 {
+                s / norm
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
 fn normalise(mut c: Vec<f64>) -> Vec<f64> {
     let c0 = c.first().copied().unwrap_or(0.0);
     if c0 > 0.0 {

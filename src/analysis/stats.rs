@@ -63,3 +63,25 @@ pub fn median(x: &[f64]) -> f64 {
         0.5 * (v[n / 2 - 1] + v[n / 2])
     }
 }
+
+/// `x` less its least-squares straight line over the sample index (a slow
+/// drift of the level would otherwise dominate a cross-correlation).
+pub fn detrended(x: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    if n < 2 {
+        return x.iter().map(|_| 0.0).collect();
+    }
+    let tm = 0.5 * (n - 1) as f64;
+    let xm = mean(x);
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (k, v) in x.iter().enumerate() {
+        let d = k as f64 - tm;
+        sxy += d * (v - xm);
+        sxx += d * d;
+    }
+    let slope = sxy / sxx;
+    x.iter()
+        .enumerate()
+        .map(|(k, v)| v - xm - slope * (k as f64 - tm))
+        .collect()
+}

@@ -155,7 +155,9 @@ fn replicate(a: &Aligned, starts: &[usize], b: usize, n: usize) -> Stats {
     ]
 }
 
-fn se_of(values: &[f64]) -> f64 {
+/// Standard error of a mean of `values` from their spread: sd (n - 1) over
+/// sqrt(n); NaN for fewer than two.
+pub fn se_of(values: &[f64]) -> f64 {
     let k = values.len();
     if k < 2 {
         return f64::NAN;

@@ -92,6 +92,9 @@ struct PeakArgs {
     /// Bootstrap replicates.
     #[arg(long, default_value_t = 400)]
     replicates: usize,
+    /// Largest lag of the cross-correlation of <F> with <V>, s.
+    #[arg(long, default_value_t = silo::analysis::report::DEFAULT_CCF_MAX_LAG)]
+    ccf_max_lag: f64,
 }
 
 impl PeakArgs {
@@ -112,6 +115,7 @@ impl PeakArgs {
                 replicates: self.replicates,
                 seed: 1,
             },
+            ccf_max_lag: self.ccf_max_lag,
         };
         spec.check()?;
         Ok(spec)
