@@ -133,9 +133,10 @@ pub struct CcfExtreme {
 
 /// When `<F>` and `<V>` move together and in which order: the extremes of
 /// the cross-correlation of the two series, each less its straight-line
-/// trend over the window (a falling `<F>` would otherwise set every lag). A quarter-period lag (F following V) makes
-/// rho(dF/dt, V) high and rho(dF/dt, dV/dt) small, as the paper's Table 2;
-/// an anti-phase part makes rho(dF/dt, dV/dt) negative.
+/// trend over the window (a falling `<F>` would otherwise set every lag).
+/// A quarter-period lag (F following V) makes rho(dF/dt, V) high and
+/// rho(dF/dt, dV/dt) small, as the paper's Table 2; an anti-phase part
+/// makes rho(dF/dt, dV/dt) negative.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ForceSpeedCcf {
     /// Lags searched, |L| up to this, s.

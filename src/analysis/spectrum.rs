@@ -13,7 +13,7 @@
 //!   f_k = k / (n dt), k = 0 .. n/2. Dividing S by the variance gives the
 //!   spectrum of the normalised ACF; its integral over all f is 1.
 
-use super::stats::{mean, median};
+use super::stats::{mean, median, variance};
 use rustfft::{num_complex::Complex, FftPlanner};
 
 /// Normalised autocorrelation rho(tau_k), k = 0 .. n-1, via zero-padded FFT
@@ -24,14 +24,8 @@ pub fn acf(x: &[f64]) -> Vec<f64> {
     if n == 0 {
         return Vec::new();
     }
-    let m = mean(x);
     let len = (2 * n).next_power_of_two();
-    let mut buf: Vec<Complex<f64>> = x
-        .iter()
-        .map(|v| Complex::new(v - m, 0.0))
-        .chain(std::iter::repeat(Complex::new(0.0, 0.0)))
-        .take(len)
-        .collect();
+    let mut buf = mean_removed_padded(x, len);
     let mut planner = FftPlanner::new();
     planner.plan_fft_forward(len).process(&mut buf);
     for c in &mut buf {
@@ -39,6 +33,16 @@ pub fn acf(x: &[f64]) -> Vec<f64> {
     }
     planner.plan_fft_inverse(len).process(&mut buf);
     normalise(buf.iter().take(n).map(|c| c.re).collect())
+}
+
+/// `x` less its mean, zero-padded to `len`, as complex numbers for the FFT.
+fn mean_removed_padded(x: &[f64], len: usize) -> Vec<Complex<f64>> {
+    let m = mean(x);
+    x.iter()
+        .map(|v| Complex::new(v - m, 0.0))
+        .chain(std::iter::repeat(Complex::new(0.0, 0.0)))
+        .take(len)
+        .collect()
 }
 
 /// Direct-sum oracle for [`acf`]: O(n^2), for tests only.
@@ -66,15 +70,7 @@ pub fn ccf(a: &[f64], b: &[f64], max_lag: usize) -> Vec<f64> {
         return Vec::new();
     }
     let len = (2 * n).next_power_of_two();
-    let padded = |x: &[f64]| -> Vec<Complex<f64>> {
-        let m = mean(x);
-        x.iter()
-            .map(|v| Complex::new(v - m, 0.0))
-            .chain(std::iter::repeat(Complex::new(0.0, 0.0)))
-            .take(len)
-            .collect()
-    };
-    let (mut fa, mut fb) = (padded(a), padded(b));
+    let (mut fa, mut fb) = (mean_removed_padded(a, len), mean_removed_padded(b, len));
     let mut planner = FftPlanner::new();
     let forward = planner.plan_fft_forward(len);
     forward.process(&mut fa);
@@ -84,12 +80,8 @@ pub fn ccf(a: &[f64], b: &[f64], max_lag: usize) -> Vec<f64> {
         *x *= y.conj();
     }
     planner.plan_fft_inverse(len).process(&mut fa);
-    let var = |x: &[f64]| {
-        let m = mean(x);
-        x.iter().map(|v| (v - m) * (v - m)).sum::<f64>()
-    };
-    // The FFT's unnormalised inverse carries a factor len.
-    let norm = (var(a) * var(b)).sqrt() * len as f64;
+    // n sigma_a sigma_b, and the factor len of the FFT's unnormalised inverse.
+    let norm = n as f64 * (variance(a) * variance(b)).sqrt() * len as f64;
     (0..=2 * max_lag)
         .map(|k| {
             let lag = k as isize - max_lag as isize;

@@ -497,7 +497,7 @@ impl<T: Transport> SlabRun<T> {
     fn measured_costs(&mut self) -> Vec<Real> {
         let k = self.transport.size();
         let steps = self.stats.steps - self.steps_at_split;
-        let secs = (self.stats.compute_cpu - self.compute_at_split).as_secs_f64();
+        let secs = self.cpu_since_split();
         let mine = [secs / ((self.owned as Real).max(1.0) * steps.max(1) as Real)];
         let all = self.transport.all_gather(&mine);
         self.steps_at_split = self.stats.steps;
@@ -522,13 +522,18 @@ impl<T: Transport> SlabRun<T> {
         self.cost.clone()
     }
 
+    /// This rank's CPU time in its own steps since the last split, s.
+    fn cpu_since_split(&self) -> f64 {
+        (self.stats.compute_cpu - self.compute_at_split).as_secs_f64()
+    }
+
     /// Copy each ghost's motion from its owner; each message carries the
     /// sender's `flags` and its compute time since the last split too (one
     /// collective a step for all three). Returns the flags of all ranks,
     /// or-ed; `window` holds the compute times.
     fn update_ghosts(&mut self, flags: u32) -> u32 {
         let me = self.transport.rank();
-        let mine = (self.stats.compute_cpu - self.compute_at_split).as_secs_f64();
+        let mine = self.cpu_since_split();
         self.window[me] = mine;
         let p = &self.sim.particles;
         for (q, (buf, list)) in self.send_buf.iter_mut().zip(&self.send).enumerate() {
