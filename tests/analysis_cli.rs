@@ -307,3 +307,37 @@ fn sizes_and_numbers_out_of_range_are_refused_before_any_work() {
         assert!(!out.exists(), "{args:?} left {o}");
     }
 }
+
+#[test]
+fn block_means_through_the_front_end_and_a_window_too_short_to_split() {
+    let dir = scratch("cli_average");
+    let a = dir.join("a.csv");
+    slow_log(&a, "600", 3);
+    // 100 s of 1 ms samples as means of 0.5 s blocks: 200 samples, too few
+    // for four sub-windows of 64, so the bootstrap alone gives the error bars.
+    let (ok, out, err) = tools(&["spectra", a.to_str().unwrap(), "--average", "0.5"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("(block means of 500 samples)"), "{out}");
+    assert!(
+        out.contains("central difference over 2 dt = 1.0000e0 s"),
+        "{out}"
+    );
+    assert!(out.contains("sub-windows none"), "{out}");
+    assert!(
+        out.contains("bootstrap (400 replicates, blocks of")
+            && out.contains(") alone (the window is too short"),
+        "{out}"
+    );
+    assert!(!out.contains("NaN"), "{out}");
+    let (ok, out, _) = tools(&["spectra", a.to_str().unwrap(), "--average", "0.5", "--json"]);
+    assert!(ok && out.contains("\"averaged\": 500"), "{out}");
+    // The events search takes the same option.
+    let (ok, out, err) = tools(&["events", a.to_str().unwrap(), "--average", "0.01"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("(block means of 10 samples)"), "{out}");
+    let (ok, _, err) = tools(&["spectra", a.to_str().unwrap(), "--average", "0.0015"]);
+    assert!(
+        !ok && err.contains("--average") && err.contains("not a multiple"),
+        "{err}"
+    );
+}

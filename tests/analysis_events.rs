@@ -36,6 +36,7 @@ fn series(step_at: &[(f64, f64)], v_bump_at: Option<f64>, seed: u64) -> Series {
         t0,
         dt: DT,
         resampled: false,
+        averaged: 1,
         force,
         speed,
     }

@@ -108,6 +108,7 @@ fn duplicated_or_non_uniform_time_errors_or_resamples() {
             from: 0.0,
             to: None,
             resample: Some(2e-3),
+            average: None,
         },
     )
     .unwrap();
@@ -137,6 +138,7 @@ fn window_bounds_are_inclusive_and_rounded_times_pass() {
             from: 1.0,
             to: Some(2.0),
             resample: None,
+            average: None,
         },
     )
     .unwrap();
@@ -155,5 +157,112 @@ fn central_derivative_is_exact_on_a_quadratic() {
     for (j, v) in d.iter().enumerate() {
         let t = (j + 1) as f64 * dt;
         assert!((v - 2.0 * t).abs() < 1e-12, "j {j}");
+    }
+}
+
+fn uniform_log(
+    n: usize,
+    dt: f64,
+    force: impl Fn(f64) -> f64,
+    speed: impl Fn(f64) -> f64,
+) -> String {
+    let t: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
+    let f: Vec<f64> = t.iter().map(|&t| force(t)).collect();
+    let v: Vec<f64> = t.iter().map(|&t| speed(t)).collect();
+    log_text(&[], &t, &f, &v)
+}
+
+fn averaged(from: f64, resample: Option<f64>, average: f64) -> WindowSpec {
+    WindowSpec {
+        from,
+        to: None,
+        resample,
+        average: Some(average),
+    }
+}
+
+#[test]
+fn block_means_of_a_ramp_sit_at_their_block_centres() {
+    // The mean of a linear signal over a block is its value at the block's
+    // mean time: t0 moves by (k - 1) dt / 2 and the spacing becomes k dt.
+    let log = parse_log(
+        &uniform_log(1000, 1e-3, |t| 3.0 * t + 1.0, |t| -t),
+        "ramp.csv",
+    )
+    .unwrap();
+    let s = window(&log, &averaged(0.0, None, 0.01)).unwrap();
+    assert_eq!(s.averaged, 10);
+    assert_eq!(s.len(), 100);
+    assert!((s.dt - 0.01).abs() < 1e-15);
+    assert!((s.t0 - 0.0045).abs() < 1e-12, "{}", s.t0);
+    for k in 0..s.len() {
+        assert!(
+            (s.force[k] - (3.0 * s.time(k) + 1.0)).abs() < 1e-12,
+            "block {k}"
+        );
+        assert!((s.speed[k] + s.time(k)).abs() < 1e-12, "block {k}");
+    }
+    // A partial last block is dropped, not averaged short.
+    let log = parse_log(&uniform_log(1005, 1e-3, |t| t, |t| t), "ramp.csv").unwrap();
+    assert_eq!(window(&log, &averaged(0.0, None, 0.01)).unwrap().len(), 100);
+}
+
+#[test]
+fn block_means_over_a_period_remove_the_oscillation() {
+    // An oscillation of period P averaged over blocks of P leaves its mean
+    // only; point samples at the same spacing keep the swing (aliased).
+    let p = 0.3;
+    let log = parse_log(
+        &uniform_log(
+            30000,
+            1e-3,
+            |t| 5.0 + (2.0 * std::f64::consts::PI * t / p).sin(),
+            |_| 1.0,
+        ),
+        "sine.csv",
+    )
+    .unwrap();
+    let means = window(&log, &averaged(0.0, None, p)).unwrap();
+    assert!(
+        means.force.iter().all(|&f| (f - 5.0).abs() < 1e-9),
+        "{:?}",
+        &means.force[..4]
+    );
+    let points = window(
+        &log,
+        &WindowSpec {
+            from: 0.0,
+            to: None,
+            resample: Some(0.07),
+            average: None,
+        },
+    )
+    .unwrap();
+    let swing = points
+        .force
+        .iter()
+        .fold(0.0f64, |m, &f| m.max((f - 5.0).abs()));
+    assert!(swing > 0.9, "{swing}");
+}
+
+#[test]
+fn block_means_compose_with_resampling_and_bad_lengths_are_refused() {
+    let log = parse_log(&uniform_log(4000, 1e-3, |t| 2.0 * t, |t| t), "r.csv").unwrap();
+    // Resampled to 2 ms, then means of 5 of those: 10 ms blocks.
+    let s = window(&log, &averaged(0.0, Some(2e-3), 0.01)).unwrap();
+    assert!(s.resampled);
+    assert_eq!(s.averaged, 5);
+    assert!((s.dt - 0.01).abs() < 1e-15);
+    assert!((s.force[3] - 2.0 * s.time(3)).abs() < 1e-12);
+    for (len, why) in [
+        (0.0015, "not a multiple of the sample spacing"),
+        (-0.01, "positive block length"),
+        (f64::NAN, "positive block length"),
+        (1.0, "at least"),
+    ] {
+        let m = window(&log, &averaged(0.0, None, len))
+            .unwrap_err()
+            .to_string();
+        assert!(m.contains("--average") && m.contains(why), "{len}: {m}");
     }
 }

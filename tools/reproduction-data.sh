@@ -6,7 +6,9 @@
 #   - summary.args, the silo-tools compare options, and summary.json, what
 #     they give; tests/reproduction.rs recomputes it from the logs;
 #   - timebase.txt: the correlations with the derivative taken over 2, 10,
-#     20, 100 and 200 ms (the paper states no sampling interval);
+#     20, 100 and 200 ms of point samples, and over 10 ms to 0.4 s of block
+#     means (the paper states neither its sampling interval nor whether its
+#     series are samples or averages);
 #   - the figures under docs/reproduction: fig2.png (all rates), and per
 #     rate rNNN-fig4/5/6.png.
 #   tools/reproduction-data.sh [RUNS=/var/tmp/silo-paper] [compare options...]
@@ -50,16 +52,22 @@ sed -i "s|$tmp/||g" "$DATA/summary.json" "$DATA/summary.txt"
 FIGS=docs/reproduction
 ./target/release/silo-tools compare "${plain[@]}" "${ARGS[@]}" --plots "$FIGS" 2>/dev/null
 {
-  echo "# rho(dF/dt, V) and rho(dF/dt, dV/dt) +- error bar against the derivative's interval (2 x resample step)"
+  echo "# rho(dF/dt, V) and rho(dF/dt, dV/dt) +- error bar against the derivative's interval (2 x step), point samples (--resample STEP) or block means (--average STEP)"
   echo "# compare options: ${ARGS[*]}"
+  # point: samples every STEP (--resample); mean: means over blocks of STEP
+  # (--average), what a code writing averaged output would give.
   for f in "${plain[@]}"; do
-    for step in 0.001 0.005 0.01 0.05 0.1; do
-      { ./target/release/silo-tools spectra "$f" "${ARGS[@]}" --resample "$step" 2>/dev/null || echo "rho(dF/dt, V) n/a (window too short) rho(dF/dt, dV/dt) n/a"; } \
-        | awk -v n="$(basename "$f" .csv)" -v s="$step" '
-            $1 == "rho(dF/dt," && $2 == "V)" && $3 == "n/a" {v = "n/a"; w = "n/a (window too short at this step)"}
-            $1 == "rho(dF/dt," && $2 == "V)" && $3 != "n/a" {v = $3 " " $4 " " $5}
-            $1 == "rho(dF/dt," && $2 == "dV/dt)" {w = $3 " " $4 " " $5}
-            END {printf "%-8s d/dt over %6.3f s   rho(dF/dt,V) %-18s rho(dF/dt,dV/dt) %s\n", n, 2 * s, v, w}'
+    for how in point:--resample mean:--average; do
+      for step in 0.001 0.005 0.01 0.05 0.1 0.2; do
+        [ "$how" = point:--resample ] && [ "$step" = 0.2 ] && continue
+        [ "$how" = mean:--average ] && [ "$step" = 0.001 ] && continue
+        { ./target/release/silo-tools spectra "$f" "${ARGS[@]}" "${how#*:}" "$step" 2>/dev/null || echo "rho(dF/dt, V) n/a (window too short) rho(dF/dt, dV/dt) n/a"; } \
+          | awk -v n="$(basename "$f" .csv)" -v s="$step" -v h="${how%%:*}" '
+              $1 == "rho(dF/dt," && $2 == "V)" && $3 == "n/a" {v = "n/a"; w = "n/a (window too short at this step)"}
+              $1 == "rho(dF/dt," && $2 == "V)" && $3 != "n/a" {v = $3 " " $4 " " $5}
+              $1 == "rho(dF/dt," && $2 == "dV/dt)" {w = $3 " " $4 " " $5}
+              END {printf "%-8s %-5s d/dt over %6.3f s   rho(dF/dt,V) %-18s rho(dF/dt,dV/dt) %s\n", n, h, 2 * s, v, w}'
+      done
     done
   done
 } > "$DATA/timebase.txt"

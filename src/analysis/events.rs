@@ -98,7 +98,7 @@ impl Events {
             s.t0,
             s.time(s.len() - 1),
             s.dt,
-            if s.resampled { " (resampled)" } else { "" },
+            s.sampling_note(),
             self.derivative_interval
         );
         out.push_str(&format!(

@@ -4,7 +4,7 @@
 use super::error::{AnalysisError, Result};
 use super::multitaper::{detect, sine_multitaper, Detection, DEFAULT_FALSE_ALARM, DEFAULT_TAPERS};
 use super::regime::{classify, Classification};
-use super::series::{central_derivative, window, Log, Series, WindowSpec};
+use super::series::{central_derivative, sampling_note, window, Log, Series, WindowSpec};
 use super::spectrum::{acf, ccf, fundamental, periodogram, Fundamental, PeakSpec, Spectrum};
 use super::stats::{detrended, mean, pearson, std_dev};
 use super::uncertainty::{
@@ -225,6 +225,9 @@ pub struct SpectraReport {
     pub dt: f64,
     /// Whether the window was resampled onto the grid.
     pub resampled: bool,
+    /// Samples of the grid behind each sample: 1, or the block length of
+    /// `--average` (the series are then block means over `dt`).
+    pub averaged: usize,
     /// Interval spanned by one central difference, 2 dt, s.
     pub derivative_interval: f64,
     /// `<F>`.
@@ -363,6 +366,7 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
                 t0: series.time(j * part),
                 dt,
                 resampled: series.resampled,
+                averaged: series.averaged,
                 force: series.force[j * part..(j + 1) * part].to_vec(),
                 speed: series.speed[j * part..(j + 1) * part].to_vec(),
             };
@@ -395,6 +399,7 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
         samples: series.len(),
         dt,
         resampled: series.resampled,
+        averaged: series.averaged,
         derivative_interval: 2.0 * dt,
         force: Moments::of(&series.force),
         speed: Moments::of(&series.speed),
@@ -570,7 +575,7 @@ impl SpectraReport {
                 self.t_to,
                 self.samples,
                 self.dt,
-                if self.resampled { " (resampled)" } else { "" }
+                sampling_note(self.resampled, self.averaged)
             ),
         );
         line(
@@ -593,6 +598,15 @@ impl SpectraReport {
         let m = |x: &Moments| format!("mean {:>12.5e}   std {:>12.5e}", x.mean, x.std);
         line("d<F>/dt (1/s)", m(&self.dforce_dt));
         line("d<V>/dt (m/s^2)", m(&self.dspeed_dt));
+        // A window too short to split leaves no sub-windows: say so rather
+        // than print an empty list or a NaN spread.
+        let listed = |items: Vec<String>, sep: &str| {
+            if items.is_empty() {
+                "none".to_string()
+            } else {
+                items.join(sep)
+            }
+        };
         let rho = |e: &Estimate| {
             format!(
                 "{:+.3} +- {:.3} (bootstrap {:.3}, 95 % {:+.3} .. {:+.3}; sub-windows {})",
@@ -601,30 +615,35 @@ impl SpectraReport {
                 e.se_bootstrap,
                 e.ci95_bootstrap.0,
                 e.ci95_bootstrap.1,
-                e.subwindows
-                    .iter()
-                    .map(|v| format!("{v:+.3}"))
-                    .collect::<Vec<_>>()
-                    .join(" ")
+                listed(
+                    e.subwindows.iter().map(|v| format!("{v:+.3}")).collect(),
+                    " "
+                )
             )
         };
         line("rho(dF/dt, V)", rho(&u.rho_df_v));
         line("rho(dF/dt, dV/dt)", rho(&u.rho_df_dv));
         let c = &self.force_speed_ccf;
         let ext = |e: &CcfExtreme| {
-            format!(
-                "{:+.3} +- {:.3} at L = {:+.4} +- {:.4} s (sub-windows {})",
-                e.value,
-                e.value_se,
-                e.lag,
-                e.lag_se,
+            let subs = listed(
                 e.subwindow_values
                     .iter()
                     .zip(&e.subwindow_lags)
                     .map(|(v, l)| format!("{v:+.3} at {l:+.3}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )
+                    .collect(),
+                ", ",
+            );
+            if e.value_se.is_finite() {
+                format!(
+                    "{:+.3} +- {:.3} at L = {:+.4} +- {:.4} s (sub-windows {subs})",
+                    e.value, e.value_se, e.lag, e.lag_se
+                )
+            } else {
+                format!(
+                    "{:+.3} at L = {:+.4} s (sub-windows {subs}: no error bar)",
+                    e.value, e.lag
+                )
+            }
         };
         line(
             "corr(F(t+L), V(t))",
@@ -636,11 +655,28 @@ impl SpectraReport {
                 c.max_lag
             ),
         );
+        let spread = if u.subwindow_length > 0.0 {
+            format!(
+                " and the spread of {} sub-windows of {:.2} s",
+                u.subwindows, u.subwindow_length
+            )
+        } else {
+            format!(
+                " alone (the window is too short for sub-windows of {} samples)",
+                super::series::MIN_SAMPLES
+            )
+        };
         line(
             "error bars",
             format!(
-                "+- is the larger of a moving-block bootstrap ({} replicates, blocks of {:.3} s) and the spread of {} sub-windows of {:.2} s",
-                u.replicates, u.block, u.subwindows, u.subwindow_length
+                "+- is {}a moving-block bootstrap ({} replicates, blocks of {:.3} s){spread}",
+                if u.subwindow_length > 0.0 {
+                    "the larger of "
+                } else {
+                    ""
+                },
+                u.replicates,
+                u.block
             ),
         );
         line("spectral bin", format!("{:.4e} Hz", self.df));

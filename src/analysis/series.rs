@@ -168,6 +168,10 @@ pub struct WindowSpec {
     /// Resample onto a uniform grid with this spacing, s (linear interpolation);
     /// `None` keeps the logged samples, which must then be uniform.
     pub resample: Option<f64>,
+    /// Replace the grid by means over consecutive blocks of this length, s
+    /// (a multiple of the grid spacing): what a code that writes averaged
+    /// output, not point samples, would give. `None` keeps the grid.
+    pub average: Option<f64>,
 }
 
 impl Default for WindowSpec {
@@ -176,6 +180,7 @@ impl Default for WindowSpec {
             from: 100.0,
             to: None,
             resample: None,
+            average: None,
         }
     }
 }
@@ -189,6 +194,8 @@ pub struct Series {
     pub dt: f64,
     /// Whether the samples were interpolated (`--resample`) rather than logged.
     pub resampled: bool,
+    /// Grid samples behind each sample: 1, or the block length of `--average`.
+    pub averaged: usize,
     /// `<F>` samples.
     pub force: Vec<f64>,
     /// `<V>` samples, m/s.
@@ -211,9 +218,25 @@ impl Series {
         self.t0 + k as f64 * self.dt
     }
 
+    /// How the samples were made, for a report's window line: "" for the
+    /// logged samples, else " (resampled)" and/or the block means.
+    pub fn sampling_note(&self) -> String {
+        sampling_note(self.resampled, self.averaged)
+    }
+
     /// Duration spanned, (n - 1) dt, s.
     pub fn duration(&self) -> f64 {
         self.dt * (self.len().max(1) - 1) as f64
+    }
+}
+
+/// The note of `Series::sampling_note` from its two fields.
+pub fn sampling_note(resampled: bool, averaged: usize) -> String {
+    match (resampled, averaged > 1) {
+        (false, false) => String::new(),
+        (true, false) => " (resampled)".to_string(),
+        (false, true) => format!(" (block means of {averaged} samples)"),
+        (true, true) => format!(" (resampled, block means of {averaged} samples)"),
     }
 }
 
@@ -226,8 +249,56 @@ const SPACING_TOL: f64 = 0.01;
 ///
 /// Times must increase strictly (a duplicated or decreasing time is an error
 /// naming its line). Without `resample`, the logged spacing must be uniform
-/// within 1 %; otherwise the error suggests `--resample`.
+/// within 1 %; otherwise the error suggests `--resample`. With `average`,
+/// the grid is then replaced by its block means.
 pub fn window(log: &Log, spec: &WindowSpec) -> Result<Series> {
+    let grid = grid(log, spec)?;
+    match spec.average {
+        None => Ok(grid),
+        Some(length) => block_means(&grid, length, &log.source),
+    }
+}
+
+/// Means over consecutive blocks of `length` s of a uniform series (a
+/// partial last block is dropped); each mean sits at its block's mean time.
+pub fn block_means(s: &Series, length: f64, source: &str) -> Result<Series> {
+    if !(length > 0.0 && length.is_finite()) {
+        return Err(AnalysisError::new(format!(
+            "--average must be a positive block length in s, got {length}"
+        )));
+    }
+    let k = (length / s.dt).round();
+    if k < 1.0 || (k * s.dt - length).abs() > SPACING_TOL * s.dt {
+        return Err(AnalysisError::new(format!(
+            "{source}: --average {length} s is not a multiple of the sample spacing {:.6e} s",
+            s.dt
+        )));
+    }
+    let k = k as usize;
+    let m = s.len() / k;
+    if m < MIN_SAMPLES {
+        return Err(AnalysisError::new(format!(
+            "{source}: --average {length} s leaves {m} block means of the {} s window, at least {MIN_SAMPLES} are needed",
+            s.duration()
+        )));
+    }
+    let mean = |x: &[f64]| -> Vec<f64> {
+        x.chunks_exact(k)
+            .map(|b| b.iter().sum::<f64>() / k as f64)
+            .collect()
+    };
+    Ok(Series {
+        t0: s.t0 + 0.5 * (k - 1) as f64 * s.dt,
+        dt: k as f64 * s.dt,
+        resampled: s.resampled,
+        averaged: s.averaged * k,
+        force: mean(&s.force),
+        speed: mean(&s.speed),
+    })
+}
+
+/// The window on the logged or resampled grid, before any block means.
+fn grid(log: &Log, spec: &WindowSpec) -> Result<Series> {
     let src = &log.source;
     for k in 1..log.t.len() {
         if log.t[k] <= log.t[k - 1] {
@@ -289,6 +360,7 @@ pub fn window(log: &Log, spec: &WindowSpec) -> Result<Series> {
                 t0: t[0],
                 dt,
                 resampled: false,
+                averaged: 1,
                 force: log.force[lo..hi].to_vec(),
                 speed: log.speed[lo..hi].to_vec(),
             })
@@ -329,6 +401,7 @@ pub fn window(log: &Log, spec: &WindowSpec) -> Result<Series> {
                 t0: t[0],
                 dt: step,
                 resampled: true,
+                averaged: 1,
                 force,
                 speed,
             })

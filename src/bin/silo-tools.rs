@@ -49,6 +49,11 @@ struct WindowArgs {
     /// needed for a non-uniform log, and sets the derivative interval (2 DT).
     #[arg(long, value_name = "DT")]
     resample: Option<f64>,
+    /// Analyse means over consecutive blocks of this length, s (a multiple of
+    /// the spacing), instead of point samples: the series an averaged output
+    /// would give; sets the derivative interval (2 T).
+    #[arg(long, value_name = "T")]
+    average: Option<f64>,
 }
 
 impl WindowArgs {
@@ -57,6 +62,7 @@ impl WindowArgs {
             from: self.from,
             to: self.to,
             resample: self.resample,
+            average: self.average,
         }
     }
 }
@@ -174,6 +180,9 @@ struct EventsArgs {
     /// Resample onto a uniform grid of this spacing, s.
     #[arg(long, value_name = "DT")]
     resample: Option<f64>,
+    /// Search means over consecutive blocks of this length, s.
+    #[arg(long, value_name = "T")]
+    average: Option<f64>,
     /// Threshold on `d<F>/dt`, in standard deviations above its mean.
     #[arg(long, default_value_t = 5.0)]
     threshold: f64,
@@ -297,6 +306,7 @@ fn events(a: EventsArgs) -> Result<()> {
             from: a.from,
             to: a.to,
             resample: a.resample,
+            average: a.average,
         },
     )?;
     let found = find_events(&s, &spec);
