@@ -8,6 +8,7 @@ use crate::io::Checkpoint;
 use crate::math::{Real, Vec3};
 use crate::neighbor::CellGrid;
 use crate::particles::Particles;
+use crate::scene::WallFeature;
 use crate::state::State;
 use crate::step::{Instability, Simulation};
 use rand::{RngExt, SeedableRng};
@@ -234,10 +235,144 @@ pub fn import(
     relax: u64,
 ) -> Result<(Checkpoint, PackStats), String> {
     let (pos, vel) = crate::io::dump::read_dump(dump)?;
+    bed_of_positions(cfg, input, dump, pos, vel, relax)
+}
+
+/// Pack `cfg` (depth K d) from a settled bed of the same scene at depth d
+/// instead of a random cloud (`silo pack --tile`): the bed repeated K
+/// times through the depth, then settled like a pack. A bed of 1e5-1e6
+/// spheres settles from a cloud in an hour or more; the copies need only
+/// to lose the support of the inner front and back planes (with 3 or 4
+/// spheres through the paper's depth, their friction carries part of the
+/// bed's weight, so the deep bed compacts by a little and comes to rest).
+pub fn pack_tiled(
+    cfg: &Config,
+    input: &Path,
+    bed: &Path,
+    progress: impl FnMut(Real, Real, Real),
+) -> Result<(Simulation, PackStats), PackError> {
+    let wall0 = Instant::now();
+    let mut sim = start_tiled(cfg, input, bed).map_err(PackError::Failed)?;
+    settle(cfg, &mut sim, progress)?;
+    let (time, steps) = (sim.time, sim.step);
+    finish(cfg, sim.snapshot(), time, steps, wall0)
+}
+
+/// The settled bed of `bed` repeated through the depth of `cfg`, copy k
+/// shifted by k d and its ids by k N, each with its springs; the contacts
+/// with the inner front and back planes are dropped, at the packing step.
+/// Each difference between the two inputs other than the depth and the
+/// count is an error naming the field.
+pub fn start_tiled(cfg: &Config, input: &Path, bed: &Path) -> Result<Simulation, String> {
+    let ck = crate::io::read_checkpoint(bed).map_err(|e| e.to_string())?;
+    let src = Config::from_yaml(&ck.config_yaml)
+        .map_err(|e| format!("{}: its stored input: {e}", bed.display()))?;
+    let differs = |field: &str| {
+        format!(
+            "{}: `{field}` differs from {}'s: a tiled bed repeats the same scene through the depth",
+            bed.display(),
+            input.display()
+        )
+    };
+    let (g, h) = (&cfg.geometry, &src.geometry);
+    if g.silo != h.silo {
+        return Err(differs("geometry.silo"));
+    }
+    if g.profile != h.profile {
+        return Err(differs("geometry.profile"));
+    }
+    if g.orifice != h.orifice {
+        return Err(differs("geometry.orifice"));
+    }
+    if cfg.particles.diameter != src.particles.diameter {
+        return Err(differs("particles.diameter"));
+    }
+    let copies = (g.depth / h.depth).round();
+    if copies < 1.0 || (copies * h.depth - g.depth).abs() > 1e-9 * g.depth {
+        return Err(format!(
+            "{}: geometry.depth {} m is not a whole multiple of the depth {} m of {}",
+            input.display(),
+            g.depth,
+            h.depth,
+            bed.display()
+        ));
+    }
+    let copies = copies as usize;
+    let p = &ck.state.particles;
+    if cfg.particles.count != copies * p.len() {
+        return Err(format!(
+            "{}: particles.count {} is not {copies} copies of the {} spheres of {}",
+            input.display(),
+            cfg.particles.count,
+            p.len(),
+            bed.display()
+        ));
+    }
+    let scene = cfg.scene().map_err(|e| e.to_string())?;
+    let n = p.len() as u32;
+    let mut particles = Particles::at_rest(Vec::with_capacity(cfg.particles.count));
+    let mut ref_pos = Vec::with_capacity(cfg.particles.count);
+    let mut history = crate::state::History::default();
+    for k in 0..copies as u32 {
+        let shift = Vec3::new(k as Real * h.depth, 0.0, 0.0);
+        let q = &mut particles;
+        q.id.extend(p.id.iter().map(|&i| i + k * n));
+        q.pos.extend(p.pos.iter().map(|&x| x + shift));
+        q.vel.extend_from_slice(&p.vel);
+        q.omega.extend_from_slice(&p.omega);
+        q.force.extend_from_slice(&p.force);
+        q.torque.extend_from_slice(&p.torque);
+        q.passes.extend(std::iter::repeat_n(0, p.len()));
+        ref_pos.extend(ck.state.ref_pos.iter().map(|&x| x + shift));
+        history.pairs.extend(
+            ck.state
+                .history
+                .pairs
+                .iter()
+                .map(|&(a, b, s)| (a + k * n, b + k * n, s)),
+        );
+        // Inside the deep bed only the first copy keeps the front plane and
+        // the last the back plane (the profile's features are the source's).
+        let inner = |f: u32| match scene.features.get(f as usize) {
+            Some(WallFeature::Front) => k > 0,
+            Some(WallFeature::Back) => k + 1 < copies as u32,
+            _ => false,
+        };
+        history.walls.extend(
+            ck.state
+                .history
+                .walls
+                .iter()
+                .filter(|&&(_, f, _)| !inner(f))
+                .map(|&(a, f, s)| (a + k * n, f, s)),
+        );
+    }
+    let state = State {
+        particles,
+        ref_pos,
+        history,
+        time: 0.0,
+        step: 0,
+        rebuilds: 0,
+    };
+    Ok(Simulation::resume(cfg, scene, state, cfg.packing.dt))
+}
+
+/// The bed of `input` from given positions and velocities (read from
+/// `source`, which the errors name): inside the walls, slow enough for the
+/// lists, then `relax` steps; it starts at time and step zero.
+fn bed_of_positions(
+    cfg: &Config,
+    input: &Path,
+    source: &Path,
+    pos: Vec<Vec3>,
+    vel: Vec<Vec3>,
+    relax: u64,
+) -> Result<(Checkpoint, PackStats), String> {
     if pos.len() != cfg.particles.count {
         return Err(format!(
             "{}: {} particles, but {} expects {}",
-            dump.display(),
+            source.display(),
             pos.len(),
             input.display(),
             cfg.particles.count
@@ -247,7 +382,7 @@ pub fn import(
     if let Some(k) = pos.iter().position(|p| !scene.contains(p)) {
         return Err(format!(
             "{}: particle {k} at {:?} is outside the walls of {}",
-            dump.display(),
+            source.display(),
             pos[k].as_slice(),
             input.display()
         ));
@@ -258,7 +393,7 @@ pub fn import(
     if let Some(k) = vel.iter().position(|v| v.norm() > v_max) {
         return Err(format!(
             "{}: particle {k} moves at {} m/s, above {} m/s (half the neighbor.skin {} m per time.dt {} s)",
-            dump.display(),
+            source.display(),
             crate::config::num(vel[k].norm()),
             crate::config::num(v_max),
             cfg.skin(),

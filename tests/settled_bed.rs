@@ -66,3 +66,96 @@ fn packing_is_deterministic_for_a_seed_and_differs_between_seeds() {
     assert_eq!(bits(&a), bits(&b));
     assert_ne!(bits(&a), bits(&c));
 }
+
+/// `small_bed(3)`'s scene `copies` times as deep with `copies` times the
+/// spheres (and `diameter`).
+fn deep_bed(copies: usize, count: usize, diameter: f64) -> silo::config::Config {
+    let mut cfg = small_bed(3);
+    cfg.geometry.depth *= copies as f64;
+    cfg.particles.count = count;
+    cfg.particles.diameter = diameter;
+    cfg
+}
+
+#[test]
+fn a_tiled_bed_repeats_a_settled_bed_through_the_depth_and_comes_to_rest() {
+    let cfg = small_bed(3);
+    let (bed, _) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();
+    let dir = std::env::temp_dir().join(format!("silo-tile-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let src = dir.join("bed.h5");
+    silo::io::write_checkpoint(&src, &silo::restart::checkpoint_of(&cfg, &bed)).unwrap();
+    let input = dir.join("deep.yaml");
+    let deep = deep_bed(3, 1200, 0.012);
+    let (mut sim, stats) = silo::pack::pack_tiled(&deep, &input, &src, |_, _, _| {}).unwrap();
+    println!("{stats:?}");
+    // Every id once, every sphere inside the deep bed's walls.
+    let mut ids = sim.particles.id.clone();
+    ids.sort_unstable();
+    assert_eq!(ids, (0..1200).collect::<Vec<u32>>());
+    for p in &sim.particles.pos {
+        assert!(sim.scene.contains(p), "outside the walls at {p:?}");
+    }
+    // Without the inner planes' friction the deep bed sits no looser and no
+    // higher than the source bed, and still a random packing.
+    let source = silo::pack::bed_stats(&bed);
+    assert!(
+        stats.bulk_fraction >= source.bulk_fraction - 0.005 && stats.bulk_fraction < 0.64,
+        "{stats:?} {source:?}"
+    );
+    assert!(
+        stats.bed_height <= source.bed_height + 1e-3,
+        "{stats:?} {source:?}"
+    );
+    assert!(
+        stats.coordination > 3.5 && stats.coordination < 6.0,
+        "{stats:?}"
+    );
+    // Spheres of every copy cross the old inner planes only by settling,
+    // not wholesale: each copy's mean x stays inside its own third.
+    let d = cfg.geometry.depth;
+    for k in 0..3u32 {
+        let xs: Vec<f64> = (0..sim.particles.len())
+            .filter(|&i| sim.particles.id[i] / 400 == k)
+            .map(|i| sim.particles.pos[i].x)
+            .collect();
+        let mean = xs.iter().sum::<f64>() / xs.len() as f64;
+        assert!(
+            (mean - (k as f64 + 0.5) * d).abs() < 0.25 * d,
+            "copy {k}: mean x {mean}"
+        );
+    }
+    // And it is at rest: production steps keep it so.
+    for _ in 0..10 {
+        sim.run_steps(1000).unwrap();
+    }
+    assert!(
+        measure(&sim).mean_speed < 1e-4,
+        "{}",
+        measure(&sim).mean_speed
+    );
+    // What does not tile is refused, naming the field.
+    for (bad, why) in [
+        (
+            deep_bed(3, 1100, 0.012),
+            "particles.count 1100 is not 3 copies of the 400",
+        ),
+        (deep_bed(3, 1200, 0.010), "`particles.diameter` differs"),
+        (
+            {
+                let mut c = deep_bed(3, 1200, 0.012);
+                c.geometry.depth = 2.5 * d;
+                c
+            },
+            "not a whole multiple",
+        ),
+    ] {
+        let e = silo::pack::start_tiled(&bad, &input, &src).err().unwrap();
+        assert!(e.contains(why), "{e}");
+    }
+    let e = silo::pack::start_tiled(&deep, &input, &input)
+        .err()
+        .unwrap();
+    assert!(e.contains("deep.yaml"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -6,6 +6,9 @@
 #   tools/scaling.sh [DIR=/var/tmp/silo-scaling] [N ...]
 # N is one of 15210 (inputs/paper.yaml), 60840, 243360 (inputs/large.yaml),
 # 973440; the others are inputs/large.yaml at depth 0.08 m and 1.28 m.
+# TILE=1 packs the 243360 and 973440 beds with `silo pack --tile` from the
+# 60840 pack (4 and 16 copies through the depth; their random packs take an
+# hour or more on 2 cores) instead of from a random cloud.
 # Needs the mpi feature's packages (tools/setup.sh --mpi) and GNU time.
 # Run it on a quiet machine: it times, and owns every core while it runs.
 set -euo pipefail
@@ -39,9 +42,16 @@ for n in "${sizes[@]}"; do
   mkdir -p "$d"
   input_of "$n" > "$d/input.yaml"
   if [ ! -f "$d/pack.h5" ]; then
-    /usr/bin/time -f "%e %M" -o "$d/pack.time" "$SILO" pack "$d/input.yaml" -o "$d/pack.h5" > "$d/pack.out" 2>&1
+    tile=()
+    if [ -n "${TILE:-}" ] && [ "$n" -gt 60840 ]; then
+      [ -f "$DIR/n60840/pack.h5" ] || { echo "TILE=1 needs $DIR/n60840/pack.h5: run the 60840 bed first" >&2; exit 2; }
+      tile=(--tile "$DIR/n60840/pack.h5")
+      touch "$d/pack.tiled"
+    fi
+    /usr/bin/time -f "%e %M" -o "$d/pack.time" "$SILO" pack "$d/input.yaml" "${tile[@]}" -o "$d/pack.h5" > "$d/pack.out" 2>&1
   fi
   read -r pack_wall pack_kb < "$d/pack.time"
+  [ -f "$d/pack.tiled" ] && pack_wall="$pack_wall (tiled from 60840)"
   /usr/bin/time -f "%M" -o "$d/bench.rss" "$SILO" bench "$d/input.yaml" --bed "$d/pack.h5" \
     --steps "$STEPS" --repeats "$REPEATS" --thread-counts 1,2 > "$d/bench.out" 2>&1
   mpirun --oversubscribe --allow-run-as-root -n 2 "$SILO" --threads 1 bench "$d/input.yaml" --bed "$d/pack.h5" \

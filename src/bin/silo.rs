@@ -54,6 +54,12 @@ enum Command {
         /// from it inherit the change.
         #[arg(long = "set", value_name = "FIELD=VALUE")]
         set: Vec<String>,
+        /// Start from this settled bed (a checkpoint of the same scene at
+        /// 1/K of the input's depth and count) repeated K times through
+        /// the depth, instead of a random cloud: a deep bed without an
+        /// hour of settling. One process.
+        #[arg(long, value_name = "BED.h5")]
+        tile: Option<PathBuf>,
     },
     /// Production from a checkpoint: recirculation, log, frames, checkpoints.
     Run {
@@ -295,6 +301,7 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
             output,
             seed,
             set,
+            tile,
         } => {
             let mut cfg = load_with(&input, &set)?;
             if let Some(s) = seed {
@@ -303,7 +310,17 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
             if ranks.rank == 0 {
                 silo::io::check_writable(&output)?;
             }
-            let (cfg, bed, stats) = silo::threads::with_threads(threads, || pack_on(ranks, &cfg))?;
+            let (cfg, bed, stats) = match tile {
+                None => silo::threads::with_threads(threads, || pack_on(ranks, &cfg))?,
+                Some(bed) => {
+                    ranks.one_process("pack --tile")?;
+                    let (sim, stats) = silo::threads::with_threads(threads, || {
+                        silo::pack::pack_tiled(&cfg, &input, &bed, pack_progress(true))
+                    })
+                    .map_err(|e| e.to_string())?;
+                    (cfg, sim, stats)
+                }
+            };
             // Rank 0 writes; the others are done.
             if ranks.rank != 0 {
                 return Ok(());
