@@ -58,9 +58,9 @@ FIGS=docs/reproduction
   # (--average), what a code writing averaged output would give.
   for f in "${plain[@]}"; do
     for how in point:--resample mean:--average; do
-      for step in 0.001 0.005 0.01 0.05 0.1 0.2; do
-        [ "$how" = point:--resample ] && [ "$step" = 0.2 ] && continue
-        [ "$how" = mean:--average ] && [ "$step" = 0.001 ] && continue
+      steps="0.001 0.005 0.01 0.05 0.1"
+      [ "$how" = mean:--average ] && steps="0.005 0.01 0.05 0.1 0.15 0.2"
+      for step in $steps; do
         { ./target/release/silo-tools spectra "$f" "${ARGS[@]}" "${how#*:}" "$step" 2>/dev/null || echo "rho(dF/dt, V) n/a (window too short) rho(dF/dt, dV/dt) n/a"; } \
           | awk -v n="$(basename "$f" .csv)" -v s="$step" -v h="${how%%:*}" '
               $1 == "rho(dF/dt," && $2 == "V)" && $3 == "n/a" {v = "n/a"; w = "n/a (window too short at this step)"}
