@@ -9,7 +9,9 @@
 # TILE=1 packs the 243360 and 973440 beds with `silo pack --tile` from the
 # 60840 pack (4 and 16 copies through the depth; their random packs take an
 # hour or more on 2 cores) instead of from a random cloud.
-# Needs the mpi feature's packages (tools/setup.sh --mpi) and GNU time.
+# SILO=binary times that build (one with the mpi feature) instead of
+# building one. Needs the mpi feature's packages (tools/setup.sh --mpi) and
+# GNU time.
 # Run it on a quiet machine: it times, and owns every core while it runs.
 set -euo pipefail
 export LC_ALL=C
@@ -19,9 +21,11 @@ shift || true
 if [ $# -gt 0 ]; then sizes=("$@"); else sizes=(15210 60840); fi
 command -v /usr/bin/time >/dev/null || { echo "needs GNU time (apt-get install time)" >&2; exit 1; }
 mkdir -p "$DIR"
-cargo build --release --locked --features mpi --bins >/dev/null
-cp target/release/silo "$DIR/silo-mpi"
-SILO="$DIR/silo-mpi"
+if [ -z "${SILO:-}" ]; then
+  cargo build --release --locked --features mpi --bins >/dev/null
+  cp "${CARGO_TARGET_DIR:-target}/release/silo" "$DIR/silo-mpi"
+  SILO="$DIR/silo-mpi"
+fi
 STEPS=${STEPS:-400}
 REPEATS=${REPEATS:-5}
 input_of() {
