@@ -9,6 +9,9 @@
 # TILE=1 packs the 243360 and 973440 beds with `silo pack --tile` from the
 # 60840 pack (4 and 16 copies through the depth; their random packs take an
 # hour or more on 2 cores) instead of from a random cloud.
+# PACK_SET="FIELD=VALUE ..." passes `--set` changes to the packs (e.g.
+# packing.rest_mean_speed=5e-4: under the paper's e = 0.9 the mean speed of
+# the 2.4e5 bed hovers at 1e-4 to 5e-4 m/s and does not reach 1e-4).
 # SILO=binary times that build (one with the mpi feature) instead of
 # building one. Needs the mpi feature's packages (tools/setup.sh --mpi) and
 # GNU time.
@@ -52,7 +55,9 @@ for n in "${sizes[@]}"; do
       tile=(--tile "$DIR/n60840/pack.h5")
       touch "$d/pack.tiled"
     fi
-    /usr/bin/time -f "%e %M" -o "$d/pack.time" "$SILO" pack "$d/input.yaml" "${tile[@]}" -o "$d/pack.h5" > "$d/pack.out" 2>&1
+    sets=()
+    for f in ${PACK_SET:-}; do sets+=(--set "$f"); done
+    /usr/bin/time -f "%e %M" -o "$d/pack.time" "$SILO" pack "$d/input.yaml" "${tile[@]}" "${sets[@]}" -o "$d/pack.h5" > "$d/pack.out" 2>&1
   fi
   read -r pack_wall pack_kb < "$d/pack.time"
   [ -f "$d/pack.tiled" ] && pack_wall="$pack_wall (tiled from 60840)"
