@@ -265,6 +265,12 @@ pub fn pack_tiled(
 /// count is an error naming the field.
 pub fn start_tiled(cfg: &Config, input: &Path, bed: &Path) -> Result<Simulation, String> {
     let ck = crate::io::read_checkpoint(bed).map_err(|e| e.to_string())?;
+    if ck.discharge.is_some() {
+        return Err(format!(
+            "{}: a production checkpoint (its bed is recirculating): tile a settled bed, a `silo pack` or `silo import` checkpoint",
+            bed.display()
+        ));
+    }
     let src = Config::from_yaml(&ck.config_yaml)
         .map_err(|e| format!("{}: its stored input: {e}", bed.display()))?;
     let differs = |field: &str| {

@@ -153,6 +153,15 @@ fn a_tiled_bed_repeats_a_settled_bed_through_the_depth_and_comes_to_rest() {
         let e = silo::pack::start_tiled(&bad, &input, &src).err().unwrap();
         assert!(e.contains(why), "{e}");
     }
+    // A run's checkpoint (recirculating) is not a settled bed.
+    let (flowing, mut run) =
+        silo::restart::resume(silo::restart::checkpoint_of(&cfg, &bed), Some(6000.0), None)
+            .unwrap();
+    run.run_steps(10).unwrap();
+    let ran = dir.join("run.h5");
+    silo::io::write_checkpoint(&ran, &silo::restart::checkpoint_of(&flowing, &run)).unwrap();
+    let e = silo::pack::start_tiled(&deep, &input, &ran).err().unwrap();
+    assert!(e.contains("a production checkpoint"), "{e}");
     let e = silo::pack::start_tiled(&deep, &input, &input)
         .err()
         .unwrap();
