@@ -235,7 +235,46 @@ pub fn import(
     relax: u64,
 ) -> Result<(Checkpoint, PackStats), String> {
     let (pos, vel) = crate::io::dump::read_dump(dump)?;
-    bed_of_positions(cfg, input, dump, pos, vel, relax)
+    if pos.len() != cfg.particles.count {
+        return Err(format!(
+            "{}: {} particles, but {} expects {}",
+            dump.display(),
+            pos.len(),
+            input.display(),
+            cfg.particles.count
+        ));
+    }
+    let scene = cfg.scene().map_err(|e| e.to_string())?;
+    if let Some(k) = pos.iter().position(|p| !scene.contains(p)) {
+        return Err(format!(
+            "{}: particle {k} at {:?} is outside the walls of {}",
+            dump.display(),
+            pos[k].as_slice(),
+            input.display()
+        ));
+    }
+    // A particle faster than half the Verlet skin per step outruns the
+    // neighbour lists: its contacts are missed (1e6 m/s was imported).
+    let v_max = 0.5 * cfg.skin() / cfg.time.dt;
+    if let Some(k) = vel.iter().position(|v| v.norm() > v_max) {
+        return Err(format!(
+            "{}: particle {k} moves at {} m/s, above {} m/s (half the neighbor.skin {} m per time.dt {} s)",
+            dump.display(),
+            crate::config::num(vel[k].norm()),
+            crate::config::num(v_max),
+            cfg.skin(),
+            crate::config::num(cfg.time.dt)
+        ));
+    }
+    let mut particles = Particles::at_rest(pos);
+    particles.vel = vel;
+    let mut bed = Simulation::new(cfg, scene, particles, cfg.time.dt);
+    bed.run_steps(relax).map_err(|e| e.to_string())?;
+    let mut state = bed.snapshot();
+    state.time = 0.0;
+    state.step = 0;
+    let stats = bed_stats(&bed);
+    Ok((Checkpoint::new(cfg.to_yaml(), state, cfg.time.dt), stats))
 }
 
 /// Pack `cfg` (depth K d) from a settled bed of the same scene at depth d
@@ -362,59 +401,6 @@ pub fn start_tiled(cfg: &Config, input: &Path, bed: &Path) -> Result<Simulation,
         rebuilds: 0,
     };
     Ok(Simulation::resume(cfg, scene, state, cfg.packing.dt))
-}
-
-/// The bed of `input` from given positions and velocities (read from
-/// `source`, which the errors name): inside the walls, slow enough for the
-/// lists, then `relax` steps; it starts at time and step zero.
-fn bed_of_positions(
-    cfg: &Config,
-    input: &Path,
-    source: &Path,
-    pos: Vec<Vec3>,
-    vel: Vec<Vec3>,
-    relax: u64,
-) -> Result<(Checkpoint, PackStats), String> {
-    if pos.len() != cfg.particles.count {
-        return Err(format!(
-            "{}: {} particles, but {} expects {}",
-            source.display(),
-            pos.len(),
-            input.display(),
-            cfg.particles.count
-        ));
-    }
-    let scene = cfg.scene().map_err(|e| e.to_string())?;
-    if let Some(k) = pos.iter().position(|p| !scene.contains(p)) {
-        return Err(format!(
-            "{}: particle {k} at {:?} is outside the walls of {}",
-            source.display(),
-            pos[k].as_slice(),
-            input.display()
-        ));
-    }
-    // A particle faster than half the Verlet skin per step outruns the
-    // neighbour lists: its contacts are missed (1e6 m/s was imported).
-    let v_max = 0.5 * cfg.skin() / cfg.time.dt;
-    if let Some(k) = vel.iter().position(|v| v.norm() > v_max) {
-        return Err(format!(
-            "{}: particle {k} moves at {} m/s, above {} m/s (half the neighbor.skin {} m per time.dt {} s)",
-            source.display(),
-            crate::config::num(vel[k].norm()),
-            crate::config::num(v_max),
-            cfg.skin(),
-            crate::config::num(cfg.time.dt)
-        ));
-    }
-    let mut particles = Particles::at_rest(pos);
-    particles.vel = vel;
-    let mut bed = Simulation::new(cfg, scene, particles, cfg.time.dt);
-    bed.run_steps(relax).map_err(|e| e.to_string())?;
-    let mut state = bed.snapshot();
-    state.time = 0.0;
-    state.step = 0;
-    let stats = bed_stats(&bed);
-    Ok((Checkpoint::new(cfg.to_yaml(), state, cfg.time.dt), stats))
 }
 
 /// Bulk fraction, surface height, coordination and overlap of a bed.

@@ -655,7 +655,8 @@ impl SpectraReport {
                 c.max_lag
             ),
         );
-        let spread = if u.subwindow_length > 0.0 {
+        let split = u.subwindow_length > 0.0;
+        let spread = if split {
             format!(
                 " and the spread of {} sub-windows of {:.2} s",
                 u.subwindows, u.subwindow_length
@@ -670,11 +671,7 @@ impl SpectraReport {
             "error bars",
             format!(
                 "+- is {}a moving-block bootstrap ({} replicates, blocks of {:.3} s){spread}",
-                if u.subwindow_length > 0.0 {
-                    "the larger of "
-                } else {
-                    ""
-                },
+                if split { "the larger of " } else { "" },
                 u.replicates,
                 u.block
             ),
