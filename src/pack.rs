@@ -299,7 +299,8 @@ pub fn pack_tiled(
 
 /// The settled bed of `bed` repeated through the depth of `cfg`, copy k
 /// shifted by k d and its ids by k N, each with its springs; the contacts
-/// with the inner front and back planes are dropped, at the packing step.
+/// with the inner front and back planes are dropped, at the packing step,
+/// the spheres in grid order.
 /// Each difference between the two inputs other than the depth and the
 /// count is an error naming the field.
 pub fn start_tiled(cfg: &Config, input: &Path, bed: &Path) -> Result<Simulation, String> {
@@ -400,7 +401,12 @@ pub fn start_tiled(cfg: &Config, input: &Path, bed: &Path) -> Result<Simulation,
         step: 0,
         rebuilds: 0,
     };
-    Ok(Simulation::resume(cfg, scene, state, cfg.packing.dt))
+    Ok(Simulation::resume_in_grid_order(
+        cfg,
+        scene,
+        state,
+        cfg.packing.dt,
+    ))
 }
 
 /// Bulk fraction, surface height, coordination and overlap of a bed.

@@ -143,7 +143,32 @@ impl Simulation {
     /// reference positions and springs, forces as stored (no re-evaluation,
     /// so no spring advances twice).
     pub fn resume(cfg: &Config, scene: Scene, state: State, dt: Real) -> Self {
+        Self::resumed(cfg, scene, state, dt, false)
+    }
+
+    /// [`Simulation::resume`] with the particles first put in grid order,
+    /// for a state whose order carries no locality (a tiled bed, whose
+    /// copies touch while N apart in index: laid out as they are, the first
+    /// lists' chunk arrays each reach across N particles, 1.4 GB at 1.2e5).
+    /// Not for restarts: the order sets the sums' order, and a restart must
+    /// keep the bits of the run it continues.
+    pub fn resume_in_grid_order(cfg: &Config, scene: Scene, state: State, dt: Real) -> Self {
+        Self::resumed(cfg, scene, state, dt, true)
+    }
+
+    fn resumed(cfg: &Config, scene: Scene, mut state: State, dt: Real, grid_order: bool) -> Self {
         let mut sim = Self::without_lists(cfg, scene, state.particles, dt);
+        if grid_order {
+            sim.lists.grid.bin(&sim.particles.pos);
+            sim.order.clear();
+            sim.order.extend_from_slice(&sim.lists.grid.items);
+            sim.particles.permute(&sim.order, &mut sim.scratch);
+            state.ref_pos = sim
+                .order
+                .iter()
+                .map(|&k| state.ref_pos[k as usize])
+                .collect();
+        }
         sim.clock = Clock::resumed(state.time, state.step, dt);
         sim.time = sim.clock.at(state.step, dt);
         sim.step = state.step;
