@@ -159,7 +159,8 @@ impl Simulation {
     fn resumed(cfg: &Config, scene: Scene, mut state: State, dt: Real, grid_order: bool) -> Self {
         let mut sim = Self::without_lists(cfg, scene, state.particles, dt);
         if grid_order {
-            sim.lists.grid.bin(&sim.particles.pos);
+            // By the positions the lists are built from.
+            sim.lists.grid.bin(&state.ref_pos);
             sim.order.clear();
             sim.order.extend_from_slice(&sim.lists.grid.items);
             sim.particles.permute(&sim.order, &mut sim.scratch);

@@ -89,7 +89,7 @@ fn a_tiled_bed_repeats_a_settled_bed_through_the_depth_and_comes_to_rest() {
     let deep = deep_bed(3, 1200, 0.012);
     // The tiled spheres start in grid order: copies that touch across an
     // inner plane are 400 apart in the tiling, and the chunk arrays laid
-    // out for them would each reach across those 400.
+    // out for them reach across those 400.
     let start = silo::pack::start_tiled(&deep, &input, &src).unwrap();
     let mut tiled = start.snapshot();
     let mut order: Vec<u32> = (0..1200).collect();
@@ -99,15 +99,17 @@ fn a_tiled_bed_repeats_a_settled_bed_through_the_depth_and_comes_to_rest() {
         .permute(&order, &mut silo::particles::PermuteScratch::default());
     tiled.ref_pos = order.iter().map(|&k| tiled.ref_pos[k as usize]).collect();
     let as_tiled = silo::step::Simulation::resume(&deep, start.scene.clone(), tiled, 5e-5);
-    let (width, tiled_width) = (
-        start.contact_forces.chunk_sums.width,
-        as_tiled.contact_forces.chunk_sums.width,
+    let in_cell_order = |s: &silo::step::Simulation| {
+        let cells = &s.lists.grid.cell_of;
+        cells.len() == 1200 && cells.windows(2).all(|w| w[0] <= w[1])
+    };
+    assert!(in_cell_order(&start) && !in_cell_order(&as_tiled));
+    let (entries, tiled_entries) = (
+        start.contact_forces.chunk_sums.sums.len(),
+        as_tiled.contact_forces.chunk_sums.sums.len(),
     );
-    println!("chunk arrays: {width} wide in grid order, {tiled_width} as tiled");
-    assert!(tiled_width > 800, "{tiled_width}");
-    // (In this small bed a chunk spans a third of it either way; at 1.2e5
-    // spheres the first arrays took 1.43 GB as tiled.)
-    assert!(5 * width < 3 * tiled_width, "{width} against {tiled_width}");
+    println!("chunk arrays: {entries} entries in grid order, {tiled_entries} as tiled");
+    assert!(entries < tiled_entries, "{entries} against {tiled_entries}");
     let (mut sim, stats) = silo::pack::pack_tiled(&deep, &input, &src, |_, _, _| {}).unwrap();
     println!("{stats:?}");
     // Every id once, every sphere inside the deep bed's walls.

@@ -175,7 +175,7 @@ fn particle_sums(s: &ChunkSums, n: usize) -> Vec<(Vec3, Vec3)> {
     let mut out = vec![(Vec3::zeros(), Vec3::zeros()); n];
     for c in 0..s.chunks() {
         for (e, a) in s.chunk(c).iter().enumerate() {
-            let k = s.lo[c] as usize + e;
+            let k = s.reach[c].particle(e) as usize;
             out[k].0 += a.force;
             out[k].1 += a.torque_dir;
         }

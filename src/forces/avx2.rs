@@ -18,7 +18,7 @@
 //! what the CPU cannot predict). The results go back to the slots with
 //! scalar stores (no scatter in AVX2).
 
-use super::chunk_sums::{add_packed, Packed, PairSum};
+use super::chunk_sums::{add_packed, Packed, PairSum, Reach};
 use super::kernel::{pair_slot, wall_slot};
 use super::{ForceInputs, SlotForce, CHUNK};
 use crate::contact::ContactParams;
@@ -330,7 +330,7 @@ pub unsafe fn chunk<const FRICTION: bool>(
     slots: &mut [PairSlot],
     out: &mut [SlotForce],
     record: bool,
-    sums: Option<&mut (&mut [PairSum], u32)>,
+    sums: Option<&mut (&mut [PairSum], Reach)>,
     p: &Particles,
     c: &ContactParams,
     r: Real,
@@ -443,7 +443,7 @@ pub unsafe fn chunk<const FRICTION: bool>(
             }
         }
     }
-    if let Some((acc, lo)) = sums {
+    if let Some((acc, reach)) = sums {
         // SAFETY: rows [0, count) of every column were written above.
         unsafe {
             let col = |c: *mut f64| std::slice::from_raw_parts(c as *const f64, count);
@@ -453,7 +453,7 @@ pub unsafe fn chunk<const FRICTION: bool>(
                 force: sep.map(col),
                 torque: tq.map(col),
             };
-            add_packed(&pk, acc, *lo);
+            add_packed(&pk, acc, *reach);
         }
     }
 }

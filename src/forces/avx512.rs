@@ -19,7 +19,7 @@
 //! kind of feature) slot by slot, then the contact law, shared with the
 //! pairs (`Law`), over the packed touching contacts.
 
-use super::chunk_sums::{add_one, Packed, PairSum};
+use super::chunk_sums::{add_one, Packed, PairSum, Reach};
 use super::kernel::{pair_slot, wall_slot, LANES};
 use super::{ForceInputs, SlotForce, CHUNK};
 use crate::contact::ContactParams;
@@ -284,7 +284,7 @@ pub unsafe fn chunk<const FRICTION: bool>(
     slots: &mut [PairSlot],
     out: &mut [SlotForce],
     record: bool,
-    sums: Option<&mut (&mut [PairSum], u32)>,
+    sums: Option<&mut (&mut [PairSum], Reach)>,
     p: &Particles,
     c: &ContactParams,
     r: Real,
@@ -506,7 +506,7 @@ pub unsafe fn chunk<const FRICTION: bool>(
             }
         }
     }
-    if let Some((acc, lo)) = sums {
+    if let Some((acc, reach)) = sums {
         // SAFETY: entries [0, count) of every buffer were written above;
         // the CPU has AVX-512F and VL (this fn's contract).
         unsafe {
@@ -517,7 +517,7 @@ pub unsafe fn chunk<const FRICTION: bool>(
                 force: [col(sep[0]), col(sep[1]), col(sep[2])],
                 torque: [col(old[0]), col(old[1]), col(old[2])],
             };
-            add_packed_rows(&pk, acc, *lo);
+            add_packed_rows(&pk, acc, *reach);
         }
     }
 }
@@ -571,15 +571,14 @@ fn rows_of(r: [__m512d; 6]) -> [__m512d; 8] {
 /// The CPU must have AVX-512F and AVX-512VL. (The entries of the pairs
 /// are checked against `sums`.)
 #[target_feature(enable = "avx512f,avx512vl")]
-unsafe fn add_packed_rows(pk: &Packed, sums: &mut [PairSum], lo: u32) {
+unsafe fn add_packed_rows(pk: &Packed, sums: &mut [PairSum], reach: Reach) {
     const _: () = assert!(std::mem::size_of::<PairSum>() == 64);
     const _: () = assert!(std::mem::align_of::<PairSum>() == 64);
     let m = pk.i.len();
     assert!(pk.j.len() == m && pk.force.iter().chain(&pk.torque).all(|c| c.len() == m));
     // The entries are zero (the sums zero what they read).
     let base = sums.as_mut_ptr() as *mut f64;
-    let len = _mm256_set1_epi32(sums.len() as i32);
-    let lov = _mm256_set1_epi32(lo as i32);
+    let len = sums.len();
     let sign = _mm512_setr_epi64(i64::MIN, i64::MIN, i64::MIN, 0, 0, 0, 0, 0);
     let full = m / LANES * LANES;
     let (mut ei, mut ej) = ([0u32; LANES], [0u32; LANES]);
@@ -589,16 +588,16 @@ unsafe fn add_packed_rows(pk: &Packed, sums: &mut [PairSum], lo: u32) {
     // stores stay in it.
     unsafe {
         for b in (0..full).step_by(LANES) {
-            let load = |c: &[u32]| _mm256_loadu_si256(c.as_ptr().add(b) as *const __m256i);
-            // Entries (wrapping below lo, so one unsigned test checks both ends).
-            let i = _mm256_sub_epi32(load(pk.i), lov);
-            let j = _mm256_sub_epi32(load(pk.j), lov);
+            // Entries (wrapping below the window, so one test checks
+            // both ends).
+            for q in 0..LANES {
+                ei[q] = reach.entry(pk.i[b + q]) as u32;
+                ej[q] = reach.entry(pk.j[b + q]) as u32;
+            }
             assert!(
-                _mm256_cmpge_epu32_mask(_mm256_max_epu32(i, j), len) == 0,
+                ei.iter().chain(&ej).all(|&e| (e as usize) < len),
                 "packed pair within its chunk's particles"
             );
-            _mm256_storeu_si256(ei.as_mut_ptr() as *mut __m256i, i);
-            _mm256_storeu_si256(ej.as_mut_ptr() as *mut __m256i, j);
             let col = |c: &[f64]| _mm512_loadu_pd(c.as_ptr().add(b));
             let rows = rows_of([
                 col(pk.force[0]),
@@ -618,7 +617,7 @@ unsafe fn add_packed_rows(pk: &Packed, sums: &mut [PairSum], lo: u32) {
         }
     }
     for k in full..m {
-        add_one(pk, k, sums, lo);
+        add_one(pk, k, sums, reach);
     }
 }
 

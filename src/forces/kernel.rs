@@ -3,7 +3,7 @@
 //! reference that any CPU runs and that the AVX-512 and AVX2 kernels
 //! (`super::avx512`, `super::avx2`) match bit for bit.
 
-use super::chunk_sums::{add_packed, PackBuf, PairSum};
+use super::chunk_sums::{add_packed, PackBuf, PairSum, Reach};
 #[cfg(target_arch = "x86_64")]
 use super::{avx2, avx512};
 use super::{ForceInputs, ForceParams, SlotForce, CHUNK};
@@ -100,7 +100,7 @@ pub fn pair_chunk<const FRICTION: bool>(
     slots: &mut [PairSlot],
     out: &mut [SlotForce],
     record: bool,
-    mut sums: Option<(&mut [PairSum], u32)>,
+    mut sums: Option<(&mut [PairSum], Reach)>,
     p: &Particles,
     c: &ContactParams,
     r: Real,
@@ -130,7 +130,7 @@ pub fn pair_chunk<const FRICTION: bool>(
         return;
     }
     match sums {
-        Some((acc, lo)) => {
+        Some((acc, reach)) => {
             let mut pk = PackBuf::new();
             for (s, o) in slots.iter_mut().zip(out.iter_mut()) {
                 let (i, j) = (s.i, s.j);
@@ -142,7 +142,7 @@ pub fn pair_chunk<const FRICTION: bool>(
                     *o = f.unwrap_or_default();
                 }
             }
-            add_packed(&pk.view(), acc, lo);
+            add_packed(&pk.view(), acc, reach);
         }
         None => {
             for (s, o) in slots.iter_mut().zip(out.iter_mut()) {

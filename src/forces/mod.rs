@@ -22,7 +22,7 @@ mod sums;
 mod workspace;
 
 pub use canonical::{accumulate_canonical, CanonicalOrder};
-pub use chunk_sums::{add_packed, ChunkSums, Packed, PairSum};
+pub use chunk_sums::{add_packed, ChunkSums, Packed, PairSum, Reach};
 pub use kernel::{Kernel, LANES};
 pub use sums::accumulate;
 pub use workspace::{ForceWorkspace, SlotForce};
@@ -33,6 +33,7 @@ use crate::neighbor::{NeighborLists, PairSlot, WallSlot};
 use crate::particles::Particles;
 use crate::scene::Scene;
 use crate::team::{Busy, Shards, Team};
+use chunk_sums::Arrays;
 
 /// Contact parameters of a scene.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,8 +66,7 @@ struct PairTasks<'a> {
     kernel: Kernel,
     pairs: Shards<'a, PairSlot>,
     out: Shards<'a, SlotForce>,
-    sums: Shards<'a, PairSum>,
-    lo: &'a [u32],
+    sums: Arrays<'a>,
     extra_pairs: Shards<'a, PairSlot>,
     extra_out: Shards<'a, SlotForce>,
     /// Sum the listed chunks into their chunk arrays (the list order);
@@ -82,14 +82,12 @@ impl<'a> PairTasks<'a> {
         sums: &'a mut ChunkSums,
     ) -> Self {
         let ((listed_pairs, listed_out), (extra_pairs, extra_out)) = split_listed(pairs, out, sums);
-        let width = sums.width.max(1);
         let extras = extra_pairs.len().max(1);
         PairTasks {
             kernel,
             pairs: Shards::new(listed_pairs, CHUNK),
             out: Shards::new(listed_out, CHUNK),
-            sums: Shards::new(&mut sums.sums, width),
-            lo: &sums.lo,
+            sums: sums.lend(),
             extra_pairs: Shards::new(extra_pairs, extras),
             extra_out: Shards::new(extra_out, extras),
             chunk_sums: true,
@@ -104,9 +102,7 @@ impl<'a> PairTasks<'a> {
     unsafe fn listed(&self, k: usize, record: bool, at: ForceInputs) {
         // SAFETY: chunk k's task is the only one taking chunk k (this
         // fn's contract).
-        let sums = self
-            .chunk_sums
-            .then(|| (unsafe { self.sums.get(k) }, self.lo[k]));
+        let sums = self.chunk_sums.then(|| unsafe { self.sums.get(k) });
         let (pairs, out) = unsafe { (self.pairs.get(k), self.out.get(k)) };
         pair_chunk_of(self.kernel, pairs, out, record, sums, at)
     }
@@ -240,14 +236,12 @@ pub fn pair_pass_with(
     record: bool,
 ) {
     let ((listed_pairs, listed_out), (extra_pairs, extra_out)) = split_listed(pairs, out, sums);
-    let width = sums.width.max(1);
-    for ((chunk, out), (acc, &lo)) in listed_pairs
+    for ((chunk, out), (acc, reach)) in listed_pairs
         .chunks_mut(CHUNK)
         .zip(listed_out.chunks_mut(CHUNK))
-        .zip(sums.sums.chunks_mut(width).zip(&sums.lo))
+        .zip(sums.arrays_mut())
     {
-        let sums = Some((acc, lo));
-        pair_chunk_of(kernel, chunk, out, record, sums, at);
+        pair_chunk_of(kernel, chunk, out, record, Some((acc, reach)), at);
     }
     pair_chunk_of(kernel, extra_pairs, extra_out, true, None, at);
 }
@@ -277,7 +271,7 @@ fn pair_chunk_of(
     pairs: &mut [PairSlot],
     out: &mut [SlotForce],
     record: bool,
-    sums: Option<(&mut [PairSum], u32)>,
+    sums: Option<(&mut [PairSum], Reach)>,
     at: ForceInputs,
 ) {
     let ForceInputs { p, fp, spring_dt } = at;

@@ -223,16 +223,17 @@ fn sum_chunk(
     for chunk in sums.reaching(a, b) {
         // SAFETY: this task's particles [a, b) are its own; no other task
         // takes their entries.
-        let (acc, from) = unsafe { sums.take(chunk, a, b) };
-        let to = from + acc.len();
-        for ((f, t), e) in s.f[from - a..to - a]
-            .iter_mut()
-            .zip(&mut s.t[from - a..to - a])
-            .zip(acc)
-        {
-            *f += e.force;
-            *t += e.torque_dir;
-            *e = PairSum::default();
+        for (acc, from) in unsafe { sums.take(chunk, a, b) } {
+            let to = from + acc.len();
+            for ((f, t), e) in s.f[from - a..to - a]
+                .iter_mut()
+                .zip(&mut s.t[from - a..to - a])
+                .zip(acc)
+            {
+                *f += e.force;
+                *t += e.torque_dir;
+                *e = PairSum::default();
+            }
         }
     }
     let w = lists.wall_start[a] as usize..lists.wall_start[b] as usize;
