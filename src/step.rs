@@ -149,7 +149,9 @@ impl Simulation {
     /// [`Simulation::resume`] with the particles first put in grid order,
     /// for a state whose order carries no locality (a tiled bed, whose
     /// copies touch while N apart in index: laid out as they are, the first
-    /// lists' chunk arrays each reach across N particles, 1.4 GB at 1.2e5).
+    /// lists' chunk arrays each reach across N particles: 1.4 GB at 1.2e5).
+    /// (In the order of the copies a chunk's partners form three runs of
+    /// indices, more than the arrays' two windows cover without the gaps.)
     /// Not for restarts: the order sets the sums' order, and a restart must
     /// keep the bits of the run it continues.
     pub fn resume_in_grid_order(cfg: &Config, scene: Scene, state: State, dt: Real) -> Self {
