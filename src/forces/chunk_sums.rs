@@ -204,27 +204,20 @@ impl ChunkSums {
     fn index_blocks(&mut self) {
         let ends = self.reach.iter().map(|r| r.far_end.max(r.split));
         let blocks = ends.max().unwrap_or(0).div_ceil(SUM_CHUNK as u32) as usize;
+        // The blocks each window overlaps; a block both reach counts once
+        // (the far window starts at or after the near one's last block).
         let blocks_of = |r: &Reach| {
-            r.windows()
-                .into_iter()
-                .filter(|w| w.2 > 0)
-                .flat_map(|(p, _, len)| {
-                    let b = SUM_CHUNK as u32;
-                    p / b..(p + len as u32).div_ceil(b)
-                })
+            let b = SUM_CHUNK as u32;
+            let near = r.lo / b..r.split.div_ceil(b);
+            let far = (r.far / b).max(near.end)..r.far_end.div_ceil(b);
+            near.chain(if r.far_end > r.far { far } else { 0..0 })
         };
         self.block_start.clear();
         self.block_start.reserve(blocks + blocks / 4 + 2);
         self.block_start.resize(blocks + 1, 0);
-        // A block both windows reach counts once (the far one starts at
-        // or after the block where the near one ends).
         for r in &self.reach {
-            let mut last = u32::MAX;
             for b in blocks_of(r) {
-                if b != last {
-                    self.block_start[b as usize + 1] += 1;
-                    last = b;
-                }
+                self.block_start[b as usize + 1] += 1;
             }
         }
         for b in 0..blocks {
@@ -237,14 +230,10 @@ impl ChunkSums {
         self.block_cursor.clear();
         self.block_cursor.extend_from_slice(&self.block_start);
         for (c, r) in self.reach.iter().enumerate() {
-            let mut last = u32::MAX;
             for b in blocks_of(r) {
-                if b != last {
-                    let k = &mut self.block_cursor[b as usize];
-                    self.block_chunks[*k as usize] = c as u32;
-                    *k += 1;
-                    last = b;
-                }
+                let k = &mut self.block_cursor[b as usize];
+                self.block_chunks[*k as usize] = c as u32;
+                *k += 1;
             }
         }
     }
