@@ -228,13 +228,13 @@ impl DiagnosticSums {
 /// which must have recorded them (`Simulation::record_every`). Parallel,
 /// with the same bits on any number of threads and for any layout.
 pub fn measure(sim: &Simulation) -> Diagnostics {
-    measure_share(sim, sim.particles.len()).finish(sim)
+    measure_share(sim, 0..sim.particles.len()).finish(sim)
 }
 
-/// The sums of particles `[0, owned)` of `sim` (a rank's owned particles;
-/// the rest are ghosts): their motion, their wall contacts, and the pairs
-/// whose lower id is one of them (each pair once over the ranks).
-pub fn measure_share(sim: &Simulation, owned: usize) -> DiagnosticSums {
+/// The sums of the particles at `owned` of `sim` (a rank's owned
+/// particles; the rest are ghosts): their motion, their wall contacts, and
+/// the pairs whose lower id is one of them (each pair once over the ranks).
+pub fn measure_share(sim: &Simulation, owned: std::ops::Range<usize>) -> DiagnosticSums {
     assert!(
         sim.slot_forces_current(),
         "the diagnostics need the slot forces of step {} (record_every = {})",
@@ -248,7 +248,7 @@ pub fn measure_share(sim: &Simulation, owned: usize) -> DiagnosticSums {
     let lists = &sim.lists;
     let counted = |i: usize, j: usize| {
         let lower = if p.id[i] < p.id[j] { i } else { j };
-        lower < owned
+        owned.contains(&lower)
     };
     let pairs = in_chunks(&lists.pairs, |first, slots| {
         let mut t = Partial::default();
@@ -278,7 +278,7 @@ pub fn measure_share(sim: &Simulation, owned: usize) -> DiagnosticSums {
         let mut t = Partial::default();
         let forces = &sim.contact_forces.wall_force[first..first + slots.len()];
         for (s, f) in slots.iter().zip(forces) {
-            if s.i as usize >= owned {
+            if !owned.contains(&(s.i as usize)) {
                 continue;
             }
             let feature = sim.scene.features[s.feature as usize];
@@ -296,9 +296,9 @@ pub fn measure_share(sim: &Simulation, owned: usize) -> DiagnosticSums {
         }
         t
     });
-    let motion = in_chunks(&p.pos[..owned], |first, pos| {
+    let motion = in_chunks(&p.pos[owned.clone()], |first, pos| {
         let mut t = Partial::default();
-        let range = first..first + pos.len();
+        let range = owned.start + first..owned.start + first + pos.len();
         for ((x, v), w) in pos.iter().zip(&p.vel[range.clone()]).zip(&p.omega[range]) {
             let s = v.norm();
             t.speed.add(s);
@@ -311,7 +311,7 @@ pub fn measure_share(sim: &Simulation, owned: usize) -> DiagnosticSums {
     });
     DiagnosticSums {
         sums: pairs.then(&walls).then(&motion),
-        particles: owned,
+        particles: owned.len(),
     }
 }
 

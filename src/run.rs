@@ -12,6 +12,7 @@ use crate::io::{read_checkpoint, write_checkpoint, Checkpoint, FolderLock};
 use crate::math::Real;
 use crate::particles::Particles;
 use crate::restart::{checkpoint_of, resume};
+use crate::state::RankLayout;
 use crate::step::{Clock, Instability, Simulation, StageTimers};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -265,20 +266,32 @@ pub fn run(
     stop: &AtomicBool,
     progress: impl FnMut(f64, f64, f64),
 ) -> Result<RunSummary, String> {
-    run_with(opts, stop, progress, |_, sim| Ok(Single::new(sim)))
+    run_with(opts, stop, progress, |_, sim, layout| {
+        if let Some(l) = layout {
+            eprintln!(
+                "silo: note: {} was written by a run on {} ranks in the list order of the sums; on threads it goes on with other bits than those ranks give (only a restart on {} ranks continues it bit for bit)",
+                opts.restart.display(),
+                l.ranks.len(),
+                l.ranks.len()
+            );
+        }
+        Ok(Single::new(sim))
+    })
 }
 
 /// Run production on the engine `engine_of` makes of the resumed input and
-/// simulation: the one loop of threads and ranks alike. On ranks, only
+/// simulation (and the checkpoint's rank layout, if it has one): the one
+/// loop of threads and ranks alike. On ranks, only
 /// rank 0 touches the output folder; every decision that changes what the
 /// ranks do next (stop, checkpoint) is agreed through `Engine::any`.
 pub fn run_with<E: Engine>(
     opts: &RunOptions,
     stop: &AtomicBool,
     mut progress: impl FnMut(f64, f64, f64),
-    engine_of: impl FnOnce(&Config, Simulation) -> Result<E, String>,
+    engine_of: impl FnOnce(&Config, Simulation, Option<RankLayout>) -> Result<E, String>,
 ) -> Result<RunSummary, String> {
-    let ck = read_checkpoint(&opts.restart).map_err(|e| e.to_string())?;
+    let mut ck = read_checkpoint(&opts.restart).map_err(|e| e.to_string())?;
+    let layout = ck.layout.take();
     let (stored_time, stored_step) = (ck.state.time, ck.state.step);
     let (cfg, sim) = resume(ck, opts.rate, opts.sum_order)
         .map_err(|e| format!("{}: {e}", opts.restart.display()))?;
@@ -301,7 +314,7 @@ pub fn run_with<E: Engine>(
         });
     }
     let n = sim.particles.len();
-    let mut engine = engine_of(&cfg, sim)?;
+    let mut engine = engine_of(&cfg, sim, layout)?;
     let ck_path = opts.out.join("checkpoint.h5");
     // The files, on the writing rank; the others learn whether it could
     // open them.

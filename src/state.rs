@@ -73,3 +73,39 @@ pub struct PackStats {
     /// Steps taken while settling.
     pub steps: u64,
 }
+
+/// How a run on K ranks in the list order of the sums had the bed laid out
+/// at a checkpoint: what a restart on K ranks needs to go on bit for bit
+/// (in the list order each rank's sums follow its particles' order and its
+/// lists' history; docs/mpi-design.md, "The list order on ranks"). Any
+/// other restart splits the bed afresh.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RankLayout {
+    /// The slabs' axis: 0, 1 or 2 (x, y or z).
+    pub axis: u32,
+    /// The K - 1 inner slab bounds of the last split, m, ascending.
+    pub bounds: Vec<Real>,
+    /// The ghost halo and the margin the layout was chosen with, m.
+    pub halo: Real,
+    pub margin: Real,
+    /// Per rank, in rank order.
+    pub ranks: Vec<RankSlab>,
+}
+
+/// One rank's part of a [`RankLayout`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RankSlab {
+    /// Particle ids in the rank's memory order: the ghosts below its slab,
+    /// its owned ones, the ghosts above.
+    pub ids: Vec<u32>,
+    /// Where in `ids` its owned ones are.
+    pub owned: std::ops::Range<usize>,
+    /// The positions its lists were last built from, one per entry of
+    /// `ids`, m.
+    pub ref_pos: Vec<Vec3>,
+    /// Its owned spheres' positions at the last split, m (how far each may
+    /// move before the next).
+    pub split_pos: Vec<Vec3>,
+    /// Its neighbour-list builds so far (the log's count is their sum).
+    pub rebuilds: u64,
+}

@@ -7,9 +7,11 @@
 
 mod common;
 
-use silo::config::Config;
+use silo::config::{Config, SumOrder};
 use silo::decomp::{Rebalance, SlabRun, ThreadTransport, Transport};
 use silo::diagnostics::{measure, Diagnostics};
+use silo::io::{read_checkpoint, write_checkpoint, Checkpoint};
+use silo::run::Engine;
 use silo::state::State;
 use silo::step::Simulation;
 
@@ -63,7 +65,7 @@ fn decomposed(
                     run.set_rebalance(rebalance);
                     let counts = run.counts();
                     let me = run.transport().rank();
-                    let mine: Vec<u32> = run.sim.particles.id[..run.owned].to_vec();
+                    let mine: Vec<u32> = run.sim.particles.id[run.owned.clone()].to_vec();
                     for _ in 0..STEPS {
                         run.step().unwrap();
                     }
@@ -152,15 +154,187 @@ fn slabs_with_ghosts_give_the_bits_of_one_simulation() {
     }
 }
 
+/// `steps` steps of the bed `bed` on `k` thread ranks in the list order;
+/// with `stop_at`, the run checkpoints there (through the file, as `silo
+/// run` does), and new ranks go on from that file, from its rank layout
+/// when `keep_layout` (else the bed is split afresh). The whole bed at the
+/// end, and the checkpoint.
+fn list_run(
+    cfg: &Config,
+    bed: &State,
+    k: usize,
+    stop_at: Option<u64>,
+    keep_layout: bool,
+    file: &std::path::Path,
+) -> (State, Option<Checkpoint>) {
+    let first = start(cfg, bed);
+    let recirculation = first.recirculation.clone();
+    let state = first.snapshot();
+    let pairs = ThreadTransport::ranks(k)
+        .into_iter()
+        .zip(ThreadTransport::ranks(k));
+    let handles: Vec<_> = pairs
+        .map(|(t, t2)| {
+            let (cfg, state, recirculation) = (cfg.clone(), state.clone(), recirculation.clone());
+            let file = file.to_path_buf();
+            std::thread::spawn(move || {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(1)
+                    .build()
+                    .unwrap();
+                pool.install(|| {
+                    let mut run = SlabRun::new(t, &cfg, state, recirculation, 1.0).unwrap();
+                    let Some(stop) = stop_at else {
+                        run.advance(STEPS).unwrap();
+                        return (run.gather(), None);
+                    };
+                    run.advance(stop).unwrap();
+                    if let Some(ck) = Engine::checkpoint(&run, &cfg) {
+                        write_checkpoint(&file, &ck).unwrap();
+                    }
+                    // Every rank waits for rank 0's file.
+                    run.transport().any(false);
+                    let stored = read_checkpoint(&file).unwrap();
+                    let mut ck = stored.clone();
+                    let layout = ck.layout.take().filter(|_| keep_layout);
+                    let (cfg, mut sim) = silo::restart::resume(ck, None, None).unwrap();
+                    let recirculation = sim.recirculation.take();
+                    let (mut run, why) =
+                        SlabRun::resumed(t2, &cfg, sim.snapshot(), recirculation, 1.0, layout)
+                            .unwrap();
+                    assert!(why.is_none(), "{why:?}");
+                    run.advance(STEPS - stop).unwrap();
+                    (run.gather(), Some(stored))
+                })
+            })
+        })
+        .collect();
+    let mut results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+    results.swap_remove(0)
+}
+
+/// The bits of two beds, particles and contacts.
+fn same_bits(a: &State, b: &State) -> bool {
+    let springs = |s: &State| -> Vec<(u32, u32, [u64; 3])> {
+        s.history
+            .pairs
+            .iter()
+            .chain(&s.history.walls)
+            .map(|&(i, j, v)| (i, j, [v.x, v.y, v.z].map(f64::to_bits)))
+            .collect()
+    };
+    bits(a) == bits(b) && springs(a) == springs(b)
+}
+
+/// In the list order each rank's sums follow its layout: K ranks give the
+/// bits of K ranks (the same run twice), and a run stopped at a checkpoint
+/// goes on from the rank layout the checkpoint holds with the bits of the
+/// uninterrupted run; split afresh at the restart instead, it goes on with
+/// other bits (what the layout is for).
 #[test]
-fn the_list_order_is_refused() {
-    let cfg = common::silo_config(common::SMALL_SILO, 100, "seed: 5\n");
-    let (sim, _) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();
-    let t = ThreadTransport::ranks(1).pop().unwrap();
-    let err = SlabRun::new(t, &cfg, sim.snapshot(), None, 1.0)
-        .err()
-        .expect("refused");
-    assert!(err.contains("sum_order"), "{err}");
+fn in_the_list_order_a_restart_on_as_many_ranks_takes_up_the_layout() {
+    let mut cfg = input();
+    cfg.sum_order = SumOrder::List;
+    let (packed, _) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();
+    // Stirred, so that the lists are rebuilt and spheres change cells
+    // between splits (a settled bed flows too slowly for that in 12000
+    // steps, and a fresh split then sums in the same order).
+    let mut bed = packed.snapshot();
+    for (i, v) in bed.particles.vel.iter_mut().enumerate() {
+        let u = |k: usize| ((i * 7919 + k * 104729) % 1000) as f64 / 1000.0 - 0.5;
+        *v = silo::math::Vec3::new(u(1), u(2), u(3));
+    }
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("list-order-layout");
+    std::fs::create_dir_all(&dir).unwrap();
+    for k in [2, 3] {
+        let ck = |name: &str| dir.join(format!("{name}{k}.h5"));
+        let (whole, _) = list_run(&cfg, &bed, k, None, true, &ck("none"));
+        let (again, _) = list_run(&cfg, &bed, k, None, true, &ck("none"));
+        assert!(same_bits(&whole, &again), "K = {k}: the same run twice");
+        // Mid-way between two removals (every 1000 steps at 6000/min), a
+        // split and dozens of list builds behind it.
+        let (resumed, stored) = list_run(&cfg, &bed, k, Some(STEPS / 2 + 437), true, &ck("mid"));
+        let stored = stored.unwrap();
+        let layout = stored
+            .layout
+            .as_ref()
+            .expect("a list-order checkpoint of ranks");
+        assert_eq!(layout.ranks.len(), k);
+        eprintln!(
+            "K = {k}: list builds per rank {:?}",
+            layout.ranks.iter().map(|r| r.rebuilds).collect::<Vec<_>>()
+        );
+        assert!(
+            layout.ranks.iter().all(|r| r.ids.len() > r.owned.len()),
+            "K = {k}: every rank has ghosts"
+        );
+        assert!(
+            same_bits(&whole, &resumed),
+            "K = {k}: resumed from the layout, the bits of the uninterrupted run"
+        );
+        let (afresh, _) = list_run(&cfg, &bed, k, Some(STEPS / 2 + 437), false, &ck("afresh"));
+        assert!(
+            !same_bits(&whole, &afresh),
+            "K = {k}: split afresh, the list order sums otherwise"
+        );
+        if k == 2 {
+            let (canonical, _) = {
+                let mut c = cfg.clone();
+                c.sum_order = SumOrder::Canonical;
+                (decomposed(&c, &bed, 2, 1.0, Rebalance::NEVER).0, ())
+            };
+            assert!(
+                !same_bits(&whole, &canonical),
+                "the list order is not the canonical one"
+            );
+        }
+    }
+}
+
+/// A stored layout is checked like the rest of a checkpoint: a particle
+/// owned twice, a layout of a canonical run, bounds out of order.
+#[test]
+fn a_bad_rank_layout_is_refused_by_name() {
+    let mut cfg = input();
+    cfg.sum_order = SumOrder::List;
+    let (packed, _) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bad-layout");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("ck.h5");
+    let (_, stored) = list_run(&cfg, &packed.snapshot(), 3, Some(500), true, &file);
+    let good = stored.unwrap();
+    assert!(good.layout.is_some());
+    let bad = |change: &dyn Fn(&mut Checkpoint), says: &str| {
+        let mut ck = good.clone();
+        change(&mut ck);
+        let err = write_checkpoint(dir.join("bad.h5"), &ck)
+            .err()
+            .unwrap_or_else(|| panic!("accepted: {says}"))
+            .to_string();
+        assert!(err.contains(says), "{err}");
+    };
+    bad(
+        &|ck| {
+            let l = ck.layout.as_mut().unwrap();
+            let id = l.ranks[0].ids[l.ranks[0].owned.start];
+            let e = l.ranks[1].owned.start;
+            l.ranks[1].ids[e] = id;
+        },
+        "ranks:",
+    );
+    bad(
+        &|ck| {
+            let mut c = Config::from_yaml(&ck.config_yaml).unwrap();
+            c.sum_order = SumOrder::Canonical;
+            ck.config_yaml = c.to_yaml();
+        },
+        "sum_order: canonical",
+    );
+    bad(
+        &|ck| ck.layout.as_mut().unwrap().bounds.reverse(),
+        "ranks/bounds",
+    );
+    bad(&|ck| ck.layout.as_mut().unwrap().ranks.truncate(1), "ranks");
 }
 
 /// `silo pack` on K ranks (here threads speaking the ranks' protocol):

@@ -300,6 +300,62 @@ seed: 5
         );
     }
 
+    /// `--sum-order list` on ranks: the checkpoint holds each rank's layout,
+    /// and a restart on as many ranks (in the list order without being
+    /// told) continues with the bits of the uninterrupted run, its whole
+    /// log included (the neighbour-build count too); on 3 ranks or on
+    /// threads the run goes on with a note that the bits are others.
+    #[test]
+    fn a_list_order_run_of_two_ranks_restarts_on_two_ranks_bit_for_bit() {
+        let d = dir("list-order");
+        let run_list = |k: usize, from: &Path, out: &Path, until: f64| {
+            let mut c = mpirun(k);
+            c.arg("run")
+                .arg("--restart")
+                .arg(from)
+                .arg("-o")
+                .arg(out)
+                .args(["--until", &until.to_string(), "--sum-order", "list"]);
+            ok(c.output().unwrap(), &format!("list-order run to {until} s"))
+        };
+        let whole = d.join("whole");
+        let said = run_list(2, pack(), &whole, 0.1);
+        assert!(said.contains("list order on 2 ranks"), "{said}");
+        let half = d.join("half");
+        run_list(2, pack(), &half, 0.05);
+        let from = d.join("half.h5");
+        std::fs::copy(half.join("checkpoint.h5"), &from).unwrap();
+        let stored = checkpoint_at(&from);
+        let layout = stored.layout.as_ref().expect("a rank layout");
+        assert_eq!(layout.ranks.len(), 2);
+        let order = silo::config::Config::from_yaml(&stored.config_yaml)
+            .unwrap()
+            .sum_order;
+        assert_eq!(order, silo::config::SumOrder::List, "the input records it");
+        let said = run(mpirun(2), &from, &half, 0.1);
+        assert!(!said.contains("note"), "a plain continuation: {said}");
+        assert_same_bed(&checkpoint(&whole), &checkpoint(&half), "2 ranks, then 2");
+        let rows = |dir: &Path| -> Vec<String> {
+            std::fs::read_to_string(dir.join("log.csv"))
+                .unwrap()
+                .lines()
+                .filter(|l| !l.starts_with('#'))
+                .map(String::from)
+                .collect()
+        };
+        assert!(
+            rows(&half) == rows(&whole),
+            "the whole log, build count too"
+        );
+        // Elsewhere it runs, and says the bits are others.
+        let three = d.join("three");
+        let said = run(mpirun(3), &from, &three, 0.06);
+        assert!(said.contains("split afresh"), "{said}");
+        let alone = d.join("alone");
+        let said = run(threads(1), &from, &alone, 0.06);
+        assert!(said.contains("only a restart on 2 ranks"), "{said}");
+    }
+
     /// Wait for `child` at most `limit`; kill it and fail past that.
     fn wait_at_most(child: &mut std::process::Child, limit: Duration, what: &str) -> i32 {
         let start = Instant::now();

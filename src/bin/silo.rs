@@ -79,8 +79,10 @@ enum Command {
         #[arg(long, value_parser = positive, allow_negative_numbers = true)]
         wall_limit: Option<f64>,
         /// Order of the force sums from here on, recorded in the checkpoint
-        /// (default: the stored input's `sum_order`; ranks always sum in
-        /// the canonical order).
+        /// (default: the stored input's `sum_order` on threads; on ranks the
+        /// canonical order, which gives the bits of threads, unless the
+        /// checkpoint is a list-order run of ranks; `list` on ranks is
+        /// faster and matches only runs on as many ranks).
         #[arg(long, value_enum)]
         sum_order: Option<SumOrder>,
     },
@@ -129,6 +131,10 @@ enum Command {
         /// Thread counts to time, comma separated.
         #[arg(long, value_delimiter = ',', default_values_t = vec![1usize, 2])]
         thread_counts: Vec<usize>,
+        /// Order of the force sums (default: the input's `sum_order` on
+        /// threads, the canonical order on ranks, as `silo run`).
+        #[arg(long, value_enum)]
+        sum_order: Option<SumOrder>,
     },
 }
 
@@ -483,11 +489,17 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
             repeats,
             warmup,
             thread_counts,
+            sum_order,
         } => {
             check_threads("--thread-counts", &thread_counts)?;
             let mut cfg = load(&input)?;
             if let Some(r) = rate {
                 cfg.set_rate(r)?;
+            }
+            match sum_order {
+                Some(order) => cfg.sum_order = order,
+                None if ranks.size > 1 => cfg.sum_order = SumOrder::Canonical,
+                None => {}
             }
             let bed = match bed {
                 Some(path) => silo::bench::bed_of(&cfg, &path)?,
@@ -504,7 +516,7 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
                 }
             };
             say!(ranks,
-                "\n{}{} particles, dt = {:e} s, recirculation {} /min, {steps} steps x {repeats} repeats after {warmup} warm-up steps, {} pair kernel",
+                "\n{}{} particles, dt = {:e} s, recirculation {} /min, {steps} steps x {repeats} repeats after {warmup} warm-up steps, {} pair kernel, sums in {} order",
                 if ranks.size > 1 {
                     format!("{} MPI ranks, threads per rank below; ", ranks.size)
                 } else {
@@ -513,7 +525,8 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
                 bed.particles.len(),
                 bed.dt,
                 cfg.discharge.rate_per_min,
-                silo::forces::Kernel::detect().name()
+                silo::forces::Kernel::detect().name(),
+                cfg.sum_order.name()
             );
             say!(ranks,
                 "percent of the timed wall time; pairs and walls are their tasks' time per thread inside the force phase, whose rest is waiting"

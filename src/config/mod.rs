@@ -210,6 +210,14 @@ impl SumOrder {
     fn is_default(&self) -> bool {
         *self == SumOrder::List
     }
+
+    /// The input's spelling.
+    pub fn name(&self) -> &'static str {
+        match self {
+            SumOrder::List => "list",
+            SumOrder::Canonical => "canonical",
+        }
+    }
 }
 
 fn default_gravity() -> [f64; 3] {

@@ -6,7 +6,9 @@
 //! `Transport`: `ThreadTransport` runs the ranks as threads of one process
 //! (what the tests use without MPI), `mpi::MpiTransport` (feature `mpi`)
 //! runs them as MPI ranks. With `sum_order: canonical` the ranks together
-//! give the bits of one simulation (tests/decomposition.rs).
+//! give the bits of one simulation (tests/decomposition.rs); with `sum_order:
+//! list` they are faster and give the same bits for the same rank count
+//! only (docs/mpi-design.md, "The list order on ranks").
 
 pub mod launch;
 #[cfg(feature = "mpi")]
@@ -28,8 +30,9 @@ use crate::math::{Real, Vec3};
 use crate::particles::Particles;
 use crate::run::{Engine, FrameSink};
 use crate::scene::Scene;
-use crate::state::{History, State};
+use crate::state::{History, RankLayout, RankSlab, State};
 use crate::step::{Clock, Instability, Simulation, StageTimers};
+use std::ops::Range;
 use std::time::{Duration, Instant};
 
 /// The ghost margin of production runs on ranks, in skins: ghosts within
@@ -108,7 +111,7 @@ impl Slabs {
     }
 
     /// Slab s along the axis: `[lo, hi)`, open to infinity at the ends.
-    fn range(&self, s: usize) -> (Real, Real) {
+    pub fn range(&self, s: usize) -> (Real, Real) {
         let lo = if s == 0 {
             Real::NEG_INFINITY
         } else {
@@ -125,16 +128,16 @@ impl Slabs {
 }
 
 /// One rank's slab of a decomposed run (see the module notes): its
-/// simulation holds the owned particles first, then the ghosts, each in
-/// the order of the cells they lie in.
+/// simulation holds the ghosts below its slab, its owned particles, then
+/// the ghosts above, each in the order of the cells they lie in.
 pub struct SlabRun<T: Transport> {
     transport: T,
     cfg: Config,
     scene: Scene,
-    /// The slab's simulation (owned particles, then ghosts).
+    /// The slab's simulation (ghosts below, owned particles, ghosts above).
     pub sim: Simulation,
-    /// Owned particles: `sim.particles[..owned]`.
-    pub owned: usize,
+    /// Owned particles: `sim.particles[owned]`.
+    pub owned: Range<usize>,
     slabs: Slabs,
     /// Ghosts are the particles within this distance of a slab, m.
     halo: Real,
@@ -190,7 +193,7 @@ pub struct SlabRun<T: Transport> {
 
 impl<T: Transport> SlabRun<T> {
     /// This rank's slab of the bed `state` (the same on every rank), run
-    /// with input `cfg` (which must say `sum_order: canonical`), with its
+    /// with input `cfg` (in either order of the sums, `balances_cost`), with its
     /// recirculation from `recirculation`, in `transport.size()` slabs
     /// along the scene's longest side, with a margin of `margin_skins`
     /// skins. Collective: every rank calls it with the same state.
@@ -225,9 +228,80 @@ impl<T: Transport> SlabRun<T> {
         recirculation: Option<(Discharge, DischargeGeometry)>,
         margin_skins: Real,
     ) -> Result<Self, String> {
-        if cfg.sum_order != SumOrder::Canonical {
-            return Err("sum_order: ranks match one process only with sum_order: canonical; set it in the input (docs/input.md)".into());
+        let mut run = SlabRun::unsplit(
+            transport,
+            cfg,
+            scene,
+            dt,
+            &state,
+            recirculation,
+            margin_skins,
+        )?;
+        run.split(state);
+        Ok(run)
+    }
+
+    /// `new`, continuing a run of as many ranks in the list order from
+    /// `layout` (its checkpoint's), bit for bit. Without a layout that
+    /// fits (another rank count, halo or axis; the canonical order, which
+    /// needs none) the bed is split afresh, and the reason comes back for
+    /// a note. Collective: every rank calls it with the same arguments.
+    pub fn resumed(
+        transport: T,
+        cfg: &Config,
+        state: State,
+        recirculation: Option<(Discharge, DischargeGeometry)>,
+        margin_skins: Real,
+        layout: Option<RankLayout>,
+    ) -> Result<(Self, Option<String>), String> {
+        let scene = cfg.scene().map_err(|e| e.to_string())?;
+        let dt = cfg.time.dt;
+        let mut run = SlabRun::unsplit(
+            transport,
+            cfg,
+            scene,
+            dt,
+            &state,
+            recirculation,
+            margin_skins,
+        )?;
+        let k = run.transport.size();
+        let why = match &layout {
+            None => None,
+            Some(_) if run.cfg.sum_order != SumOrder::List => {
+                Some("the run goes on in the canonical order, which needs no layout".to_owned())
+            }
+            Some(l) if l.ranks.len() != k => Some(format!(
+                "the checkpoint's layout is of {} ranks, not {k}",
+                l.ranks.len()
+            )),
+            Some(l)
+                if l.axis as usize != run.slabs.axis
+                    || l.halo != run.halo
+                    || l.margin != run.margin =>
+            {
+                Some("the checkpoint's layout has another slab axis, halo or margin".to_owned())
+            }
+            Some(_) => None,
+        };
+        match layout {
+            Some(l) if why.is_none() => run.take_layout(state, l),
+            _ => run.split(state),
         }
+        Ok((run, why))
+    }
+
+    /// The run before its first split: settings, buffers and an empty
+    /// simulation at the time of `state`.
+    fn unsplit(
+        transport: T,
+        cfg: &Config,
+        scene: Scene,
+        dt: Real,
+        state: &State,
+        recirculation: Option<(Discharge, DischargeGeometry)>,
+        margin_skins: Real,
+    ) -> Result<Self, String> {
         if !(margin_skins > 0.0 && margin_skins.is_finite()) {
             return Err(format!(
                 "the ghost margin must be a positive number of skins, got {margin_skins}"
@@ -235,7 +309,8 @@ impl<T: Transport> SlabRun<T> {
         }
         let mut cfg = cfg.clone();
         // Owned-then-ghosts stays as it is between redistributions: no
-        // reordering (the canonical order does not care about the layout).
+        // reordering (the ghost lists index the layout, and each split lays
+        // it out in cell order).
         cfg.neighbor.reorder_every = 0;
         let skin = cfg.skin();
         let margin = margin_skins * skin;
@@ -260,11 +335,11 @@ impl<T: Transport> SlabRun<T> {
             rebuilds: 0,
         };
         let sim = Simulation::resume(&cfg, scene.clone(), empty, dt);
-        let mut run = SlabRun {
+        Ok(SlabRun {
             transport,
             scene,
             sim,
-            owned: 0,
+            owned: 0..0,
             slabs: Slabs {
                 axis,
                 bounds: Vec::new(),
@@ -300,9 +375,7 @@ impl<T: Transport> SlabRun<T> {
             bed_len: state.particles.len(),
             force_sum: Vec::new(),
             cfg,
-        };
-        run.split(state);
-        Ok(run)
+        })
     }
 
     pub fn transport(&self) -> &T {
@@ -313,6 +386,15 @@ impl<T: Transport> SlabRun<T> {
     /// bits do not depend on it). Collective: the same on every rank.
     pub fn set_rebalance(&mut self, rebalance: Rebalance) {
         self.rebalance = rebalance;
+    }
+
+    /// Do the slabs follow the ranks' measured cost? In the canonical order
+    /// only: there the bounds cannot change a bit. In the list order each
+    /// rank's sums follow its layout, so the slabs split by count alone and
+    /// never early (a split that followed the clock would make the bits
+    /// depend on timing).
+    pub fn balances_cost(&self) -> bool {
+        self.cfg.sum_order == SumOrder::Canonical
     }
 
     pub fn slabs(&self) -> &Slabs {
@@ -331,7 +413,10 @@ impl<T: Transport> SlabRun<T> {
 
     /// Owned and ghost counts of this rank.
     pub fn counts(&self) -> (usize, usize) {
-        (self.owned, self.sim.particles.len() - self.owned)
+        (
+            self.owned.len(),
+            self.sim.particles.len() - self.owned.len(),
+        )
     }
 
     /// The recirculation (the same on every rank).
@@ -343,7 +428,7 @@ impl<T: Transport> SlabRun<T> {
     pub fn gather(&self) -> State {
         let all = self
             .transport
-            .all_gather(&Share::of(&self.sim, self.owned).encode());
+            .all_gather(&Share::of(&self.sim, self.owned.clone()).encode());
         let shares: Vec<Share> = all.iter().map(|b| Share::decode(b)).collect();
         Share::assemble(&shares, self.time(), self.step)
     }
@@ -351,13 +436,60 @@ impl<T: Transport> SlabRun<T> {
     /// The log's scalars of the whole bed, on every rank: each rank's exact
     /// partial sums, merged. Collective.
     pub fn diagnostics(&self) -> Diagnostics {
-        let mine = measure_share(&self.sim, self.owned);
+        let mine = measure_share(&self.sim, self.owned.clone());
         let all = self.transport.all_gather(&mine.encode());
         let mut sums = DiagnosticSums::default();
         for b in &all {
             sums.merge(&DiagnosticSums::decode(b));
         }
         sums.finish(&self.sim)
+    }
+
+    /// Every rank's layout, on rank 0 (`None` elsewhere), in the list
+    /// order: what a restart on as many ranks takes up (`resumed`). The
+    /// canonical order needs none: `Some(None)`. Collective.
+    fn layout(&self) -> Option<Option<RankLayout>> {
+        if self.balances_cost() {
+            return Some(None);
+        }
+        let p = &self.sim.particles;
+        let (owned, n) = (self.owned.len(), p.len());
+        let mut mine = Vec::with_capacity(4 + 4 * n + 3 * owned);
+        let rebuilds = self.rebuilds_before + self.sim.rebuilds;
+        let first = self.owned.start;
+        mine.extend([first as f64, owned as f64, n as f64, rebuilds as f64]);
+        mine.extend(p.id.iter().map(|&id| id as f64));
+        for v in self.sim.lists.ref_pos.iter().chain(&self.since) {
+            mine.extend_from_slice(v.as_slice());
+        }
+        let all = self.transport.gather_to_root(&mine)?;
+        let v3 = |w: &[f64]| -> Vec<Vec3> {
+            w.chunks_exact(3)
+                .map(|c| Vec3::new(c[0], c[1], c[2]))
+                .collect()
+        };
+        let ranks = all
+            .iter()
+            .map(|w| {
+                let (first, owned, n) = (w[0] as usize, w[1] as usize, w[2] as usize);
+                let (ids, rest) = w[4..].split_at(n);
+                let (refs, since) = rest.split_at(3 * n);
+                RankSlab {
+                    ids: ids.iter().map(|&id| id as u32).collect(),
+                    owned: first..first + owned,
+                    ref_pos: v3(refs),
+                    split_pos: v3(since),
+                    rebuilds: w[3] as u64,
+                }
+            })
+            .collect();
+        Some(Some(RankLayout {
+            axis: self.slabs.axis as u32,
+            bounds: self.slabs.bounds.clone(),
+            halo: self.halo,
+            margin: self.margin,
+            ranks,
+        }))
     }
 
     /// Take this rank's slab of the whole bed `state`.
@@ -368,9 +500,14 @@ impl<T: Transport> SlabRun<T> {
         // Balance the cost: each sphere weighs what a sphere of the rank
         // that held it cost per step since the last split (the bits do not
         // depend on where the bounds fall).
-        let cost = self.measured_costs();
+        let by_cost = self.balances_cost();
+        let cost = if by_cost {
+            self.measured_costs()
+        } else {
+            Vec::new()
+        };
         let old = self.slabs.clone();
-        let first = old.count() != k;
+        let first = old.count() != k || !by_cost;
         self.slabs = Slabs::weighted(
             &p.pos,
             |i| {
@@ -386,51 +523,145 @@ impl<T: Transport> SlabRun<T> {
         // Every rank sees the whole bed: who owns what, and who holds what
         // as a ghost, in ascending id (the gathered state is by id).
         let owner: Vec<usize> = p.pos.iter().map(|x| self.slabs.owner(x)).collect();
-        let mut local: Vec<usize> = (0..p.len()).filter(|&i| owner[i] == me).collect();
-        let owned = local.len();
-        let ghost_of = |s: usize, i: usize| self.slabs.is_ghost_of(s, &p.pos[i], self.halo);
-        local.extend((0..p.len()).filter(|&i| ghost_of(me, i)));
-        // Owned, then ghosts, each in cell order: neighbours near in memory
-        // (ids carry no locality once the bed has flowed; the sums do not
-        // depend on the order).
+        let (slabs, halo) = (self.slabs.clone(), self.halo);
+        let ghost_of = |s: usize, i: usize| slabs.is_ghost_of(s, &p.pos[i], halo);
+        let (a, lo) = (self.slabs.axis, self.slabs.range(me).0);
+        let (mut below, mut mine, mut above) = (Vec::new(), Vec::new(), Vec::new());
+        for (i, &o) in owner.iter().enumerate() {
+            if o == me {
+                mine.push(i);
+            } else if ghost_of(me, i) {
+                if p.pos[i][a] < lo {
+                    below.push(i);
+                } else {
+                    above.push(i);
+                }
+            }
+        }
+        // Each part in cell order, layers across the slab axis first:
+        // neighbours near in memory (ids carry no locality once the bed
+        // has flowed; the canonical sums do not depend on the order), and
+        // a list chunk's partners in its own layer and the next, the two
+        // windows its force array covers (`forces::Reach`), the ghosts
+        // being the next layer at either end of the slab. (With owned
+        // first and z first whatever the axis, a chunk along a boundary
+        // across y also reached the ghosts at the end: the 2.4e5 bed ran
+        // on 2 ranks in the list order at 5.0e6 particle-steps/s, its sums
+        // 62 % of the time, against 1.07e7 and 18 % in this order.)
         let h = self.cell;
-        let cell = |i: usize| {
-            let x = &p.pos[i];
-            let c = |v: Real| (v / h).floor() as i64;
-            (c(x[2]), c(x[1]), c(x[0]))
+        let (b, c) = ([2, 2, 1][a], [1, 0, 0][a]);
+        let cell = |i: &usize| {
+            let x = &p.pos[*i];
+            let at = |v: Real| (v / h).floor() as i64;
+            (at(x[a]), at(x[b]), at(x[c]))
         };
-        local[..owned].sort_by_cached_key(|&i| cell(i));
-        local[owned..].sort_by_cached_key(|&i| cell(i));
-        for q in 0..k {
+        for part in [&mut below, &mut mine, &mut above] {
+            part.sort_by_cached_key(cell);
+        }
+        let owned = below.len()..below.len() + mine.len();
+        let mut local = below;
+        local.append(&mut mine);
+        local.append(&mut above);
+        self.link(&owner, &local, owned.clone(), ghost_of);
+        if self.redistributions > 0 {
+            // Arrivals: owned now, not before (ids are 0..n).
+            let mut before = vec![false; p.len()];
+            for &id in &self.sim.particles.id[self.owned.clone()] {
+                before[id as usize] = true;
+            }
+            self.stats.arrived += local[owned.clone()]
+                .iter()
+                .filter(|&&i| !before[p.id[i] as usize])
+                .count() as u64;
+        }
+        self.install(&state, &local, owned, None);
+    }
+
+    /// Take up this rank's part of `layout` (a list-order run's, at the
+    /// checkpoint `state` was read from) as the uninterrupted run had it:
+    /// the same particles in the same order, lists from the same reference
+    /// positions, the same allowances to the next split.
+    fn take_layout(&mut self, state: State, layout: RankLayout) {
+        let (k, me) = (self.transport.size(), self.transport.rank());
+        let p = &state.particles;
+        let n = p.len();
+        let mut at = vec![0usize; n];
+        for (i, &id) in p.id.iter().enumerate() {
+            at[id as usize] = i;
+        }
+        let mut owner = vec![0usize; n];
+        let mut ghost = vec![vec![false; n]; k];
+        for (r, slab) in layout.ranks.iter().enumerate() {
+            for (e, &id) in slab.ids.iter().enumerate() {
+                if slab.owned.contains(&e) {
+                    owner[at[id as usize]] = r;
+                } else {
+                    ghost[r][at[id as usize]] = true;
+                }
+            }
+        }
+        self.slabs = Slabs {
+            axis: layout.axis as usize,
+            bounds: layout.bounds,
+        };
+        let mut slabs = layout.ranks;
+        let mine: RankSlab = slabs.swap_remove(me);
+        let local: Vec<usize> = mine.ids.iter().map(|&id| at[id as usize]).collect();
+        self.link(&owner, &local, mine.owned.clone(), |q, i| ghost[q][i]);
+        self.install(
+            &state,
+            &local,
+            mine.owned,
+            Some((mine.ref_pos, mine.split_pos)),
+        );
+        self.rebuilds_before = mine.rebuilds;
+    }
+
+    /// The ghost lists of the local order `local` (indices into the whole
+    /// bed, those at `owned` owned): to each rank q, the owned spheres it
+    /// `holds(q, i)` as ghosts; from it, the ghosts `owner` says it owns.
+    /// Both sides list them in their local order, which is the same order.
+    fn link(
+        &mut self,
+        owner: &[usize],
+        local: &[usize],
+        owned: Range<usize>,
+        holds: impl Fn(usize, usize) -> bool,
+    ) {
+        let me = self.transport.rank();
+        for q in 0..self.transport.size() {
             self.send[q].clear();
             self.recv[q].clear();
             if q == me {
                 continue;
             }
-            for (o, &i) in local[..owned].iter().enumerate() {
-                if ghost_of(q, i) {
-                    self.send[q].push(o as u32);
-                }
-            }
-            for (o, &i) in local.iter().enumerate().skip(owned) {
-                if owner[i] == q {
+            for (o, &i) in local.iter().enumerate() {
+                if owned.contains(&o) {
+                    if holds(q, i) {
+                        self.send[q].push(o as u32);
+                    }
+                } else if owner[i] == q {
                     self.recv[q].push(o as u32);
                 }
             }
         }
-        if self.redistributions > 0 {
-            // Arrivals: owned now, not before (ids are 0..n).
-            let mut before = vec![false; p.len()];
-            for &id in &self.sim.particles.id[..self.owned] {
-                before[id as usize] = true;
-            }
-            self.stats.arrived += local[..owned]
-                .iter()
-                .filter(|&&i| !before[p.id[i] as usize])
-                .count() as u64;
-        }
+    }
+
+    /// Make this rank's simulation of the particles `local` of the whole
+    /// bed `state` (indices, those at `owned` owned), lists built at the
+    /// current positions, or from `stored` (the reference positions and
+    /// the owned positions at the last split, of a layout).
+    fn install(
+        &mut self,
+        state: &State,
+        local: &[usize],
+        owned: Range<usize>,
+        stored: Option<(Vec<Vec3>, Vec<Vec3>)>,
+    ) {
+        let me = self.transport.rank();
+        let p = &state.particles;
         let mut q = Particles::default();
-        for &i in &local {
+        for &i in local {
             q.id.push(p.id[i]);
             q.pos.push(p.pos[i]);
             q.vel.push(p.vel[i]);
@@ -460,12 +691,15 @@ impl<T: Transport> SlabRun<T> {
                 .copied()
                 .collect(),
         };
-        self.since = q.pos[..owned].to_vec();
+        let (ref_pos, since) =
+            stored.unwrap_or_else(|| (q.pos.clone(), q.pos[owned.clone()].to_vec()));
+        self.since = since;
         // How far each owned sphere may move before a redistribution is
         // due: the margin, or more with room to the next slab (a sphere
         // falling inside its slab needs none; docs/mpi-design.md).
         let (r, m) = (0.5 * self.cfg.particles.diameter, self.margin);
-        self.allowed2 = q.pos[..owned]
+        self.allowed2 = self
+            .since
             .iter()
             .map(|x| {
                 let a = m + (0.5 * self.slabs.room(me, x) - 2.0 * r - 2.0 * m).max(0.0);
@@ -473,7 +707,7 @@ impl<T: Transport> SlabRun<T> {
             })
             .collect();
         let sub = State {
-            ref_pos: q.pos.clone(),
+            ref_pos,
             particles: q,
             history,
             time: state.time,
@@ -498,7 +732,7 @@ impl<T: Transport> SlabRun<T> {
         let k = self.transport.size();
         let steps = self.stats.steps - self.steps_at_split;
         let secs = self.cpu_since_split();
-        let mine = [secs / ((self.owned as Real).max(1.0) * steps.max(1) as Real)];
+        let mine = [secs / ((self.owned.len() as Real).max(1.0) * steps.max(1) as Real)];
         let all = self.transport.all_gather(&mine);
         self.steps_at_split = self.stats.steps;
         self.compute_at_split = self.stats.compute_cpu;
@@ -584,7 +818,7 @@ impl<T: Transport> SlabRun<T> {
     /// the last redistribution?
     fn beyond_margin(&self) -> bool {
         let p = &self.sim.particles;
-        p.pos[..self.owned]
+        p.pos[self.owned.clone()]
             .iter()
             .zip(&self.since)
             .zip(&self.allowed2)
@@ -631,7 +865,8 @@ impl<T: Transport> SlabRun<T> {
         }
         // Every rank holds the same window, so all decide alike.
         let steps = self.stats.steps - self.steps_at_split;
-        let rebalances = flags & DUE == 0 && self.rebalance.due(&self.window, steps);
+        let rebalances =
+            flags & DUE == 0 && self.balances_cost() && self.rebalance.due(&self.window, steps);
         if rebalances {
             self.stats.rebalances += 1;
         }
@@ -639,7 +874,7 @@ impl<T: Transport> SlabRun<T> {
         let t1 = Instant::now();
         self.stats.exchange += t1 - t0;
         if due {
-            let mine = Share::of(&self.sim, self.owned).encode();
+            let mine = Share::of(&self.sim, self.owned.clone()).encode();
             self.stats.redistribution_words += mine.len() as u64;
             let all = self.transport.all_gather(&mine);
             let shares: Vec<Share> = all.iter().map(|b| Share::decode(b)).collect();
@@ -682,8 +917,8 @@ impl<T: Transport> SlabRun<T> {
             self.stats.redistribute += t1.elapsed();
         }
         self.stats.steps += 1;
-        self.stats.owned_sum += self.owned as u64;
-        self.stats.ghost_sum += (self.sim.particles.len() - self.owned) as u64;
+        self.stats.owned_sum += self.owned.len() as u64;
+        self.stats.ghost_sum += (self.sim.particles.len() - self.owned.len()) as u64;
         self.stats.ghost_words += self.send_buf.iter().map(|b| b.len() as u64).sum::<u64>();
         let t2 = Instant::now();
         let c2 = process_cpu_time();
@@ -864,8 +1099,8 @@ impl<T: Transport> Engine for SlabRun<T> {
         // contacts are local) and in partner-id order, as on one process.
         contact_force_sums(&self.sim, &mut self.force_sum);
         let p = &self.sim.particles;
-        let mut mine = Vec::with_capacity(FRAME_WORDS * self.owned);
-        for k in 0..self.owned {
+        let mut mine = Vec::with_capacity(FRAME_WORDS * self.owned.len());
+        for k in self.owned.clone() {
             mine.push(p.id[k] as f64);
             for v in [p.pos[k], p.vel[k], p.omega[k]] {
                 mine.extend_from_slice(v.as_slice());
@@ -890,16 +1125,19 @@ impl<T: Transport> Engine for SlabRun<T> {
 
     fn checkpoint(&self, cfg: &Config) -> Option<Checkpoint> {
         let rebuilds = self.counters().rebuilds;
-        let mine = Share::of(&self.sim, self.owned).encode();
+        // Both gathers on every rank before any returns.
+        let layout = self.layout();
+        let mine = Share::of(&self.sim, self.owned.clone()).encode();
         let all = self.transport.gather_to_root(&mine)?;
         let shares: Vec<Share> = all.iter().map(|b| Share::decode(b)).collect();
         let mut state = Share::assemble(&shares, self.time(), self.step);
         state.rebuilds = rebuilds;
         // The stored input says how these bits were summed.
         let mut stored = cfg.clone();
-        stored.sum_order = SumOrder::Canonical;
+        stored.sum_order = self.cfg.sum_order;
         let mut ck = Checkpoint::new(stored.to_yaml(), state, self.dt);
         ck.discharge = self.recirculation().map(Discharge::state);
+        ck.layout = layout?;
         Some(ck)
     }
 

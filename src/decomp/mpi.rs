@@ -198,33 +198,54 @@ pub fn initialize() -> Result<Mpi, String> {
 }
 
 /// `silo run` on the ranks of MPI_COMM_WORLD: the bed in slabs, rank 0
-/// writing the files. The force sums run in the canonical order whatever
-/// the stored input says (ranks need it to give one process's bits), and
-/// the checkpoint records it.
+/// writing the files. The force sums run in the order `--sum-order` asks
+/// for, by default the canonical one (ranks need it to give one process's
+/// bits), and the checkpoint records it.
 pub fn run_on_ranks(
     opts: &RunOptions,
     stop: &AtomicBool,
     progress: impl FnMut(f64, f64, f64),
 ) -> Result<RunSummary, String> {
-    run_with(opts, stop, progress, |cfg, mut sim| {
+    run_with(opts, stop, progress, |cfg, mut sim, layout| {
         let transport = MpiTransport::world();
+        let k = transport.size();
         let mut cfg = cfg.clone();
-        if cfg.sum_order != SumOrder::Canonical && transport.rank() == 0 {
+        // A list-order run of ranks goes on in its order; anything else
+        // in the canonical one unless `--sum-order` says otherwise.
+        let order = opts.sum_order.unwrap_or(if layout.is_some() {
+            SumOrder::List
+        } else {
+            SumOrder::Canonical
+        });
+        if cfg.sum_order != order && transport.rank() == 0 {
             eprintln!(
-                "silo: note: the stored input sums forces in list order; on {} ranks they are summed in the canonical order from step {} on (sum_order: canonical, docs/input.md), which the checkpoint records",
-                transport.size(),
-                sim.step
+                "silo: note: the stored input sums forces in list order; on {k} ranks they are summed in the canonical order from step {} on (sum_order: canonical, docs/input.md), which the checkpoint records; `--sum-order list` is faster and matches only runs on {k} ranks",
+                sim.step,
             );
         }
-        cfg.sum_order = SumOrder::Canonical;
+        cfg.sum_order = order;
         let recirculation = sim.recirculation.take();
-        SlabRun::new(
+        let had_layout = layout.is_some();
+        let (run, why) = SlabRun::resumed(
             transport,
             &cfg,
             sim.snapshot(),
             recirculation,
             super::MARGIN_SKINS,
-        )
+            layout,
+        )?;
+        if run.transport().rank() == 0 {
+            match why {
+                Some(why) => eprintln!(
+                    "silo: note: the bed is split afresh ({why}): a list-order run continues bit for bit only on the ranks that wrote it"
+                ),
+                None if order == SumOrder::List && !had_layout => eprintln!(
+                    "silo: note: the forces are summed in the list order on {k} ranks: the bits are those of {k} ranks only (threads and other rank counts give others); restarts on {k} ranks continue them"
+                ),
+                None => {}
+            }
+        }
+        Ok(run)
     })
 }
 
@@ -249,7 +270,8 @@ pub fn pack_on_ranks(
 }
 
 /// `silo bench` on the ranks of MPI_COMM_WORLD, `threads` threads each:
-/// the bed in slabs, timed as production runs it (canonical sums).
+/// the bed in slabs, timed as production runs it, in the input's order of
+/// the sums.
 pub fn bench_on_ranks(
     cfg: &Config,
     bed: &Simulation,
@@ -258,17 +280,15 @@ pub fn bench_on_ranks(
 ) -> Result<BenchResult, String> {
     with_threads(threads, || {
         check_pool(threads)?;
-        let mut cfg = cfg.clone();
-        cfg.sum_order = SumOrder::Canonical;
-        let mut sim = fresh_copy(&cfg, bed, threads)?;
+        let mut sim = fresh_copy(cfg, bed, threads)?;
         let recirculation = sim.recirculation.take();
         let mut run = SlabRun::new(
             MpiTransport::world(),
-            &cfg,
+            cfg,
             sim.snapshot(),
             recirculation,
             super::MARGIN_SKINS,
         )?;
-        time_engine(&mut run, &cfg, threads, plan)
+        time_engine(&mut run, cfg, threads, plan)
     })
 }

@@ -22,19 +22,19 @@ pub struct Share {
 }
 
 impl Share {
-    /// The share of `sim`'s particles `[0, owned)`.
-    pub fn of(sim: &Simulation, owned: usize) -> Share {
+    /// The share of `sim`'s particles at `owned`.
+    pub fn of(sim: &Simulation, owned: std::ops::Range<usize>) -> Share {
         let p = &sim.particles;
         let mut q = Particles::default();
-        q.id.extend_from_slice(&p.id[..owned]);
-        q.pos.extend_from_slice(&p.pos[..owned]);
-        q.vel.extend_from_slice(&p.vel[..owned]);
-        q.omega.extend_from_slice(&p.omega[..owned]);
-        q.force.extend_from_slice(&p.force[..owned]);
-        q.torque.extend_from_slice(&p.torque[..owned]);
-        q.passes.extend_from_slice(&p.passes[..owned]);
-        let mut mine = std::collections::HashSet::with_capacity(owned);
-        mine.extend(p.id[..owned].iter().copied());
+        q.id.extend_from_slice(&p.id[owned.clone()]);
+        q.pos.extend_from_slice(&p.pos[owned.clone()]);
+        q.vel.extend_from_slice(&p.vel[owned.clone()]);
+        q.omega.extend_from_slice(&p.omega[owned.clone()]);
+        q.force.extend_from_slice(&p.force[owned.clone()]);
+        q.torque.extend_from_slice(&p.torque[owned.clone()]);
+        q.passes.extend_from_slice(&p.passes[owned.clone()]);
+        let mut mine = std::collections::HashSet::with_capacity(owned.len());
+        mine.extend(p.id[owned].iter().copied());
         let mut h = sim.lists.history(&p.id);
         h.pairs.retain(|e| mine.contains(&e.0));
         h.walls.retain(|e| mine.contains(&e.0));

@@ -12,7 +12,7 @@ use super::{seal, IoError, IoErrorKind};
 use crate::config::Config;
 use crate::math::{Real, Vec3};
 use crate::particles::Particles;
-use crate::state::{DischargeState, History, PackStats, Pcg64Words, State};
+use crate::state::{DischargeState, History, PackStats, Pcg64Words, RankLayout, RankSlab, State};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -42,6 +42,8 @@ pub struct Checkpoint {
     pub discharge: Option<DischargeState>,
     /// How the bed was packed, when this checkpoint comes from `silo pack`.
     pub pack_stats: Option<PackStats>,
+    /// Each rank's layout, when a run on ranks in the list order wrote it.
+    pub layout: Option<RankLayout>,
 }
 
 impl Checkpoint {
@@ -53,6 +55,7 @@ impl Checkpoint {
             dt,
             discharge: None,
             pack_stats: None,
+            layout: None,
         }
     }
 
@@ -255,9 +258,201 @@ fn write_h5(tmp: &Path, ck: &Checkpoint) -> hdf5::Result<()> {
             put_attr(&g, "steps", &ps.steps)?;
             put_str_attr(&g, "units", &pack_units())?;
         }
+
+        if let Some(l) = &ck.layout {
+            write_layout(&file, l)?;
+        }
     }
     file.flush()?;
     file.close()
+}
+
+/// The `/ranks` group: each rank's entries one after the other.
+fn write_layout(file: &hdf5::File, l: &RankLayout) -> hdf5::Result<()> {
+    let g = file.create_group("ranks")?;
+    let k = l.ranks.len();
+    put_attr(&g, "axis", &l.axis)?;
+    put_attr(&g, "halo", &l.halo)?;
+    put_attr(&g, "margin", &l.margin)?;
+    put_str_attr(&g, "units", "halo: m, margin: m")?;
+    put_data(&g, "bounds", &l.bounds, &[l.bounds.len()], "m")?;
+    let per = |f: &dyn Fn(&RankSlab) -> u64| l.ranks.iter().map(f).collect::<Vec<u64>>();
+    put_data(&g, "entries", &per(&|r| r.ids.len() as u64), &[k], "1")?;
+    put_data(
+        &g,
+        "first_owned",
+        &per(&|r| r.owned.start as u64),
+        &[k],
+        "1",
+    )?;
+    put_data(&g, "owned", &per(&|r| r.owned.len() as u64), &[k], "1")?;
+    put_data(&g, "rebuilds", &per(&|r| r.rebuilds), &[k], "1")?;
+    let ids: Vec<u32> = l.ranks.iter().flat_map(|r| r.ids.iter().copied()).collect();
+    let refs: Vec<Vec3> = l
+        .ranks
+        .iter()
+        .flat_map(|r| r.ref_pos.iter().copied())
+        .collect();
+    let split: Vec<Vec3> = l
+        .ranks
+        .iter()
+        .flat_map(|r| r.split_pos.iter().copied())
+        .collect();
+    put_data(&g, "id", &ids, &[ids.len()], "1")?;
+    put_data(
+        &g,
+        "reference_position",
+        &flat(&refs),
+        &[refs.len(), 3],
+        "m",
+    )?;
+    put_data(&g, "split_position", &flat(&split), &[split.len(), 3], "m")?;
+    Ok(())
+}
+
+/// The `/ranks` group, when there is one; its counts must add up.
+fn read_layout(file: &hdf5::File) -> Result<Option<RankLayout>, String> {
+    if !file.link_exists("ranks") {
+        return Ok(None);
+    }
+    let g = group(file, "ranks")?;
+    let (entries, k) = get_rows::<u64>(&g, "entries", None, None)?;
+    let (first_owned, _) = get_rows::<u64>(&g, "first_owned", Some(k), None)?;
+    let (owned, _) = get_rows::<u64>(&g, "owned", Some(k), None)?;
+    let (rebuilds, _) = get_rows::<u64>(&g, "rebuilds", Some(k), None)?;
+    let (bounds, _) = get_rows::<f64>(&g, "bounds", Some(k.saturating_sub(1)), None)?;
+    let total = entries
+        .iter()
+        .try_fold(0usize, |a, &e| a.checked_add(e as usize));
+    let held = owned
+        .iter()
+        .try_fold(0usize, |a, &e| a.checked_add(e as usize));
+    let (Some(total), Some(held)) = (total, held) else {
+        return Err("ranks/entries or ranks/owned: counts overflow".to_owned());
+    };
+    let (ids, _) = get_rows::<u32>(&g, "id", Some(total), None)?;
+    let (refs, _) = get_rows::<f64>(&g, "reference_position", Some(total), Some(3))?;
+    let (split, _) = get_rows::<f64>(&g, "split_position", Some(held), Some(3))?;
+    let (refs, split) = (vecs(&refs), vecs(&split));
+    let (mut at, mut at_split) = (0, 0);
+    let mut ranks = Vec::with_capacity(k);
+    for r in 0..k {
+        let (e, o, f) = (
+            entries[r] as usize,
+            owned[r] as usize,
+            first_owned[r] as usize,
+        );
+        if f.checked_add(o).is_none_or(|end| end > e) {
+            return Err(format!(
+                "ranks: rank {r} owns {o} entries from entry {f} of its {e} (more than it holds)"
+            ));
+        }
+        ranks.push(RankSlab {
+            ids: ids[at..at + e].to_vec(),
+            owned: f..f + o,
+            ref_pos: refs[at..at + e].to_vec(),
+            split_pos: split[at_split..at_split + o].to_vec(),
+            rebuilds: rebuilds[r],
+        });
+        at += e;
+        at_split += o;
+    }
+    Ok(Some(RankLayout {
+        axis: get_attr(&g, "axis")?,
+        bounds,
+        halo: get_attr(&g, "halo")?,
+        margin: get_attr(&g, "margin")?,
+        ranks,
+    }))
+}
+
+/// A layout's rules: at least two ranks, one axis, bounds ascending, a
+/// positive halo and margin, every particle owned by exactly one rank,
+/// no rank holding a particle twice or as a ghost of its own, positions
+/// finite.
+fn validate_layout(l: &RankLayout, n: usize) -> Result<(), String> {
+    let k = l.ranks.len();
+    if k < 2 {
+        return Err(format!("ranks: a layout of {k} ranks (at least 2)"));
+    }
+    if l.axis > 2 {
+        return Err(format!("ranks/axis = {} is not 0, 1 or 2", l.axis));
+    }
+    if l.bounds.len() != k - 1
+        || !l.bounds.iter().all(|b| b.is_finite())
+        || l.bounds.windows(2).any(|w| w[0] > w[1])
+    {
+        return Err(format!(
+            "ranks/bounds: {} ranks need {} finite ascending bounds, got {:?}",
+            k,
+            k - 1,
+            l.bounds
+        ));
+    }
+    for (name, v) in [("halo", l.halo), ("margin", l.margin)] {
+        if !(v > 0.0 && v.is_finite()) {
+            return Err(format!("ranks/{name} = {v} m is not a positive length"));
+        }
+    }
+    let mut owner = vec![usize::MAX; n];
+    let mut seen = vec![usize::MAX; n];
+    for (r, slab) in l.ranks.iter().enumerate() {
+        let (o, e) = (&slab.owned, slab.ids.len());
+        if o.start > o.end
+            || o.end > e
+            || slab.ref_pos.len() != e
+            || slab.split_pos.len() != o.len()
+        {
+            return Err(format!(
+                "ranks: rank {r} holds {e} ids with {} reference positions, owns entries {}..{} with {} split positions",
+                slab.ref_pos.len(),
+                o.start,
+                o.end,
+                slab.split_pos.len()
+            ));
+        }
+        for (e, &id) in slab.ids.iter().enumerate() {
+            let i = id as usize;
+            if i >= n {
+                return Err(format!(
+                    "ranks: rank {r} holds id {id}, not a particle (ids are below {n})"
+                ));
+            }
+            if seen[i] == r {
+                return Err(format!("ranks: rank {r} holds id {id} twice"));
+            }
+            seen[i] = r;
+            if slab.owned.contains(&e) {
+                if owner[i] != usize::MAX {
+                    return Err(format!(
+                        "ranks: id {id} is owned by ranks {} and {r}",
+                        owner[i]
+                    ));
+                }
+                owner[i] = r;
+            }
+        }
+        let finite = |v: &[Vec3]| v.iter().all(|x| x.iter().all(|c| c.is_finite()));
+        if !finite(&slab.ref_pos) || !finite(&slab.split_pos) {
+            return Err(format!("ranks: rank {r} has a position that is not finite"));
+        }
+    }
+    if let Some(id) = owner.iter().position(|&o| o == usize::MAX) {
+        return Err(format!("ranks: particle id {id} is owned by no rank"));
+    }
+    for (r, slab) in l.ranks.iter().enumerate() {
+        if let Some((_, id)) = slab
+            .ids
+            .iter()
+            .enumerate()
+            .find(|&(e, &id)| !slab.owned.contains(&e) && owner[id as usize] == r)
+        {
+            return Err(format!(
+                "ranks: rank {r} holds id {id} as a ghost of its own"
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The real-valued fields of `PackStats`: name, value, unit.
@@ -504,6 +699,7 @@ fn read_h5(file: &hdf5::File, version: u32) -> Result<Checkpoint, String> {
         dt,
         discharge,
         pack_stats,
+        layout: read_layout(file)?,
     })
 }
 
@@ -614,6 +810,15 @@ fn validate(ck: &Checkpoint) -> Result<(), String> {
     }
     if let Some(d) = &ck.discharge {
         validate_discharge(d, n)?;
+    }
+    if let Some(l) = &ck.layout {
+        if cfg.sum_order != crate::config::SumOrder::List {
+            return Err(format!(
+                "ranks: a rank layout belongs to a run in the list order, but the stored input says sum_order: {}",
+                cfg.sum_order.name()
+            ));
+        }
+        validate_layout(l, n)?;
     }
     Ok(())
 }

@@ -83,6 +83,24 @@ fn describe_checkpoint(path: &Path) -> Result<String, IoError> {
             let _ = writeln!(o, "  pack              (not a packing checkpoint)");
         }
     }
+    if let Some(l) = &ck.layout {
+        let list = |f: &dyn Fn(&crate::state::RankSlab) -> usize| {
+            l.ranks
+                .iter()
+                .map(|r| f(r).to_string())
+                .collect::<Vec<_>>()
+                .join("/")
+        };
+        let _ = writeln!(
+            o,
+            "  rank layout       {} ranks along {} in the list order (a restart on {} ranks continues it bit for bit): owned {}, ghosts {}",
+            l.ranks.len(),
+            ["x", "y", "z"][l.axis as usize],
+            l.ranks.len(),
+            list(&|r| r.owned.len()),
+            list(&|r| r.ids.len() - r.owned.len())
+        );
+    }
     let _ = writeln!(
         o,
         "  input             {} lines of YAML",
