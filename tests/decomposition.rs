@@ -35,6 +35,32 @@ fn start(cfg: &Config, bed: &State) -> Simulation {
     sim
 }
 
+/// `rank(item)` for each item on a thread of its own with a 1-thread rayon
+/// pool, as one MPI rank with `--threads 1` runs; the results in order.
+fn on_thread_ranks<I, R>(
+    items: Vec<I>,
+    rank: impl Fn(I) -> R + Clone + Send + Sync + 'static,
+) -> Vec<R>
+where
+    I: Send + 'static,
+    R: Send + 'static,
+{
+    let handles: Vec<_> = items
+        .into_iter()
+        .map(|item| {
+            let rank = rank.clone();
+            std::thread::spawn(move || {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(1)
+                    .build()
+                    .unwrap();
+                pool.install(|| rank(item))
+            })
+        })
+        .collect();
+    handles.into_iter().map(|h| h.join().unwrap()).collect()
+}
+
 /// The bed `bed` run for STEPS in `k` thread ranks; the whole bed at the
 /// end (rank 0's gather), the redistributions (and how many of them for
 /// an imbalance), particles that changed rank, and the owned and ghost
@@ -51,43 +77,31 @@ fn decomposed(
     let first = start(cfg, bed);
     let recirculation = first.recirculation.clone();
     let state = first.snapshot();
-    let handles: Vec<_> = ThreadTransport::ranks(k)
-        .into_iter()
-        .map(|t| {
-            let (cfg, state, recirculation) = (cfg.clone(), state.clone(), recirculation.clone());
-            std::thread::spawn(move || {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(1)
-                    .build()
-                    .unwrap();
-                pool.install(|| {
-                    let mut run = SlabRun::new(t, &cfg, state, recirculation, margin).unwrap();
-                    run.set_rebalance(rebalance);
-                    let counts = run.counts();
-                    let me = run.transport().rank();
-                    let mine: Vec<u32> = run.sim.particles.id[run.owned.clone()].to_vec();
-                    for _ in 0..STEPS {
-                        run.step().unwrap();
-                    }
-                    let end = run.gather();
-                    let diagnostics = run.diagnostics();
-                    let moved = mine
-                        .iter()
-                        .filter(|&&id| run.slabs().owner(&end.particles.pos[id as usize]) != me)
-                        .count();
-                    let rebalances = run.stats.rebalances;
-                    (
-                        end,
-                        (run.redistributions, rebalances),
-                        moved,
-                        counts,
-                        diagnostics,
-                    )
-                })
-            })
-        })
-        .collect();
-    let results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+    let cfg = cfg.clone();
+    let results = on_thread_ranks(ThreadTransport::ranks(k), move |t| {
+        let mut run = SlabRun::new(t, &cfg, state.clone(), recirculation.clone(), margin).unwrap();
+        run.set_rebalance(rebalance);
+        let counts = run.counts();
+        let me = run.transport().rank();
+        let mine: Vec<u32> = run.sim.particles.id[run.owned.clone()].to_vec();
+        for _ in 0..STEPS {
+            run.step().unwrap();
+        }
+        let end = run.gather();
+        let diagnostics = run.diagnostics();
+        let moved = mine
+            .iter()
+            .filter(|&&id| run.slabs().owner(&end.particles.pos[id as usize]) != me)
+            .count();
+        let rebalances = run.stats.rebalances;
+        (
+            end,
+            (run.redistributions, rebalances),
+            moved,
+            counts,
+            diagnostics,
+        )
+    });
     let moved = results.iter().map(|r| r.2).sum();
     let counts = results.iter().map(|r| r.3).collect();
     let (end, redistributions, _, _, diagnostics) = results.into_iter().next().unwrap();
@@ -170,46 +184,34 @@ fn list_run(
     let first = start(cfg, bed);
     let recirculation = first.recirculation.clone();
     let state = first.snapshot();
-    let pairs = ThreadTransport::ranks(k)
+    let pairs: Vec<_> = ThreadTransport::ranks(k)
         .into_iter()
-        .zip(ThreadTransport::ranks(k));
-    let handles: Vec<_> = pairs
-        .map(|(t, t2)| {
-            let (cfg, state, recirculation) = (cfg.clone(), state.clone(), recirculation.clone());
-            let file = file.to_path_buf();
-            std::thread::spawn(move || {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(1)
-                    .build()
-                    .unwrap();
-                pool.install(|| {
-                    let mut run = SlabRun::new(t, &cfg, state, recirculation, 1.0).unwrap();
-                    let Some(stop) = stop_at else {
-                        run.advance(STEPS).unwrap();
-                        return (run.gather(), None);
-                    };
-                    run.advance(stop).unwrap();
-                    if let Some(ck) = Engine::checkpoint(&run, &cfg) {
-                        write_checkpoint(&file, &ck).unwrap();
-                    }
-                    // Every rank waits for rank 0's file.
-                    run.transport().any(false);
-                    let stored = read_checkpoint(&file).unwrap();
-                    let mut ck = stored.clone();
-                    let layout = ck.layout.take().filter(|_| keep_layout);
-                    let (cfg, mut sim) = silo::restart::resume(ck, None, None).unwrap();
-                    let recirculation = sim.recirculation.take();
-                    let (mut run, why) =
-                        SlabRun::resumed(t2, &cfg, sim.snapshot(), recirculation, 1.0, layout)
-                            .unwrap();
-                    assert!(why.is_none(), "{why:?}");
-                    run.advance(STEPS - stop).unwrap();
-                    (run.gather(), Some(stored))
-                })
-            })
-        })
+        .zip(ThreadTransport::ranks(k))
         .collect();
-    let mut results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+    let (cfg, file) = (cfg.clone(), file.to_path_buf());
+    let mut results = on_thread_ranks(pairs, move |(t, t2)| {
+        let mut run = SlabRun::new(t, &cfg, state.clone(), recirculation.clone(), 1.0).unwrap();
+        let Some(stop) = stop_at else {
+            run.advance(STEPS).unwrap();
+            return (run.gather(), None);
+        };
+        run.advance(stop).unwrap();
+        if let Some(ck) = Engine::checkpoint(&run, &cfg) {
+            write_checkpoint(&file, &ck).unwrap();
+        }
+        // Every rank waits for rank 0's file.
+        run.transport().any(false);
+        let stored = read_checkpoint(&file).unwrap();
+        let mut ck = stored.clone();
+        let layout = ck.layout.take().filter(|_| keep_layout);
+        let (cfg, mut sim) = silo::restart::resume(ck, None, None).unwrap();
+        let recirculation = sim.recirculation.take();
+        let (mut run, why) =
+            SlabRun::resumed(t2, &cfg, sim.snapshot(), recirculation, 1.0, layout).unwrap();
+        assert!(why.is_none(), "{why:?}");
+        run.advance(STEPS - stop).unwrap();
+        (run.gather(), Some(stored))
+    });
     results.swap_remove(0)
 }
 
@@ -347,20 +349,10 @@ fn a_decomposed_pack_gives_the_bed_of_one_process() {
     let (one, stats) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();
     let reference = one.snapshot();
     for k in [2, 3] {
-        let handles: Vec<_> = ThreadTransport::ranks(k)
-            .into_iter()
-            .map(|t| {
-                let cfg = cfg.clone();
-                std::thread::spawn(move || {
-                    let pool = rayon::ThreadPoolBuilder::new()
-                        .num_threads(1)
-                        .build()
-                        .unwrap();
-                    pool.install(|| silo::decomp::pack_decomposed(t, &cfg, |_, _, _| {}).unwrap())
-                })
-            })
-            .collect();
-        let results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+        let c = cfg.clone();
+        let results = on_thread_ranks(ThreadTransport::ranks(k), move |t| {
+            silo::decomp::pack_decomposed(t, &c, |_, _, _| {}).unwrap()
+        });
         let rank0 = bits(&results[0].0.snapshot());
         assert!(
             results[1..]
