@@ -589,16 +589,20 @@ impl<T: Transport> SlabRun<T> {
         for (i, &id) in p.id.iter().enumerate() {
             at[id as usize] = i;
         }
+        // Who owns each sphere, and each rank's ghosts (sorted indices: a
+        // few per cent of N a rank, where a flag per sphere and rank would
+        // take K x N).
         let mut owner = vec![0usize; n];
-        let mut ghost = vec![vec![false; n]; k];
+        let mut ghost: Vec<Vec<usize>> = vec![Vec::new(); k];
         for (r, slab) in layout.ranks.iter().enumerate() {
             for (e, &id) in slab.ids.iter().enumerate() {
                 if slab.owned.contains(&e) {
                     owner[at[id as usize]] = r;
                 } else {
-                    ghost[r][at[id as usize]] = true;
+                    ghost[r].push(at[id as usize]);
                 }
             }
+            ghost[r].sort_unstable();
         }
         self.slabs = Slabs {
             axis: layout.axis as usize,
@@ -607,7 +611,9 @@ impl<T: Transport> SlabRun<T> {
         let mut slabs = layout.ranks;
         let mine: RankSlab = slabs.swap_remove(me);
         let local: Vec<usize> = mine.ids.iter().map(|&id| at[id as usize]).collect();
-        self.link(&owner, &local, mine.owned.clone(), |q, i| ghost[q][i]);
+        self.link(&owner, &local, mine.owned.clone(), |q, i| {
+            ghost[q].binary_search(&i).is_ok()
+        });
         self.install(
             &state,
             &local,
