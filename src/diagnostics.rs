@@ -20,6 +20,16 @@ pub struct Diagnostics {
     pub mean_force_wall: Real,
     /// Paper Eq. 5: mean |v|, m/s.
     pub mean_speed: Real,
+    /// The part of `mean_speed` from spheres that carry a contact force
+    /// (sum of their |v| over N_p): the bed without what flies over it.
+    pub mean_speed_bed: Real,
+    /// The part from spheres that touch nothing (sum of their |v| over
+    /// N_p): in a recirculating silo mostly the reinserted spheres falling
+    /// onto the bed and those bouncing off it, whose speed would otherwise
+    /// add to <V> something the bed's own motion does not do.
+    pub mean_speed_free: Real,
+    /// Spheres that touch nothing (no contact force this step).
+    pub free: usize,
     /// Largest |v|, m/s.
     pub max_speed: Real,
     /// Translational kinetic energy, J.
@@ -84,7 +94,10 @@ const MEASURE_CHUNK: usize = 1024;
 struct Partial {
     force_pp: ExactSum,
     force_wall: ExactSum,
-    speed: ExactSum,
+    /// |v| of the spheres that carry a contact force.
+    speed_bed: ExactSum,
+    /// |v| of the others.
+    speed_free: ExactSum,
     ke_trans: ExactSum,
     ke_rot: ExactSum,
     potential: ExactSum,
@@ -93,15 +106,17 @@ struct Partial {
     max_speed: Real,
     contacts_pp: usize,
     contacts_wall: usize,
+    free: usize,
     max_overlap_d: Real,
 }
 
 impl Partial {
-    fn exact(&self) -> [&ExactSum; 8] {
+    fn exact(&self) -> [&ExactSum; 9] {
         [
             &self.force_pp,
             &self.force_wall,
-            &self.speed,
+            &self.speed_bed,
+            &self.speed_free,
             &self.ke_trans,
             &self.ke_rot,
             &self.potential,
@@ -110,11 +125,12 @@ impl Partial {
         ]
     }
 
-    fn exact_mut(&mut self) -> [&mut ExactSum; 8] {
+    fn exact_mut(&mut self) -> [&mut ExactSum; 9] {
         [
             &mut self.force_pp,
             &mut self.force_wall,
-            &mut self.speed,
+            &mut self.speed_bed,
+            &mut self.speed_free,
             &mut self.ke_trans,
             &mut self.ke_rot,
             &mut self.potential,
@@ -131,6 +147,7 @@ impl Partial {
         self.max_speed = self.max_speed.max(o.max_speed);
         self.contacts_pp += o.contacts_pp;
         self.contacts_wall += o.contacts_wall;
+        self.free += o.free;
         self.max_overlap_d = self.max_overlap_d.max(o.max_overlap_d);
         self
     }
@@ -171,6 +188,7 @@ impl DiagnosticSums {
             s.contacts_pp as f64,
             s.contacts_wall as f64,
             s.max_overlap_d,
+            s.free as f64,
         ];
         for e in s.exact() {
             e.encode(&mut out);
@@ -189,7 +207,8 @@ impl DiagnosticSums {
         s.contacts_pp = words[2] as usize;
         s.contacts_wall = words[3] as usize;
         s.max_overlap_d = words[4];
-        let mut rest = &words[5..];
+        s.free = words[5] as usize;
+        let mut rest = &words[6..];
         for e in s.exact_mut() {
             rest = e.decode(rest);
         }
@@ -206,11 +225,18 @@ impl DiagnosticSums {
         let all = &self.sums;
         let mean_force_pp = all.force_pp.value() / n / unit;
         let mean_force_wall = all.force_wall.value() / n / unit;
+        // Both parts' terms in one exact sum: Eq. 5 to the bit, as when it
+        // was one sum.
+        let mut speed = all.speed_bed;
+        speed.merge(&all.speed_free);
         Diagnostics {
             mean_force: mean_force_pp + mean_force_wall,
             mean_force_pp,
             mean_force_wall,
-            mean_speed: all.speed.value() / n,
+            mean_speed: speed.value() / n,
+            mean_speed_bed: all.speed_bed.value() / n,
+            mean_speed_free: all.speed_free.value() / n,
+            free: all.free,
             max_speed: all.max_speed,
             ke_trans: all.ke_trans.value(),
             ke_rot: all.ke_rot.value(),
@@ -296,12 +322,24 @@ pub fn measure_share(sim: &Simulation, owned: std::ops::Range<usize>) -> Diagnos
         }
         t
     });
+    let touching = touching(sim);
     let motion = in_chunks(&p.pos[owned.clone()], |first, pos| {
         let mut t = Partial::default();
         let range = owned.start + first..owned.start + first + pos.len();
-        for ((x, v), w) in pos.iter().zip(&p.vel[range.clone()]).zip(&p.omega[range]) {
+        let held = &touching[range.clone()];
+        for (((x, v), w), &held) in pos
+            .iter()
+            .zip(&p.vel[range.clone()])
+            .zip(&p.omega[range])
+            .zip(held)
+        {
             let s = v.norm();
-            t.speed.add(s);
+            if held {
+                t.speed_bed.add(s);
+            } else {
+                t.free += 1;
+                t.speed_free.add(s);
+            }
             t.max_speed = t.max_speed.max(s);
             t.ke_trans.add(0.5 * k.mass * v.norm_squared());
             t.potential.add(-(k.mass * g.dot(x)));
@@ -313,6 +351,26 @@ pub fn measure_share(sim: &Simulation, owned: std::ops::Range<usize>) -> Diagnos
         sums: pairs.then(&walls).then(&motion),
         particles: owned.len(),
     }
+}
+
+/// Per particle (owned and ghosts alike), whether a contact force acts on it
+/// at the last force evaluation: a pair or wall slot with a force other than
+/// zero, the same test as a nonzero `force_sum` in the frames. A rank's lists
+/// hold every pair of its owned spheres, so their flags are whole.
+fn touching(sim: &Simulation) -> Vec<bool> {
+    let mut held = vec![false; sim.particles.len()];
+    for (s, f) in sim.lists.pairs.iter().zip(&sim.contact_forces.pair_force) {
+        if f.force != Vec3::zeros() {
+            held[s.i as usize] = true;
+            held[s.j as usize] = true;
+        }
+    }
+    for (s, f) in sim.lists.walls.iter().zip(&sim.contact_forces.wall_force) {
+        if f.force != Vec3::zeros() {
+            held[s.i as usize] = true;
+        }
+    }
+    held
 }
 
 /// Per particle, the sum of |F| over its contacts (the frames' `force_sum`),

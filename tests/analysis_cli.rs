@@ -341,3 +341,60 @@ fn block_means_through_the_front_end_and_a_window_too_short_to_split() {
         "{err}"
     );
 }
+
+/// `--speed-column` and `--force-column` put a part of Eq. 4 or 5 in place
+/// of the whole; the report names the columns it read, and a column the
+/// header lacks is refused by name.
+#[test]
+fn the_series_can_be_parts_of_the_force_and_the_speed() {
+    let dir = scratch("cli_columns");
+    let n = 20_001;
+    let t = times(n, 1e-3);
+    let mut r = rng(7);
+    let (nf, nv) = (gauss(&mut r, n), gauss(&mut r, n));
+    let mut text = String::from("# rate_per_min=6000\nt,mean_force,mean_speed,mean_speed_bed\n");
+    for k in 0..n {
+        let bed = 0.006 + 1e-3 * (2.0 * std::f64::consts::PI * 3.0 * t[k]).sin();
+        // The whole: the bed plus a steady part with noise of its own.
+        let whole = bed + 0.002 + 2e-3 * nv[k];
+        text.push_str(&format!("{},{},{whole},{bed}\n", t[k], 40.0 + nf[k]));
+    }
+    let log = dir.join("log.csv");
+    std::fs::write(&log, text).unwrap();
+    let json = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["spectra", log.to_str().unwrap(), "--from", "0", "--json"];
+        args.extend_from_slice(extra);
+        let (ok, out, err) = tools(&args);
+        assert!(ok, "{err}");
+        serde_json::from_str(&out).unwrap()
+    };
+    let whole = json(&[]);
+    let bed = json(&["--speed-column", "mean_speed_bed"]);
+    assert_eq!(whole["speed_column"], "mean_speed");
+    assert_eq!(bed["speed_column"], "mean_speed_bed");
+    assert_eq!(bed["force_column"], "mean_force");
+    let mean = |v: &serde_json::Value| v["speed"]["mean"].as_f64().unwrap();
+    assert!((mean(&whole) - 0.008).abs() < 1e-4, "{}", mean(&whole));
+    assert!((mean(&bed) - 0.006).abs() < 1e-5, "{}", mean(&bed));
+    let (ok, out, _) = tools(&[
+        "compare",
+        log.to_str().unwrap(),
+        "--from",
+        "0",
+        "--speed-column",
+        "mean_speed_bed",
+    ]);
+    assert!(ok);
+    assert!(out.contains("mean_force, mean_speed_bed"), "{out}");
+    let (ok, _, err) = tools(&[
+        "events",
+        log.to_str().unwrap(),
+        "--speed-column",
+        "mean_speed_free",
+    ]);
+    assert!(!ok, "a missing column was accepted");
+    assert!(
+        err.contains("log.csv") && err.contains("`mean_speed_free`") && err.lines().count() == 1,
+        "{err}"
+    );
+}

@@ -12,15 +12,22 @@ fn the_cost_clock_counts_work_not_time_off_the_core() {
     std::thread::sleep(Duration::from_millis(100));
     let asleep = process_cpu_time() - c0;
     assert!(asleep < Duration::from_millis(10), "asleep {asleep:?}");
-    // Working for 100 ms of wall time: a good part of it, however busy
-    // the machine (the OS still gives this process some of a core).
+    // Working: the clock goes on, by no more than the wall time. Worked
+    // until it has counted 50 ms, not for a fixed wall time: on a machine
+    // busy with niced jobs a niced test gets a tenth of a core or less.
     let (c1, t1) = (process_cpu_time(), Instant::now());
     let mut x = 1.0f64;
-    while t1.elapsed() < Duration::from_millis(100) {
-        x = std::hint::black_box(x * 1.000001 + 1e-9);
+    while process_cpu_time() - c1 < Duration::from_millis(50) {
+        for _ in 0..10_000 {
+            x = std::hint::black_box(x * 1.000001 + 1e-9);
+        }
+        assert!(
+            t1.elapsed() < Duration::from_secs(60),
+            "60 s of work and the clock counted {:?}",
+            process_cpu_time() - c1
+        );
     }
     let working = process_cpu_time() - c1;
-    assert!(working > Duration::from_millis(20), "working {working:?}");
     assert!(
         working <= t1.elapsed() + Duration::from_millis(5),
         "one thread: at most the wall time, {working:?}"

@@ -538,6 +538,78 @@ fn runs_land_on_until_exactly_and_a_finished_job_is_a_no_op() {
     }
 }
 
+/// A run resumed on a log that an older build wrote (the 14 columns before
+/// Eq. 5's parts) goes on writing those 14, so every row matches the header;
+/// the rows are those of a run that wrote all columns, cut to 14. A header
+/// that no build writes is refused by name.
+#[test]
+fn a_log_of_an_older_build_keeps_its_columns_and_a_foreign_header_is_refused() {
+    let pack = packed().to_str().unwrap().to_owned();
+    let d = scratch("legacy-log");
+    let (whole, old) = (d.join("whole"), d.join("old"));
+    let ok = |out: Output| {
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    };
+    ok(silo(&run_args(&pack, whole.to_str().unwrap(), "0.06")));
+    ok(silo(&run_args(&pack, old.to_str().unwrap(), "0.03")));
+    let cut = |text: &str| -> String {
+        text.lines()
+            .map(|l| {
+                if l.starts_with('#') {
+                    l.to_string()
+                } else {
+                    l.split(',').take(14).collect::<Vec<_>>().join(",")
+                }
+            })
+            .map(|l| l + "\n")
+            .collect()
+    };
+    let log = std::fs::read_to_string(old.join("log.csv")).unwrap();
+    let header = log.lines().find(|l| l.starts_with("t,")).unwrap();
+    assert!(
+        header.ends_with(",rebuilds,mean_speed_bed,mean_speed_free,free"),
+        "{header}"
+    );
+    // Rows with free spheres exist: the bed discharges at 6000/min.
+    let whole_log = std::fs::read_to_string(whole.join("log.csv")).unwrap();
+    assert!(
+        whole_log
+            .lines()
+            .filter(|l| !l.starts_with('#') && !l.starts_with('t'))
+            .any(|l| l.rsplit(',').next() != Some("0")),
+        "no row with a free sphere"
+    );
+    std::fs::write(old.join("log.csv"), cut(&log)).unwrap();
+    let ck = old.join("checkpoint.h5");
+    ok(silo(&run_args(
+        ck.to_str().unwrap(),
+        old.to_str().unwrap(),
+        "0.06",
+    )));
+    let resumed = std::fs::read_to_string(old.join("log.csv")).unwrap();
+    assert_eq!(resumed, cut(&whole_log), "the resumed legacy log");
+
+    // A header of another program (or a later build) is not appended to.
+    let text = resumed.replacen(",rebuilds", ",rebuilds,something_else", 1);
+    std::fs::write(old.join("log.csv"), &text).unwrap();
+    let out = silo(&run_args(
+        ck.to_str().unwrap(),
+        old.to_str().unwrap(),
+        "0.07",
+    ));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "a foreign header was appended to");
+    assert!(
+        err.contains("log.csv") && err.contains("something_else") && err.contains("-o"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(old.join("log.csv")).unwrap(), text);
+}
+
 /// SIGHUP (a closed terminal, a dropped ssh session) stops a run like
 /// SIGTERM: checkpoint written, exit 0. It used to end the process with 129
 /// and no checkpoint.

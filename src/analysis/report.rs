@@ -215,6 +215,10 @@ pub struct SpectraReport {
     pub source: String,
     /// Run label (rate comment or path).
     pub label: String,
+    /// The log column analysed as `<F>` (`mean_force`, paper Eq. 4, unless asked otherwise).
+    pub force_column: String,
+    /// The log column analysed as `<V>` (`mean_speed`, paper Eq. 5, unless asked otherwise).
+    pub speed_column: String,
     /// First and last time of the window, s.
     pub t_from: f64,
     /// Last time of the window, s.
@@ -394,6 +398,8 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
     let report = SpectraReport {
         source: log.source.clone(),
         label: log.label.clone(),
+        force_column: log.columns.force.clone(),
+        speed_column: log.columns.speed.clone(),
         t_from: series.t0,
         t_to: series.time(series.len() - 1),
         samples: series.len(),
@@ -567,6 +573,10 @@ impl SpectraReport {
         let mut s = String::new();
         let mut line = |k: &str, v: String| s.push_str(&format!("{k:<26} {v}\n"));
         line("log", format!("{} ({})", self.source, self.label));
+        line(
+            "series",
+            format!("<F> = {}, <V> = {}", self.force_column, self.speed_column),
+        );
         line(
             "window",
             format!(
@@ -776,6 +786,10 @@ pub fn compare_table(reports: &[SpectraReport]) -> String {
     };
     let rows: Vec<Row> = vec![
         ("run", Box::new(|r| r.label.clone())),
+        (
+            "<F>, <V> columns",
+            Box::new(|r| format!("{}, {}", r.force_column, r.speed_column)),
+        ),
         (
             "window (s)",
             Box::new(|r| format!("{:.1}..{:.1}", r.t_from, r.t_to)),

@@ -4,7 +4,9 @@
 //! The simulation core writes the log as CSV (spec section 3): optional `#`
 //! comment lines, one header line, then rows in increasing `t`. Only `t`,
 //! `mean_force` (paper Eq. 4, already divided by m g) and `mean_speed`
-//! (paper Eq. 5, m/s) are needed here; every other column is ignored, so the
+//! (paper Eq. 5, m/s) are needed here, or the columns a user names in their
+//! place (`Columns`: a part of either, such as `mean_speed_bed`, the bed
+//! without the spheres in flight); every other column is ignored, so the
 //! core may add columns without breaking the tools.
 
 use super::error::{AnalysisError, Result};
@@ -25,6 +27,31 @@ pub const MIN_SAMPLES: usize = 64;
 /// held by the spectra): `--resample 1e-12` aborted on allocation.
 pub const MAX_SAMPLES: f64 = 1e7;
 
+/// Which columns stand for `<F>` and `<V>`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Columns {
+    /// The force series, `mean_force` (paper Eq. 4) unless a part of it is asked for.
+    pub force: String,
+    /// The speed series, `mean_speed` (paper Eq. 5) unless a part of it is asked for.
+    pub speed: String,
+}
+
+impl Default for Columns {
+    fn default() -> Self {
+        Columns {
+            force: COL_FORCE.to_string(),
+            speed: COL_SPEED.to_string(),
+        }
+    }
+}
+
+impl Columns {
+    /// Whether these are the paper's Eq. 4 and 5.
+    pub fn is_default(&self) -> bool {
+        *self == Columns::default()
+    }
+}
+
 /// The three columns of one log file, as read.
 #[derive(Debug, Clone)]
 pub struct Log {
@@ -42,16 +69,23 @@ pub struct Log {
     pub force: Vec<f64>,
     /// `<V>` (paper Eq. 5), m/s.
     pub speed: Vec<f64>,
+    /// The columns read as `force` and `speed`.
+    pub columns: Columns,
     /// 1-based file line of each row, so later checks can point at the line.
     pub line: Vec<usize>,
 }
 
 /// Reads a log file; see [`parse_log`].
 pub fn read_log(path: &Path) -> Result<Log> {
+    read_log_columns(path, &Columns::default())
+}
+
+/// Reads a log file with `columns` as `<F>` and `<V>`; see [`parse_log_columns`].
+pub fn read_log_columns(path: &Path, columns: &Columns) -> Result<Log> {
     let name = path.display().to_string();
     let text = std::fs::read_to_string(path)
         .map_err(|e| AnalysisError::new(format!("{name}: cannot read: {e}")))?;
-    parse_log(&text, &name)
+    parse_log_columns(&text, &name, columns)
 }
 
 /// Parses log text; `source` names the file in messages.
@@ -59,6 +93,11 @@ pub fn read_log(path: &Path) -> Result<Log> {
 /// Errors name the file, the 1-based line and the column: a missing column,
 /// a field that is not a finite number, or a row with too few fields.
 pub fn parse_log(text: &str, source: &str) -> Result<Log> {
+    parse_log_columns(text, source, &Columns::default())
+}
+
+/// As [`parse_log`], with `columns` read as `<F>` and `<V>`.
+pub fn parse_log_columns(text: &str, source: &str, columns: &Columns) -> Result<Log> {
     let mut comments = Vec::new();
     let mut lines = text.lines().enumerate();
     let (header_no, header) = loop {
@@ -84,7 +123,7 @@ pub fn parse_log(text: &str, source: &str) -> Result<Log> {
             ))
         })
     };
-    let cols = [find(COL_T)?, find(COL_FORCE)?, find(COL_SPEED)?];
+    let cols = [find(COL_T)?, find(&columns.force)?, find(&columns.speed)?];
     let needed = cols.iter().copied().max().unwrap_or(0) + 1;
 
     let mut t = Vec::new();
@@ -145,6 +184,7 @@ pub fn parse_log(text: &str, source: &str) -> Result<Log> {
         t,
         force,
         speed,
+        columns: columns.clone(),
         line,
     })
 }

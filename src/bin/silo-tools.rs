@@ -7,7 +7,7 @@ use silo::analysis::events::{find_events, EventSpec};
 use silo::analysis::field::{self, FieldSpec};
 use silo::analysis::plot;
 use silo::analysis::report::{analyse, compare_table, SpectraSpec};
-use silo::analysis::series::{read_log, window, WindowSpec};
+use silo::analysis::series::{read_log_columns, window, Columns, WindowSpec};
 use silo::analysis::spectrum::PeakSpec;
 use silo::analysis::uncertainty::UncertaintySpec;
 use silo::analysis::{AnalysisError, Result};
@@ -54,6 +54,29 @@ struct WindowArgs {
     /// would give; sets the derivative interval (2 T).
     #[arg(long, value_name = "T")]
     average: Option<f64>,
+}
+
+/// Which log columns are analysed.
+#[derive(Args, Clone)]
+struct ColumnArgs {
+    /// The log column to analyse as <F>: `mean_force` (paper Eq. 4), or a
+    /// part of it such as `mean_force_pp`.
+    #[arg(long, default_value = "mean_force", value_name = "COLUMN")]
+    force_column: String,
+    /// The log column to analyse as <V>: `mean_speed` (paper Eq. 5), or a
+    /// part of it such as `mean_speed_bed` (the spheres that touch
+    /// something, without those in flight after reinsertion).
+    #[arg(long, default_value = "mean_speed", value_name = "COLUMN")]
+    speed_column: String,
+}
+
+impl ColumnArgs {
+    fn columns(&self) -> Columns {
+        Columns {
+            force: self.force_column.clone(),
+            speed: self.speed_column.clone(),
+        }
+    }
 }
 
 impl WindowArgs {
@@ -133,6 +156,8 @@ struct SpectraArgs {
     /// Scalar log CSV written by `silo run`.
     log: PathBuf,
     #[command(flatten)]
+    columns: ColumnArgs,
+    #[command(flatten)]
     window: WindowArgs,
     #[command(flatten)]
     peak: PeakArgs,
@@ -154,6 +179,8 @@ struct CompareArgs {
     #[arg(long, value_delimiter = ',', value_name = "LABELS")]
     labels: Vec<String>,
     #[command(flatten)]
+    columns: ColumnArgs,
+    #[command(flatten)]
     window: WindowArgs,
     #[command(flatten)]
     peak: PeakArgs,
@@ -170,6 +197,8 @@ struct CompareArgs {
 struct EventsArgs {
     /// Scalar log CSV.
     log: PathBuf,
+    #[command(flatten)]
+    columns: ColumnArgs,
     /// Start of the searched window, s (default: the whole log; the paper's
     /// events at 72.4 and 82.6 s lie before the stationary part).
     #[arg(long, default_value_t = f64::NEG_INFINITY, hide_default_value = true)]
@@ -246,7 +275,7 @@ fn json<T: serde::Serialize>(v: &T) -> Result<()> {
 }
 
 fn spectra(a: SpectraArgs) -> Result<()> {
-    let log = read_log(&a.log)?;
+    let log = read_log_columns(&a.log, &a.columns.columns())?;
     let an = analyse(&log, &a.peak.spec(a.window.spec())?)?;
     if a.json {
         json(&an.report)?;
@@ -273,7 +302,7 @@ fn compare(a: CompareArgs) -> Result<()> {
     let mut reports = Vec::new();
     let mut logs = Vec::new();
     for (k, path) in a.logs.iter().enumerate() {
-        let mut log = read_log(path)?;
+        let mut log = read_log_columns(path, &a.columns.columns())?;
         if let Some(label) = a.labels.get(k) {
             log.label = label.clone();
         }
@@ -299,7 +328,7 @@ fn events(a: EventsArgs) -> Result<()> {
         dead_time: a.dead_time,
     };
     spec.check()?;
-    let log = read_log(&a.log)?;
+    let log = read_log_columns(&a.log, &a.columns.columns())?;
     let s = window(
         &log,
         &WindowSpec {

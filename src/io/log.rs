@@ -9,8 +9,10 @@ use std::io::{BufRead, BufReader, BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-/// Column names, in order.
-pub const COLUMNS: [&str; 14] = [
+/// Column names, in order. Columns are only ever added at the end, so that
+/// the header of an older log is a prefix of this one: a run resumed on such
+/// a log keeps writing the columns its header names (`LEGACY_COLUMNS`).
+pub const COLUMNS: [&str; 17] = [
     "t",
     "mean_force",
     "mean_force_pp",
@@ -25,7 +27,13 @@ pub const COLUMNS: [&str; 14] = [
     "inserted",
     "queued",
     "rebuilds",
+    "mean_speed_bed",
+    "mean_speed_free",
+    "free",
 ];
+
+/// How many of `COLUMNS` the logs before the speed's parts held.
+pub const LEGACY_COLUMNS: usize = 14;
 
 /// Flush at least this often.
 const FLUSH_EVERY: Duration = Duration::from_secs(2);
@@ -35,6 +43,9 @@ pub struct ScalarLog {
     path: PathBuf,
     out: BufWriter<File>,
     last_flush: Instant,
+    /// How many of `COLUMNS` each row holds: all, unless the run resumed
+    /// on a log with an older header.
+    columns: usize,
 }
 
 /// Recirculation and neighbour counters that go with a row.
@@ -66,6 +77,14 @@ fn setting_clash(line: &str, comments: &[String]) -> Option<String> {
     })
 }
 
+/// How many of `COLUMNS` a header names, when it is one this build writes.
+fn header_columns(header: &str) -> Option<usize> {
+    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    [COLUMNS.len(), LEGACY_COLUMNS]
+        .into_iter()
+        .find(|&k| names == COLUMNS[..k])
+}
+
 impl ScalarLog {
     /// Open `path` for a run resuming at time `t_resume`: a new file gets the
     /// comment lines and the header; an existing one is cut back after its
@@ -87,6 +106,7 @@ impl ScalarLog {
         if exists && t_resume > f64::NEG_INFINITY {
             let mut keep: u64 = 0;
             let mut header = false;
+            let mut columns = COLUMNS.len();
             let mut reader = BufReader::new(&mut file);
             let mut line = String::new();
             let mut offset: u64 = 0;
@@ -109,6 +129,15 @@ impl ScalarLog {
                     if !text.starts_with("t,") {
                         return Err(err(path, "exists but is not a silo scalar log"));
                     }
+                    columns = header_columns(text).ok_or_else(|| {
+                        err(
+                            path,
+                            format!(
+                                "its header `{text}` is not one this build writes (`{}`, or its first {LEGACY_COLUMNS} columns): give this run another output folder (-o)",
+                                COLUMNS.join(",")
+                            ),
+                        )
+                    })?;
                     header = true;
                     keep = offset;
                     continue;
@@ -129,6 +158,7 @@ impl ScalarLog {
                 path: path.to_path_buf(),
                 out: BufWriter::new(file),
                 last_flush: Instant::now(),
+                columns,
             };
             if !header {
                 log.write_header(comments)?;
@@ -139,6 +169,7 @@ impl ScalarLog {
                 path: path.to_path_buf(),
                 out: BufWriter::new(file),
                 last_flush: Instant::now(),
+                columns: COLUMNS.len(),
             };
             log.write_header(comments)?;
             Ok(log)
@@ -149,13 +180,14 @@ impl ScalarLog {
         for c in comments {
             writeln!(self.out, "# {c}").map_err(|e| err(&self.path, e))?;
         }
-        writeln!(self.out, "{}", COLUMNS.join(",")).map_err(|e| err(&self.path, e))?;
+        writeln!(self.out, "{}", COLUMNS[..self.columns].join(","))
+            .map_err(|e| err(&self.path, e))?;
         self.flush()
     }
 
     /// Append one row; flushes when the last flush is a few seconds old.
     pub fn row(&mut self, t: f64, d: &Diagnostics, c: &Counters) -> Result<(), String> {
-        writeln!(
+        write!(
             self.out,
             "{t},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{:e},{},{},{},{}",
             d.mean_force,
@@ -173,6 +205,15 @@ impl ScalarLog {
             c.rebuilds
         )
         .map_err(|e| err(&self.path, e))?;
+        if self.columns > LEGACY_COLUMNS {
+            write!(
+                self.out,
+                ",{:e},{:e},{}",
+                d.mean_speed_bed, d.mean_speed_free, d.free
+            )
+            .map_err(|e| err(&self.path, e))?;
+        }
+        writeln!(self.out).map_err(|e| err(&self.path, e))?;
         if self.last_flush.elapsed() >= FLUSH_EVERY {
             self.flush()?;
         }
