@@ -133,12 +133,21 @@ seed: 5
     /// The log's rows, without the neighbour-build count (each rank builds
     /// its own lists when it needs to: bookkeeping, not physics).
     fn log_rows(dir: &Path, from: f64) -> Vec<String> {
-        std::fs::read_to_string(dir.join("log.csv"))
-            .unwrap()
-            .lines()
+        let text = std::fs::read_to_string(dir.join("log.csv")).unwrap();
+        let header = text.lines().find(|l| l.starts_with("t,")).unwrap();
+        let builds = header.split(',').position(|c| c == "rebuilds").unwrap();
+        text.lines()
             .filter(|l| !l.starts_with('#') && !l.starts_with('t'))
             .filter(|l| l.split(',').next().unwrap().parse::<f64>().unwrap() >= from)
-            .map(|l| l.rsplit_once(',').unwrap().0.to_string())
+            .map(|l| {
+                let fields: Vec<&str> = l
+                    .split(',')
+                    .enumerate()
+                    .filter(|&(k, _)| k != builds)
+                    .map(|(_, f)| f)
+                    .collect();
+                fields.join(",")
+            })
             .collect()
     }
 

@@ -17,6 +17,10 @@
 # Needs the `mpi` build (`cargo build --release --features mpi`); BIN picks
 # another binary, OUT the scratch folder (default /var/tmp/silo-ranks-vs-threads).
 set -euo pipefail
+without_rebuilds() {
+  awk -F, -v OFS=, '/^#/ {next} !c {for (i = 1; i <= NF; i++) if ($i == "rebuilds") c = i}
+    {$c = ""; print}' "$1"
+}
 cd "$(dirname "$0")/.."
 [ $# -ge 2 ] || { sed -n 2,19p "$0"; exit 2; }
 CK=$1 UNTIL=$2 ROUNDS=${3:-5}
@@ -44,9 +48,9 @@ for round in $(seq 1 "$ROUNDS"); do
     all[$who]="${all[$who]:-} $v"
     echo "round $round $who $v $(echo "$out" | grep -o 'per rank [0-9.]* s in ghost updates.*' || true)"
   done
-  # The last column of the log is the neighbour-build count.
-  if ! cmp -s <(grep -v '^#' "$OUT/ranks/log.csv" | rev | cut -d, -f2- | rev) \
-              <(grep -v '^#' "$OUT/canonical/log.csv" | rev | cut -d, -f2- | rev); then
+  # Each rank builds its own lists when it needs to: the neighbour-build
+  # count (column `rebuilds`) is bookkeeping, not physics.
+  if ! cmp -s <(without_rebuilds "$OUT/ranks/log.csv") <(without_rebuilds "$OUT/canonical/log.csv"); then
     echo "round $round: the ranks' log differs from the canonical threads'" >&2
     exit 1
   fi
