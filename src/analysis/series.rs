@@ -45,13 +45,6 @@ impl Default for Columns {
     }
 }
 
-impl Columns {
-    /// Whether these are the paper's Eq. 4 and 5.
-    pub fn is_default(&self) -> bool {
-        *self == Columns::default()
-    }
-}
-
 /// The three columns of one log file, as read.
 #[derive(Debug, Clone)]
 pub struct Log {
