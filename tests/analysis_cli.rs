@@ -398,3 +398,147 @@ fn the_series_can_be_parts_of_the_force_and_the_speed() {
         "{err}"
     );
 }
+
+#[test]
+fn published_values_get_a_verdict_against_the_error_bar() {
+    let dir = scratch("cli_reference");
+    let (a, b) = (dir.join("a.csv"), dir.join("b.csv"));
+    slow_log(&a, "600", 1);
+    slow_log(&b, "1200", 2);
+    let (ok, out, err) = tools(&["spectra", a.to_str().unwrap(), "--json"]);
+    assert!(ok, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let rho = &j["uncertainty"]["rho_df_v"];
+    let (value, se) = (rho["value"].as_f64().unwrap(), rho["se"].as_f64().unwrap());
+    assert!(se > 0.0, "{rho}");
+    // Half an error bar off agrees, ten off differs; the <F> line of the
+    // constructed log is at 0.122 Hz and its <V> has none.
+    let reference = dir.join("reference.yaml");
+    std::fs::write(
+        &reference,
+        format!(
+            "source: a constructed reference\nfrom: 100\nruns:\n\
+             - label: 600/min\n  rho_df_v: {}\n  rho_df_dv: 0.9\n  force_fundamental: 0.122\n  \
+             speed_fundamental: none\n  regime: kinetic\n\
+             - label: 1200/min\n  force_fundamental: 0.5\n  speed_fundamental: 3.333\n  \
+             regime: kinematic\n\
+             - label: 6000/min\n  rho_df_v: 0.7\n",
+            value + 0.5 * se
+        ),
+    )
+    .unwrap();
+    let args = |extra: &[&str]| {
+        let mut v = vec![
+            "compare".to_string(),
+            a.to_str().unwrap().into(),
+            b.to_str().unwrap().into(),
+            "--reference".into(),
+            reference.to_str().unwrap().into(),
+        ];
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let run = |extra: &[&str]| {
+        let v = args(extra);
+        tools(&v.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let (ok, out, err) = run(&["--json"]);
+    assert!(ok, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(j["runs"].as_array().unwrap().len(), 2, "{out}");
+    let rows = j["reference"]["rows"].as_array().unwrap();
+    let verdict = |run: &str, q: &str| {
+        rows.iter()
+            .find(|r| r["run"] == run && r["quantity"] == q)
+            .unwrap_or_else(|| panic!("no row {run} {q}: {out}"))["verdict"]
+            .as_str()
+            .unwrap()
+            .to_string()
+    };
+    assert_eq!(verdict("600/min", "rho(dF/dt, V)"), "agrees");
+    assert_eq!(verdict("600/min", "rho(dF/dt, dV/dt)"), "differs");
+    assert_eq!(verdict("600/min", "smoothed f* <F> (Hz)"), "agrees");
+    assert_eq!(verdict("600/min", "smoothed f* <V> (Hz)"), "agrees");
+    assert_eq!(verdict("600/min", "regime"), "agrees");
+    assert_eq!(verdict("1200/min", "smoothed f* <F> (Hz)"), "differs");
+    assert_eq!(
+        verdict("1200/min", "smoothed f* <V> (Hz)"),
+        "not_established"
+    );
+    assert_eq!(verdict("1200/min", "regime"), "differs");
+    let z = rows[0]["z"].as_f64().unwrap();
+    assert!((z + 0.5).abs() < 1e-6, "{z}");
+    assert_eq!(rows.len(), 8, "{out}");
+    let notes = j["reference"]["notes"].as_array().unwrap();
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.as_str().unwrap().contains("6000/min matches no log")),
+        "{out}"
+    );
+    // The table follows the compare table.
+    let (ok, out, err) = run(&[]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("against a constructed reference (agrees: within 2 standard errors")
+            && out.contains("not established"),
+        "{out}"
+    );
+    // A window that starts before the reference's is noted; a tighter bar
+    // turns half an error bar into a difference.
+    let (ok, out, err) = run(&["--from", "50", "--agree-within", "0.25"]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("600/min: window 50.0-200.0 s starts before the reference's 100 s"),
+        "{out}"
+    );
+
+    // Bad reference files and options: one line naming the file and field.
+    let bad = dir.join("bad.yaml");
+    for (text, extra, needle) in [
+        (
+            "source: x\nruns:\n- label: 600/min\n  rho: 0.4\n",
+            vec![],
+            "unknown field `rho`",
+        ),
+        (
+            "source: x\nruns:\n- label: 600/min\n  speed_fundamental: maybe\n",
+            vec![],
+            "speed_fundamental",
+        ),
+        (
+            "source: x\nruns:\n- label: 60/min\n  rho_df_v: 0.4\n",
+            vec![],
+            "no run label of the reference matches the logs' (600/min, 1200/min)",
+        ),
+        (
+            "source: x\nruns:\n- label: 600/min\n  rho_df_v: 0.4\n",
+            vec!["--agree-within", "0"],
+            "--agree-within must be > 0",
+        ),
+    ] {
+        std::fs::write(&bad, text).unwrap();
+        let mut v = vec![
+            "compare",
+            a.to_str().unwrap(),
+            b.to_str().unwrap(),
+            "--reference",
+            bad.to_str().unwrap(),
+        ];
+        v.extend(extra);
+        let (ok, out, err) = tools(&v);
+        assert!(!ok, "{text}: {out}");
+        assert!(err.contains(needle), "{text}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    }
+    let (ok, _, err) = tools(&[
+        "compare",
+        a.to_str().unwrap(),
+        "--reference",
+        "/nonexistent/ref.yaml",
+    ]);
+    assert!(
+        !ok && err.contains("/nonexistent/ref.yaml: cannot read"),
+        "{err}"
+    );
+}

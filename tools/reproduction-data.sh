@@ -5,6 +5,8 @@
 #     parts) and mean_speed at the full 1 ms, xz-compressed (rNNN.csv.xz);
 #   - summary.args, the silo-tools compare options, and summary.json, what
 #     they give; tests/reproduction.rs recomputes it from the logs;
+#   - against-paper.txt: the paper's values (inputs/paper-reference.yaml)
+#     beside silo's, each with its verdict against silo's error bar;
 #   - timebase.txt: the correlations with the derivative taken over 2, 10,
 #     20, 100 and 200 ms of point samples, and over 10 ms to 0.4 s of block
 #     means (the paper states neither its sampling interval nor whether its
@@ -48,7 +50,9 @@ for f in "${logs[@]}"; do
 done
 ./target/release/silo-tools compare "${plain[@]}" "${ARGS[@]}" --json > "$DATA/summary.json"
 ./target/release/silo-tools compare "${plain[@]}" "${ARGS[@]}" > "$DATA/summary.txt"
-sed -i "s|$tmp/||g" "$DATA/summary.json" "$DATA/summary.txt"
+./target/release/silo-tools compare "${plain[@]}" "${ARGS[@]}" --reference inputs/paper-reference.yaml \
+  | sed -n '/^against /,$p' > "$DATA/against-paper.txt"
+sed -i "s|$tmp/||g" "$DATA/summary.json" "$DATA/summary.txt" "$DATA/against-paper.txt"
 FIGS=docs/reproduction
 ./target/release/silo-tools compare "${plain[@]}" "${ARGS[@]}" --plots "$FIGS" 2>/dev/null
 {

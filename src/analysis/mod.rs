@@ -10,6 +10,8 @@
 //! - [`uncertainty`]: block-bootstrap and sub-window error bars;
 //! - [`report`]: everything `spectra` prints, in one serialisable struct;
 //! - [`regime`]: the kinetic / kinematic classification of the paper;
+//! - [`reference`]: published values beside a run's, each with a verdict
+//!   against the run's error bar;
 //! - [`events`]: sudden rises of `<F>`;
 //! - [`field`]: coarse-grained y-z velocity fields of the frames (which
 //!   `io::frames` reads);
@@ -20,6 +22,7 @@ pub mod events;
 pub mod field;
 pub mod multitaper;
 pub mod plot;
+pub mod reference;
 pub mod regime;
 pub mod report;
 pub mod series;

@@ -248,6 +248,8 @@ pub struct SpectraReport {
     pub rho_df_dv: f64,
     /// Spectral bin width, Hz.
     pub df: f64,
+    /// Lowest and highest frequency the fundamental tests searched, Hz.
+    pub search_band: (f64, f64),
     /// Discharge frequency f_d = R_d / 60, Hz, when the log states the rate.
     /// Periodic removal puts lines at f_d and its harmonics; a fundamental
     /// there is the schedule, not the flow (the paper's T_d = 0.1 s at 600/min).
@@ -414,6 +416,10 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
         rho_df_v,
         rho_df_dv,
         df: psd_force.df,
+        search_band: {
+            let (lo, hi) = spec.peak.bins(mt_force.df, mt_force.power.len());
+            (lo as f64 * mt_force.df, hi as f64 * mt_force.df)
+        },
         discharge_frequency: log.rate_per_min.map(|r| r / 60.0),
         force_fundamental: ff,
         speed_fundamental: vf,

@@ -6,6 +6,7 @@ use clap::{Args, Parser, Subcommand};
 use silo::analysis::events::{find_events, EventSpec};
 use silo::analysis::field::{self, FieldSpec};
 use silo::analysis::plot;
+use silo::analysis::reference::{check_within, ReferenceFile, DEFAULT_WITHIN};
 use silo::analysis::report::{analyse, compare_table, SpectraSpec};
 use silo::analysis::series::{read_log_columns, window, Columns, WindowSpec};
 use silo::analysis::spectrum::PeakSpec;
@@ -191,6 +192,16 @@ struct CompareArgs {
     /// Fig. 2 overlays its rates) into this folder.
     #[arg(long, value_name = "DIR")]
     plots: Option<PathBuf>,
+    /// Published values to set beside the runs' (YAML: `source`, `from`,
+    /// `runs` with a `label` and any of `rho_df_v`, `rho_df_dv`,
+    /// `force_mean`, `speed_mean`, `force_fundamental`, `speed_fundamental`
+    /// (Hz or none), `regime`), each with a verdict against the error bar;
+    /// inputs/paper-reference.yaml holds the paper's.
+    #[arg(long, value_name = "FILE")]
+    reference: Option<PathBuf>,
+    /// Standard errors within which a published number agrees with the run's.
+    #[arg(long, default_value_t = DEFAULT_WITHIN, value_name = "K")]
+    agree_within: f64,
 }
 
 #[derive(Args)]
@@ -299,6 +310,14 @@ fn compare(a: CompareArgs) -> Result<()> {
             a.logs.len()
         )));
     }
+    let reference = a
+        .reference
+        .as_deref()
+        .map(ReferenceFile::read)
+        .transpose()?;
+    if reference.is_some() {
+        check_within(a.agree_within)?;
+    }
     let mut reports = Vec::new();
     let mut logs = Vec::new();
     for (k, path) in a.logs.iter().enumerate() {
@@ -315,10 +334,22 @@ fn compare(a: CompareArgs) -> Result<()> {
         plot::fig2_overlay(&logs, &dir.join("fig2.png"))?;
         eprintln!("fig2.png written to {}", dir.display());
     }
-    if a.json {
-        return json(&reports);
+    let against = reference
+        .map(|r| r.compare(&reports, a.agree_within))
+        .transpose()?;
+    match (a.json, &against) {
+        (true, None) => json(&reports)?,
+        (true, Some(against)) => json(&serde_json::json!({
+            "runs": reports,
+            "reference": against,
+        }))?,
+        (false, _) => {
+            print!("{}", compare_table(&reports));
+            if let Some(against) = &against {
+                print!("{}", against.to_table());
+            }
+        }
     }
-    print!("{}", compare_table(&reports));
     Ok(())
 }
 
