@@ -600,4 +600,27 @@ mod tests {
         bad("runs:\n  - label: a\n", "source");
         bad("source: x\nfrom: -1\nruns:\n  - label: a\n", "from");
     }
+
+    #[test]
+    fn the_shipped_paper_reference_holds_table_2() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("inputs/paper-reference.yaml");
+        let f = ReferenceFile::read(&path).unwrap();
+        assert_eq!(f.from, Some(100.0));
+        let table: Vec<(&str, Option<f64>, Option<f64>)> = f
+            .runs
+            .iter()
+            .map(|r| (r.label.as_str(), r.rho_df_v, r.rho_df_dv))
+            .collect();
+        assert_eq!(
+            table,
+            [
+                ("600/min", Some(0.49), Some(-0.19)),
+                ("1200/min", Some(0.40), Some(-0.13)),
+                ("6000/min", Some(0.70), Some(-0.09)),
+            ]
+        );
+        assert_eq!(f.runs[0].force_fundamental, Some(Line::Hz(0.122)));
+        assert_eq!(f.runs[2].speed_fundamental, Some(Line::Hz(3.333)));
+        assert_eq!(f.runs[2].regime, Some(ReferenceRegime::Kinematic));
+    }
 }
