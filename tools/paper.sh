@@ -12,13 +12,15 @@
 # not wipe weeks of runs. JOBS runs that many rates side by side with
 # THREADS = cores / JOBS threads each: with recirculation two 1-thread runs
 # make more particle-steps per second together than one 2-thread run
-# (docs/reproduction.md). RATES picks the rates (default "600 1200 6000"),
-# INPUT the bed (default inputs/paper.yaml).
+# (docs/reproduction.md). RATES picks the rates and their order (default
+# "600 1200 6000"; the first JOBS start at once, the next as a slot frees),
+# INPUT the bed (default inputs/paper.yaml), BIN a fixed silo binary (a run
+# that spans sessions must not pick up a rebuild; silo-tools beside it).
+#   BIN=/var/tmp/silo-paper/silo.bin RATES="600 6000 1200" JOBS=2 tools/paper.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-./tools/setup.sh
-cargo build --release --locked --bins
-BIN=$PWD/target/release
+source tools/cases.sh
+silo_binaries
 OUT=${OUT:-/var/tmp/silo-paper}
 UNTIL=${UNTIL:-200}
 FROM=${FROM:-100}
@@ -28,16 +30,16 @@ INPUT=${INPUT:-inputs/paper.yaml}
 cores=$(nproc)
 THREADS=${THREADS:-$(( cores / JOBS > 0 ? cores / JOBS : 1 ))}
 mkdir -p "$OUT"
-[ -f "$OUT/pack.h5" ] || "$BIN/silo" --threads "$cores" pack "$INPUT" -o "$OUT/pack.h5"
+[ -f "$OUT/pack.h5" ] || "$BIN" --threads "$cores" pack "$INPUT" -o "$OUT/pack.h5"
 
 one_rate() {
   local rate=$1 dir="$OUT/r$1"
   if [ -f "$dir/checkpoint.h5" ]; then
-    "$BIN/silo" --threads "$THREADS" run --restart "$dir/checkpoint.h5" -o "$dir" --until "$UNTIL"
+    "$BIN" --threads "$THREADS" run --restart "$dir/checkpoint.h5" -o "$dir" --until "$UNTIL"
   else
-    "$BIN/silo" --threads "$THREADS" run --restart "$OUT/pack.h5" --rate "$rate" --until "$UNTIL" -o "$dir"
+    "$BIN" --threads "$THREADS" run --restart "$OUT/pack.h5" --rate "$rate" --until "$UNTIL" -o "$dir"
   fi
-  "$BIN/silo-tools" spectra "$dir/log.csv" --from "$FROM" --plots "$dir/plots" > "$dir/spectra.txt"
+  "$TOOLS" spectra "$dir/log.csv" --from "$FROM" --plots "$dir/plots" > "$dir/spectra.txt"
 }
 
 pids=()
@@ -54,5 +56,5 @@ if [ "$status" -ne 0 ]; then
 fi
 logs=()
 for rate in $RATES; do logs+=("$OUT/r$rate/log.csv"); done
-"$BIN/silo-tools" compare "${logs[@]}" --from "$FROM" | tee "$OUT/compare.txt"
-"$BIN/silo-tools" compare "${logs[@]}" --from "$FROM" --json > "$OUT/compare.json"
+"$TOOLS" compare "${logs[@]}" --from "$FROM" | tee "$OUT/compare.txt"
+"$TOOLS" compare "${logs[@]}" --from "$FROM" --json > "$OUT/compare.json"
