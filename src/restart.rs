@@ -20,19 +20,141 @@ pub fn checkpoint_of(cfg: &Config, sim: &Simulation) -> Checkpoint {
     ck
 }
 
+/// A stored run, resumed: see [`resume_with`], with the stored input as it is.
+pub fn resume(
+    ck: Checkpoint,
+    rate: Option<f64>,
+    sum_order: Option<SumOrder>,
+) -> Result<(Config, Simulation), String> {
+    resume_with(ck, rate, sum_order, &[]).map(|(cfg, sim, _)| (cfg, sim))
+}
+
+/// The sections of the input a branch may change (`silo run --set`): what
+/// acts on the state from here on (the contact law, the walls' friction,
+/// where spheres are removed and put back, gravity, the output cadence).
+/// The rest made the state, or is fixed with it: the container and the
+/// spheres (the state holds them), the step (see the module doc), the
+/// neighbour settings and the packing (the state's lists and history), the
+/// seed (the recirculation's stream is stored) and the rate (its schedule
+/// is).
+pub const BRANCH_SECTIONS: [&str; 5] = ["material", "discharge", "gravity", "output", "name"];
+
+/// The fields of `old` that `new` changes, as `section` or
+/// `discharge.rate_per_min`, refusing a change a branch cannot make.
+fn branch_changes(
+    old: &Config,
+    new: &Config,
+    sets: &[String],
+) -> Result<Vec<&'static str>, String> {
+    // The --set arguments that touch a section, to name in a refusal.
+    let named = |section: &str| {
+        let of: Vec<&str> = sets
+            .iter()
+            .map(String::as_str)
+            .filter(|s| s.split(['.', '=']).next() == Some(section))
+            .collect();
+        if of.is_empty() {
+            format!("{section}.*")
+        } else {
+            of.join(" --set ")
+        }
+    };
+    let fixed: [(&str, bool, &str); 7] = [
+        (
+            "geometry",
+            old.geometry == new.geometry,
+            "the state's spheres lie in this container",
+        ),
+        (
+            "particles",
+            old.particles == new.particles,
+            "the state holds the spheres",
+        ),
+        (
+            "time",
+            old.time == new.time,
+            "a stored run keeps its step; give the run's end with --until",
+        ),
+        (
+            "neighbor",
+            old.neighbor == new.neighbor,
+            "the state's neighbour lists were built with it",
+        ),
+        (
+            "packing",
+            old.packing == new.packing,
+            "the bed is packed already",
+        ),
+        (
+            "seed",
+            old.seed == new.seed,
+            "the recirculation's random stream is stored in the checkpoint",
+        ),
+        (
+            "sum_order",
+            old.sum_order == new.sum_order,
+            "use --sum-order",
+        ),
+    ];
+    for (name, same, why) in fixed {
+        if !same {
+            return Err(format!(
+                "--set {}: a branch of a stored run cannot change {name} ({why}); \
+                 it may change {}",
+                named(name),
+                BRANCH_SECTIONS.join(", ")
+            ));
+        }
+    }
+    if old.discharge.rate_per_min != new.discharge.rate_per_min {
+        return Err(format!(
+            "--set {}: a stored run keeps its rate ({}); start a new run from the packed bed instead",
+            named("discharge"),
+            old.discharge.rate_per_min
+        ));
+    }
+    let mut changed = Vec::new();
+    for (name, same) in [
+        ("material", old.material == new.material),
+        ("discharge", old.discharge == new.discharge),
+        ("gravity", old.gravity == new.gravity),
+        ("output", old.output == new.output),
+        ("name", old.name == new.name),
+    ] {
+        if !same {
+            changed.push(name);
+        }
+    }
+    Ok(changed)
+}
+
 /// A stored run, resumed: its input and the simulation, bit for bit where
 /// it stopped, with recirculation on when the input discharges (from the
 /// stored schedule when there is one). `rate` sets the discharge rate of a
 /// state that has no recirculation yet (a packed bed); a stored run keeps
 /// its own, and another rate is refused. `sum_order` replaces the stored
 /// input's order of the force sums from here on (it changes the rounding,
-/// not the model; the next checkpoint records it).
-pub fn resume(
+/// not the model; the next checkpoint records it). `sets` (`FIELD=VALUE`,
+/// as `silo pack --set`) change the stored input from here on: a branch of
+/// the run, for a what-if from a developed state; only [`BRANCH_SECTIONS`]
+/// may change, and the sections changed are returned (empty when `sets`
+/// restate the stored values). The next checkpoint stores the changed
+/// input, so the branch resumes bit for bit as any run.
+pub fn resume_with(
     ck: Checkpoint,
     rate: Option<f64>,
     sum_order: Option<SumOrder>,
-) -> Result<(Config, Simulation), String> {
+    sets: &[String],
+) -> Result<(Config, Simulation, Vec<&'static str>), String> {
     let mut cfg = Config::from_yaml(&ck.config_yaml).map_err(|e| format!("stored input: {e}"))?;
+    let changed = if sets.is_empty() {
+        Vec::new()
+    } else {
+        let new = Config::from_yaml_with(&ck.config_yaml, sets).map_err(|e| e.to_string())?;
+        let changed = branch_changes(&cfg, &new, sets)?;
+        cfg = new;
+        changed
+    };
     if let Some(order) = sum_order {
         cfg.sum_order = order;
     }
@@ -56,5 +178,5 @@ pub fn resume(
         sim.enable_discharge(&cfg, stored)
             .map_err(|e| e.to_string())?;
     }
-    Ok((cfg, sim))
+    Ok((cfg, sim, changed))
 }

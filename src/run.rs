@@ -11,7 +11,7 @@ use crate::io::log::{Counters, ScalarLog};
 use crate::io::{read_checkpoint, write_checkpoint, Checkpoint, FolderLock};
 use crate::math::Real;
 use crate::particles::Particles;
-use crate::restart::{checkpoint_of, resume};
+use crate::restart::{checkpoint_of, resume_with};
 use crate::state::RankLayout;
 use crate::step::{Clock, Instability, Simulation, StageTimers};
 use std::path::{Path, PathBuf};
@@ -39,6 +39,9 @@ pub struct RunOptions {
     /// The order of the force sums from here on (default: the stored
     /// input's).
     pub sum_order: Option<SumOrder>,
+    /// `FIELD=VALUE` changes of the stored input from here on: a branch
+    /// (`restart::resume_with`), which starts its own output folder.
+    pub sets: Vec<String>,
 }
 
 /// How a run ended.
@@ -293,8 +296,17 @@ pub fn run_with<E: Engine>(
     let mut ck = read_checkpoint(&opts.restart).map_err(|e| e.to_string())?;
     let layout = ck.layout.take();
     let (stored_time, stored_step) = (ck.state.time, ck.state.step);
-    let (cfg, sim) = resume(ck, opts.rate, opts.sum_order)
+    let (cfg, sim, changed) = resume_with(ck, opts.rate, opts.sum_order, &opts.sets)
         .map_err(|e| format!("{}: {e}", opts.restart.display()))?;
+    // A branch's log and frames are its own: appended to the run it
+    // branched from, they would hold two inputs under one header.
+    if !changed.is_empty() && opts.out.join("log.csv").exists() {
+        return Err(format!(
+            "--set changes the stored input ({}): a branch starts its own output folder, and {} holds a log already (give -o another folder)",
+            changed.join(", "),
+            opts.out.display()
+        ));
+    }
     let until = opts.until.unwrap_or(cfg.time.end_time);
     let end_step = end_step_of(until, stored_time, stored_step, cfg.time.dt)?;
     if end_step == stored_step {
@@ -456,12 +468,20 @@ impl Outputs {
             .map_err(|e| format!("cannot create {}: {e}", opts.out.display()))?;
         // Held to the end of the run: one job per folder.
         let lock = FolderLock::acquire(&opts.out)?;
-        let comments = vec![
+        let mut comments = vec![
             format!("silo {}", env!("CARGO_PKG_VERSION")),
             format!("rate_per_min={}", cfg.discharge.rate_per_min),
             format!("dt={:e}", cfg.time.dt),
             format!("particles={}", engine.bed_len()),
         ];
+        if !opts.sets.is_empty() {
+            comments.push(format!(
+                "branch of {} at t = {} s: --set {}",
+                opts.restart.display(),
+                engine.time(),
+                opts.sets.join(" --set ")
+            ));
+        }
         // A run from step 0 (a packed bed) starts its outputs afresh, rows
         // at t = 0 included; a resumed one keeps what came before its
         // checkpoint.

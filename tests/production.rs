@@ -885,3 +885,122 @@ fn a_full_disk_costs_no_checkpoint_and_the_run_resumes_in_place() {
         "a stale temporary file"
     );
 }
+
+/// The data rows of a log (no comments, no header).
+fn log_rows(dir: &Path) -> Vec<String> {
+    std::fs::read_to_string(dir.join("log.csv"))
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with('t'))
+        .map(String::from)
+        .collect()
+}
+
+/// `silo run --set`: a branch of a stored run with another input from its
+/// checkpoint on. Restating the stored values changes no bit; a change
+/// acts from the branch point, is stored in the branch's checkpoints and
+/// resumes bit for bit; what the state fixes is refused by name, and so is
+/// a branch into a folder that holds a log.
+#[test]
+fn a_branch_changes_the_input_from_its_checkpoint_on_and_resumes_bit_for_bit() {
+    let pack = packed().to_str().unwrap().to_owned();
+    let d = scratch("branch");
+    let (main, same, wall, part) = (
+        d.join("main"),
+        d.join("same"),
+        d.join("wall"),
+        d.join("part"),
+    );
+    let at = d.join("at-0.05.h5");
+    let ok = |out: Output| {
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        out
+    };
+    ok(silo(&run_args(&pack, main.to_str().unwrap(), "0.05")));
+    std::fs::copy(main.join("checkpoint.h5"), &at).unwrap();
+    let ck = main.join("checkpoint.h5");
+    ok(silo(&run_args(
+        ck.to_str().unwrap(),
+        main.to_str().unwrap(),
+        "0.1",
+    )));
+    let branch = |out: &Path, until: &str, sets: &[&str]| {
+        let mut a = run_args(at.to_str().unwrap(), out.to_str().unwrap(), until);
+        for s in sets {
+            a.extend(["--set", s]);
+        }
+        silo(&a)
+    };
+    // The stored values restated: the main run's rows and state, bit for bit.
+    ok(branch(&same, "0.1", &["material.friction=0.3"]));
+    let (main_rows, same_rows) = (log_rows(&main), log_rows(&same));
+    assert!(same_rows.len() >= 50, "{}", same_rows.len());
+    assert!(
+        main_rows.ends_with(&same_rows),
+        "a no-op branch changed the rows"
+    );
+    assert_same_state(&main.join("checkpoint.h5"), &same.join("checkpoint.h5"));
+    // Another wall friction: rows of its own from the first on (the log
+    // starts after the branch point).
+    ok(branch(&wall, "0.1", &["material.wall_friction=0.9"]));
+    let wall_rows = log_rows(&wall);
+    assert_eq!(wall_rows.len(), same_rows.len());
+    assert_ne!(wall_rows.last(), same_rows.last(), "the change did not act");
+    let text = std::fs::read_to_string(wall.join("log.csv")).unwrap();
+    assert!(
+        text.contains("branch of") && text.contains("--set material.wall_friction=0.9"),
+        "{text}"
+    );
+    let stored = read_checkpoint(wall.join("checkpoint.h5"))
+        .unwrap()
+        .config_yaml;
+    assert!(stored.contains("wall_friction: 0.9"), "{stored}");
+    // Interrupted and resumed without --set, the branch is the same to the bit.
+    ok(branch(&part, "0.075", &["material.wall_friction=0.9"]));
+    let pk = part.join("checkpoint.h5");
+    ok(silo(&run_args(
+        pk.to_str().unwrap(),
+        part.to_str().unwrap(),
+        "0.1",
+    )));
+    assert_same_state(&wall.join("checkpoint.h5"), &pk);
+    assert_eq!(log_rows(&part), wall_rows);
+    // Refused, in one line naming the field, with nothing written.
+    let before = std::fs::read_to_string(main.join("log.csv")).unwrap();
+    for (out, sets, needle) in [
+        (
+            d.join("x1"),
+            vec!["particles.count=10"],
+            "cannot change particles",
+        ),
+        (d.join("x2"), vec!["time.dt=2e-5"], "cannot change time"),
+        (
+            d.join("x3"),
+            vec!["discharge.rate_per_min=600"],
+            "keeps its rate",
+        ),
+        (d.join("x4"), vec!["material.stiff=1"], "stiff"),
+        (
+            main.clone(),
+            vec!["material.wall_friction=0.9"],
+            "a branch starts its own output folder",
+        ),
+    ] {
+        let r = branch(&out, "0.1", &sets);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success(), "{sets:?} accepted");
+        assert!(err.contains(needle), "{sets:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        if out != main {
+            assert!(!out.join("log.csv").exists(), "{sets:?} wrote a log");
+        }
+    }
+    assert_eq!(
+        std::fs::read_to_string(main.join("log.csv")).unwrap(),
+        before
+    );
+}

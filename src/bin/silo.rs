@@ -85,6 +85,14 @@ enum Command {
         /// faster and matches only runs on as many ranks).
         #[arg(long, value_enum)]
         sum_order: Option<SumOrder>,
+        /// Change the stored input from here on, FIELD=VALUE (repeatable):
+        /// a branch of the run, e.g. `--set material.wall_friction=0.15` from
+        /// a developed state. Only material, discharge (not its rate),
+        /// gravity, output and name may change; a branch that changes them
+        /// needs its own output folder (-o), and its checkpoints store the
+        /// changed input.
+        #[arg(long = "set", value_name = "FIELD=VALUE")]
+        set: Vec<String>,
     },
     /// Speed against error: probes at several time steps and skins against a
     /// small-step reference, and the stability bound (a markdown report).
@@ -345,6 +353,7 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
             until,
             wall_limit,
             sum_order,
+            set: sets,
         } => {
             let out = match out {
                 Some(o) => o,
@@ -375,6 +384,7 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
                 until,
                 wall_limit,
                 sum_order,
+                sets,
             };
             let tty = ranks.rank == 0 && std::io::stderr().is_terminal();
             let bar = tty.then(|| {
