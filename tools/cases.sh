@@ -6,6 +6,10 @@
 #   is one; else pack $INPUT into DIR/pack.h5 once (with the extra `silo
 #   pack` arguments) and run it at $RATE to $UNTIL; on $THREADS threads;
 #   then write DIR/spectra.txt from $FROM on.
+# branch_case DIR [SETS...]: resume DIR/checkpoint.h5 to $UNTIL when there
+#   is one; else branch $BRANCH (a stored run's checkpoint) into DIR with
+#   the `silo run --set` changes SETS and run it to $UNTIL; on $THREADS
+#   threads; then write DIR/spectra.txt from $FROM on.
 # compare_cases OUT LABELS LOGS...: `silo-tools compare` of the logs with
 #   those labels (comma separated) over $FROM..$UNTIL, into OUT/compare.txt
 #   (also printed) and OUT/compare.json.
@@ -29,6 +33,17 @@ run_case() {
     # A stash restores the checkpoint without the pack: no pack needed then.
     [ -f "$dir/pack.h5" ] || "$BIN" --threads "$THREADS" pack "$INPUT" "$@" -o "$dir/pack.h5"
     "$BIN" --threads "$THREADS" run --restart "$dir/pack.h5" --rate "$RATE" --until "$UNTIL" -o "$dir"
+  fi
+  "$TOOLS" spectra "$dir/log.csv" --from "$FROM" > "$dir/spectra.txt"
+}
+
+branch_case() {
+  local dir=$1
+  shift
+  if [ -f "$dir/checkpoint.h5" ]; then
+    "$BIN" --threads "$THREADS" run --restart "$dir/checkpoint.h5" -o "$dir" --until "$UNTIL"
+  else
+    "$BIN" --threads "$THREADS" run --restart "$BRANCH" "$@" -o "$dir" --until "$UNTIL"
   fi
   "$TOOLS" spectra "$dir/log.csv" --from "$FROM" > "$dir/spectra.txt"
 }

@@ -10,6 +10,16 @@
 #   REF=/var/tmp/silo-paper/r6000/log.csv tools/paper-sensitivity.sh
 #   CASES="wall-mu-0.15:material.wall_friction=0.15 zone-2d:discharge.zone_height=0.024" ...
 #   BIN=/path/to/silo ...          a fixed binary (a long job must not pick up a rebuild)
+#   BRANCH=ck.h5 UNTIL=137.6 FROM=120.6 REF=.../r6000/log.csv tools/paper-sensitivity.sh
+#                                  branches of a stored run instead of new packs
+#
+# With BRANCH (a checkpoint of the main run in its stationary part), each
+# case is `silo run --restart $BRANCH --set ...` into its own folder: the
+# same developed bed with one choice changed, beside the main run over the
+# same stretch of time (REF), with no packing transient; FROM should leave
+# out the branch's first seconds (a step change in the wall friction sets
+# the bed sliding). The default cases are then those a branch can change
+# (not the density or the sphere count, which the state holds).
 #
 # A case is NAME:FIELD=VALUE[,FIELD=VALUE...]. The default cases: the
 # density (2500 kg/m3 is inferred, not given: spec 7), the wall friction
@@ -26,7 +36,12 @@ FROM=${FROM:-5}
 JOBS=${JOBS:-2}
 THREADS=${THREADS:-1}
 INPUT=${INPUT:-inputs/paper.yaml}
-CASES=${CASES:-density-1500:particles.density=1500 density-3500:particles.density=3500 wall-mu-0.15:material.wall_friction=0.15 wall-mu-0.5:material.wall_friction=0.5 zone-2d:discharge.zone_height=0.024 count-0.9:particles.count=13689}
+if [ -n "${BRANCH:-}" ]; then
+  [ -f "$BRANCH" ] || { echo "BRANCH=$BRANCH: no such checkpoint" >&2; exit 2; }
+  CASES=${CASES:-wall-mu-0.15:material.wall_friction=0.15 wall-mu-0.5:material.wall_friction=0.5 zone-2d:discharge.zone_height=0.024}
+else
+  CASES=${CASES:-density-1500:particles.density=1500 density-3500:particles.density=3500 wall-mu-0.15:material.wall_friction=0.15 wall-mu-0.5:material.wall_friction=0.5 zone-2d:discharge.zone_height=0.024 count-0.9:particles.count=13689}
+fi
 source tools/cases.sh
 silo_binaries
 mkdir -p "$OUT"
@@ -43,7 +58,11 @@ for c in $CASES; do
   sets=()
   IFS=, read -r -a changes <<< "${c#*:}"
   for p in "${changes[@]}"; do sets+=(--set "$p"); done
-  run_case "$OUT/${c%%:*}" "${sets[@]}" > "$OUT/${c%%:*}.out" 2>&1 &
+  if [ -n "${BRANCH:-}" ]; then
+    branch_case "$OUT/${c%%:*}" "${sets[@]}" > "$OUT/${c%%:*}.out" 2>&1 &
+  else
+    run_case "$OUT/${c%%:*}" "${sets[@]}" > "$OUT/${c%%:*}.out" 2>&1 &
+  fi
   pids+=($!)
   while [ "$(jobs -rp | wc -l)" -ge "$JOBS" ]; do wait -n || status=$?; done
 done
