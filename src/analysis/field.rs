@@ -170,6 +170,7 @@ pub fn write_fields(
         plot::speed_map(
             &cf,
             &format!("{n} t = {:.4} s coarse speed", f.info.time),
+            spec.arrow_percentile,
             &out.join(format!("speed_{n}.png")),
         )?;
         fields.push(cf);
@@ -187,6 +188,7 @@ pub fn write_fields(
         plot::speed_map(
             &d,
             &format!("|v({n1}) - v({n0})|"),
+            spec.arrow_percentile,
             &out.join(format!("diff_{n0}_{n1}.png")),
         )?;
         diffs.push(d);

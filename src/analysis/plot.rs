@@ -620,17 +620,60 @@ pub fn quiver_plot(
     })
 }
 
-/// Speed map |(v_y, v_z)| of a coarse field (or of a difference field).
-pub fn speed_map(field: &CoarseField, title: &str, path: &Path) -> Result<()> {
+/// The colour scale of a speed map: its top and how many cells lie above.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeedScale {
+    /// Speed at the top of the colour bar, m/s.
+    pub top: f64,
+    /// Cells faster than `top` (drawn red).
+    pub saturated: usize,
+    /// The fastest cell, m/s.
+    pub max: f64,
+}
+
+/// The top of a speed map's colour bar: [`QUIVER_CLIP`] times the
+/// `percentile`-th percentile of the (finite) cell speeds, or the fastest
+/// cell when that is lower, as the arrows of [`quiver_plot`] are scaled. On
+/// the paper bed a few cells of reinserted spheres falling at 1 m/s would
+/// otherwise set the whole scale and leave the bed's mm/s motion one colour.
+pub fn speed_scale(speeds: &[f64], percentile: f64) -> SpeedScale {
+    let mut v: Vec<f64> = speeds.iter().copied().filter(|x| x.is_finite()).collect();
+    v.sort_by(|a, b| a.total_cmp(b));
+    let max = v.last().copied().unwrap_or(0.0);
+    let at = ((v.len() as f64 * percentile / 100.0) as usize).min(v.len().saturating_sub(1));
+    let vref = v.get(at).copied().unwrap_or(0.0);
+    let top = if vref > 0.0 {
+        (QUIVER_CLIP * vref).min(max)
+    } else {
+        max
+    };
+    SpeedScale {
+        top,
+        saturated: v.iter().filter(|&&x| x > top).count(),
+        max,
+    }
+}
+
+/// Speed map |(v_y, v_z)| of a coarse field (or of a difference field),
+/// coloured up to [`speed_scale`] of the cells; faster cells red, counted
+/// in the title.
+pub fn speed_map(field: &CoarseField, title: &str, percentile: f64, path: &Path) -> Result<()> {
     ensure_font();
     let g = &field.grid;
     let (y0, z0) = (g.y0, g.z0);
     let (y1, z1) = (g.y0 + g.ny as f64 * g.cell, g.z0 + g.nz as f64 * g.cell);
     let n = g.ny * g.nz;
-    let vmax = (0..n)
-        .map(|i| field.speed(i))
-        .filter(|v| v.is_finite())
-        .fold(0.0, f64::max);
+    let speeds: Vec<f64> = (0..n).map(|i| field.speed(i)).collect();
+    let scale = speed_scale(&speeds, percentile);
+    let vmax = scale.top;
+    let title = if scale.saturated > 0 {
+        format!(
+            "{title}; scale to {:.1e} m/s = {QUIVER_CLIP} x p{percentile} of cells, {} above it red (max {:.1e})",
+            scale.top, scale.saturated, scale.max
+        )
+    } else {
+        title.to_string()
+    };
     let title = format!("{title}  (white = no particles)");
     let (w, h) = pixel_size(y1 - y0, z1 - z0);
     wrap(path, {
@@ -666,7 +709,11 @@ pub fn speed_map(field: &CoarseField, title: &str, path: &Path) -> Result<()> {
                         if !sp.is_finite() {
                             return None;
                         }
-                        let c = ramp(if vmax > 0.0 { sp / vmax } else { 0.0 });
+                        let c = if sp > vmax {
+                            RED
+                        } else {
+                            ramp(if vmax > 0.0 { sp / vmax } else { 0.0 })
+                        };
                         let (ya, za) = (y0 + iy as f64 * g.cell, z0 + iz as f64 * g.cell);
                         Some(Rectangle::new(
                             [(ya, za), (ya + g.cell, za + g.cell)],
@@ -678,4 +725,26 @@ pub fn speed_map(field: &CoarseField, title: &str, path: &Path) -> Result<()> {
             Ok(())
         })()
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_few_fast_cells_do_not_set_the_speed_scale() {
+        // 1000 cells of the bed at about 1e-3 m/s, 10 of falling spheres at 1 m/s.
+        let mut v: Vec<f64> = (0..1000)
+            .map(|k| 1e-3 * (1.0 + k as f64 / 1000.0))
+            .collect();
+        v.extend([1.0; 10]);
+        v.push(f64::NAN);
+        let s = speed_scale(&v, 90.0);
+        assert!((s.top - QUIVER_CLIP * 1.909e-3).abs() < 1e-5, "{s:?}");
+        assert_eq!((s.saturated, s.max), (10, 1.0));
+        // Nothing far out: the fastest cell tops the scale, none saturated.
+        let s = speed_scale(&v[..1000], 90.0);
+        assert_eq!((s.top, s.saturated), (v[999], 0));
+        assert_eq!(speed_scale(&[], 90.0).saturated, 0);
+    }
 }

@@ -249,8 +249,10 @@ struct FieldArgs {
     #[arg(long)]
     cell: Option<f64>,
     /// Percentile of the speed that draws an arrow two kernel widths long;
-    /// arrows over three times that speed are clipped and drawn red. Lower it
-    /// to see the slow bulk motion under a fast top layer.
+    /// arrows over three times that speed are clipped and drawn red. The
+    /// speed and difference maps' colours end at three times this
+    /// percentile of their cells (faster cells red). Lower it to see the
+    /// slow bulk motion under a fast top layer.
     #[arg(long, default_value_t = 99.0)]
     arrow_percentile: f64,
     /// Output folder for CSV and PNG files.
