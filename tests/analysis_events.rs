@@ -144,3 +144,29 @@ fn spec_check_and_table() {
     let t: f64 = lines[3].split_whitespace().next().unwrap().parse().unwrap();
     assert!((t - 72.4).abs() <= 1.01e-3, "{table}");
 }
+
+#[test]
+fn the_spacing_of_events_is_their_intervals_mean_and_spread() {
+    // Steps at 62, 66, 72.4 and 78.4 s: intervals 4, 6.4 and 6 s.
+    let s = series(
+        &[(62.0, 0.2), (66.0, 0.2), (72.4, 0.3), (78.4, 0.2)],
+        None,
+        727,
+    );
+    let found = find_events(&s, &EventSpec::default());
+    assert_eq!(found.events.len(), 4, "{:?}", found.events);
+    let sp = found.spacing().unwrap();
+    assert_eq!(sp.intervals, 3);
+    assert!((sp.mean - 16.4 / 3.0).abs() < 3.0 * DT, "{sp:?}");
+    let m: f64 = 16.4 / 3.0;
+    let sd = (((4.0 - m).powi(2) + (6.4 - m).powi(2) + (6.0 - m).powi(2)) / 2.0).sqrt();
+    assert!((sp.sd - sd).abs() < 3.0 * DT, "{sp:?} vs sd {sd}");
+    assert!((sp.mean_se - sd / 3f64.sqrt()).abs() < 3.0 * DT);
+    assert!((sp.min - 4.0).abs() < 3.0 * DT && (sp.max - 6.4).abs() < 3.0 * DT);
+    let table = found.to_table("x.csv", &s, &EventSpec::default());
+    assert!(table.contains("spacing: 3 intervals, mean 5.46"), "{table}");
+    // One event has no interval.
+    let one = find_events(&series(&[(72.4, 0.3)], None, 728), &EventSpec::default());
+    assert_eq!(one.events.len(), 1);
+    assert!(one.spacing().is_none());
+}

@@ -126,8 +126,67 @@ impl Events {
                 e.v_peak_lag.map_or("-".to_string(), |l| format!("{l:+.4}"))
             ));
         }
+        if let Some(sp) = self.spacing() {
+            out.push_str(&format!(
+                "spacing: {} intervals, mean {:.3} +- {:.3} s (sd {:.3} s, {:.3} .. {:.3} s), one event every {:.3} s of the window ({:.4} per s)\n",
+                sp.intervals,
+                sp.mean,
+                sp.mean_se,
+                sp.sd,
+                sp.min,
+                sp.max,
+                (s.time(s.len() - 1) - s.t0) / self.events.len() as f64,
+                self.events.len() as f64 / (s.time(s.len() - 1) - s.t0)
+            ));
+        }
         out
     }
+
+    /// The intervals between consecutive events (the paper reads its T* =
+    /// 8.2 s at 600/min as the period of the force structure's instability:
+    /// set it beside their mean). `None` with fewer than two events.
+    pub fn spacing(&self) -> Option<Spacing> {
+        let gaps: Vec<f64> = self
+            .events
+            .windows(2)
+            .map(|w| w[1].time - w[0].time)
+            .collect();
+        if gaps.is_empty() {
+            return None;
+        }
+        let sd = if gaps.len() > 1 {
+            sample_sd(&gaps)
+        } else {
+            f64::NAN
+        };
+        Some(Spacing {
+            intervals: gaps.len(),
+            mean: mean(&gaps),
+            sd,
+            mean_se: sd / (gaps.len() as f64).sqrt(),
+            min: gaps.iter().copied().fold(f64::INFINITY, f64::min),
+            max: gaps.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        })
+    }
+}
+
+/// The intervals between consecutive events, s.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Spacing {
+    pub intervals: usize,
+    pub mean: f64,
+    /// Sample standard deviation (n - 1) of the intervals.
+    pub sd: f64,
+    /// sd / sqrt(intervals): the mean's standard error if the intervals are
+    /// independent (events of a renewal process).
+    pub mean_se: f64,
+    pub min: f64,
+    pub max: f64,
+}
+
+fn sample_sd(x: &[f64]) -> f64 {
+    let m = mean(x);
+    (x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (x.len() - 1) as f64).sqrt()
 }
 
 /// Finds impulse events in a window.
