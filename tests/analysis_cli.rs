@@ -245,6 +245,27 @@ fn field_writes_csv_and_png_for_each_time_and_the_difference() {
     let vz: f64 = row.split(',').nth(4).unwrap().parse().unwrap();
     // Uniform change of v_z by -0.01 m/s between the two frames, exact up to round-off.
     assert!((vz + 0.01).abs() < 1e-12, "{row}");
+    // Before and after to one scale: the same pictures, drawn with one speed.
+    let fixed = dir.join("fixed");
+    let (ok, _, err) = tools(&[
+        "field",
+        h5.to_str().unwrap(),
+        "--time",
+        "72.4",
+        "--time",
+        "72.52",
+        "--arrow-speed",
+        "0.01",
+        "-o",
+        fixed.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(fixed.join("quiver_frame_000003.png").exists());
+    assert_eq!(
+        std::fs::read_to_string(fixed.join("field_frame_000003.csv")).unwrap(),
+        std::fs::read_to_string(out.join("field_frame_000003.csv")).unwrap(),
+        "the scale changes the pictures, not the fields"
+    );
 }
 
 /// Issue 17 items 13 and 15: `--resample 1e-12` and `--cell 1e-7` aborted
@@ -298,6 +319,10 @@ fn sizes_and_numbers_out_of_range_are_refused_before_any_work() {
         (
             vec!["field", h, "--time", "NaN", "-o", o],
             "--time must be a finite time in s, got NaN",
+        ),
+        (
+            vec!["field", h, "--time", "0.01", "--arrow-speed", "0", "-o", o],
+            "--arrow-speed must be > 0 m/s, got 0",
         ),
     ] {
         let (ok, stdout, err) = tools(&args);

@@ -84,6 +84,7 @@ fn rigid_translation_gives_a_uniform_coarse_field() {
         width,
         cell: None,
         arrow_percentile: 90.0,
+        arrow_speed: None,
     };
     let Err(e) = silo::analysis::field::write_fields(&path, &[72.41, 72.43], &spec, &out, |_| {})
     else {
@@ -297,6 +298,7 @@ fn field_settings_are_checked_and_the_cell_defaults_to_the_width() {
         width: 0.012,
         cell: None,
         arrow_percentile: 99.0,
+        arrow_speed: None,
     };
     assert_eq!(ok.cell().unwrap(), 0.012);
     assert_eq!(
@@ -329,6 +331,13 @@ fn field_settings_are_checked_and_the_cell_defaults_to_the_width() {
                 ..ok
             },
             "--cell must be > 0 m, got -1",
+        ),
+        (
+            FieldSpec {
+                arrow_speed: Some(0.0),
+                ..ok
+            },
+            "--arrow-speed must be > 0 m/s, got 0",
         ),
     ] {
         assert_eq!(spec.cell().unwrap_err().to_string(), want);

@@ -43,15 +43,25 @@ impl From<IoError> for AnalysisError {
 }
 
 /// The `field` command's settings: kernel width, grid cell (default the
-/// width), m, and the speed percentile that sets the arrow length.
+/// width), m, and the speed percentile that sets the arrow length, or one
+/// speed (m/s) for every frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FieldSpec {
     pub width: f64,
     pub cell: Option<f64>,
     pub arrow_percentile: f64,
+    pub arrow_speed: Option<f64>,
 }
 
 impl FieldSpec {
+    /// The arrows' and speed maps' reference speed.
+    pub fn arrow_scale(&self) -> plot::ArrowScale {
+        match self.arrow_speed {
+            Some(v) => plot::ArrowScale::Speed(v),
+            None => plot::ArrowScale::Percentile(self.arrow_percentile),
+        }
+    }
+
     /// The grid cell, once the settings are checked.
     pub fn cell(&self) -> Result<f64> {
         let positive = |x: f64| x.is_finite() && x > 0.0;
@@ -60,6 +70,13 @@ impl FieldSpec {
                 "--arrow-percentile must lie in (0, 100], got {}",
                 self.arrow_percentile
             )));
+        }
+        if let Some(v) = self.arrow_speed {
+            if !positive(v) {
+                return Err(AnalysisError::new(format!(
+                    "--arrow-speed must be > 0 m/s, got {v}"
+                )));
+            }
         }
         if !positive(self.width) {
             return Err(AnalysisError::new(format!(
@@ -164,13 +181,13 @@ pub fn write_fields(
             f,
             bounds,
             2.0 * width,
-            spec.arrow_percentile,
+            spec.arrow_scale(),
             &out.join(format!("quiver_{n}.png")),
         )?;
         plot::speed_map(
             &cf,
             &format!("{n} t = {:.4} s coarse speed", f.info.time),
-            spec.arrow_percentile,
+            spec.arrow_scale(),
             &out.join(format!("speed_{n}.png")),
         )?;
         fields.push(cf);
@@ -188,7 +205,7 @@ pub fn write_fields(
         plot::speed_map(
             &d,
             &format!("|v({n1}) - v({n0})|"),
-            spec.arrow_percentile,
+            spec.arrow_scale(),
             &out.join(format!("diff_{n0}_{n1}.png")),
         )?;
         diffs.push(d);

@@ -546,11 +546,46 @@ fn pixel_size(y_extent: f64, z_extent: f64) -> (u32, u32) {
     )
 }
 
-/// Arrows faster than this many 99th-percentile speeds are clipped.
+/// Arrows faster than this many reference speeds are clipped.
 pub const QUIVER_CLIP: f64 = 3.0;
 
+/// The reference speed of the arrows and the speed maps' colours.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ArrowScale {
+    /// The given percentile of each picture's own speeds: every frame fills
+    /// its picture, whatever its level.
+    Percentile(f64),
+    /// One speed, m/s, for every picture: frames before and after an event
+    /// drawn to the same scale.
+    Speed(f64),
+}
+
+impl ArrowScale {
+    /// The reference speed among `sorted` speeds (ascending, finite).
+    fn reference(self, sorted: &[f64]) -> f64 {
+        match self {
+            ArrowScale::Speed(v) => v,
+            ArrowScale::Percentile(p) => sorted
+                .get(
+                    ((sorted.len() as f64 * p / 100.0) as usize)
+                        .min(sorted.len().saturating_sub(1)),
+                )
+                .copied()
+                .unwrap_or(0.0),
+        }
+    }
+
+    /// How a title names the reference.
+    fn label(self) -> String {
+        match self {
+            ArrowScale::Percentile(p) => format!("p{p}"),
+            ArrowScale::Speed(_) => "fixed".into(),
+        }
+    }
+}
+
 /// Particle velocity vectors in the y-z plane (paper Fig. 3). Arrows are scaled
-/// so that the `percentile`-th percentile speed draws as `arrow_len`, m. Faster ones (the
+/// so that the reference speed of `scale` draws as `arrow_len`, m. Faster ones (the
 /// reinserted spheres falling onto the bed at metres per second, which would
 /// cross the whole picture) are drawn red at [`QUIVER_CLIP`] times that
 /// length, and the title says how many: the bulk motion stays visible.
@@ -558,27 +593,21 @@ pub fn quiver_plot(
     frame: &Frame,
     grid_bounds: (f64, f64, f64, f64),
     arrow_len: f64,
-    percentile: f64,
+    arrow_scale: ArrowScale,
     path: &Path,
 ) -> Result<()> {
     ensure_font();
     let (y0, y1, z0, z1) = grid_bounds;
     let mut speeds: Vec<f64> = frame.velocity.iter().map(|v| v[1].hypot(v[2])).collect();
     speeds.sort_by(|a, b| a.total_cmp(b));
-    let vref = speeds
-        .get(
-            ((speeds.len() as f64 * percentile / 100.0) as usize)
-                .min(speeds.len().saturating_sub(1)),
-        )
-        .copied()
-        .unwrap_or(0.0);
+    let vref = arrow_scale.reference(&speeds);
     let scale = if vref > 0.0 { arrow_len / vref } else { 0.0 };
     let clip = QUIVER_CLIP * vref;
     let clipped = speeds.iter().filter(|&&v| v > clip).count();
     let fastest = speeds.last().copied().unwrap_or(0.0);
     let title = format!(
-        "t = {:.4} s, v(y-z): arrow {:.3} m = {:.2e} m/s (p{percentile}); {} > {:.1e} m/s clipped, red (max {:.1e})",
-        frame.info.time, arrow_len, vref, clipped, clip, fastest
+        "t = {:.4} s, v(y-z): arrow {:.3} m = {:.2e} m/s ({}); {} > {:.1e} m/s clipped, red (max {:.1e})",
+        frame.info.time, arrow_len, vref, arrow_scale.label(), clipped, clip, fastest
     );
     wrap(path, {
         let root = BitMapBackend::new(path, pixel_size(y1 - y0, z1 - z0)).into_drawing_area();
@@ -632,20 +661,20 @@ pub struct SpeedScale {
 }
 
 /// The top of a speed map's colour bar: [`QUIVER_CLIP`] times the
-/// `percentile`-th percentile of the (finite) cell speeds, or the fastest
-/// cell when that is lower, as the arrows of [`quiver_plot`] are scaled. On
-/// the paper bed a few cells of reinserted spheres falling at 1 m/s would
-/// otherwise set the whole scale and leave the bed's mm/s motion one colour.
-pub fn speed_scale(speeds: &[f64], percentile: f64) -> SpeedScale {
+/// reference speed of the (finite) cell speeds, as the arrows of
+/// [`quiver_plot`] are scaled; for a percentile, the fastest cell when that
+/// is lower. On the paper bed a few cells of reinserted spheres falling at
+/// 1 m/s would otherwise set the whole scale and leave the bed's mm/s
+/// motion one colour.
+pub fn speed_scale(speeds: &[f64], scale: ArrowScale) -> SpeedScale {
     let mut v: Vec<f64> = speeds.iter().copied().filter(|x| x.is_finite()).collect();
     v.sort_by(|a, b| a.total_cmp(b));
     let max = v.last().copied().unwrap_or(0.0);
-    let at = ((v.len() as f64 * percentile / 100.0) as usize).min(v.len().saturating_sub(1));
-    let vref = v.get(at).copied().unwrap_or(0.0);
-    let top = if vref > 0.0 {
-        (QUIVER_CLIP * vref).min(max)
-    } else {
-        max
+    let vref = scale.reference(&v);
+    let top = match scale {
+        ArrowScale::Speed(_) => QUIVER_CLIP * vref,
+        ArrowScale::Percentile(_) if vref > 0.0 => (QUIVER_CLIP * vref).min(max),
+        ArrowScale::Percentile(_) => max,
     };
     SpeedScale {
         top,
@@ -657,19 +686,22 @@ pub fn speed_scale(speeds: &[f64], percentile: f64) -> SpeedScale {
 /// Speed map |(v_y, v_z)| of a coarse field (or of a difference field),
 /// coloured up to [`speed_scale`] of the cells; faster cells red, counted
 /// in the title.
-pub fn speed_map(field: &CoarseField, title: &str, percentile: f64, path: &Path) -> Result<()> {
+pub fn speed_map(field: &CoarseField, title: &str, scale: ArrowScale, path: &Path) -> Result<()> {
     ensure_font();
     let g = &field.grid;
     let (y0, z0) = (g.y0, g.z0);
     let (y1, z1) = (g.y0 + g.ny as f64 * g.cell, g.z0 + g.nz as f64 * g.cell);
     let n = g.ny * g.nz;
     let speeds: Vec<f64> = (0..n).map(|i| field.speed(i)).collect();
-    let scale = speed_scale(&speeds, percentile);
-    let vmax = scale.top;
-    let title = if scale.saturated > 0 {
+    let colours = speed_scale(&speeds, scale);
+    let vmax = colours.top;
+    let title = if colours.saturated > 0 {
         format!(
-            "{title}; scale to {:.1e} m/s = {QUIVER_CLIP} x p{percentile} of cells, {} above it red (max {:.1e})",
-            scale.top, scale.saturated, scale.max
+            "{title}; scale to {:.1e} m/s = {QUIVER_CLIP} x {} of cells, {} above it red (max {:.1e})",
+            colours.top,
+            scale.label(),
+            colours.saturated,
+            colours.max
         )
     } else {
         title.to_string()
@@ -739,12 +771,17 @@ mod tests {
             .collect();
         v.extend([1.0; 10]);
         v.push(f64::NAN);
-        let s = speed_scale(&v, 90.0);
+        let s = speed_scale(&v, ArrowScale::Percentile(90.0));
         assert!((s.top - QUIVER_CLIP * 1.909e-3).abs() < 1e-5, "{s:?}");
         assert_eq!((s.saturated, s.max), (10, 1.0));
         // Nothing far out: the fastest cell tops the scale, none saturated.
-        let s = speed_scale(&v[..1000], 90.0);
+        let s = speed_scale(&v[..1000], ArrowScale::Percentile(90.0));
         assert_eq!((s.top, s.saturated), (v[999], 0));
-        assert_eq!(speed_scale(&[], 90.0).saturated, 0);
+        assert_eq!(speed_scale(&[], ArrowScale::Percentile(90.0)).saturated, 0);
+        // A fixed speed is the same top for every map, whatever its cells.
+        let s = speed_scale(&v, ArrowScale::Speed(1e-2));
+        assert_eq!((s.top, s.saturated), (QUIVER_CLIP * 1e-2, 10));
+        let s = speed_scale(&v[..10], ArrowScale::Speed(1e-2));
+        assert_eq!((s.top, s.saturated), (QUIVER_CLIP * 1e-2, 0));
     }
 }

@@ -255,6 +255,10 @@ struct FieldArgs {
     /// slow bulk motion under a fast top layer.
     #[arg(long, default_value_t = 99.0)]
     arrow_percentile: f64,
+    /// One reference speed, m/s, for every frame instead of each frame's
+    /// percentile: frames before and after an event to the same scale.
+    #[arg(long, value_name = "V")]
+    arrow_speed: Option<f64>,
     /// Output folder for CSV and PNG files.
     #[arg(short = 'o', long = "out", value_name = "OUTDIR")]
     out: PathBuf,
@@ -384,6 +388,7 @@ fn field_cmd(a: FieldArgs) -> Result<()> {
         width: a.width,
         cell: a.cell,
         arrow_percentile: a.arrow_percentile,
+        arrow_speed: a.arrow_speed,
     };
     let grid = field::write_fields(&a.frames, &a.times, &spec, &a.out, |l| println!("{l}"))?;
     println!(
