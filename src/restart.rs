@@ -39,12 +39,14 @@ pub fn resume(
 /// is).
 pub const BRANCH_SECTIONS: [&str; 5] = ["material", "discharge", "gravity", "output", "name"];
 
-/// The fields of `old` that `new` changes, as `section` or
-/// `discharge.rate_per_min`, refusing a change a branch cannot make.
+/// The sections of `old` that `new` changes, refusing a change a branch
+/// cannot make; `scheduled`: the state has a recirculation schedule (a
+/// stored run, not a packed bed), which fixes the rate.
 fn branch_changes(
     old: &Config,
     new: &Config,
     sets: &[String],
+    scheduled: bool,
 ) -> Result<Vec<&'static str>, String> {
     // The --set arguments that touch a section, to name in a refusal.
     let named = |section: &str| {
@@ -106,7 +108,7 @@ fn branch_changes(
             ));
         }
     }
-    if old.discharge.rate_per_min != new.discharge.rate_per_min {
+    if scheduled && old.discharge.rate_per_min != new.discharge.rate_per_min {
         return Err(format!(
             "--set {}: a stored run keeps its rate ({}); start a new run from the packed bed instead",
             named("discharge"),
@@ -151,7 +153,7 @@ pub fn resume_with(
         Vec::new()
     } else {
         let new = Config::from_yaml_with(&ck.config_yaml, sets).map_err(|e| e.to_string())?;
-        let changed = branch_changes(&cfg, &new, sets)?;
+        let changed = branch_changes(&cfg, &new, sets, ck.discharge.is_some())?;
         cfg = new;
         changed
     };

@@ -298,15 +298,6 @@ pub fn run_with<E: Engine>(
     let (stored_time, stored_step) = (ck.state.time, ck.state.step);
     let (cfg, sim, changed) = resume_with(ck, opts.rate, opts.sum_order, &opts.sets)
         .map_err(|e| format!("{}: {e}", opts.restart.display()))?;
-    // A branch's log and frames are its own: appended to the run it
-    // branched from, they would hold two inputs under one header.
-    if !changed.is_empty() && opts.out.join("log.csv").exists() {
-        return Err(format!(
-            "--set changes the stored input ({}): a branch starts its own output folder, and {} holds a log already (give -o another folder)",
-            changed.join(", "),
-            opts.out.display()
-        ));
-    }
     let until = opts.until.unwrap_or(cfg.time.end_time);
     let end_step = end_step_of(until, stored_time, stored_step, cfg.time.dt)?;
     if end_step == stored_step {
@@ -327,6 +318,17 @@ pub fn run_with<E: Engine>(
     }
     let n = sim.particles.len();
     let mut engine = engine_of(&cfg, sim, layout)?;
+    // A branch's log and frames are its own: appended to the run it
+    // branched from, they would hold two inputs under one header. The
+    // writing rank looks; all ranks agree to stop.
+    let taken = engine.writes() && !changed.is_empty() && opts.out.join("log.csv").exists();
+    if engine.any(taken) {
+        return Err(format!(
+            "--set changes the stored input ({}): a branch starts its own output folder, and {} holds a log already (give -o another folder)",
+            changed.join(", "),
+            opts.out.display()
+        ));
+    }
     let ck_path = opts.out.join("checkpoint.h5");
     // The files, on the writing rank; the others learn whether it could
     // open them.

@@ -1003,4 +1003,16 @@ fn a_branch_changes_the_input_from_its_checkpoint_on_and_resumes_bit_for_bit() {
         std::fs::read_to_string(main.join("log.csv")).unwrap(),
         before
     );
+    // A packed bed has no schedule yet: --set may give its rate, as --rate does.
+    let (by_set, by_rate) = (d.join("by-set"), d.join("by-rate"));
+    let mut a = run_args(&pack, by_set.to_str().unwrap(), "0.02");
+    a.extend(["--set", "discharge.rate_per_min=600"]);
+    ok(silo(&a));
+    let mut a = run_args(&pack, by_rate.to_str().unwrap(), "0.02");
+    a.extend(["--rate", "600"]);
+    ok(silo(&a));
+    assert_same_state(
+        &by_set.join("checkpoint.h5"),
+        &by_rate.join("checkpoint.h5"),
+    );
 }

@@ -87,7 +87,8 @@ enum Command {
         sum_order: Option<SumOrder>,
         /// Change the stored input from here on, FIELD=VALUE (repeatable):
         /// a branch of the run, e.g. `--set material.wall_friction=0.15` from
-        /// a developed state. Only material, discharge (not its rate),
+        /// a developed state. Only material, discharge (not the rate of a
+        /// run that has one),
         /// gravity, output and name may change; a branch that changes them
         /// needs its own output folder (-o), and its checkpoints store the
         /// changed input.
