@@ -609,4 +609,58 @@ seed: 5
             assert_eq!(err.matches("silo: ").count(), 1, "{args:?}: {err}");
         }
     }
+
+    /// `silo run --set` on ranks: the branch has the bits of the branch on
+    /// threads, and a branch into a folder that holds a log stops every
+    /// rank with one message (rank 0 looks, all agree), none left waiting.
+    #[test]
+    fn a_branch_on_two_ranks_is_the_branch_on_threads_and_a_taken_folder_stops_all() {
+        let d = dir("branch");
+        let base = d.join("base");
+        run(threads(1), pack(), &base, 0.05);
+        let from = d.join("from.h5");
+        std::fs::copy(base.join("checkpoint.h5"), &from).unwrap();
+        let branch = |mut cmd: Command, out: &Path| {
+            cmd.arg("run")
+                .arg("--restart")
+                .arg(&from)
+                .arg("-o")
+                .arg(out)
+                .args(["--until", "0.08", "--set", "material.wall_friction=0.6"]);
+            cmd
+        };
+        let (on_threads, on_ranks) = (d.join("threads"), d.join("ranks"));
+        ok(
+            branch(threads(1), &on_threads).output().unwrap(),
+            "branch on threads",
+        );
+        ok(
+            branch(mpirun(2), &on_ranks).output().unwrap(),
+            "branch on 2 ranks",
+        );
+        assert_same_bed(
+            &checkpoint(&on_threads),
+            &checkpoint(&on_ranks),
+            "branch on 2 ranks against threads",
+        );
+        assert!(log_rows(&on_ranks, 0.0) == log_rows(&on_threads, 0.0));
+        let mut taken = branch(mpirun(2), &on_ranks)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let code = wait_at_most(
+            &mut taken,
+            Duration::from_secs(120),
+            "branch into a taken folder",
+        );
+        let mut err = String::new();
+        std::io::Read::read_to_string(&mut taken.stderr.take().unwrap(), &mut err).unwrap();
+        assert_ne!(code, 0, "{err}");
+        assert!(
+            err.contains("a branch starts its own output folder"),
+            "{err}"
+        );
+        assert_eq!(err.matches("silo: ").count(), 1, "{err}");
+    }
 }
