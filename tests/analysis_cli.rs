@@ -198,17 +198,23 @@ fn field_writes_csv_and_png_for_each_time_and_the_difference() {
         let _guard = SPAWN.lock().unwrap_or_else(|e| e.into_inner());
         write_frames(&h5, "silo-frames", 1, &frames);
     }
+    // `field` at 72.4 and 72.52 s into `out`, with `extra` options.
+    let field = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "field",
+            h5.to_str().unwrap(),
+            "--time",
+            "72.4",
+            "--time",
+            "72.52",
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        tools(&args)
+    };
     let out = dir.join("out");
-    let (ok, stdout, err) = tools(&[
-        "field",
-        h5.to_str().unwrap(),
-        "--time",
-        "72.4",
-        "--time",
-        "72.52",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let (ok, stdout, err) = field(&out, &[]);
     assert!(ok, "{err}");
     assert!(stdout.contains("time 72.4 s -> frame_000002"), "{stdout}");
     assert!(stdout.contains("time 72.52 s -> frame_000003"), "{stdout}");
@@ -247,18 +253,7 @@ fn field_writes_csv_and_png_for_each_time_and_the_difference() {
     assert!((vz + 0.01).abs() < 1e-12, "{row}");
     // Before and after to one scale: the same pictures, drawn with one speed.
     let fixed = dir.join("fixed");
-    let (ok, _, err) = tools(&[
-        "field",
-        h5.to_str().unwrap(),
-        "--time",
-        "72.4",
-        "--time",
-        "72.52",
-        "--arrow-speed",
-        "0.01",
-        "-o",
-        fixed.to_str().unwrap(),
-    ]);
+    let (ok, _, err) = field(&fixed, &["--arrow-speed", "0.01"]);
     assert!(ok, "{err}");
     assert!(fixed.join("quiver_frame_000003.png").exists());
     assert_eq!(
