@@ -697,9 +697,12 @@ pub fn speed_map(field: &CoarseField, title: &str, scale: ArrowScale, path: &Pat
     let vmax = colours.top;
     let title = if colours.saturated > 0 {
         format!(
-            "{title}; scale to {:.1e} m/s = {QUIVER_CLIP} x {} of cells, {} above it red (max {:.1e})",
+            "{title}; scale to {:.1e} m/s = {QUIVER_CLIP} x {}, {} above it red (max {:.1e})",
             colours.top,
-            scale.label(),
+            match scale {
+                ArrowScale::Percentile(p) => format!("p{p} of cells"),
+                ArrowScale::Speed(v) => format!("{v:.1e} m/s (fixed)"),
+            },
             colours.saturated,
             colours.max
         )
