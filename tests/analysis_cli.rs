@@ -513,6 +513,32 @@ fn published_values_get_a_verdict_against_the_error_bar() {
         "{out}"
     );
 
+    // Two runs of one label (seeds of a rate): each against the reference,
+    // named by its file.
+    let c = dir.join("c.csv");
+    slow_log(&c, "600", 3);
+    let (ok, out, err) = tools(&[
+        "compare",
+        a.to_str().unwrap(),
+        c.to_str().unwrap(),
+        "--reference",
+        reference.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let runs: std::collections::BTreeSet<String> = j["reference"]["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["run"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(runs.len(), 2, "{runs:?}");
+    assert!(
+        runs.iter()
+            .all(|r| r.starts_with("600/min (") && r.ends_with(".csv)")),
+        "{runs:?}"
+    );
     // Bad reference files and options: one line naming the file and field.
     let bad = dir.join("bad.yaml");
     for (text, extra, needle) in [

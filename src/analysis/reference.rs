@@ -245,22 +245,32 @@ impl ReferenceFile {
         let mut rows = Vec::new();
         let mut notes = Vec::new();
         for entry in &self.runs {
-            let Some(r) = reports.iter().find(|r| r.label == entry.label) else {
+            // Every run of that label (seeds of one rate share it): each
+            // is one realisation to set against the published one.
+            let matching: Vec<&SpectraReport> =
+                reports.iter().filter(|r| r.label == entry.label).collect();
+            if matching.is_empty() {
                 notes.push(format!(
                     "reference run {} matches no log: skipped",
                     entry.label
                 ));
-                continue;
-            };
-            if let Some(from) = self.from {
-                if r.t_from < from {
-                    notes.push(format!(
-                        "{}: window {:.1}-{:.1} s starts before the reference's {from} s",
-                        r.label, r.t_from, r.t_to
-                    ));
-                }
             }
-            rows.extend(compare_run(entry, r, within));
+            for r in &matching {
+                let name = if matching.len() > 1 {
+                    format!("{} ({})", r.label, r.source)
+                } else {
+                    r.label.clone()
+                };
+                if let Some(from) = self.from {
+                    if r.t_from < from {
+                        notes.push(format!(
+                            "{name}: window {:.1}-{:.1} s starts before the reference's {from} s",
+                            r.t_from, r.t_to
+                        ));
+                    }
+                }
+                rows.extend(compare_run(entry, r, &name, within));
+            }
         }
         if rows.is_empty() {
             let labels: Vec<&str> = reports.iter().map(|r| r.label.as_str()).collect();
@@ -291,14 +301,20 @@ pub fn check_within(within: f64) -> Result<()> {
     }
 }
 
-fn compare_run(entry: &ReferenceRun, r: &SpectraReport, within: f64) -> Vec<Comparison> {
+/// The rows of one run (`name` in the output) against its entry.
+fn compare_run(
+    entry: &ReferenceRun,
+    r: &SpectraReport,
+    name: &str,
+    within: f64,
+) -> Vec<Comparison> {
     let u = &r.uncertainty;
     let mut rows = Vec::new();
     let mut number = |quantity, reference: Option<f64>, e: &Estimate, silo: String| {
         if let Some(x) = reference {
             let (z, verdict) = number_verdict(e.value, e.se, x, within);
             rows.push(Comparison {
-                run: r.label.clone(),
+                run: name.to_string(),
                 quantity,
                 reference: format!("{x}"),
                 silo,
@@ -346,7 +362,7 @@ fn compare_run(entry: &ReferenceRun, r: &SpectraReport, within: f64) -> Vec<Comp
     ] {
         if let Some(line) = line {
             rows.push(Comparison {
-                run: r.label.clone(),
+                run: name.to_string(),
                 quantity,
                 reference: match line {
                     Line::Hz(f) => format!("{f} Hz"),
@@ -359,15 +375,15 @@ fn compare_run(entry: &ReferenceRun, r: &SpectraReport, within: f64) -> Vec<Comp
         }
     }
     if let Some(reg) = entry.regime {
-        let (name, expected) = match reg {
+        let (published, expected) = match reg {
             ReferenceRegime::Kinetic => ("kinetic", Regime::Kinetic),
             ReferenceRegime::Kinematic => ("kinematic", Regime::Kinematic),
         };
         let got = r.regime.regime;
         rows.push(Comparison {
-            run: r.label.clone(),
+            run: name.to_string(),
             quantity: "regime",
-            reference: name.into(),
+            reference: published.into(),
             silo: format!("{got:?}").to_lowercase(),
             z: None,
             verdict: if got == expected {
