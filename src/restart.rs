@@ -29,25 +29,63 @@ pub fn resume(
     resume_with(ck, rate, sum_order, &[]).map(|(cfg, sim, _)| (cfg, sim))
 }
 
-/// The sections of the input a branch may change (`silo run --set`): what
-/// acts on the state from here on (the contact law, the walls' friction,
-/// where spheres are removed and put back, gravity, the output cadence).
-/// The rest made the state, or is fixed with it: the container and the
-/// spheres (the state holds them), the step (see the module doc), the
-/// neighbour settings and the packing (the state's lists and history), the
-/// seed (the recirculation's stream is stored) and the rate (its schedule
-/// is).
-pub const BRANCH_SECTIONS: [&str; 5] = ["material", "discharge", "gravity", "output", "name"];
-
 /// The sections of `old` that `new` changes, refusing a change a branch
-/// cannot make; `scheduled`: the state has a recirculation schedule (a
-/// stored run, not a packed bed), which fixes the rate.
+/// (`silo run --set`) cannot make; `scheduled`: the state has a
+/// recirculation schedule (a stored run, not a packed bed), which fixes the
+/// rate. A branch may change what acts on the state from here on (the
+/// contact law, the walls' friction, where spheres are removed and put
+/// back, gravity, the output cadence); the rest made the state or is fixed
+/// with it.
 fn branch_changes(
     old: &Config,
     new: &Config,
     sets: &[String],
     scheduled: bool,
 ) -> Result<Vec<&'static str>, String> {
+    // Each section, whether `new` keeps it, and why a branch must (None:
+    // it may change).
+    let sections: [(&'static str, bool, Option<&str>); 12] = [
+        (
+            "geometry",
+            old.geometry == new.geometry,
+            Some("the state's spheres lie in this container"),
+        ),
+        (
+            "particles",
+            old.particles == new.particles,
+            Some("the state holds the spheres"),
+        ),
+        (
+            "time",
+            old.time == new.time,
+            Some("a stored run keeps its step; give the run's end with --until"),
+        ),
+        (
+            "neighbor",
+            old.neighbor == new.neighbor,
+            Some("the state's neighbour lists were built with it"),
+        ),
+        (
+            "packing",
+            old.packing == new.packing,
+            Some("the bed is packed already"),
+        ),
+        (
+            "seed",
+            old.seed == new.seed,
+            Some("the recirculation's random stream is stored in the checkpoint"),
+        ),
+        (
+            "sum_order",
+            old.sum_order == new.sum_order,
+            Some("use --sum-order"),
+        ),
+        ("material", old.material == new.material, None),
+        ("discharge", old.discharge == new.discharge, None),
+        ("gravity", old.gravity == new.gravity, None),
+        ("output", old.output == new.output, None),
+        ("name", old.name == new.name, None),
+    ];
     // The --set arguments that touch a section, to name in a refusal.
     let named = |section: &str| {
         let of: Vec<&str> = sets
@@ -61,52 +99,20 @@ fn branch_changes(
             of.join(" --set ")
         }
     };
-    let fixed: [(&str, bool, &str); 7] = [
-        (
-            "geometry",
-            old.geometry == new.geometry,
-            "the state's spheres lie in this container",
-        ),
-        (
-            "particles",
-            old.particles == new.particles,
-            "the state holds the spheres",
-        ),
-        (
-            "time",
-            old.time == new.time,
-            "a stored run keeps its step; give the run's end with --until",
-        ),
-        (
-            "neighbor",
-            old.neighbor == new.neighbor,
-            "the state's neighbour lists were built with it",
-        ),
-        (
-            "packing",
-            old.packing == new.packing,
-            "the bed is packed already",
-        ),
-        (
-            "seed",
-            old.seed == new.seed,
-            "the recirculation's random stream is stored in the checkpoint",
-        ),
-        (
-            "sum_order",
-            old.sum_order == new.sum_order,
-            "use --sum-order",
-        ),
-    ];
-    for (name, same, why) in fixed {
-        if !same {
-            return Err(format!(
-                "--set {}: a branch of a stored run cannot change {name} ({why}); \
-                 it may change {}",
-                named(name),
-                BRANCH_SECTIONS.join(", ")
-            ));
-        }
+    if let Some((name, _, Some(why))) = sections
+        .iter()
+        .find(|(_, same, why)| !same && why.is_some())
+    {
+        let free: Vec<&str> = sections
+            .iter()
+            .filter(|(_, _, why)| why.is_none())
+            .map(|(n, _, _)| *n)
+            .collect();
+        return Err(format!(
+            "--set {}: a branch of a stored run cannot change {name} ({why}); it may change {}",
+            named(name),
+            free.join(", ")
+        ));
     }
     if scheduled && old.discharge.rate_per_min != new.discharge.rate_per_min {
         return Err(format!(
@@ -115,19 +121,11 @@ fn branch_changes(
             old.discharge.rate_per_min
         ));
     }
-    let mut changed = Vec::new();
-    for (name, same) in [
-        ("material", old.material == new.material),
-        ("discharge", old.discharge == new.discharge),
-        ("gravity", old.gravity == new.gravity),
-        ("output", old.output == new.output),
-        ("name", old.name == new.name),
-    ] {
-        if !same {
-            changed.push(name);
-        }
-    }
-    Ok(changed)
+    Ok(sections
+        .iter()
+        .filter(|(_, same, _)| !same)
+        .map(|(name, _, _)| *name)
+        .collect())
 }
 
 /// A stored run, resumed: its input and the simulation, bit for bit where
@@ -138,8 +136,8 @@ fn branch_changes(
 /// input's order of the force sums from here on (it changes the rounding,
 /// not the model; the next checkpoint records it). `sets` (`FIELD=VALUE`,
 /// as `silo pack --set`) change the stored input from here on: a branch of
-/// the run, for a what-if from a developed state; only [`BRANCH_SECTIONS`]
-/// may change, and the sections changed are returned (empty when `sets`
+/// the run, for a what-if from a developed state; only what acts on the
+/// state from here on may change (`branch_changes`), and the sections changed are returned (empty when `sets`
 /// restate the stored values). The next checkpoint stores the changed
 /// input, so the branch resumes bit for bit as any run.
 pub fn resume_with(

@@ -14,7 +14,7 @@
 
 use super::error::{AnalysisError, Result};
 use super::series::{central_derivative, Series};
-use super::stats::{mean, std_dev};
+use super::stats::{mean, sample_std_dev, std_dev};
 use serde::Serialize;
 
 /// Event detection parameters.
@@ -154,11 +154,7 @@ impl Events {
         if gaps.is_empty() {
             return None;
         }
-        let sd = if gaps.len() > 1 {
-            sample_sd(&gaps)
-        } else {
-            f64::NAN
-        };
+        let sd = sample_std_dev(&gaps);
         Some(Spacing {
             intervals: gaps.len(),
             mean: mean(&gaps),
@@ -182,11 +178,6 @@ pub struct Spacing {
     pub mean_se: f64,
     pub min: f64,
     pub max: f64,
-}
-
-fn sample_sd(x: &[f64]) -> f64 {
-    let m = mean(x);
-    (x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (x.len() - 1) as f64).sqrt()
 }
 
 /// Finds impulse events in a window.

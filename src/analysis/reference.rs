@@ -40,38 +40,31 @@ pub struct ReferenceFile {
     /// Where the values are published (cited in the output).
     pub source: String,
     /// Start of the window the values hold for, s (the paper: t > 100 s).
-    #[serde(default)]
     pub from: Option<f64>,
     /// The values, per run label (`600/min`, or a `compare --labels` label).
     pub runs: Vec<ReferenceRun>,
 }
 
-/// The published values of one run; every value is optional.
+/// The published values of one run; every value is optional (a missing
+/// `Option` field is `None`).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReferenceRun {
     /// The run label it belongs to.
     pub label: String,
     /// rho(dF/dt, V).
-    #[serde(default)]
     pub rho_df_v: Option<f64>,
     /// rho(dF/dt, dV/dt).
-    #[serde(default)]
     pub rho_df_dv: Option<f64>,
     /// Mean of `<F>` (units of m g).
-    #[serde(default)]
     pub force_mean: Option<f64>,
     /// Mean of `<V>`, m/s.
-    #[serde(default)]
     pub speed_mean: Option<f64>,
     /// Fundamental of `<F>`: Hz, or `none`.
-    #[serde(default)]
     pub force_fundamental: Option<Line>,
     /// Fundamental of `<V>`: Hz, or `none`.
-    #[serde(default)]
     pub speed_fundamental: Option<Line>,
     /// `kinetic` or `kinematic`.
-    #[serde(default)]
     pub regime: Option<ReferenceRegime>,
 }
 

@@ -26,6 +26,16 @@ pub fn std_dev(x: &[f64]) -> f64 {
     variance(x).sqrt()
 }
 
+/// Sample standard deviation (n - 1), for a few values such as sub-window
+/// results or event intervals; NaN for fewer than two.
+pub fn sample_std_dev(x: &[f64]) -> f64 {
+    let k = x.len();
+    if k < 2 {
+        return f64::NAN;
+    }
+    (variance(x) * k as f64 / (k - 1) as f64).sqrt()
+}
+
 /// Pearson correlation coefficient, paper Eq. 6:
 /// rho(a, b) = E((a - E a)(b - E b)) / sqrt(D(a) D(b)).
 ///

@@ -16,7 +16,7 @@
 //! join of two blocks. The random stream has a fixed seed: the same log gives
 //! the same error bars.
 
-use super::stats::{mean, pearson, std_dev};
+use super::stats::{mean, pearson, sample_std_dev, std_dev};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use serde::Serialize;
@@ -158,13 +158,7 @@ fn replicate(a: &Aligned, starts: &[usize], b: usize, n: usize) -> Stats {
 /// Standard error of a mean of `values` from their spread: sd (n - 1) over
 /// sqrt(n); NaN for fewer than two.
 pub fn se_of(values: &[f64]) -> f64 {
-    let k = values.len();
-    if k < 2 {
-        return f64::NAN;
-    }
-    let m = mean(values);
-    let var = values.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (k - 1) as f64;
-    (var / k as f64).sqrt()
+    sample_std_dev(values) / (values.len() as f64).sqrt()
 }
 
 fn percentile(sorted: &[f64], q: f64) -> f64 {
