@@ -134,6 +134,114 @@ fn spectra_compare_events_on_a_constructed_log() {
     );
 }
 
+/// `<F>` falling with the spheres discharged, n = R t / 60, plus noise.
+fn falling_log(path: &Path, rate: f64, t_end: f64, seed: u64) {
+    let n = (t_end / 1e-3).round() as usize + 1;
+    let t = times(n, 1e-3);
+    let mut r = rng(seed);
+    let noise = gauss(&mut r, n);
+    let f: Vec<f64> = (0..n)
+        .map(|k| 40.0 + 80.0 * (-rate * t[k] / 60.0 / 500.0).exp() + 0.5 * noise[k])
+        .collect();
+    let v: Vec<f64> = (0..n)
+        .map(|k| 1e-3 * rate / 600.0 + 1e-5 * noise[k])
+        .collect();
+    std::fs::write(
+        path,
+        log_text(&["silo 0.1.0", &format!("rate_per_min={rate}")], &t, &f, &v),
+    )
+    .unwrap();
+}
+
+#[test]
+fn levels_set_rates_side_by_side_at_equal_counts_discharged() {
+    let dir = scratch("cli_levels");
+    let (slow, fast, norate) = (
+        dir.join("r600.csv"),
+        dir.join("r6000.csv"),
+        dir.join("x.csv"),
+    );
+    falling_log(&slow, 600.0, 200.0, 3);
+    falling_log(&fast, 6000.0, 30.0, 4);
+    let png = dir.join("levels.png");
+    let (a, b, p) = (
+        slow.to_str().unwrap(),
+        fast.to_str().unwrap(),
+        png.to_str().unwrap(),
+    );
+    let (ok, out, err) = tools(&["levels", a, b, "--per", "500", "--json", "--plot", p]);
+    assert!(ok, "{err}");
+    let runs: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let bins = |k: usize| runs[k]["bins"].as_array().unwrap().clone();
+    // 2000 spheres by 200 s at 600/min, 3000 by 30 s at 6000/min.
+    assert_eq!((bins(0).len(), bins(1).len()), (4, 6), "{out}");
+    for (x, y) in bins(0).iter().zip(&bins(1)) {
+        let (fx, fy) = (&x["force"], &y["force"]);
+        let d = fx["mean"].as_f64().unwrap() - fy["mean"].as_f64().unwrap();
+        let se = fx["se"].as_f64().unwrap().hypot(fy["se"].as_f64().unwrap());
+        // Equal within the noise; the error bars hold the noise and the
+        // fall's curvature, not the fall (31 over the first bin).
+        assert!(d.abs() < 0.2 && se < 1.0, "{x} {y}");
+    }
+    assert_eq!(bins(0)[1]["t_from"].as_f64().unwrap(), 50.0);
+    assert_eq!(bins(1)[1]["t_from"].as_f64().unwrap(), 5.0);
+    let bytes = std::fs::read(&png).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 10_000);
+    // The table, cut at 1000 spheres; labels from the rate comments.
+    let (ok, out, err) = tools(&["levels", a, b, "--per", "500", "--upto", "1000"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("600/min") && out.contains("6000/min"), "{out}");
+    assert!(
+        out.contains("500-1000") && !out.contains("1000-1500"),
+        "{out}"
+    );
+    // A log without a rate, and options that give no bins, in one line each.
+    std::fs::write(
+        &norate,
+        log_text(&[], &[0.0, 1.0], &[1.0, 1.0], &[1.0, 1.0]),
+    )
+    .unwrap();
+    for (args, needle) in [
+        (
+            vec!["levels", norate.to_str().unwrap()],
+            "x.csv: no rate comment",
+        ),
+        (vec!["levels", a, "--per", "0"], "--per"),
+        (vec!["levels", a, "--parts", "2"], "--parts"),
+        (vec!["levels", a, "--upto=-5"], "--upto"),
+        (vec!["levels", a, b, "--labels", "one"], "--labels"),
+    ] {
+        let (ok, _, err) = tools(&args);
+        assert!(!ok && err.contains(needle), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+    }
+    // The same falling log in `spectra` from t = 0: the window drifts (and
+    // from 150 s still, 4 -> 3 m g, t = -21); a level log of white noise
+    // does not (|t| past 4 has a chance of 0.4 %).
+    let (ok, out, err) = tools(&["spectra", a, "--from", "0", "--json"]);
+    assert!(ok, "{err}");
+    let r: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(r["force_trend"]["drifting"], true, "{}", r["force_trend"]);
+    assert!(r["force_trend"]["slope"].as_f64().unwrap() < 0.0);
+    let level = dir.join("level.csv");
+    let n = 50_001;
+    let t = times(n, 1e-3);
+    let mut g = rng(5);
+    let (nf, nv) = (gauss(&mut g, n), gauss(&mut g, n));
+    let f: Vec<f64> = nf.iter().map(|x| 40.0 + 0.5 * x).collect();
+    let v: Vec<f64> = nv.iter().map(|x| 1e-3 + 1e-5 * x).collect();
+    std::fs::write(&level, log_text(&["rate_per_min=600"], &t, &f, &v)).unwrap();
+    let (ok, out, err) = tools(&["spectra", level.to_str().unwrap(), "--from", "0", "--json"]);
+    assert!(ok, "{err}");
+    let r: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let tr = &r["force_trend"];
+    assert!(tr["t"].as_f64().unwrap().abs() < 4.0, "{tr}");
+    assert_eq!(tr["batches"], 10, "{tr}");
+    let (ok, out, err) = tools(&["spectra", level.to_str().unwrap(), "--from", "0"]);
+    assert!(ok, "{err}");
+    assert!(out.lines().any(|l| l.starts_with("<V> trend")), "{out}");
+}
+
 #[test]
 fn bad_input_exits_non_zero_with_one_line_naming_the_file() {
     let dir = scratch("cli_bad");
@@ -302,6 +410,10 @@ fn sizes_and_numbers_out_of_range_are_refused_before_any_work() {
         (
             vec!["spectra", l, "--from", "0", "--fmin", "100", "--fmax", "10"],
             "--fmin 100 must be below --fmax 10",
+        ),
+        (
+            vec!["spectra", l, "--from", "0", "--trend-batches", "2"],
+            "--trend-batches must be 3 to 10000",
         ),
         (
             vec!["field", h, "--time", "0.01", "--cell", "1e-7", "-o", o],

@@ -11,8 +11,11 @@
 #     20, 100 and 200 ms of point samples, and over 10 ms to 0.4 s of block
 #     means (the paper states neither its sampling interval nor whether its
 #     series are samples or averages);
-#   - the figures under docs/reproduction: fig2.png (all rates), and per
-#     rate rNNN-fig4/5/6.png.
+#   - levels.txt: <F> and <V> of every rate in bins of 250 spheres
+#     discharged, to 2000 (silo-tools levels);
+#   - the figures under docs/reproduction: fig2.png (all rates),
+#     fig2-discharged.png (against the spheres discharged), and per rate
+#     rNNN-fig4/5/6.png.
 #   tools/reproduction-data.sh [RUNS=/var/tmp/silo-paper] [compare options...]
 set -euo pipefail
 export LC_ALL=C
@@ -55,6 +58,11 @@ done
 sed -i "s|$tmp/||g" "$DATA/summary.json" "$DATA/summary.txt" "$DATA/against-paper.txt"
 FIGS=docs/reproduction
 ./target/release/silo-tools compare "${plain[@]}" "${ARGS[@]}" --plots "$FIGS" 2>/dev/null
+# The rates at equal numbers of spheres discharged (the fill's memory goes
+# as spheres leave): the table in bins of 250 to 2000 (all that 600/min
+# reaches by 200 s) and Fig. 2 against the count.
+./target/release/silo-tools levels "${plain[@]}" --upto 2000 --plot "$FIGS/fig2-discharged.png" 2>/dev/null \
+  | sed "s|$tmp/||g" > "$DATA/levels.txt"
 {
   echo "# rho(dF/dt, V) and rho(dF/dt, dV/dt) +- error bar against the derivative's interval (2 x step), point samples (--resample STEP) or block means (--average STEP)"
   echo "# compare options: ${ARGS[*]}"

@@ -8,11 +8,13 @@
 //!   frequency and its prominence, with slow oracles;
 //! - [`multitaper`]: the smoothed spectrum and the calibrated fundamental test;
 //! - [`uncertainty`]: block-bootstrap and sub-window error bars;
+//! - [`trend`]: whether the window is stationary (the slope of batch means);
 //! - [`report`]: everything `spectra` prints, in one serialisable struct;
 //! - [`regime`]: the kinetic / kinematic classification of the paper;
 //! - [`reference`]: published values beside a run's, each with a verdict
 //!   against the run's error bar;
 //! - [`events`]: sudden rises of `<F>`;
+//! - [`levels`]: `<F>` and `<V>` at equal numbers of spheres discharged;
 //! - [`field`]: coarse-grained y-z velocity fields of the frames (which
 //!   `io::frames` reads);
 //! - [`plot`]: PNG figures in the layout of the paper's Figs. 2-6 and 3.
@@ -20,6 +22,7 @@
 pub mod error;
 pub mod events;
 pub mod field;
+pub mod levels;
 pub mod multitaper;
 pub mod plot;
 pub mod reference;
@@ -28,6 +31,7 @@ pub mod report;
 pub mod series;
 pub mod spectrum;
 pub mod stats;
+pub mod trend;
 pub mod uncertainty;
 
 pub use error::{AnalysisError, Result};

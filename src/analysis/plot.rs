@@ -325,11 +325,11 @@ const RUN_COLORS: [RGBColor; 6] = [
     RGBColor(60, 60, 60),
 ];
 
-/// One panel with a line per run, labelled.
+/// One panel with a line per run, labelled, against `xdesc`.
 fn overlay_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     title: &str,
-    ydesc: &str,
+    (xdesc, ydesc): (&str, &str),
     runs: &[(String, Vec<(f64, f64)>)],
 ) -> DynResult
 where
@@ -340,7 +340,7 @@ where
     let x1 = all.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
     let (x0, x1) = if x0 < x1 { (x0, x1) } else { (0.0, 1.0) };
     let (y0, y1) = range(&all);
-    let mut chart = linear_chart(area, title, (x0..x1, y0..y1), ("t (s)", ydesc))?;
+    let mut chart = linear_chart(area, title, (x0..x1, y0..y1), (xdesc, ydesc))?;
     for (k, (label, pts)) in runs.iter().enumerate() {
         let c = RUN_COLORS[k % RUN_COLORS.len()];
         chart
@@ -354,10 +354,50 @@ where
 /// The paper's Fig. 2 for several runs: <F> (A) and <V> (B) against t over
 /// each whole log, one line per run, into `path`.
 pub fn fig2_overlay(logs: &[Log], path: &Path) -> Result<()> {
+    let runs: Vec<(&Log, f64)> = logs.iter().map(|l| (l, 1.0)).collect();
+    overlay_figure(&runs, f64::INFINITY, ("", "t (s)"), path)
+}
+
+/// Fig. 2 against the spheres discharged (R t / 60) instead of t, up to
+/// `upto` spheres: rates side by side at equal renewal of the bed (see
+/// [`super::levels`]). Every log needs its rate.
+pub fn fig2_discharged(logs: &[Log], upto: f64, path: &Path) -> Result<()> {
+    let mut runs = Vec::new();
+    for l in logs {
+        let rate = l.rate_per_min.ok_or_else(|| {
+            AnalysisError::new(format!(
+                "{}: no rate comment, so it cannot be drawn against the spheres discharged",
+                l.source
+            ))
+        })?;
+        runs.push((l, rate / 60.0));
+    }
+    overlay_figure(
+        &runs,
+        upto,
+        (" against the spheres discharged", "spheres discharged"),
+        path,
+    )
+}
+
+/// <F> and <V> of each `(log, x per second)` against x = t x scale, to
+/// `upto`.
+fn overlay_figure(
+    runs: &[(&Log, f64)],
+    upto: f64,
+    (title, xdesc): (&str, &str),
+    path: &Path,
+) -> Result<()> {
     ensure_font();
     let series = |pick: fn(&Log) -> &Vec<f64>| -> Vec<(String, Vec<(f64, f64)>)> {
-        logs.iter()
-            .map(|l| (l.label.clone(), decimate(|k| l.t[k], pick(l), BUCKETS)))
+        runs.iter()
+            .map(|(l, scale)| {
+                let n = l.t.partition_point(|t| t * scale <= upto);
+                (
+                    l.label.clone(),
+                    decimate(|k| l.t[k] * scale, &pick(l)[..n], BUCKETS),
+                )
+            })
             .collect()
     };
     wrap(path, {
@@ -367,14 +407,14 @@ pub fn fig2_overlay(logs: &[Log], path: &Path) -> Result<()> {
             let (up, down) = root.split_vertically(450);
             overlay_panel(
                 &up,
-                "Fig. 2A  mean contact force",
-                "<F> (m g)",
+                &format!("Fig. 2A  mean contact force{title}"),
+                (xdesc, "<F> (m g)"),
                 &series(|l| &l.force),
             )?;
             overlay_panel(
                 &down,
-                "Fig. 2B  mean velocity",
-                "<V> (m/s)",
+                &format!("Fig. 2B  mean velocity{title}"),
+                (xdesc, "<V> (m/s)"),
                 &series(|l| &l.speed),
             )?;
             root.present()?;

@@ -7,6 +7,7 @@ use super::regime::{classify, Classification};
 use super::series::{central_derivative, sampling_note, window, Log, Series, WindowSpec};
 use super::spectrum::{acf, ccf, fundamental, periodogram, Fundamental, PeakSpec, Spectrum};
 use super::stats::{detrended, mean, pearson, std_dev};
+use super::trend::{trend, Trend, DEFAULT_TREND_BATCHES};
 use super::uncertainty::{
     se_of, statistics, uncertainty, Aligned, Estimate, Uncertainty, UncertaintySpec,
 };
@@ -31,6 +32,8 @@ pub struct SpectraSpec {
     pub uncertainty: UncertaintySpec,
     /// Lags of the cross-correlation of `<F>` with `<V>`: |L| up to this, s.
     pub ccf_max_lag: f64,
+    /// Batches of the stationarity test (`trend`).
+    pub trend_batches: usize,
 }
 
 /// Default `ccf_max_lag`, s: longer than the force-velocity cycles of the
@@ -47,6 +50,7 @@ impl Default for SpectraSpec {
             false_alarm: DEFAULT_FALSE_ALARM,
             uncertainty: UncertaintySpec::default(),
             ccf_max_lag: DEFAULT_CCF_MAX_LAG,
+            trend_batches: DEFAULT_TREND_BATCHES,
         }
     }
 }
@@ -94,6 +98,12 @@ impl SpectraSpec {
             return bad(format!(
                 "--ccf-max-lag must be a positive time in s, got {}",
                 self.ccf_max_lag
+            ));
+        }
+        if !(3..=10_000).contains(&self.trend_batches) {
+            return bad(format!(
+                "--trend-batches must be 3 to 10000 (the test has batches - 2 degrees of freedom), got {}",
+                self.trend_batches
             ));
         }
         if !(1..=100_000).contains(&u.replicates) {
@@ -270,6 +280,11 @@ pub struct SpectraReport {
     pub subwindows: Vec<SubWindow>,
     /// Error bars of the moments and correlations.
     pub uncertainty: Uncertainty,
+    /// Whether `<F>`'s level moves over the window (None: the window has
+    /// fewer samples than batches).
+    pub force_trend: Option<Trend>,
+    /// The same for `<V>`.
+    pub speed_trend: Option<Trend>,
     /// The cross-correlation of `<F>` with `<V>`: its extremes and lags.
     pub force_speed_ccf: ForceSpeedCcf,
     /// Flow regime and the reason.
@@ -428,6 +443,8 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
         speed_detection,
         subwindows,
         uncertainty,
+        force_trend: trend(&series.force, dt, spec.trend_batches),
+        speed_trend: trend(&series.speed, dt, spec.trend_batches),
         force_speed_ccf,
         regime,
     };
@@ -611,6 +628,8 @@ impl SpectraReport {
             "<V> (m/s)",
             format!("mean {}   std {}", pm(&u.speed_mean), pm(&u.speed_std)),
         );
+        line("<F> trend (1/s)", trend_text(&self.force_trend));
+        line("<V> trend (m/s^2)", trend_text(&self.speed_trend));
         let m = |x: &Moments| format!("mean {:>12.5e}   std {:>12.5e}", x.mean, x.std);
         line("d<F>/dt (1/s)", m(&self.dforce_dt));
         line("d<V>/dt (m/s^2)", m(&self.dspeed_dt));
@@ -754,6 +773,39 @@ impl SpectraReport {
 }
 
 /// A `compare` cell for one extreme of the force-velocity ccf.
+/// A trend in the `spectra` table: slope, error bar, the change it makes
+/// over the window, the test and its batches.
+fn trend_text(t: &Option<Trend>) -> String {
+    match t {
+        Some(t) => format!(
+            "{:+.3e} +- {:.2e} (change over the window {:+.3e}; t = {:+.2} against {:.2} at 5 %: {}; {} batches of {:.3} s, residual lag-1 correlation {:+.2})",
+            t.slope,
+            t.se,
+            t.change,
+            t.t,
+            t.critical,
+            if t.drifting { "drifting" } else { "level" },
+            t.batches,
+            t.batch_length,
+            t.residual_lag1
+        ),
+        None => "none (fewer samples than batches)".to_string(),
+    }
+}
+
+/// A trend in the `compare` table: slope +- se, marked when drifting.
+fn trend_cell(t: &Option<Trend>) -> String {
+    match t {
+        Some(t) => format!(
+            "{:+.2e} +- {:.1e}{}",
+            t.slope,
+            t.se,
+            if t.drifting { " drifting" } else { "" }
+        ),
+        None => "-".to_string(),
+    }
+}
+
 fn ccf_cell(e: &CcfExtreme) -> String {
     format!("{:+.3} at {:+.3} +- {:.3}", e.value, e.lag, e.lag_se)
 }
@@ -812,6 +864,11 @@ pub fn compare_table(reports: &[SpectraReport]) -> String {
             Box::new(|r| pme(&r.uncertainty.speed_mean)),
         ),
         ("<V> std (m/s)", Box::new(|r| pme(&r.uncertainty.speed_std))),
+        ("<F> trend (1/s)", Box::new(|r| trend_cell(&r.force_trend))),
+        (
+            "<V> trend (m/s^2)",
+            Box::new(|r| trend_cell(&r.speed_trend)),
+        ),
         (
             "rho(dF/dt, V)",
             Box::new(|r| pm(&r.uncertainty.rho_df_v, 3)),

@@ -5,6 +5,7 @@
 use clap::{Args, Parser, Subcommand};
 use silo::analysis::events::{find_events, EventSpec};
 use silo::analysis::field::{self, FieldSpec};
+use silo::analysis::levels::{levels, levels_table, LevelSpec, DEFAULT_PARTS, DEFAULT_PER};
 use silo::analysis::plot;
 use silo::analysis::reference::{check_within, ReferenceFile, DEFAULT_WITHIN};
 use silo::analysis::report::{analyse, compare_table, SpectraSpec};
@@ -34,6 +35,8 @@ enum Command {
     Compare(CompareArgs),
     /// Impulse events: sudden rises of `<F>`, their size and the lag to the nearest `<V>` peak.
     Events(EventsArgs),
+    /// `<F>` and `<V>` at equal numbers of spheres discharged: rates side by side at equal renewal of the bed.
+    Levels(LevelsArgs),
     /// Particle velocity vectors and coarse-grained y-z velocity fields from a frames file.
     Field(FieldArgs),
 }
@@ -125,6 +128,11 @@ struct PeakArgs {
     /// Largest lag of the cross-correlation of <F> with <V>, s.
     #[arg(long, default_value_t = silo::analysis::report::DEFAULT_CCF_MAX_LAG)]
     ccf_max_lag: f64,
+    /// Batches of the stationarity test: the slope of their means, t-tested
+    /// with batches - 2 degrees of freedom (a batch should outlast the
+    /// series' memory).
+    #[arg(long, default_value_t = silo::analysis::trend::DEFAULT_TREND_BATCHES)]
+    trend_batches: usize,
 }
 
 impl PeakArgs {
@@ -146,6 +154,7 @@ impl PeakArgs {
                 seed: 1,
             },
             ccf_max_lag: self.ccf_max_lag,
+            trend_batches: self.trend_batches,
         };
         spec.check()?;
         Ok(spec)
@@ -235,6 +244,36 @@ struct EventsArgs {
 }
 
 #[derive(Args)]
+struct LevelsArgs {
+    /// Scalar logs with a `# rate_per_min=...` comment, one per run.
+    #[arg(required = true)]
+    logs: Vec<PathBuf>,
+    /// The runs' labels, one per log, comma separated.
+    #[arg(long, value_delimiter = ',', value_name = "LABELS")]
+    labels: Vec<String>,
+    #[command(flatten)]
+    columns: ColumnArgs,
+    /// Spheres discharged a bin (R t / 60, from t = 0).
+    #[arg(long, default_value_t = DEFAULT_PER, value_name = "N")]
+    per: f64,
+    /// Equal parts of a bin whose spread gives its error bar (a part should
+    /// outlast the series' memory).
+    #[arg(long, default_value_t = DEFAULT_PARTS)]
+    parts: usize,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Write the paper's Fig. 2 against the spheres discharged to this PNG.
+    #[arg(long, value_name = "FILE")]
+    plot: Option<PathBuf>,
+    /// The last count discharged of the table and the plot [default: the
+    /// table's every whole bin; the plot to twice the count the shortest run
+    /// reaches, where every run is drawn and the faster go on].
+    #[arg(long, value_name = "N")]
+    upto: Option<f64>,
+}
+
+#[derive(Args)]
 struct FieldArgs {
     /// Frames HDF5 file written by `silo run`.
     frames: PathBuf,
@@ -273,6 +312,7 @@ fn main() -> ExitCode {
         Command::Spectra(a) => spectra(a),
         Command::Compare(a) => compare(a),
         Command::Events(a) => events(a),
+        Command::Levels(a) => levels_cmd(a),
         Command::Field(a) => field_cmd(a),
     };
     match r {
@@ -380,6 +420,57 @@ fn events(a: EventsArgs) -> Result<()> {
         return json(&found.events);
     }
     print!("{}", found.to_table(&log.source, &s, &spec));
+    Ok(())
+}
+
+fn levels_cmd(a: LevelsArgs) -> Result<()> {
+    let spec = LevelSpec {
+        per: a.per,
+        parts: a.parts,
+    };
+    spec.check()?;
+    if !a.labels.is_empty() && a.labels.len() != a.logs.len() {
+        return Err(AnalysisError::new(format!(
+            "--labels: {} labels for {} logs (one per log, comma separated)",
+            a.labels.len(),
+            a.logs.len()
+        )));
+    }
+    if let Some(u) = a.upto {
+        if !(u.is_finite() && u > 0.0) {
+            return Err(AnalysisError::new(format!(
+                "--upto must be a positive number of spheres, got {u}"
+            )));
+        }
+    }
+    let mut runs = Vec::new();
+    let mut logs = Vec::new();
+    for (k, path) in a.logs.iter().enumerate() {
+        let mut log = read_log_columns(path, &a.columns.columns())?;
+        if let Some(label) = a.labels.get(k) {
+            log.label = label.clone();
+        }
+        let mut run = levels(&log, &spec)?;
+        if let Some(u) = a.upto {
+            run.bins.retain(|b| b.to <= u);
+        }
+        runs.push(run);
+        logs.push(log);
+    }
+    if let Some(path) = &a.plot {
+        let reach = |l: &silo::analysis::series::Log| {
+            l.t.last().copied().unwrap_or(0.0) * l.rate_per_min.unwrap_or(0.0) / 60.0
+        };
+        let shortest = logs.iter().map(reach).fold(f64::INFINITY, f64::min);
+        let longest = logs.iter().map(reach).fold(0.0, f64::max);
+        let upto = a.upto.unwrap_or((2.0 * shortest).min(longest));
+        plot::fig2_discharged(&logs, upto, path)?;
+        eprintln!("{} written", path.display());
+    }
+    if a.json {
+        return json(&runs);
+    }
+    print!("{}", levels_table(&runs));
     Ok(())
 }
 
