@@ -31,11 +31,12 @@ pub fn resume(
 
 /// The sections of `old` that `new` changes, refusing a change a branch
 /// (`silo run --set`) cannot make; `scheduled`: the state has a
-/// recirculation schedule (a stored run, not a packed bed), which fixes the
-/// rate. A branch may change what acts on the state from here on (the
-/// contact law, the walls' friction, where spheres are removed and put
-/// back, gravity, the output cadence); the rest made the state or is fixed
-/// with it.
+/// recirculation schedule (a stored run, not a packed bed), whose rate a
+/// branch may change but not to 0 (a closed bed would leave the spheres
+/// waiting to be put back parked for good). A branch may change what acts
+/// on the state from here on (the contact law, the walls' friction, the
+/// rate and where spheres are removed and put back, gravity, the output
+/// cadence); the rest made the state or is fixed with it.
 fn branch_changes(
     old: &Config,
     new: &Config,
@@ -114,11 +115,13 @@ fn branch_changes(
             free.join(", ")
         ));
     }
-    if scheduled && old.discharge.rate_per_min != new.discharge.rate_per_min {
+    if scheduled
+        && old.discharge.rate_per_min != new.discharge.rate_per_min
+        && new.discharge.rate_per_min <= 0.0
+    {
         return Err(format!(
-            "--set {}: a stored run keeps its rate ({}); start a new run from the packed bed instead",
-            named("discharge"),
-            old.discharge.rate_per_min
+            "--set {}: a branch of a discharging run cannot close its bed (its removed spheres wait to be put back); give a rate above 0",
+            named("discharge")
         ));
     }
     Ok(sections
@@ -132,7 +135,9 @@ fn branch_changes(
 /// it stopped, with recirculation on when the input discharges (from the
 /// stored schedule when there is one). `rate` sets the discharge rate of a
 /// state that has no recirculation yet (a packed bed); a stored run keeps
-/// its own, and another rate is refused. `sum_order` replaces the stored
+/// its own, and another `rate` is refused (a branch's
+/// `discharge.rate_per_min` changes it, removals at the new period from
+/// the checkpoint's time on). `sum_order` replaces the stored
 /// input's order of the force sums from here on (it changes the rounding,
 /// not the model; the next checkpoint records it). `sets` (`FIELD=VALUE`,
 /// as `silo pack --set`) change the stored input from here on: a branch of
@@ -147,6 +152,7 @@ pub fn resume_with(
     sets: &[String],
 ) -> Result<(Config, Simulation, Vec<&'static str>), String> {
     let mut cfg = Config::from_yaml(&ck.config_yaml).map_err(|e| format!("stored input: {e}"))?;
+    let stored_rate = cfg.discharge.rate_per_min;
     let changed = if sets.is_empty() {
         Vec::new()
     } else {
@@ -158,11 +164,18 @@ pub fn resume_with(
     if let Some(order) = sum_order {
         cfg.sum_order = order;
     }
-    let stored = ck
+    let mut stored = ck
         .discharge
         .as_ref()
         .map(Discharge::from_state)
         .transpose()?;
+    // A branch at another rate: the stored counters, queue and random
+    // stream go on, removals at the new period from the branch point.
+    if let Some(d) = stored.as_mut() {
+        if cfg.discharge.rate_per_min != stored_rate {
+            d.reschedule(cfg.discharge.rate_per_min, ck.state.time);
+        }
+    }
     if let Some(r) = rate {
         if stored.is_some() && r != cfg.discharge.rate_per_min {
             return Err(format!(

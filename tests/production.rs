@@ -980,8 +980,8 @@ fn a_branch_changes_the_input_from_its_checkpoint_on_and_resumes_bit_for_bit() {
         (d.join("x2"), vec!["time.dt=2e-5"], "cannot change time"),
         (
             d.join("x3"),
-            vec!["discharge.rate_per_min=600"],
-            "keeps its rate",
+            vec!["discharge.rate_per_min=0"],
+            "cannot close its bed",
         ),
         (d.join("x4"), vec!["material.stiff=1"], "stiff"),
         (
@@ -1003,6 +1003,27 @@ fn a_branch_changes_the_input_from_its_checkpoint_on_and_resumes_bit_for_bit() {
         std::fs::read_to_string(main.join("log.csv")).unwrap(),
         before
     );
+    // Another rate from the branch point: the spheres removed since are
+    // one every new period (0.005 s at 12000/min against the main run's
+    // 0.01 s), the counters go on, the log states the new rate.
+    let removed = |dir: &Path| -> Vec<u64> {
+        log_rows(dir)
+            .iter()
+            .map(|r| r.split(',').nth(10).unwrap().parse().unwrap())
+            .collect()
+    };
+    let fast = d.join("fast");
+    ok(branch(&fast, "0.1", &["discharge.rate_per_min=12000"]));
+    let at_branch = read_checkpoint(&at).unwrap().discharge.unwrap().removed;
+    let (m, f) = (removed(&main), removed(&fast));
+    let main_since = m.last().unwrap() - at_branch;
+    let fast_since = f.last().unwrap() - at_branch;
+    assert!(
+        (9..=10).contains(&fast_since) && (4..=5).contains(&main_since),
+        "removed since the branch: {fast_since} at 12000/min, {main_since} at 6000/min"
+    );
+    let text = std::fs::read_to_string(fast.join("log.csv")).unwrap();
+    assert!(text.contains("# rate_per_min=12000\n"), "{text}");
     // A packed bed has no schedule yet: --set may give its rate, as --rate does.
     let (by_set, by_rate) = (d.join("by-set"), d.join("by-rate"));
     let mut a = run_args(&pack, by_set.to_str().unwrap(), "0.02");

@@ -6,7 +6,8 @@
 //! sets a bed that has lost a tenth of its spheres beside one that has
 //! turned over; comparing them at equal counts discharged asks whether the
 //! rate changes the flow itself. The count is R t / 60 from the log's rate
-//! comment, counted from t = 0 (the start of discharge in a silo run).
+//! comment, counted from t = 0 (the start of discharge in a silo run); the
+//! log of a branch that changed its rate is refused.
 //!
 //! Each bin of `per` spheres gives the means of the two series with an error
 //! bar from the scatter of `parts` equal consecutive parts of the bin about
@@ -107,6 +108,18 @@ pub fn levels(log: &Log, spec: &LevelSpec) -> Result<RunLevels> {
             log.source
         ))
     })?;
+    // A branch that changed its rate (`silo run --set`) discharged at
+    // another rate before its branch point.
+    if log
+        .comments
+        .iter()
+        .any(|c| c.starts_with("branch of") && c.contains("discharge.rate_per_min"))
+    {
+        return Err(AnalysisError::new(format!(
+            "{}: a branch at another rate: its spheres discharged are not R t / 60 from t = 0",
+            log.source
+        )));
+    }
     let n = log.t.len();
     let mut bins = Vec::new();
     let mut start = 0;
@@ -295,6 +308,9 @@ mod tests {
         let l = log_of(None, 10.0, 1e-2, |_| 1.0);
         let e = levels(&l, &LevelSpec::default()).unwrap_err().to_string();
         assert!(e.contains("built") && e.contains("rate"), "{e}");
+        let text = "# rate_per_min=600\n# branch of ck.h5 at t = 100 s: --set discharge.rate_per_min=600\nt,mean_force,mean_speed\n100,1,1\n101,1,1\n";
+        let e = levels(&parse_log(text, "b").unwrap(), &LevelSpec::default()).unwrap_err();
+        assert!(e.to_string().contains("another rate"), "{e}");
         let l = log_of(Some(600.0), 10.0, 1e-2, |_| 1.0);
         for (spec, name) in [
             (LevelSpec { per: 0.0, parts: 5 }, "--per"),

@@ -87,8 +87,9 @@ enum Command {
         sum_order: Option<SumOrder>,
         /// Change the stored input from here on, FIELD=VALUE (repeatable):
         /// a branch of the run, e.g. `--set material.wall_friction=0.15` from
-        /// a developed state. Only material, discharge (not the rate of a
-        /// run that has one),
+        /// a developed state, or `--set discharge.rate_per_min=600` to run a
+        /// developed bed on at another rate (removals at the new period
+        /// from the checkpoint on; not 0). Only material, discharge,
         /// gravity, output and name may change; a branch that changes them
         /// needs its own output folder (-o), and its checkpoints store the
         /// changed input.

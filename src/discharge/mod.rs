@@ -140,6 +140,15 @@ impl Discharge {
         }
     }
 
+    /// Another rate from `t0` on (a branch of a stored run): the first
+    /// removal one new period after `t0`, as a new schedule's; the counters,
+    /// the queue and the random stream go on.
+    pub fn reschedule(&mut self, rate_per_min: Real, t0: Real) {
+        let fresh = Discharge::new(rate_per_min, t0, 0);
+        self.period = fresh.period;
+        self.next_due = fresh.next_due;
+    }
+
     /// The whole state as plain data (for the checkpoint).
     pub fn state(&self) -> DischargeState {
         DischargeState {
