@@ -240,6 +240,20 @@ fn levels_set_rates_side_by_side_at_equal_counts_discharged() {
     let (ok, out, err) = tools(&["spectra", level.to_str().unwrap(), "--from", "0"]);
     assert!(ok, "{err}");
     assert!(out.lines().any(|l| l.starts_with("<V> trend")), "{out}");
+    // Against a published value, a drifting window gets a note; a level
+    // one none.
+    let reference = dir.join("ref.yaml");
+    std::fs::write(
+        &reference,
+        "source: test\nruns:\n  - label: 600/min\n    force_mean: 45\n",
+    )
+    .unwrap();
+    let r = reference.to_str().unwrap();
+    for (log, drifts) in [(a, true), (level.to_str().unwrap(), false)] {
+        let (ok, out, err) = tools(&["compare", log, "--from", "0", "--reference", r]);
+        assert!(ok, "{err}");
+        assert_eq!(out.contains("<F> drifts over the window"), drifts, "{out}");
+    }
 }
 
 #[test]

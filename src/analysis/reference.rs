@@ -262,6 +262,16 @@ impl ReferenceFile {
                         ));
                     }
                 }
+                // A published level set against a drifting window: the
+                // run's mean depends on where its window ends.
+                for (what, t) in [("<F>", &r.force_trend), ("<V>", &r.speed_trend)] {
+                    if let Some(t) = t.filter(|t| t.drifting) {
+                        notes.push(format!(
+                            "{name}: {what} drifts over the window ({:+.3e} +- {:.1e} a second, t = {:+.1}): its mean depends on where the window ends",
+                            t.slope, t.se, t.t
+                        ));
+                    }
+                }
                 rows.extend(compare_run(entry, r, &name, within));
             }
         }

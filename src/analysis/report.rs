@@ -772,7 +772,6 @@ impl SpectraReport {
     }
 }
 
-/// A `compare` cell for one extreme of the force-velocity ccf.
 /// A trend in the `spectra` table: slope, error bar, the change it makes
 /// over the window, the test and its batches.
 fn trend_text(t: &Option<Trend>) -> String {
@@ -806,6 +805,7 @@ fn trend_cell(t: &Option<Trend>) -> String {
     }
 }
 
+/// A `compare` cell for one extreme of the force-velocity ccf.
 fn ccf_cell(e: &CcfExtreme) -> String {
     format!("{:+.3} at {:+.3} +- {:.3}", e.value, e.lag, e.lag_se)
 }
