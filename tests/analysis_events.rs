@@ -165,6 +165,13 @@ fn the_spacing_of_events_is_their_intervals_mean_and_spread() {
     assert!((sp.min - 4.0).abs() < 3.0 * DT && (sp.max - 6.4).abs() < 3.0 * DT);
     let table = found.to_table("x.csv", &s, &EventSpec::default());
     assert!(table.contains("spacing: 3 intervals, mean 5.46"), "{table}");
+    // Two events: one interval, no spread to print.
+    let s2 = series(&[(62.0, 0.2), (66.0, 0.2)], None, 729);
+    let two = find_events(&s2, &EventSpec::default());
+    assert_eq!(two.events.len(), 2, "{:?}", two.events);
+    let table = two.to_table("x.csv", &s2, &EventSpec::default());
+    assert!(table.contains("spacing: 1 interval of 3.99"), "{table}");
+    assert!(!table.contains("NaN"), "{table}");
     // One event has no interval.
     let one = find_events(&series(&[(72.4, 0.3)], None, 728), &EventSpec::default());
     assert_eq!(one.events.len(), 1);

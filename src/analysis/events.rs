@@ -127,16 +127,19 @@ impl Events {
             ));
         }
         if let Some(sp) = self.spacing() {
+            let per_event = (s.time(s.len() - 1) - s.t0) / self.events.len() as f64;
+            // One interval has no spread to give an error bar.
+            let intervals = if sp.intervals == 1 {
+                format!("1 interval of {:.3} s", sp.mean)
+            } else {
+                format!(
+                    "{} intervals, mean {:.3} +- {:.3} s (sd {:.3} s, {:.3} .. {:.3} s)",
+                    sp.intervals, sp.mean, sp.mean_se, sp.sd, sp.min, sp.max
+                )
+            };
             out.push_str(&format!(
-                "spacing: {} intervals, mean {:.3} +- {:.3} s (sd {:.3} s, {:.3} .. {:.3} s), one event every {:.3} s of the window ({:.4} per s)\n",
-                sp.intervals,
-                sp.mean,
-                sp.mean_se,
-                sp.sd,
-                sp.min,
-                sp.max,
-                (s.time(s.len() - 1) - s.t0) / self.events.len() as f64,
-                self.events.len() as f64 / (s.time(s.len() - 1) - s.t0)
+                "spacing: {intervals}, one event every {per_event:.3} s of the window ({:.4} per s)\n",
+                1.0 / per_event
             ));
         }
         out
