@@ -158,23 +158,7 @@ pub fn trend(x: &[f64], dt: f64, batches: usize) -> Option<Trend> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// AR(1) x_k = phi x_{k-1} + e_k, e uniform on (-0.5, 0.5) (a
-    /// deterministic LCG, so the test is the same on every machine).
-    fn ar1(n: usize, phi: f64, seed: u64) -> Vec<f64> {
-        let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-        let mut x = 0.0;
-        (0..n)
-            .map(|_| {
-                state = state
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                let e = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
-                x = phi * x + e;
-                x
-            })
-            .collect()
-    }
+    use crate::analysis::uncertainty::tests::ar1;
 
     #[test]
     fn a_straight_line_gives_its_slope_and_no_scatter() {

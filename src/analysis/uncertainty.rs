@@ -237,11 +237,13 @@ pub fn uncertainty(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    /// AR(1) series x_k = phi x_{k-1} + e_k, e uniform (deterministic LCG).
-    fn ar1(n: usize, phi: f64, seed: u64) -> Vec<f64> {
+    /// AR(1) series x_k = phi x_{k-1} + e_k, e uniform on (-0.5, 0.5) (a
+    /// deterministic LCG, so a test is the same on every machine; also the
+    /// red noise of `trend`'s tests).
+    pub(crate) fn ar1(n: usize, phi: f64, seed: u64) -> Vec<f64> {
         let mut state = seed;
         let mut x = 0.0;
         (0..n)

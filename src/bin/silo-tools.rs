@@ -9,7 +9,7 @@ use silo::analysis::levels::{levels, levels_table, LevelSpec, DEFAULT_PARTS, DEF
 use silo::analysis::plot;
 use silo::analysis::reference::{check_within, ReferenceFile, DEFAULT_WITHIN};
 use silo::analysis::report::{analyse, compare_table, SpectraSpec};
-use silo::analysis::series::{read_log_columns, window, Columns, WindowSpec};
+use silo::analysis::series::{read_log_columns, window, Columns, Log, WindowSpec};
 use silo::analysis::spectrum::PeakSpec;
 use silo::analysis::uncertainty::UncertaintySpec;
 use silo::analysis::{AnalysisError, Result};
@@ -35,7 +35,7 @@ enum Command {
     Compare(CompareArgs),
     /// Impulse events: sudden rises of `<F>`, their size and the lag to the nearest `<V>` peak.
     Events(EventsArgs),
-    /// `<F>` and `<V>` at equal numbers of spheres discharged: rates side by side at equal renewal of the bed.
+    /// `<F>` and `<V>` at equal numbers of spheres discharged: rates side by side at equal renewal of the bed (each log needs its `# rate_per_min=...` comment).
     Levels(LevelsArgs),
     /// Particle velocity vectors and coarse-grained y-z velocity fields from a frames file.
     Field(FieldArgs),
@@ -179,8 +179,9 @@ struct SpectraArgs {
     plots: Option<PathBuf>,
 }
 
+/// The logs of several runs, each with its label.
 #[derive(Args)]
-struct CompareArgs {
+struct RunLogs {
     /// Scalar logs, one per run (labelled by a `# rate=...` comment or the path).
     #[arg(required = true)]
     logs: Vec<PathBuf>,
@@ -190,6 +191,40 @@ struct CompareArgs {
     labels: Vec<String>,
     #[command(flatten)]
     columns: ColumnArgs,
+}
+
+impl RunLogs {
+    /// Refuses a label count that is not the log count (before any work).
+    fn check(&self) -> Result<()> {
+        if !self.labels.is_empty() && self.labels.len() != self.logs.len() {
+            return Err(AnalysisError::new(format!(
+                "--labels: {} labels for {} logs (one per log, comma separated)",
+                self.labels.len(),
+                self.logs.len()
+            )));
+        }
+        Ok(())
+    }
+
+    /// Every log, read, with its label.
+    fn read(&self) -> Result<Vec<Log>> {
+        self.check()?;
+        let mut logs = Vec::new();
+        for (k, path) in self.logs.iter().enumerate() {
+            let mut log = read_log_columns(path, &self.columns.columns())?;
+            if let Some(label) = self.labels.get(k) {
+                log.label = label.clone();
+            }
+            logs.push(log);
+        }
+        Ok(logs)
+    }
+}
+
+#[derive(Args)]
+struct CompareArgs {
+    #[command(flatten)]
+    runs: RunLogs,
     #[command(flatten)]
     window: WindowArgs,
     #[command(flatten)]
@@ -245,14 +280,8 @@ struct EventsArgs {
 
 #[derive(Args)]
 struct LevelsArgs {
-    /// Scalar logs with a `# rate_per_min=...` comment, one per run.
-    #[arg(required = true)]
-    logs: Vec<PathBuf>,
-    /// The runs' labels, one per log, comma separated.
-    #[arg(long, value_delimiter = ',', value_name = "LABELS")]
-    labels: Vec<String>,
     #[command(flatten)]
-    columns: ColumnArgs,
+    runs: RunLogs,
     /// Spheres discharged a bin (R t / 60, from t = 0).
     #[arg(long, default_value_t = DEFAULT_PER, value_name = "N")]
     per: f64,
@@ -349,13 +378,7 @@ fn spectra(a: SpectraArgs) -> Result<()> {
 
 fn compare(a: CompareArgs) -> Result<()> {
     let spec = a.peak.spec(a.window.spec())?;
-    if !a.labels.is_empty() && a.labels.len() != a.logs.len() {
-        return Err(AnalysisError::new(format!(
-            "--labels: {} labels for {} logs (one per log, comma separated)",
-            a.labels.len(),
-            a.logs.len()
-        )));
-    }
+    a.runs.check()?;
     let reference = a
         .reference
         .as_deref()
@@ -364,16 +387,11 @@ fn compare(a: CompareArgs) -> Result<()> {
     if reference.is_some() {
         check_within(a.agree_within)?;
     }
-    let mut reports = Vec::new();
-    let mut logs = Vec::new();
-    for (k, path) in a.logs.iter().enumerate() {
-        let mut log = read_log_columns(path, &a.columns.columns())?;
-        if let Some(label) = a.labels.get(k) {
-            log.label = label.clone();
-        }
-        reports.push(analyse(&log, &spec)?.report);
-        logs.push(log);
-    }
+    let logs = a.runs.read()?;
+    let reports = logs
+        .iter()
+        .map(|log| analyse(log, &spec).map(|an| an.report))
+        .collect::<Result<Vec<_>>>()?;
     if let Some(dir) = &a.plots {
         std::fs::create_dir_all(dir)
             .map_err(|e| AnalysisError::new(format!("{}: cannot create: {e}", dir.display())))?;
@@ -429,13 +447,7 @@ fn levels_cmd(a: LevelsArgs) -> Result<()> {
         parts: a.parts,
     };
     spec.check()?;
-    if !a.labels.is_empty() && a.labels.len() != a.logs.len() {
-        return Err(AnalysisError::new(format!(
-            "--labels: {} labels for {} logs (one per log, comma separated)",
-            a.labels.len(),
-            a.logs.len()
-        )));
-    }
+    a.runs.check()?;
     if let Some(u) = a.upto {
         if !(u.is_finite() && u > 0.0) {
             return Err(AnalysisError::new(format!(
@@ -443,24 +455,18 @@ fn levels_cmd(a: LevelsArgs) -> Result<()> {
             )));
         }
     }
+    let logs = a.runs.read()?;
     let mut runs = Vec::new();
-    let mut logs = Vec::new();
-    for (k, path) in a.logs.iter().enumerate() {
-        let mut log = read_log_columns(path, &a.columns.columns())?;
-        if let Some(label) = a.labels.get(k) {
-            log.label = label.clone();
-        }
-        let mut run = levels(&log, &spec)?;
+    for log in &logs {
+        let mut run = levels(log, &spec)?;
         if let Some(u) = a.upto {
             run.bins.retain(|b| b.to <= u);
         }
         runs.push(run);
-        logs.push(log);
     }
     if let Some(path) = &a.plot {
-        let reach = |l: &silo::analysis::series::Log| {
-            l.t.last().copied().unwrap_or(0.0) * l.rate_per_min.unwrap_or(0.0) / 60.0
-        };
+        let reach =
+            |l: &Log| l.t.last().copied().unwrap_or(0.0) * l.rate_per_min.unwrap_or(0.0) / 60.0;
         let shortest = logs.iter().map(reach).fold(f64::INFINITY, f64::min);
         let longest = logs.iter().map(reach).fold(0.0, f64::max);
         let upto = a.upto.unwrap_or((2.0 * shortest).min(longest));
