@@ -65,19 +65,20 @@ fn constructed_slow_flow_is_kinetic() {
     // The compare table: a row per quantity, a column per run, then the reasons.
     let table = compare_table(&[rep.clone(), rep.clone()]);
     let lines: Vec<&str> = table.lines().collect();
-    assert_eq!(lines.len(), 20 + 2, "{table}");
+    assert_eq!(lines.len(), 22 + 2, "{table}");
     assert!(lines[0].starts_with("run ") && lines[0].matches("600/min").count() == 2);
     assert!(
         lines[1].starts_with("<F>, <V> columns")
             && lines[1].matches("mean_force, mean_speed").count() == 2,
         "{table}"
     );
-    assert!(lines[11].starts_with("ccf F,V lowest (lag s)"), "{table}");
+    assert!(lines[9].starts_with("<F> trend (1/s)"), "{table}");
+    assert!(lines[13].starts_with("ccf F,V lowest (lag s)"), "{table}");
     assert!(
-        lines[19].starts_with("regime") && lines[19].ends_with("kinetic"),
+        lines[21].starts_with("regime") && lines[21].ends_with("kinetic"),
         "{table}"
     );
-    assert_eq!(lines[20], format!("600/min: {}", rep.regime.reason));
+    assert_eq!(lines[22], format!("600/min: {}", rep.regime.reason));
 
     // The curves: a line per lag and per frequency bin under a header.
     let dir = analysis_common::scratch("regime_curves");
