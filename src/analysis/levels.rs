@@ -183,6 +183,7 @@ type Pick = fn(&Bin) -> Level;
 /// bin's times), `<F>` then `<V>`.
 pub fn levels_table(runs: &[RunLevels]) -> String {
     let rows = runs.iter().map(|r| r.bins.len()).max().unwrap_or(0);
+    let per = runs.first().map_or(DEFAULT_PER, |r| r.per);
     let mut s = String::new();
     let blocks: [(&str, Pick, usize); 2] =
         [("<F> (m g)", |b| b.force, 3), ("<V> (m/s)", |b| b.speed, 6)];
@@ -213,7 +214,6 @@ pub fn levels_table(runs: &[RunLevels]) -> String {
         }
         s.push('\n');
         for (i, row) in cells.iter().enumerate() {
-            let per = runs.iter().map(|r| r.per).next().unwrap_or(DEFAULT_PER);
             let head = format!("{:.0}-{:.0}", i as f64 * per, (i + 1) as f64 * per);
             s.push_str(&format!("{head:<16}"));
             for c in row {

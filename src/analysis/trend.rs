@@ -68,14 +68,13 @@ pub fn student_t_975(dof: usize) -> f64 {
     }
 }
 
-/// The means of `batches` equal consecutive batches of a series (the last
-/// `len % batches` samples left out) and their least-squares line against
-/// the batch index.
+/// The least-squares line through the means of `batches` equal consecutive
+/// batches of a series (the last `len % batches` samples left out) against
+/// the batch index, with the means' residuals about it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BatchLine {
     /// Samples a batch.
     pub per: usize,
-    pub means: Vec<f64>,
     /// Slope per batch.
     pub slope: f64,
     /// Means less the line.
@@ -85,10 +84,14 @@ pub struct BatchLine {
 }
 
 impl BatchLine {
+    /// Sum of the squared residuals.
+    pub fn ssr(&self) -> f64 {
+        self.residuals.iter().map(|r| r * r).sum()
+    }
+
     /// The batch means' scatter about the line, (n - 2) degrees of freedom.
     pub fn residual_variance(&self) -> f64 {
-        let ssr: f64 = self.residuals.iter().map(|r| r * r).sum();
-        ssr / (self.means.len() - 2) as f64
+        self.ssr() / (self.residuals.len() - 2) as f64
     }
 }
 
@@ -117,7 +120,6 @@ pub fn batch_line(x: &[f64], batches: usize) -> Option<BatchLine> {
         .collect();
     Some(BatchLine {
         per,
-        means,
         slope,
         residuals,
         sxx,
@@ -136,7 +138,7 @@ pub fn trend(x: &[f64], dt: f64, batches: usize) -> Option<Trend> {
     let se = (line.residual_variance() / line.sxx).sqrt() / spacing;
     let t = if slope == 0.0 { 0.0 } else { slope / se };
     let critical = student_t_975(m - 2);
-    let ssr: f64 = line.residuals.iter().map(|r| r * r).sum();
+    let ssr = line.ssr();
     let lag1 = if ssr > 0.0 {
         line.residuals.windows(2).map(|w| w[0] * w[1]).sum::<f64>() / ssr
     } else {
