@@ -146,11 +146,22 @@ fn falling_log(path: &Path, rate: f64, t_end: f64, seed: u64) {
     let v: Vec<f64> = (0..n)
         .map(|k| 1e-3 * rate / 600.0 + 1e-5 * noise[k])
         .collect();
-    std::fs::write(
-        path,
-        log_text(&["silo 0.1.0", &format!("rate_per_min={rate}")], &t, &f, &v),
-    )
-    .unwrap();
+    // silo's log also counts the spheres removed: one every 60 / R s.
+    let text = log_text(&["silo 0.1.0", &format!("rate_per_min={rate}")], &t, &f, &v);
+    let mut out = String::new();
+    let mut k = 0;
+    for l in text.lines() {
+        if l.starts_with('#') || l.starts_with("t,") {
+            out.push_str(l);
+        } else {
+            let mut fields: Vec<String> = l.split(',').map(String::from).collect();
+            fields[10] = format!("{}", (rate * t[k] / 60.0 + 1e-9).floor());
+            out.push_str(&fields.join(","));
+            k += 1;
+        }
+        out.push('\n');
+    }
+    std::fs::write(path, out).unwrap();
 }
 
 #[test]
@@ -196,15 +207,21 @@ fn levels_set_rates_side_by_side_at_equal_counts_discharged() {
         "{out}"
     );
     // A log without a rate, and options that give no bins, in one line each.
+    std::fs::write(&norate, "t,mean_force,mean_speed\n0,1,1\n1,1,1\n").unwrap();
+    let closed = dir.join("closed.csv");
     std::fs::write(
-        &norate,
-        log_text(&[], &[0.0, 1.0], &[1.0, 1.0], &[1.0, 1.0]),
+        &closed,
+        log_text(&["rate_per_min=600"], &[0.0, 1.0], &[1.0, 1.0], &[1.0, 1.0]),
     )
     .unwrap();
     for (args, needle) in [
         (
             vec!["levels", norate.to_str().unwrap()],
-            "x.csv: no rate comment",
+            "x.csv: no `removed` column and no rate comment",
+        ),
+        (
+            vec!["levels", closed.to_str().unwrap()],
+            "closed.csv: column `removed` stays at 0",
         ),
         (vec!["levels", a, "--per", "0"], "--per"),
         (vec!["levels", a, "--parts", "2"], "--parts"),

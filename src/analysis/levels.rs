@@ -5,9 +5,11 @@
 //! as spheres leave, not as seconds pass. Comparing rates at equal times
 //! sets a bed that has lost a tenth of its spheres beside one that has
 //! turned over; comparing them at equal counts discharged asks whether the
-//! rate changes the flow itself. The count is R t / 60 from the log's rate
-//! comment, counted from t = 0 (the start of discharge in a silo run); the
-//! log of a branch that changed its rate is refused.
+//! rate changes the flow itself. The count is the log's `removed` column
+//! where it has one (silo's logs: exact, also for a branch at another rate);
+//! else R t / 60 from the log's rate comment, counted from t = 0 (the start
+//! of discharge in a silo run), and then the log of a branch that changed
+//! its rate is refused.
 //!
 //! Each bin of `per` spheres gives the means of the two series with an error
 //! bar from the scatter of `parts` equal consecutive parts of the bin about
@@ -52,7 +54,10 @@ pub struct Bin {
 pub struct RunLevels {
     pub source: String,
     pub label: String,
-    pub rate_per_min: f64,
+    /// The log's rate comment, when it has one.
+    pub rate_per_min: Option<f64>,
+    /// How the spheres discharged were counted: "removed column" or "R t / 60 from t = 0".
+    pub counted: &'static str,
     /// Spheres a bin, and the parts of a bin behind its error bar.
     pub per: f64,
     pub parts: usize,
@@ -99,12 +104,49 @@ pub fn discharged(t: f64, rate_per_min: f64) -> f64 {
     rate_per_min * t / 60.0
 }
 
-/// The whole bins of `log`; an error when the log states no rate.
-pub fn levels(log: &Log, spec: &LevelSpec) -> Result<RunLevels> {
-    spec.check()?;
+/// Spheres discharged by each row of a log.
+enum Count<'a> {
+    /// The log's `removed` column.
+    Removed(&'a [f64]),
+    /// R t / 60 at this rate a minute.
+    Rate(f64),
+}
+
+impl Count<'_> {
+    fn name(&self) -> &'static str {
+        match self {
+            Count::Removed(_) => "removed column",
+            Count::Rate(_) => "R t / 60 from t = 0",
+        }
+    }
+}
+
+/// How `log` is counted: its `removed` column, else its rate; an error
+/// when it has neither, when the column falls or stays at 0, or for a
+/// branch that changed its rate (no column, so R t / 60 would be wrong
+/// before the branch).
+fn count_of(log: &Log) -> Result<Count<'_>> {
+    if let Some(r) = &log.removed {
+        if let Some(k) = r.windows(2).position(|w| w[1] < w[0]) {
+            return Err(AnalysisError::new(format!(
+                "{}:{}: column `removed` falls ({} after {}): not a count of spheres discharged",
+                log.source,
+                log.line[k + 1],
+                r[k + 1],
+                r[k]
+            )));
+        }
+        if r.last().is_some_and(|&c| c == 0.0) {
+            return Err(AnalysisError::new(format!(
+                "{}: column `removed` stays at 0: nothing was discharged",
+                log.source
+            )));
+        }
+        return Ok(Count::Removed(r));
+    }
     let rate = log.rate_per_min.ok_or_else(|| {
         AnalysisError::new(format!(
-            "{}: no rate comment (# rate_per_min=...), so the spheres discharged are unknown",
+            "{}: no `removed` column and no rate comment (# rate_per_min=...), so the spheres discharged are unknown",
             log.source
         ))
     })?;
@@ -116,10 +158,18 @@ pub fn levels(log: &Log, spec: &LevelSpec) -> Result<RunLevels> {
         .any(|c| c.starts_with("branch of") && c.contains("discharge.rate_per_min"))
     {
         return Err(AnalysisError::new(format!(
-            "{}: a branch at another rate: its spheres discharged are not R t / 60 from t = 0",
+            "{}: a branch at another rate without a `removed` column: its spheres discharged are not R t / 60 from t = 0",
             log.source
         )));
     }
+    Ok(Count::Rate(rate))
+}
+
+/// The whole bins of `log`; an error when its count of spheres discharged
+/// is unknown (see [`count_of`]).
+pub fn levels(log: &Log, spec: &LevelSpec) -> Result<RunLevels> {
+    spec.check()?;
+    let count = count_of(log)?;
     let n = log.t.len();
     let mut bins = Vec::new();
     let mut start = 0;
@@ -133,13 +183,27 @@ pub fn levels(log: &Log, spec: &LevelSpec) -> Result<RunLevels> {
     let mut b = 0usize;
     while start < n {
         let (lo, hi) = (b as f64 * spec.per, (b + 1) as f64 * spec.per);
-        let t_hi = hi * 60.0 / rate;
-        if t_hi > log.t[n - 1] + 0.5 * step {
-            break;
-        }
-        let end = start + log.t[start..].partition_point(|&t| t < t_hi - 0.5 * step);
-        // A bin whose first sample comes late (a log cut inside it) is cut.
-        let whole = log.t[start] <= lo * 60.0 / rate + 0.5 * step;
+        // The bin's rows run from `start` to `end`; `whole` when the log
+        // holds its start (a log cut inside a bin leaves that bin out).
+        let (end, whole) = match count {
+            Count::Rate(rate) => {
+                let t_hi = hi * 60.0 / rate;
+                if t_hi > log.t[n - 1] + 0.5 * step {
+                    break;
+                }
+                let end = start + log.t[start..].partition_point(|&t| t < t_hi - 0.5 * step);
+                (end, log.t[start] <= lo * 60.0 / rate + 0.5 * step)
+            }
+            Count::Removed(r) => {
+                if r[n - 1] < hi {
+                    break;
+                }
+                let end = start + r[start..].partition_point(|&c| c < hi);
+                // A log that starts at count lo started somewhere inside
+                // it, unless nothing had left yet.
+                (end, r[0] < lo || r[0] == 0.0)
+            }
+        };
         if whole && end - start >= spec.parts {
             let k = end - start;
             let level = |x: &[f64]| {
@@ -169,26 +233,58 @@ pub fn levels(log: &Log, spec: &LevelSpec) -> Result<RunLevels> {
     Ok(RunLevels {
         source: log.source.clone(),
         label: log.label.clone(),
-        rate_per_min: rate,
+        rate_per_min: log.rate_per_min,
+        counted: count.name(),
         per: spec.per,
         parts: spec.parts,
         bins,
     })
 }
 
+/// Spheres discharged by each row of `log`, as [`levels`] counts them;
+/// None where it cannot.
+pub fn discharged_rows(log: &Log) -> Option<Vec<f64>> {
+    match count_of(log).ok()? {
+        Count::Removed(r) => Some(r.to_vec()),
+        Count::Rate(rate) => Some(log.t.iter().map(|&t| discharged(t, rate)).collect()),
+    }
+}
+
 /// Which level of a bin a block of the table shows.
 type Pick = fn(&Bin) -> Level;
 
-/// The `levels` table: a row per bin, a column per run (mean +- se and the
-/// bin's times), `<F>` then `<V>`.
+/// The `levels` table: a row per bin of spheres discharged (from the
+/// lowest bin of any run to the highest), a column per run (mean +- se and
+/// the bin's times), `<F>` then `<V>`.
 pub fn levels_table(runs: &[RunLevels]) -> String {
-    let rows = runs.iter().map(|r| r.bins.len()).max().unwrap_or(0);
+    // Bins start at a multiple of the bin size, so rows are those multiples
+    // (a branch's first bins are far from 0).
+    let first = runs
+        .iter()
+        .filter_map(|r| r.bins.first())
+        .map(|b| b.from)
+        .fold(f64::INFINITY, f64::min);
+    let last = runs
+        .iter()
+        .filter_map(|r| r.bins.last())
+        .map(|b| b.from)
+        .fold(f64::NEG_INFINITY, f64::max);
     let per = runs.first().map_or(DEFAULT_PER, |r| r.per);
+    let starts: Vec<f64> = if first <= last {
+        let rows = ((last - first) / per).round() as usize + 1;
+        (0..rows).map(|j| first + j as f64 * per).collect()
+    } else {
+        Vec::new()
+    };
     let mut s = String::new();
     let blocks: [(&str, Pick, usize); 2] =
         [("<F> (m g)", |b| b.force, 3), ("<V> (m/s)", |b| b.speed, 6)];
     for (name, pick, digits) in blocks {
-        let cell = |r: &RunLevels, i: usize| match r.bins.get(i) {
+        let cell = |r: &RunLevels, from: f64| match r
+            .bins
+            .iter()
+            .find(|b| (b.from - from).abs() < 0.5 * per)
+        {
             Some(b) => {
                 let l = pick(b);
                 format!(
@@ -198,8 +294,9 @@ pub fn levels_table(runs: &[RunLevels]) -> String {
             }
             None => "-".to_string(),
         };
-        let cells: Vec<Vec<String>> = (0..rows)
-            .map(|i| runs.iter().map(|r| cell(r, i)).collect())
+        let cells: Vec<Vec<String>> = starts
+            .iter()
+            .map(|&from| runs.iter().map(|r| cell(r, from)).collect())
             .collect();
         let width = cells
             .iter()
@@ -213,8 +310,8 @@ pub fn levels_table(runs: &[RunLevels]) -> String {
             s.push_str(&format!("  {:>width$}", r.label));
         }
         s.push('\n');
-        for (i, row) in cells.iter().enumerate() {
-            let head = format!("{:.0}-{:.0}", i as f64 * per, (i + 1) as f64 * per);
+        for (from, row) in starts.iter().zip(&cells) {
+            let head = format!("{:.0}-{:.0}", from, from + per);
             s.push_str(&format!("{head:<16}"));
             for c in row {
                 s.push_str(&format!("  {c:>width$}"));
@@ -224,9 +321,15 @@ pub fn levels_table(runs: &[RunLevels]) -> String {
         s.push('\n');
     }
     if let Some(r) = runs.first() {
+        let counted: Vec<String> = runs
+            .iter()
+            .map(|r| format!("{}: {}", r.label, r.counted))
+            .collect();
         s.push_str(&format!(
-            "bins of {:.0} spheres discharged (R t / 60 from t = 0; whole bins only); +- from the scatter of {} equal parts of a bin about a line\n",
-            r.per, r.parts
+            "bins of {:.0} spheres discharged ({}; whole bins only); +- from the scatter of {} equal parts of a bin about a line\n",
+            r.per,
+            counted.join(", "),
+            r.parts
         ));
     }
     s
@@ -301,6 +404,84 @@ mod tests {
         let cut = levels(&parse_log(&text, "cut").unwrap(), &LevelSpec::default()).unwrap();
         assert_eq!(cut.bins.len(), 1, "{cut:?}");
         assert_eq!((cut.bins[0].from, cut.bins[0].t_from), (500.0, 50.0));
+        // Its table row is the count of that bin, not its place in the run.
+        let table = levels_table(&[cut]);
+        assert!(
+            table.contains("\n500-750 ") && !table.contains("\n0-250 "),
+            "{table}"
+        );
+    }
+
+    /// A silo-like log: `<F>` = f(t), the `removed` column `removed(t)`.
+    fn counted_log(head: &str, t0: f64, t_end: f64, removed: impl Fn(f64) -> f64) -> Log {
+        let mut text = format!("{head}t,mean_force,mean_speed,removed\n");
+        let n = ((t_end - t0) / 1e-2).round() as usize;
+        for k in 0..=n {
+            let t = t0 + k as f64 * 1e-2;
+            text.push_str(&format!("{t},{},1e-3,{}\n", 100.0 - t, removed(t)));
+        }
+        parse_log(&text, "counted").unwrap()
+    }
+
+    #[test]
+    fn the_removed_column_counts_as_the_rate_does_and_carries_a_branch() {
+        // A removal every 0.1 s from t = 0.1 s at 600/min: the column and
+        // R t / 60 cut the same bins, to a sample at each edge.
+        let spec = LevelSpec::default();
+        let by_column = levels(
+            &counted_log("# rate_per_min=600\n", 0.0, 80.0, |t| {
+                (t * 10.0 + 1e-9).floor()
+            }),
+            &spec,
+        )
+        .unwrap();
+        let by_rate = levels(&log_of(Some(600.0), 80.0, 1e-2, |t| 100.0 - t), &spec).unwrap();
+        assert_eq!(by_column.counted, "removed column");
+        assert_eq!(by_rate.counted, "R t / 60 from t = 0");
+        assert_eq!(by_column.bins.len(), 3);
+        assert_eq!(by_column.bins.len(), by_rate.bins.len());
+        for (a, b) in by_column.bins.iter().zip(&by_rate.bins) {
+            assert_eq!((a.from, a.to), (b.from, b.to));
+            assert!((a.t_from - b.t_from).abs() <= 1.01e-2, "{a:?} {b:?}");
+            assert!((a.force.mean - b.force.mean).abs() < 2e-2, "{a:?} {b:?}");
+        }
+        // A branch at 1200/min from t = 26 s, 260 out, to 65 s (1040 out):
+        // its count goes on from the parent's, so the bin it starts in
+        // (250-500) is left out, 500-750 begins where the 500th sphere
+        // left (38 s) and 750-1000 ends before the 1000th (63 s).
+        let branch = counted_log(
+            "# rate_per_min=1200\n# branch of ck.h5 at t = 26 s: --set discharge.rate_per_min=1200\n",
+            26.0,
+            65.0,
+            |t| 260.0 + ((t - 26.0) * 20.0 + 1e-9).floor(),
+        );
+        let r = levels(&branch, &spec).unwrap();
+        assert_eq!(r.bins.len(), 2, "{r:?}");
+        assert_eq!(r.bins[0].from, 500.0);
+        assert!((r.bins[0].t_from - 38.0).abs() < 1e-6, "{:?}", r.bins[0]);
+        assert!((r.bins[1].t_to - 62.99).abs() < 1e-6, "{:?}", r.bins[1]);
+        // The table's rows are the counts, not the bins' places in a run.
+        let table = levels_table(&[r, by_column]);
+        assert!(
+            table.contains("\n0-250 ") && table.contains("\n500-750 "),
+            "{table}"
+        );
+        assert!(table.contains("1200/min: removed column"), "{table}");
+        // A column that falls is no count.
+        let e = levels(
+            &counted_log("", 0.0, 1.0, |t| if t > 0.5 { 0.0 } else { 5.0 }),
+            &spec,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("counted:") && e.contains("`removed` falls"),
+            "{e}"
+        );
+        let e = levels(&counted_log("", 0.0, 1.0, |_| 0.0), &spec)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("stays at 0"), "{e}");
     }
 
     #[test]

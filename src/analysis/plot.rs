@@ -354,23 +354,23 @@ where
 /// The paper's Fig. 2 for several runs: <F> (A) and <V> (B) against t over
 /// each whole log, one line per run, into `path`.
 pub fn fig2_overlay(logs: &[Log], path: &Path) -> Result<()> {
-    let runs: Vec<(&Log, f64)> = logs.iter().map(|l| (l, 1.0)).collect();
+    let runs: Vec<(&Log, Vec<f64>)> = logs.iter().map(|l| (l, l.t.clone())).collect();
     overlay_figure(&runs, f64::INFINITY, ("", "t (s)"), path)
 }
 
-/// Fig. 2 against the spheres discharged (R t / 60) instead of t, up to
-/// `upto` spheres: rates side by side at equal renewal of the bed (see
-/// [`super::levels`]). Every log needs its rate.
+/// Fig. 2 against the spheres discharged instead of t (counted as
+/// [`super::levels`] counts them), up to `upto` spheres: rates side by side
+/// at equal renewal of the bed.
 pub fn fig2_discharged(logs: &[Log], upto: f64, path: &Path) -> Result<()> {
     let mut runs = Vec::new();
     for l in logs {
-        let rate = l.rate_per_min.ok_or_else(|| {
+        let count = super::levels::discharged_rows(l).ok_or_else(|| {
             AnalysisError::new(format!(
-                "{}: no rate comment, so it cannot be drawn against the spheres discharged",
+                "{}: no `removed` column and no rate comment, so it cannot be drawn against the spheres discharged",
                 l.source
             ))
         })?;
-        runs.push((l, rate / 60.0));
+        runs.push((l, count));
     }
     overlay_figure(
         &runs,
@@ -380,10 +380,10 @@ pub fn fig2_discharged(logs: &[Log], upto: f64, path: &Path) -> Result<()> {
     )
 }
 
-/// <F> and <V> of each `(log, x per second)` against x = t x scale, to
-/// `upto`.
+/// <F> and <V> of each `(log, x of each row)` against x (nondecreasing),
+/// to `upto`.
 fn overlay_figure(
-    runs: &[(&Log, f64)],
+    runs: &[(&Log, Vec<f64>)],
     upto: f64,
     (title, xdesc): (&str, &str),
     path: &Path,
@@ -391,12 +391,9 @@ fn overlay_figure(
     ensure_font();
     let series = |pick: fn(&Log) -> &Vec<f64>| -> Vec<(String, Vec<(f64, f64)>)> {
         runs.iter()
-            .map(|(l, scale)| {
-                let n = l.t.partition_point(|t| t * scale <= upto);
-                (
-                    l.label.clone(),
-                    decimate(|k| l.t[k] * scale, &pick(l)[..n], BUCKETS),
-                )
+            .map(|(l, x)| {
+                let n = x.partition_point(|&x| x <= upto);
+                (l.label.clone(), decimate(|k| x[k], &pick(l)[..n], BUCKETS))
             })
             .collect()
     };

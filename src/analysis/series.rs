@@ -18,6 +18,8 @@ pub const COL_T: &str = "t";
 pub const COL_FORCE: &str = "mean_force";
 /// Mean particle speed in m/s (paper Eq. 5).
 pub const COL_SPEED: &str = "mean_speed";
+/// Spheres removed so far (silo's log; optional): the count `levels` bins by.
+pub const COL_REMOVED: &str = "removed";
 
 /// Fewest samples a window may hold: below this a spectrum has too few bins to
 /// hold a peak, a background band and a DC bin, and a correlation means little.
@@ -62,6 +64,10 @@ pub struct Log {
     pub force: Vec<f64>,
     /// `<V>` (paper Eq. 5), m/s.
     pub speed: Vec<f64>,
+    /// Spheres removed by each row's time (the `removed` column), when the
+    /// log has it: the exact count, also for a branch at another rate or a
+    /// log whose discharge starts later than t = 0.
+    pub removed: Option<Vec<f64>>,
     /// The columns read as `force` and `speed`.
     pub columns: Columns,
     /// 1-based file line of each row, so later checks can point at the line.
@@ -117,11 +123,13 @@ pub fn parse_log_columns(text: &str, source: &str, columns: &Columns) -> Result<
         })
     };
     let cols = [find(COL_T)?, find(&columns.force)?, find(&columns.speed)?];
-    let needed = cols.iter().copied().max().unwrap_or(0) + 1;
+    let removed_col = names.iter().position(|n| *n == COL_REMOVED);
+    let needed = cols.iter().copied().chain(removed_col).max().unwrap_or(0) + 1;
 
     let mut t = Vec::new();
     let mut force = Vec::new();
     let mut speed = Vec::new();
+    let mut removed = removed_col.map(|_| Vec::new());
     let mut line = Vec::new();
     let mut fields: Vec<&str> = Vec::with_capacity(names.len());
     for (i, l) in lines {
@@ -139,8 +147,8 @@ pub fn parse_log_columns(text: &str, source: &str, columns: &Columns) -> Result<
                 names.len()
             )));
         }
-        let mut vals = [0.0; 3];
-        for (k, &c) in cols.iter().enumerate() {
+        let mut vals = [0.0; 4];
+        for (k, &c) in cols.iter().chain(removed_col.as_ref()).enumerate() {
             let raw = fields[c].trim();
             let v: f64 = raw.parse().map_err(|_| {
                 AnalysisError::new(format!(
@@ -159,6 +167,9 @@ pub fn parse_log_columns(text: &str, source: &str, columns: &Columns) -> Result<
         t.push(vals[0]);
         force.push(vals[1]);
         speed.push(vals[2]);
+        if let Some(r) = removed.as_mut() {
+            r.push(vals[3]);
+        }
         line.push(no);
     }
     let rate = rate_from(&comments);
@@ -177,6 +188,7 @@ pub fn parse_log_columns(text: &str, source: &str, columns: &Columns) -> Result<
         t,
         force,
         speed,
+        removed,
         columns: columns.clone(),
         line,
     })

@@ -5,7 +5,9 @@
 use clap::{Args, Parser, Subcommand};
 use silo::analysis::events::{find_events, EventSpec};
 use silo::analysis::field::{self, FieldSpec};
-use silo::analysis::levels::{levels, levels_table, LevelSpec, DEFAULT_PARTS, DEFAULT_PER};
+use silo::analysis::levels::{
+    discharged_rows, levels, levels_table, LevelSpec, DEFAULT_PARTS, DEFAULT_PER,
+};
 use silo::analysis::plot;
 use silo::analysis::reference::{check_within, ReferenceFile, DEFAULT_WITHIN};
 use silo::analysis::report::{analyse, compare_table, SpectraSpec};
@@ -35,7 +37,7 @@ enum Command {
     Compare(CompareArgs),
     /// Impulse events: sudden rises of `<F>`, their size and the lag to the nearest `<V>` peak.
     Events(EventsArgs),
-    /// `<F>` and `<V>` at equal numbers of spheres discharged: rates side by side at equal renewal of the bed (each log needs its `# rate_per_min=...` comment).
+    /// `<F>` and `<V>` at equal numbers of spheres discharged: rates side by side at equal renewal of the bed (counted from each log's `removed` column, else as R t / 60 from its `# rate_per_min=...` comment).
     Levels(LevelsArgs),
     /// Particle velocity vectors and coarse-grained y-z velocity fields from a frames file.
     Field(FieldArgs),
@@ -465,8 +467,12 @@ fn levels_cmd(a: LevelsArgs) -> Result<()> {
         runs.push(run);
     }
     if let Some(path) = &a.plot {
-        let reach =
-            |l: &Log| l.t.last().copied().unwrap_or(0.0) * l.rate_per_min.unwrap_or(0.0) / 60.0;
+        // Every log has a count here: `levels` above refused those without.
+        let reach = |l: &Log| {
+            discharged_rows(l)
+                .and_then(|c| c.last().copied())
+                .unwrap_or(0.0)
+        };
         let shortest = logs.iter().map(reach).fold(f64::INFINITY, f64::min);
         let longest = logs.iter().map(reach).fold(0.0, f64::max);
         let upto = a.upto.unwrap_or((2.0 * shortest).min(longest));
