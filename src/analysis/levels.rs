@@ -478,6 +478,20 @@ mod tests {
             e.contains("counted:") && e.contains("`removed` falls"),
             "{e}"
         );
+        // A column that is not a count is dropped, not the log: the rate
+        // counts instead.
+        let mut text = String::from("# rate_per_min=600\nt,mean_force,mean_speed,removed\n");
+        for k in 0..=3000 {
+            let r = if k == 7 {
+                "n/a".to_string()
+            } else {
+                (k / 10).to_string()
+            };
+            text.push_str(&format!("{},1,1,{r}\n", k as f64 * 1e-2));
+        }
+        let l = parse_log(&text, "odd").unwrap();
+        assert!(l.removed.is_none());
+        assert_eq!(levels(&l, &spec).unwrap().counted, "R t / 60 from t = 0");
         let e = levels(&counted_log("", 0.0, 1.0, |_| 0.0), &spec)
             .unwrap_err()
             .to_string();

@@ -123,8 +123,10 @@ pub fn parse_log_columns(text: &str, source: &str, columns: &Columns) -> Result<
         })
     };
     let cols = [find(COL_T)?, find(&columns.force)?, find(&columns.speed)?];
+    let needed = cols.iter().copied().max().unwrap_or(0) + 1;
+    // Optional: a row too short for it or a value that is not a count
+    // drops the column (the rate counts instead), never the log.
     let removed_col = names.iter().position(|n| *n == COL_REMOVED);
-    let needed = cols.iter().copied().chain(removed_col).max().unwrap_or(0) + 1;
 
     let mut t = Vec::new();
     let mut force = Vec::new();
@@ -147,8 +149,8 @@ pub fn parse_log_columns(text: &str, source: &str, columns: &Columns) -> Result<
                 names.len()
             )));
         }
-        let mut vals = [0.0; 4];
-        for (k, &c) in cols.iter().chain(removed_col.as_ref()).enumerate() {
+        let mut vals = [0.0; 3];
+        for (k, &c) in cols.iter().enumerate() {
             let raw = fields[c].trim();
             let v: f64 = raw.parse().map_err(|_| {
                 AnalysisError::new(format!(
@@ -167,8 +169,11 @@ pub fn parse_log_columns(text: &str, source: &str, columns: &Columns) -> Result<
         t.push(vals[0]);
         force.push(vals[1]);
         speed.push(vals[2]);
-        if let Some(r) = removed.as_mut() {
-            r.push(vals[3]);
+        if let (Some(r), Some(c)) = (removed.as_mut(), removed_col) {
+            match fields.get(c).and_then(|f| f.trim().parse::<f64>().ok()) {
+                Some(v) if v.is_finite() && v >= 0.0 => r.push(v),
+                _ => removed = None,
+            }
         }
         line.push(no);
     }
