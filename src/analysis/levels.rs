@@ -241,13 +241,13 @@ pub fn levels(log: &Log, spec: &LevelSpec) -> Result<RunLevels> {
     })
 }
 
-/// Spheres discharged by each row of `log`, as [`levels`] counts them;
-/// None where it cannot.
-pub fn discharged_rows(log: &Log) -> Option<Vec<f64>> {
-    match count_of(log).ok()? {
-        Count::Removed(r) => Some(r.to_vec()),
-        Count::Rate(rate) => Some(log.t.iter().map(|&t| discharged(t, rate)).collect()),
-    }
+/// Spheres discharged by each row of `log`, as [`levels`] counts them; the
+/// same error where it cannot.
+pub fn discharged_rows(log: &Log) -> Result<Vec<f64>> {
+    Ok(match count_of(log)? {
+        Count::Removed(r) => r.to_vec(),
+        Count::Rate(rate) => log.t.iter().map(|&t| discharged(t, rate)).collect(),
+    })
 }
 
 /// Which level of a bin a block of the table shows.

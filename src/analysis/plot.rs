@@ -364,13 +364,7 @@ pub fn fig2_overlay(logs: &[Log], path: &Path) -> Result<()> {
 pub fn fig2_discharged(logs: &[Log], upto: f64, path: &Path) -> Result<()> {
     let mut runs = Vec::new();
     for l in logs {
-        let count = super::levels::discharged_rows(l).ok_or_else(|| {
-            AnalysisError::new(format!(
-                "{}: no `removed` column and no rate comment, so it cannot be drawn against the spheres discharged",
-                l.source
-            ))
-        })?;
-        runs.push((l, count));
+        runs.push((l, super::levels::discharged_rows(l)?));
     }
     overlay_figure(
         &runs,

@@ -470,6 +470,7 @@ fn levels_cmd(a: LevelsArgs) -> Result<()> {
         // Every log has a count here: `levels` above refused those without.
         let reach = |l: &Log| {
             discharged_rows(l)
+                .ok()
                 .and_then(|c| c.last().copied())
                 .unwrap_or(0.0)
         };
