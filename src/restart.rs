@@ -4,12 +4,16 @@
 //! Which time step a resumed run takes is settled here: the stored input's
 //! `time.dt`. The checkpoint's `dt` records the step the state was
 //! integrated with, which is the same number (`io::read_checkpoint` refuses
-//! a checkpoint where they differ), so no input can change the step of a
-//! stored run; a new step means a new run from the packed bed.
+//! a checkpoint where they differ), so a plain resume always goes on at the
+//! step it was run with. Only a branch (`--set time.dt=...`) takes another
+//! step, checked against the stability bound as an input is; its steps are
+//! renumbered onto the new step's clock ([`restep`]), so it resumes bit for
+//! bit as any run.
 
+use crate::clock::Clock;
 use crate::config::{Config, SumOrder};
 use crate::discharge::Discharge;
-use crate::io::Checkpoint;
+use crate::io::{Checkpoint, MAX_STEP};
 use crate::step::Simulation;
 
 /// The checkpoint of a running simulation of input `cfg`, its recirculation
@@ -45,7 +49,7 @@ fn branch_changes(
 ) -> Result<Vec<&'static str>, String> {
     // Each section, whether `new` keeps it, and why a branch must (None:
     // it may change).
-    let sections: [(&'static str, bool, Option<&str>); 12] = [
+    let sections: [(&'static str, bool, Option<&str>); 13] = [
         (
             "geometry",
             old.geometry == new.geometry,
@@ -58,9 +62,10 @@ fn branch_changes(
         ),
         (
             "time",
-            old.time == new.time,
-            Some("a stored run keeps its step; give the run's end with --until"),
+            old.time.end_time == new.time.end_time,
+            Some("give the run's end with --until; time.dt may change"),
         ),
+        ("time.dt", old.time.dt == new.time.dt, None),
         (
             "neighbor",
             old.neighbor == new.neighbor,
@@ -131,6 +136,27 @@ fn branch_changes(
         .collect())
 }
 
+/// The step number of a state at `time` on the zero clock of a new step
+/// `dt`: a branch at another step counts its steps as if it had run at `dt`
+/// from t = 0, so its time stays n / (1/dt) with one rounding (as every run
+/// from a pack) and a resume of the branch finds the same clock again. The
+/// time of a state stored at N steps of the old step is N / (1/dt_old), the
+/// same rational as n / (1/dt) when the branch point is a whole number of
+/// new steps, so it is one double either way. Refused, naming the field,
+/// when the state's time is not a whole number of new steps.
+pub fn restep(time: f64, dt: f64) -> Result<u64, String> {
+    let n = (time / dt).round();
+    if n.is_finite() && n >= 0.0 && n <= MAX_STEP as f64 {
+        let n = n as u64;
+        if Clock::default().at(n, dt) == time {
+            return Ok(n);
+        }
+    }
+    Err(format!(
+        "--set time.dt={dt:e}: the state's time {time} s is not a whole number of steps of {dt:e} s (branch from a checkpoint at such a time, e.g. a whole millisecond)"
+    ))
+}
+
 /// A stored run, resumed: its input and the simulation, bit for bit where
 /// it stopped, with recirculation on when the input discharges (from the
 /// stored schedule when there is one). `rate` sets the discharge rate of a
@@ -143,10 +169,13 @@ fn branch_changes(
 /// as `silo pack --set`) change the stored input from here on: a branch of
 /// the run, for a what-if from a developed state; only what acts on the
 /// state from here on may change (`branch_changes`), and the sections changed are returned (empty when `sets`
-/// restate the stored values). The next checkpoint stores the changed
-/// input, so the branch resumes bit for bit as any run.
+/// restate the stored values). A branch at another `time.dt` is
+/// renumbered onto the new step's clock ([`restep`]); its tangential
+/// springs (displacements) carry over as they are. The next checkpoint
+/// stores the changed input and step, so the branch resumes bit for bit as
+/// any run.
 pub fn resume_with(
-    ck: Checkpoint,
+    mut ck: Checkpoint,
     rate: Option<f64>,
     sum_order: Option<SumOrder>,
     sets: &[String],
@@ -158,6 +187,9 @@ pub fn resume_with(
     } else {
         let new = Config::from_yaml_with(&ck.config_yaml, sets).map_err(|e| e.to_string())?;
         let changed = branch_changes(&cfg, &new, sets, ck.discharge.is_some())?;
+        if new.time.dt != cfg.time.dt {
+            ck.state.step = restep(ck.state.time, new.time.dt)?;
+        }
         cfg = new;
         changed
     };

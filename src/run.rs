@@ -104,6 +104,26 @@ pub fn record_cadence(cfg: &Config) -> u64 {
     )
 }
 
+/// The run's time step in one line: how many steps a collision lasts, its
+/// share of the stability bound, and the step of the run it branched from
+/// when that was another (`stored_dt`).
+pub fn step_line(cfg: &Config, stored_dt: f64) -> String {
+    let dt = cfg.time.dt;
+    let bound = crate::config::stability_bound(cfg);
+    let from = if stored_dt != dt {
+        format!("; a branch of a run at dt = {stored_dt:e} s")
+    } else {
+        String::new()
+    };
+    format!(
+        "dt = {dt:e} s, {:.1} steps a particle-particle collision ({:.3e} s), {:.2} of the stability bound {:.3e} s{from}",
+        bound.collision_time_pp / dt,
+        bound.collision_time_pp,
+        dt / bound.dt_max,
+        bound.dt_max
+    )
+}
+
 /// What a failed run leaves to resume from, said truthfully: a fresh folder
 /// has no checkpoint of its own yet.
 fn kept(ck_path: &Path) -> String {
@@ -295,9 +315,12 @@ pub fn run_with<E: Engine>(
 ) -> Result<RunSummary, String> {
     let mut ck = read_checkpoint(&opts.restart).map_err(|e| e.to_string())?;
     let layout = ck.layout.take();
-    let (stored_time, stored_step) = (ck.state.time, ck.state.step);
+    let stored_dt = ck.dt;
     let (cfg, sim, changed) = resume_with(ck, opts.rate, opts.sum_order, &opts.sets)
         .map_err(|e| format!("{}: {e}", opts.restart.display()))?;
+    // The step count on the run's own clock (a branch at another step is
+    // renumbered onto it).
+    let (stored_time, stored_step) = (sim.time, sim.step);
     let until = opts.until.unwrap_or(cfg.time.end_time);
     let end_step = end_step_of(until, stored_time, stored_step, cfg.time.dt)?;
     if end_step == stored_step {
@@ -345,6 +368,14 @@ pub fn run_with<E: Engine>(
         });
     }
     let mut out = opened.and_then(Result::ok);
+    if out.is_some() {
+        // The step is a choice the user should see first, once the run
+        // has passed every refusal.
+        eprintln!("silo run: {}", step_line(&cfg, stored_dt));
+        for w in cfg.warnings() {
+            eprintln!("warning: {w}");
+        }
+    }
     let repaired = out
         .as_mut()
         .map(|o| std::mem::take(&mut o.frames.repaired))

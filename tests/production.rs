@@ -316,7 +316,9 @@ fn failed_checkpoint_write_is_reported_and_keeps_the_last_good_one() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
     assert!(err.contains("checkpoint.h5.tmp"), "{err}");
-    assert_eq!(err.trim().lines().count(), 1, "one-line error: {err}");
+    // The run's first line names its step; then the error, in one line.
+    let after_start = err.lines().filter(|l| !l.starts_with("silo run: dt = "));
+    assert_eq!(after_start.count(), 1, "one-line error: {err}");
     assert_eq!(
         read_checkpoint(&ck).unwrap().state.time,
         before,
@@ -977,7 +979,7 @@ fn a_branch_changes_the_input_from_its_checkpoint_on_and_resumes_bit_for_bit() {
             vec!["particles.count=10"],
             "cannot change particles",
         ),
-        (d.join("x2"), vec!["time.dt=2e-5"], "cannot change time"),
+        (d.join("x2"), vec!["time.end_time=5"], "cannot change time"),
         (
             d.join("x3"),
             vec!["discharge.rate_per_min=0"],
@@ -1035,5 +1037,127 @@ fn a_branch_changes_the_input_from_its_checkpoint_on_and_resumes_bit_for_bit() {
     assert_same_state(
         &by_set.join("checkpoint.h5"),
         &by_rate.join("checkpoint.h5"),
+    );
+}
+
+/// `silo run --set time.dt=...`: a branch at another step, from a packed
+/// bed and from a stored run. The step is checked against the stability
+/// bound as an input is (refused above it in one line, warned above half
+/// of it), named on the run's first line and in the log header, stored in
+/// the checkpoint with the steps renumbered onto its clock; so the branch
+/// resumes bit for bit, and a plain resume keeps its step.
+#[test]
+fn a_branch_at_another_step_resumes_bit_for_bit_and_an_unstable_step_is_refused() {
+    let pack = packed().to_str().unwrap().to_owned();
+    let d = scratch("dt-branch");
+    let ok = |out: Output| {
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        out
+    };
+    let with = |restart: &Path, out: &Path, until: &str, sets: &[&str]| {
+        let mut a = run_args(restart.to_str().unwrap(), out.to_str().unwrap(), until);
+        for s in sets {
+            a.extend(["--set", s]);
+        }
+        silo(&a)
+    };
+    let pack = Path::new(&pack);
+    // From the pack at 5e-5 s: uninterrupted, and stopped at 0.05 s then
+    // resumed without --set.
+    let (whole, part) = (d.join("whole"), d.join("part"));
+    let r = ok(with(pack, &whole, "0.1", &["time.dt=5e-5"]));
+    let err = String::from_utf8_lossy(&r.stderr);
+    let first = err.lines().next().unwrap_or("");
+    assert!(
+        first.starts_with("silo run: dt = 5e-5 s")
+            && first.contains("a branch of a run at dt = 1e-5 s"),
+        "{err}"
+    );
+    let ck = read_checkpoint(whole.join("checkpoint.h5")).unwrap();
+    assert_eq!(ck.dt, 5e-5);
+    assert_eq!(ck.state.step, 2000, "0.1 s of 5e-5 s steps");
+    assert_eq!(ck.state.time, 0.1);
+    assert!(ck.config_yaml.contains("dt: 0.00005"), "{}", ck.config_yaml);
+    let header = std::fs::read_to_string(whole.join("log.csv")).unwrap();
+    assert!(header.contains("# dt=5e-5\n"), "{header}");
+    ok(with(pack, &part, "0.05", &["time.dt=5e-5"]));
+    let r = ok(with(&part.join("checkpoint.h5"), &part, "0.1", &[]));
+    assert!(
+        String::from_utf8_lossy(&r.stderr).starts_with("silo run: dt = 5e-5 s,"),
+        "a plain resume keeps the branch's step"
+    );
+    assert_same_state(&whole.join("checkpoint.h5"), &part.join("checkpoint.h5"));
+    assert_eq!(log_rows(&part), log_rows(&whole));
+    // The same run at 1e-5 s, and a branch of it at 0.05 s at 2e-5 s: the
+    // steps renumbered (2500 at 0.05 s), the springs and the state carried
+    // over (its first row close to the 1e-5 s run's), and the branch
+    // resumes bit for bit.
+    let (fine, coarse, coarse_part) = (d.join("fine"), d.join("coarse"), d.join("coarse-part"));
+    ok(with(pack, &fine, "0.05", &[]));
+    let at = d.join("at-0.05.h5");
+    std::fs::copy(fine.join("checkpoint.h5"), &at).unwrap();
+    ok(with(&fine.join("checkpoint.h5"), &fine, "0.06", &[]));
+    ok(with(&at, &coarse, "0.06", &["time.dt=2e-5"]));
+    ok(with(&at, &coarse_part, "0.055", &["time.dt=2e-5"]));
+    ok(with(
+        &coarse_part.join("checkpoint.h5"),
+        &coarse_part,
+        "0.06",
+        &[],
+    ));
+    assert_same_state(
+        &coarse.join("checkpoint.h5"),
+        &coarse_part.join("checkpoint.h5"),
+    );
+    assert_eq!(log_rows(&coarse), log_rows(&coarse_part));
+    assert_eq!(
+        read_checkpoint(coarse.join("checkpoint.h5"))
+            .unwrap()
+            .state
+            .step,
+        3000
+    );
+    let column = |row: &str, k: usize| -> f64 { row.split(',').nth(k).unwrap().parse().unwrap() };
+    let (f_row, c_row) = (&log_rows(&fine)[51], &log_rows(&coarse)[0]);
+    assert_eq!(column(f_row, 0), 0.051);
+    assert_eq!(column(c_row, 0), 0.051);
+    let (f_force, c_force) = (column(f_row, 1), column(c_row, 1));
+    assert!(
+        (f_force - c_force).abs() < 0.02 * f_force,
+        "<F> 1 ms after the branch: {c_force} at 2e-5 s, {f_force} at 1e-5 s"
+    );
+    // Refused in one line naming the field, with nothing written: above the
+    // stability bound, and a branch point that is no whole number of the
+    // new steps.
+    for (restart, sets, needle) in [
+        (
+            pack,
+            "time.dt=1e-3",
+            "time.dt: 1e-3 s is above the stability bound",
+        ),
+        (
+            at.as_path(),
+            "time.dt=3e-5",
+            "is not a whole number of steps of 3e-5 s",
+        ),
+    ] {
+        let out = d.join("refused");
+        let r = with(restart, &out, "0.1", &[sets]);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success(), "{sets} accepted");
+        assert!(err.contains(needle), "{sets}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(!out.exists(), "{sets} made {}", out.display());
+    }
+    // Above half the bound: run, with a warning after the first line.
+    let r = ok(with(pack, &d.join("near"), "0.002", &["time.dt=2e-4"]));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.lines().nth(1).is_some_and(|l| l.starts_with("warning: time.dt = 2e-4 s is near the stability bound")),
+        "{err}"
     );
 }

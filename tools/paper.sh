@@ -17,6 +17,13 @@
 # INPUT the bed (default inputs/paper.yaml), BIN a fixed silo binary (a run
 # that spans sessions must not pick up a rebuild; silo-tools beside it).
 #   BIN=/var/tmp/silo-paper/silo.bin RATES="600 6000 1200" JOBS=2 tools/paper.sh
+# DT runs the study at another time step than the input's (the paper's
+# 1e-5 s): each rate starts from the pack with `--set time.dt=$DT`, checked
+# against the stability bound and printed on the run's first line
+# (docs/accuracy.md says which step holds for which observable). PACK
+# starts from a packed bed made before (default $OUT/pack.h5, packed when
+# absent), e.g. the reproduction's own:
+#   DT=1e-4 PACK=/var/tmp/pack.h5 OUT=/var/tmp/silo-dt1e-4 JOBS=2 tools/paper.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source tools/cases.sh
@@ -27,17 +34,21 @@ FROM=${FROM:-100}
 JOBS=${JOBS:-1}
 RATES=${RATES:-600 1200 6000}
 INPUT=${INPUT:-inputs/paper.yaml}
+DT=${DT:-}
+step=()
+[ -z "$DT" ] || step=(--set "time.dt=$DT")
 cores=$(nproc)
 THREADS=${THREADS:-$(( cores / JOBS > 0 ? cores / JOBS : 1 ))}
 mkdir -p "$OUT"
-[ -f "$OUT/pack.h5" ] || "$BIN" --threads "$cores" pack "$INPUT" -o "$OUT/pack.h5"
+PACK=${PACK:-$OUT/pack.h5}
+[ -f "$PACK" ] || "$BIN" --threads "$cores" pack "$INPUT" -o "$PACK"
 
 one_rate() {
   local rate=$1 dir="$OUT/r$1"
   if [ -f "$dir/checkpoint.h5" ]; then
     "$BIN" --threads "$THREADS" run --restart "$dir/checkpoint.h5" -o "$dir" --until "$UNTIL"
   else
-    "$BIN" --threads "$THREADS" run --restart "$OUT/pack.h5" --rate "$rate" --until "$UNTIL" -o "$dir"
+    "$BIN" --threads "$THREADS" run --restart "$PACK" --rate "$rate" "${step[@]}" --until "$UNTIL" -o "$dir"
   fi
   "$TOOLS" spectra "$dir/log.csv" --from "$FROM" --plots "$dir/plots" > "$dir/spectra.txt"
 }

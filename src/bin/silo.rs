@@ -89,8 +89,10 @@ enum Command {
         /// a branch of the run, e.g. `--set material.wall_friction=0.15` from
         /// a developed state, or `--set discharge.rate_per_min=600` to run a
         /// developed bed on at another rate (removals at the new period
-        /// from the checkpoint on; not 0). Only material, discharge,
-        /// gravity, output and name may change; a branch that changes them
+        /// from the checkpoint on; not 0), or `--set time.dt=5e-5` to run on
+        /// at another step (checked against the stability bound). Only
+        /// material, discharge, gravity, output, name and time.dt may
+        /// change; a branch that changes them
         /// needs its own output folder (-o), and its checkpoints store the
         /// changed input.
         #[arg(long = "set", value_name = "FIELD=VALUE")]

@@ -19,7 +19,8 @@ pub mod log;
 mod seal;
 
 pub use checkpoint::{
-    check_writable, read_checkpoint, reseal, write_checkpoint, Checkpoint, SCHEMA, SCHEMA_VERSION,
+    check_writable, read_checkpoint, reseal, write_checkpoint, Checkpoint, MAX_STEP, SCHEMA,
+    SCHEMA_VERSION,
 };
 pub use describe::describe;
 pub use fields::{FIELDS_SCHEMA, FIELDS_VERSION};
