@@ -8,7 +8,7 @@ use crate::diagnostics::Diagnostics;
 use crate::diagnostics::{contact_force_sums, measure, worst_overlap};
 use crate::io::frames::FrameWriter;
 use crate::io::log::{Counters, ScalarLog};
-use crate::io::{read_checkpoint, write_checkpoint, Checkpoint, FolderLock};
+use crate::io::{read_checkpoint, run_folder, write_checkpoint, Checkpoint, FolderLock};
 use crate::math::Real;
 use crate::particles::Particles;
 use crate::restart::{checkpoint_of, resume_with};
@@ -42,6 +42,10 @@ pub struct RunOptions {
     /// `FIELD=VALUE` changes of the stored input from here on: a branch
     /// (`restart::resume_with`), which starts its own output folder.
     pub sets: Vec<String>,
+    /// Replace another run's checkpoint, log and frames in `out` (without
+    /// it a fresh run into a folder that holds another run's checkpoint
+    /// is refused; `io::run_folder`).
+    pub overwrite: bool,
 }
 
 /// How a run ended.
@@ -352,9 +356,35 @@ pub fn run_with<E: Engine>(
             opts.out.display()
         ));
     }
+    // The folder, looked at before anything is made in it (the writing
+    // rank looks; all ranks agree).
+    let folder = if engine.writes() {
+        run_folder::check(&opts.out, &opts.restart, opts.overwrite)
+    } else {
+        Ok(())
+    };
+    if engine.any(folder.is_err()) {
+        return Err(folder
+            .err()
+            .unwrap_or_else(|| "rank 0 refused the output folder".into()));
+    }
+    // A stored state that overlaps beyond the limit already would stop at
+    // the first log row: refused before the folder is touched.
+    let limit = cfg.output.max_overlap_fraction;
+    let (a, b, o) = engine.worst_overlap();
+    if o > limit {
+        let with = b
+            .map(|b| format!("particle id {b}"))
+            .unwrap_or("a wall".into());
+        return Err(format!(
+            "{}: the stored state is unstable already: particle id {a} overlaps {with} by {o:.4} d, above output.max_overlap_fraction = {limit}",
+            opts.restart.display()
+        ));
+    }
     let ck_path = opts.out.join("checkpoint.h5");
     // The files, on the writing rank; the others learn whether it could
-    // open them.
+    // open them. A failure takes back what the opening made.
+    let made = engine.writes().then(|| run_folder::Made::before(&opts.out));
     let opened = if engine.writes() {
         Some(Outputs::open(opts, &cfg, &engine))
     } else {
@@ -362,6 +392,9 @@ pub fn run_with<E: Engine>(
     };
     let failed = matches!(opened, Some(Err(_)));
     if engine.any(failed) {
+        if let Some(m) = &made {
+            m.undo();
+        }
         return Err(match opened {
             Some(Err(e)) => e,
             _ => "rank 0 could not open the output folder".into(),
@@ -387,7 +420,6 @@ pub fn run_with<E: Engine>(
         steps_of(cfg.output.checkpoint_interval, dt),
     );
     engine.set_record_every(record_cadence(&cfg));
-    let limit = cfg.output.max_overlap_fraction;
     // An output that fails stops the run: say what is left to resume from.
     let stopped = |e: String| format!("{e}; stopped, {}", kept(&ck_path));
     if engine.step_index() == 0 {

@@ -404,3 +404,66 @@ fn set_changes_one_field_and_the_result_is_validated() {
         assert!(e.contains(says), "--set {set}: {e}");
     }
 }
+
+/// A YAML tag is refused where it stands, in a file and in `--set` alike
+/// (`!custom 0.3` was dropped silently, `!!str 0.3` read as a number from
+/// a file but as text from `--set`); a fault of the file keeps its line
+/// number when `--set` is given too.
+#[test]
+fn tags_are_refused_and_set_gives_the_files_errors_with_their_lines() {
+    let sets = |s: &[&str]| s.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+    for tag in ["!custom", "!!str", "!!float"] {
+        let text = GOOD.replace("friction: 0.3}", &format!("friction: {tag} 0.3}}"));
+        let e = refused(&text);
+        assert!(
+            e.contains("(line 6, column ") && e.contains(&format!("the YAML tag `{tag}`")),
+            "{e}"
+        );
+        let with = Config::from_yaml_with(&text, &sets(&["seed=3"]))
+            .unwrap_err()
+            .to_string();
+        assert_eq!(with, e, "--set changed the file's error");
+        let e = Config::from_yaml_with(GOOD, &sets(&[&format!("material.friction={tag} 0.3")]))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(&format!(
+                "--set material.friction={tag} 0.3: the YAML tag `{tag}`"
+            )),
+            "{e}"
+        );
+    }
+    // An exclamation mark inside a value or a quoted string is no tag.
+    let named = format!("name: \"bed! one\"\n{GOOD}");
+    assert_eq!(Config::from_yaml(&named).unwrap().name, "bed! one");
+    // An unknown field of the file: the same error, line included, with
+    // or without --set; one that --set brings in names the flag.
+    let text = GOOD.replace("friction: 0.3}", "friction: 0.3, stiff: 2}");
+    let alone = refused(&text);
+    assert!(alone.contains("line 6"), "{alone}");
+    let with = Config::from_yaml_with(&text, &sets(&["seed=3"]))
+        .unwrap_err()
+        .to_string();
+    assert_eq!(with, alone);
+    let e = Config::from_yaml_with(GOOD, &sets(&["material.stiff=2"]))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("with --set material.stiff=2") && e.contains("stiff"),
+        "{e}"
+    );
+}
+
+/// A skin of more than a diameter is refused (1e300 packed for ever: one
+/// cell, every pair listed); 1 d itself is accepted.
+#[test]
+fn a_skin_beyond_one_diameter_is_refused() {
+    for skin in ["1e300", "0.0121", "0.05"] {
+        let e = refused(&format!("{GOOD}neighbor: {{skin: {skin}}}\n"));
+        assert!(
+            e.starts_with("neighbor.skin: ") && e.contains("above 1 diameter"),
+            "{e}"
+        );
+    }
+    Config::from_yaml(&format!("{GOOD}neighbor: {{skin: 0.012}}\n")).unwrap();
+}

@@ -97,6 +97,11 @@ enum Command {
         /// changed input.
         #[arg(long = "set", value_name = "FIELD=VALUE")]
         set: Vec<String>,
+        /// Replace the run in the output folder: without it a fresh run
+        /// into a folder that holds another run's checkpoint is refused
+        /// (resume that one with --restart DIR/checkpoint.h5 instead).
+        #[arg(long)]
+        overwrite: bool,
     },
     /// Speed against error: probes at several time steps and skins against a
     /// small-step reference, and the stability bound (a markdown report).
@@ -358,6 +363,7 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
             wall_limit,
             sum_order,
             set: sets,
+            overwrite,
         } => {
             let out = match out {
                 Some(o) => o,
@@ -389,6 +395,7 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
                 wall_limit,
                 sum_order,
                 sets,
+                overwrite,
             };
             let tty = ranks.rank == 0 && std::io::stderr().is_terminal();
             let bar = tty.then(|| {

@@ -78,7 +78,14 @@ fn apply_set(doc: &mut serde_yaml::Value, set: &str) -> Result<(), ConfigError> 
             format!("--set {set}: a dotted field path such as material.wall_friction"),
         ));
     }
-    check_size(value)?;
+    check_text(value).map_err(|e| {
+        // The value's own line and column say nothing: the flag is named.
+        let why = e
+            .reason
+            .split_once("): ")
+            .map_or(e.reason.as_str(), |(_, w)| w);
+        ConfigError::new("", format!("--set {set}: {why}"))
+    })?;
     let value: Value = serde_yaml::from_str(value)
         .map_err(|e| ConfigError::new(path, format!("--set {set}: not a YAML value: {e}")))?;
     let mut at = doc;
@@ -107,7 +114,10 @@ fn apply_set(doc: &mut serde_yaml::Value, set: &str) -> Result<(), ConfigError> 
 /// The size and the nesting depth of `text`, checked before it is parsed:
 /// deeply nested flow collections make the parser quadratic (100,000
 /// `a: [` took a minute to be refused).
-fn check_size(text: &str) -> Result<(), ConfigError> {
+/// The text checks before parsing: its size, its nesting, and no YAML tags
+/// (`!custom 0.3` would be dropped silently, `!!str 0.3` read as a number
+/// from a file but as text from `--set`: a tag is refused where it stands).
+fn check_text(text: &str) -> Result<(), ConfigError> {
     if text.len() > MAX_INPUT_BYTES {
         return Err(ConfigError::new(
             "",
@@ -122,12 +132,26 @@ fn check_size(text: &str) -> Result<(), ConfigError> {
         // A quote opens a scalar only at its start (not `it's`).
         let mut prev = ' ';
         let mut comment = false;
-        for c in l.chars() {
+        for (col, c) in l.char_indices() {
             match (quote, c) {
                 _ if comment => {}
                 (Some(q), c) if c == q => quote = None,
                 (Some(_), _) => {}
                 (None, '#') if prev.is_whitespace() => comment = true,
+                (None, '!') if " \t:,[{-".contains(prev) => {
+                    let tag: String = l[col..]
+                        .chars()
+                        .take_while(|c| !c.is_whitespace() && !",]}".contains(*c))
+                        .collect();
+                    return Err(ConfigError::new(
+                        "",
+                        format!(
+                            "invalid input (line {}, column {}): the YAML tag `{tag}` is not part of silo's input; give the plain value",
+                            line + 1,
+                            col + 1
+                        ),
+                    ));
+                }
                 // (`''` inside single quotes is a quote: it reopens.)
                 (None, '"' | '\'') if " \t:,[{-".contains(prev) || c == '\'' && prev == c => {
                     quote = Some(c)
@@ -508,24 +532,13 @@ impl Config {
     }
     /// Parse and validate YAML text.
     pub fn from_yaml(text: &str) -> Result<Config, ConfigError> {
-        check_size(text)?;
+        check_text(text)?;
         let cfg: Config = serde_yaml::from_str(text).map_err(|e| {
             let at = e
                 .location()
                 .map(|l| format!(" (line {}, column {})", l.line(), l.column()))
                 .unwrap_or_default();
             ConfigError::new("", format!("invalid input{at}: {e}"))
-        })?;
-        cfg.validate()?;
-        Ok(cfg)
-    }
-
-    /// The parsed input with `--set` changes, checked as `from_yaml` does;
-    /// no line numbers (they would be the rewritten text's, not the file's).
-    fn from_value(doc: serde_yaml::Value, sets: &[String]) -> Result<Config, ConfigError> {
-        let cfg: Config = serde_yaml::from_value(doc).map_err(|e| {
-            let sets = sets.join(" --set ");
-            ConfigError::new("", format!("invalid input with --set {sets}: {e}"))
         })?;
         cfg.validate()?;
         Ok(cfg)
@@ -541,7 +554,7 @@ impl Config {
         if sets.is_empty() {
             return Config::from_yaml(text);
         }
-        check_size(text)?;
+        check_text(text)?;
         let mut doc: serde_yaml::Value = serde_yaml::from_str(text)
             .map_err(|e| ConfigError::new("", format!("invalid input: {e}")))?;
         if doc.is_null() {
@@ -550,7 +563,32 @@ impl Config {
         for set in sets {
             apply_set(&mut doc, set)?;
         }
-        Config::from_value(doc, sets)
+        let with_sets = serde_yaml::from_value::<Config>(doc)
+            .map_err(|e| ConfigError::new("", e.to_string()))
+            .and_then(|cfg| cfg.validate().map(|_| cfg));
+        let Err(e) = with_sets else {
+            return with_sets;
+        };
+        // A fault of the file itself: its own error, with its line number,
+        // as the file alone gives it.
+        if let Err(alone) = Config::from_yaml(text) {
+            if alone.field == e.field && alone.reason.contains(&e.reason) {
+                return Err(alone);
+            }
+        }
+        // The sets' fault: name them where the error names no field.
+        Err(if e.field.is_empty() {
+            ConfigError::new(
+                "",
+                format!(
+                    "invalid input with --set {}: {}",
+                    sets.join(" --set "),
+                    e.reason
+                ),
+            )
+        } else {
+            e
+        })
     }
 
     /// Read, parse and validate a YAML file; errors name the file.

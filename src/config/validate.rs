@@ -88,6 +88,9 @@ pub const MAX_CELLS: f64 = 1e7;
 /// Above this fraction of the bound a step is accepted with a warning.
 const WARN_FRACTION: f64 = 0.5;
 
+/// Largest neighbour skin, in diameters (see the refusal's reason).
+pub const MAX_SKIN_DIAMETERS: f64 = 1.0;
+
 impl Config {
     /// Check every value; the first problem found is returned.
     pub fn validate(&self) -> Result<(), ConfigError> {
@@ -139,6 +142,17 @@ impl Config {
         non_negative("time.end_time", self.time.end_time)?;
         if let Some(s) = self.neighbor.skin {
             positive("neighbor.skin", s)?;
+            let d = self.particles.diameter;
+            if s > MAX_SKIN_DIAMETERS * d {
+                return Err(ConfigError::new(
+                    "neighbor.skin",
+                    format!(
+                        "{} m is above {MAX_SKIN_DIAMETERS} diameter ({} m): the lists hold every pair closer than d + skin, (1 + skin/d)^3 times those in contact range (8x at 1 d), and the cells grow with it until the search is all pairs; a larger skin only saves rebuilds that a skin of 0.25 d already makes rare",
+                        num(s),
+                        num(MAX_SKIN_DIAMETERS * d)
+                    ),
+                ));
+            }
         }
         let pk = &self.packing;
         positive("packing.dt", pk.dt)?;

@@ -8,6 +8,7 @@ use super::h5::{
     brief, create, get_attr, get_rows, get_str_attr, get_text, group, open, put_attr, put_data,
     put_str_attr, put_text,
 };
+use super::out_path::{self, Existing};
 use super::{seal, IoError, IoErrorKind};
 use crate::config::Config;
 use crate::math::{Real, Vec3};
@@ -86,17 +87,36 @@ pub fn check_writable(path: &Path) -> Result<(), String> {
             path.display()
         ));
     }
+    out_path::utf8(path, "output")?;
+    if out_path::check_output(path)? == Existing::Regular && !is_checkpoint(path) {
+        return Err(format!(
+            "{}: exists and is not a silo checkpoint; silo replaces only its own checkpoints: remove it or give another path",
+            path.display()
+        ));
+    }
     let tmp = tmp_path(path);
-    let existed = tmp.exists();
-    std::fs::OpenOptions::new()
-        .append(true)
-        .create(true)
-        .open(&tmp)
-        .map_err(|e| format!("{}: cannot be written: {e}", path.display()))?;
-    if !existed {
-        let _ = std::fs::remove_file(&tmp);
+    match out_path::check_output(&tmp)? {
+        Existing::Nothing => {
+            out_path::fresh_file(&tmp)
+                .map_err(|e| format!("{}: cannot be written: {e}", path.display()))?;
+            let _ = std::fs::remove_file(&tmp);
+        }
+        Existing::Regular => {
+            out_path::open_output(&tmp, std::fs::OpenOptions::new().append(true))
+                .map_err(|e| format!("{}: cannot be written: {e}", path.display()))?;
+        }
     }
     Ok(())
+}
+
+/// Whether `path` is an HDF5 file with silo's checkpoint schema (any
+/// version): one silo may replace.
+fn is_checkpoint(path: &Path) -> bool {
+    hdf5::silence_errors(true);
+    hdf5::File::open(path)
+        .ok()
+        .and_then(|f| get_str_attr(&f, "schema").ok())
+        .is_some_and(|s| s == SCHEMA)
 }
 
 /// Write `ck` to `path` atomically: the data goes to `<path>.tmp`, which is
@@ -116,10 +136,13 @@ pub fn write_checkpoint(path: impl AsRef<Path>, ck: &Checkpoint) -> Result<(), I
     })?;
     let fail = |m: String| IoError::new(path, IoErrorKind::Write, m);
     let tmp = tmp_path(path);
-    // Create the file through the OS first: its error ("No such file or
-    // directory", "Not a directory", ...) is clearer than HDF5's.
-    std::fs::File::create(&tmp)
-        .map_err(|e| fail(format!("cannot create {}: {e}", tmp.display())))?;
+    // The final name must be a regular file or nothing (the rename would
+    // replace a device or a link with the checkpoint).
+    out_path::check_output(path).map_err(fail)?;
+    // Create the file through the OS first, new and without following a
+    // link at its name: its error ("No such file or directory", "Not a
+    // directory", ...) is clearer than HDF5's.
+    out_path::fresh_file(&tmp).map_err(fail)?;
     let result = (|| {
         hdf5::silence_errors(true);
         write_h5(&tmp, ck).map_err(|e| format!("cannot write {}: {}", tmp.display(), brief(&e)))?;
@@ -738,6 +761,30 @@ fn validate(ck: &Checkpoint) -> Result<(), String> {
             }
         }
     }
+    // A state that is not finite cannot be run on (it would stop at its
+    // first step): refused by field and particle, before any work.
+    for (name, v) in [
+        ("position", &p.pos),
+        ("velocity", &p.vel),
+        ("angular_velocity", &p.omega),
+        ("reference_position", &s.ref_pos),
+    ] {
+        if let Some(k) = v.iter().position(|x| !x.iter().all(|c| c.is_finite())) {
+            let x = v[k];
+            return Err(format!(
+                "particles/{name} of particle id {} is not finite: ({}, {}, {})",
+                p.id[k], x.x, x.y, x.z
+            ));
+        }
+    }
+    let h = &s.history;
+    let mut springs = h.pairs.iter().chain(&h.walls);
+    if let Some(e) = springs.find(|e| !e.2.iter().all(|c| c.is_finite())) {
+        return Err(format!(
+            "contacts: the spring of the contact ({}, {}) is not finite",
+            e.0, e.1
+        ));
+    }
     if !(ck.dt.is_finite() && ck.dt > 0.0) {
         return Err(format!("dt = {} s is not a positive number", ck.dt));
     }
@@ -750,6 +797,14 @@ fn validate(ck: &Checkpoint) -> Result<(), String> {
         return Err(format!(
             "dt = {} s differs from the input's time.dt = {} s (a run steps at the input's dt)",
             ck.dt, cfg.time.dt
+        ));
+    }
+    if ck.discharge.is_none() && s.step > 0 && cfg.discharge.rate_per_min > 0.0 {
+        // Every run of a discharging input stores its recirculation; only
+        // a packed bed (step 0) has none yet.
+        return Err(format!(
+            "the group /discharge is missing: a run at step {} of an input that discharges ({} a minute) stores its recirculation there",
+            s.step, cfg.discharge.rate_per_min
         ));
     }
     if cfg.particles.count != n {

@@ -30,13 +30,15 @@ impl FolderLock {
     /// that holds it.
     pub fn acquire(dir: &Path) -> Result<FolderLock, String> {
         let path = dir.join(LOCK_FILE);
-        let mut file = OpenOptions::new()
-            .create(true)
-            .truncate(false)
-            .read(true)
-            .write(true)
-            .open(&path)
-            .map_err(|e| format!("cannot open the run folder's lock {}: {e}", path.display()))?;
+        let mut file = super::out_path::open_output(
+            &path,
+            OpenOptions::new()
+                .create(true)
+                .truncate(false)
+                .read(true)
+                .write(true),
+        )
+        .map_err(|e| format!("cannot open the run folder's lock: {e}"))?;
         match file.try_lock() {
             Ok(()) => {}
             Err(TryLockError::WouldBlock) => {

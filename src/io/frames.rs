@@ -12,6 +12,7 @@ use super::h5::{
     brief, get_attr, get_rows, group, open, put_attr, put_data, put_str_attr, waiting_for_lock,
     READER_PATIENCE, WRITER_PATIENCE,
 };
+use super::out_path;
 use super::{IoError, IoErrorKind};
 use crate::particles::Particles;
 use std::fs::{File, OpenOptions, TryLockError};
@@ -68,13 +69,11 @@ impl FrameLock {
     /// The writer's: the lock file is made if missing.
     fn for_writer(frames: &Path) -> Result<FrameLock, String> {
         let path = Self::path_of(frames);
-        OpenOptions::new()
-            .create(true)
-            .truncate(false)
-            .write(true)
-            .open(&path)
-            .map(FrameLock)
-            .map_err(|e| err(&path, e))
+        out_path::open_output(
+            &path,
+            OpenOptions::new().create(true).truncate(false).write(true),
+        )
+        .map(FrameLock)
     }
 
     /// A reader's: none for a file without a lock file beside it (a copy,
@@ -182,6 +181,7 @@ fn rebuild(path: &Path, keep: &[(String, f64, usize)]) -> Result<(), String> {
     let copy = || -> Result<(), String> {
         let src = hdf5::File::open(path).map_err(|e| err(path, e))?;
         let depth: f64 = get_attr(&src, DEPTH)?;
+        out_path::fresh_file(&tmp)?;
         let dst = hdf5::File::create(&tmp).map_err(|e| err(&tmp, e))?;
         let e = |x: hdf5::Error| err(&tmp, x);
         put_str_attr(&dst, "schema", FRAMES_SCHEMA).map_err(e)?;
@@ -296,11 +296,12 @@ impl FrameWriter {
     /// Create `path`, or open it and drop the frames later than `t_resume`.
     pub fn open(path: &Path, depth: f64, t_resume: f64) -> Result<FrameWriter, String> {
         let (mut frames, mut repaired, mut next) = (Vec::new(), Vec::new(), 0);
+        let existing = out_path::check_output(path)?;
         let lock = FrameLock::for_writer(path)?;
         let _held = lock
             .take(true, WRITER_PATIENCE)
             .map_err(|e| err(&FrameLock::path_of(path), e))?;
-        if path.exists() {
+        if existing == out_path::Existing::Regular {
             let open_rw = || waiting_for_lock(WRITER_PATIENCE, || hdf5::File::open_rw(path));
             let file = match open_rw() {
                 Ok(f) => f,
@@ -366,6 +367,7 @@ impl FrameWriter {
                 ));
             }
         } else {
+            out_path::fresh_file(path)?;
             let file = hdf5::File::create(path).map_err(|e| err(path, e))?;
             put_str_attr(&file, "schema", FRAMES_SCHEMA).map_err(|e| err(path, e))?;
             put_attr(&file, "schema_version", &FRAMES_VERSION).map_err(|e| err(path, e))?;
@@ -456,7 +458,9 @@ impl FrameWriter {
         x += "</Grid>\n</Domain>\n</Xdmf>\n";
         let side = self.path.with_extension("xmf");
         let tmp = self.path.with_extension("xmf.tmp");
-        std::fs::write(&tmp, x)
+        out_path::check_output(&side)?;
+        let mut file = out_path::fresh_file(&tmp)?;
+        std::io::Write::write_all(&mut file, x.as_bytes())
             .and_then(|_| std::fs::rename(&tmp, &side))
             .map_err(|e| {
                 // A full disk leaves no half-written sidecar behind.

@@ -92,13 +92,14 @@ impl ScalarLog {
     /// resumes from are dropped, they will be written again).
     pub fn open(path: &Path, comments: &[String], t_resume: f64) -> Result<ScalarLog, String> {
         let exists = path.exists();
-        let mut file = OpenOptions::new()
-            .create(true)
-            .read(true)
-            .write(true)
-            .truncate(false)
-            .open(path)
-            .map_err(|e| err(path, e))?;
+        let mut file = super::out_path::open_output(
+            path,
+            OpenOptions::new()
+                .create(true)
+                .read(true)
+                .write(true)
+                .truncate(false),
+        )?;
         if exists && t_resume == f64::NEG_INFINITY {
             // A run from the start: the old log, header included, goes.
             file.set_len(0).map_err(|e| err(path, e))?;

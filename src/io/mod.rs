@@ -16,6 +16,8 @@ mod folder_lock;
 pub mod frames;
 mod h5;
 pub mod log;
+pub mod out_path;
+pub mod run_folder;
 mod seal;
 
 pub use checkpoint::{

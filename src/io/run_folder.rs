@@ -1,0 +1,122 @@
+//! The run folder as a safe place: what `silo run` writes there is checked
+//! before anything is made, nothing of another run is replaced without
+//! `--overwrite`, and a refusal after the folder was touched takes back
+//! what it made.
+//!
+//! The guarantees (docs/long-jobs.md, "What the run folder guarantees"):
+//! - a fresh run into a folder that holds another run's checkpoint is
+//!   refused, naming that checkpoint and its time, unless `--overwrite`;
+//!   resuming the folder's own checkpoint is the normal way in;
+//! - every file silo writes there is a regular file under its own name,
+//!   never a link it did not make (`out_path`);
+//! - a refusal that can be decided from the inputs is decided before the
+//!   folder, its lock or a file is made ([`check`]); one that comes later
+//!   removes what this run made ([`Made`]).
+
+use super::out_path::{check_output, utf8, Existing};
+use super::read_checkpoint;
+use super::LOCK_FILE;
+use std::path::{Path, PathBuf};
+
+/// Every name silo writes in a run folder: the checkpoint and its
+/// temporary, the log, the frames with their lock, sidecar and the
+/// temporaries of both, the folder's lock.
+pub const RUN_FILES: [&str; 9] = [
+    "checkpoint.h5",
+    "checkpoint.h5.tmp",
+    "log.csv",
+    "frames.h5",
+    "frames.h5.lock",
+    "frames.h5.rebuild",
+    "frames.xmf",
+    "frames.xmf.tmp",
+    LOCK_FILE,
+];
+
+/// Check the run folder `dir` before anything is made in it, for a run
+/// from `restart`: the path is UTF-8 and a folder (or nothing yet), each
+/// file silo writes there is nothing or a regular file, and a checkpoint
+/// of another run there is not replaced unless `overwrite`.
+pub fn check(dir: &Path, restart: &Path, overwrite: bool) -> Result<(), String> {
+    utf8(dir, "-o")?;
+    match std::fs::metadata(dir) {
+        Ok(m) if !m.is_dir() => {
+            return Err(format!(
+                "-o {}: exists and is not a folder (silo writes a run's checkpoint, log and frames into a folder)",
+                dir.display()
+            ))
+        }
+        Ok(_) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(format!("-o {}: cannot be looked at: {e}", dir.display())),
+    }
+    for name in RUN_FILES {
+        check_output(&dir.join(name))?;
+    }
+    let own = dir.join("checkpoint.h5");
+    if overwrite || !own.exists() || same_file(&own, restart) {
+        return Ok(());
+    }
+    let what = match read_checkpoint(&own) {
+        Ok(ck) => format!(
+            "the checkpoint of another run at t = {} s (step {})",
+            ck.state.time, ck.state.step
+        ),
+        Err(e) => format!("a checkpoint ({e})"),
+    };
+    Err(format!(
+        "-o {}: holds {what} in {}; a run from {} would replace it, its log and its frames. Resume it with --restart {}, give another -o, or add --overwrite",
+        dir.display(),
+        own.display(),
+        restart.display(),
+        own.display()
+    ))
+}
+
+/// Whether two paths name one file (links followed: the input may be one).
+fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
+}
+
+/// What a run made in its folder, taken back by [`Made::undo`] when a
+/// refusal comes after the folder was touched: the files that were not
+/// there before, then the folder itself if this run made it and it is
+/// empty again.
+#[derive(Debug)]
+pub struct Made {
+    dir: Option<PathBuf>,
+    files: Vec<PathBuf>,
+}
+
+impl Made {
+    /// Note what is absent in `dir` now (call before making anything).
+    pub fn before(dir: &Path) -> Made {
+        let dir_made = (!dir.exists()).then(|| dir.to_path_buf());
+        let files = RUN_FILES
+            .iter()
+            .map(|n| dir.join(n))
+            .filter(|p| matches!(check_output(p), Ok(Existing::Nothing)))
+            .collect();
+        Made {
+            dir: dir_made,
+            files,
+        }
+    }
+
+    /// Remove what this run made (best effort: a refusal is being
+    /// reported, and its message matters more than a leftover).
+    pub fn undo(&self) {
+        for f in self.files.iter().rev() {
+            if matches!(check_output(f), Ok(Existing::Regular)) {
+                let _ = std::fs::remove_file(f);
+            }
+        }
+        if let Some(d) = &self.dir {
+            let _ = std::fs::remove_dir(d);
+        }
+    }
+}
