@@ -320,6 +320,7 @@ pub fn run_with<E: Engine>(
     let mut ck = read_checkpoint(&opts.restart).map_err(|e| e.to_string())?;
     let layout = ck.layout.take();
     let stored_dt = ck.dt;
+    let from = (ck.state.time, ck.state.step, ck.config_yaml.clone());
     let (cfg, sim, changed) = resume_with(ck, opts.rate, opts.sum_order, &opts.sets)
         .map_err(|e| format!("{}: {e}", opts.restart.display()))?;
     // The step count on the run's own clock (a branch at another step is
@@ -359,7 +360,13 @@ pub fn run_with<E: Engine>(
     // The folder, looked at before anything is made in it (the writing
     // rank looks; all ranks agree).
     let folder = if engine.writes() {
-        run_folder::check(&opts.out, &opts.restart, opts.overwrite)
+        let start = run_folder::Start {
+            path: &opts.restart,
+            time: from.0,
+            step: from.1,
+            input: &from.2,
+        };
+        run_folder::check(&opts.out, &start, opts.overwrite)
     } else {
         Ok(())
     };

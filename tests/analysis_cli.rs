@@ -731,3 +731,64 @@ fn published_values_get_a_verdict_against_the_error_bar() {
         "{err}"
     );
 }
+
+/// What the tools must refuse rather than read: a row with more fields
+/// than the header (as one with fewer), a FIFO (it blocked for ever), a
+/// device (`/dev/zero` read until the memory ran out), a folder, and a
+/// frame whose velocities are not finite (it wrote NaN cells, exit 0).
+#[test]
+fn odd_rows_non_regular_files_and_non_finite_frames_are_refused() {
+    let dir = scratch("cli_refuse");
+    let long = dir.join("long.csv");
+    std::fs::write(&long, "t,mean_force,mean_speed\n0,1,1\n0.001,1,1,7\n").unwrap();
+    let (ok, _, err) = tools(&["spectra", long.to_str().unwrap()]);
+    assert!(
+        !ok && err.contains("long.csv:3: row has 4 fields, the header names 3"),
+        "{err}"
+    );
+    let fifo = dir.join("fifo.csv");
+    let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: a valid NUL-terminated path; mkfifo only makes a node.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+    for input in [fifo.to_str().unwrap(), "/dev/zero", dir.to_str().unwrap()] {
+        // A tool that blocks on the FIFO would hang the test: each runs
+        // in a thread, and must answer within 20 s.
+        let input = input.to_owned();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let _ = tx.send(tools(&["spectra", &input]));
+        });
+        let (ok, _, err) = rx
+            .recv_timeout(std::time::Duration::from_secs(20))
+            .expect("spectra blocked on a non-regular file");
+        assert!(!ok && err.contains("not a regular file"), "{err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    }
+    let h5 = dir.join("frames.h5");
+    let pos = lattice(0.012, (0.0, 0.3), (0.0, 0.3), 3);
+    let mut velocity = vec![[0.0, 0.01, -0.02]; pos.len()];
+    velocity[5] = [0.0, f64::NAN, 0.0];
+    let frames = vec![TestFrame {
+        time: 1.0,
+        position: pos,
+        velocity,
+    }];
+    {
+        let _guard = SPAWN.lock().unwrap_or_else(|e| e.into_inner());
+        write_frames(&h5, "silo-frames", 1, &frames);
+    }
+    let out = dir.join("out");
+    let (ok, _, err) = tools(&[
+        "field",
+        h5.to_str().unwrap(),
+        "--time",
+        "1",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && err.contains("is not finite") && err.contains("a field of it would be NaN"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -32,7 +32,8 @@ fn nan_state_stops_the_step_naming_the_particle() {
     );
 }
 
-/// `silo run --restart start -o out`.
+/// `silo run --restart start -o out --overwrite` (a new run into the
+/// folder of another: the good checkpoint there is what must survive).
 fn run_into(start: &std::path::Path, out: &std::path::Path) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_silo"))
         .args([
@@ -41,6 +42,7 @@ fn run_into(start: &std::path::Path, out: &std::path::Path) -> std::process::Out
             start.to_str().unwrap(),
             "-o",
             out.to_str().unwrap(),
+            "--overwrite",
         ])
         .output()
         .unwrap()

@@ -220,9 +220,10 @@ fn a_new_run_into_an_old_directory_starts_its_outputs_afresh() {
         .status
         .success());
     let first = std::fs::read_to_string(o.join("log.csv")).unwrap();
-    assert!(silo(&run_args(&pack, o.to_str().unwrap(), "0.02"))
-        .status
-        .success());
+    // Replacing a run takes --overwrite (tests/run_folder.rs).
+    let mut again = run_args(&pack, o.to_str().unwrap(), "0.02");
+    again.push("--overwrite");
+    assert!(silo(&again).status.success());
     let second = std::fs::read_to_string(o.join("log.csv")).unwrap();
     assert_eq!(first, second, "the t = 0 row (or others) written twice");
     let info =
@@ -712,7 +713,7 @@ fn a_fresh_run_at_another_rate_rewrites_the_log_header() {
     let rs = r.to_str().unwrap();
     assert!(silo(&run_args(&pack, rs, "0.01")).status.success());
     let mut args = run_args(&pack, rs, "0.01");
-    args.extend(["--rate", "600"]);
+    args.extend(["--rate", "600", "--overwrite"]);
     let out = silo(&args);
     assert!(
         out.status.success(),

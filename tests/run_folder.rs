@@ -114,7 +114,7 @@ fn a_fresh_run_never_replaces_another_runs_checkpoint_without_overwrite() {
     let before = listing(&done);
     let err = refused(run(pack(), &done, "0.05", &[]), "--overwrite");
     assert!(
-        err.contains("the checkpoint of another run at t = 0.1 s (step 10000)"),
+        err.contains("holds a run's checkpoint at t = 0.1 s (step 10000)"),
         "{err}"
     );
     assert_eq!(listing(&done), before, "the finished run was touched");
@@ -123,9 +123,23 @@ fn a_fresh_run_never_replaces_another_runs_checkpoint_without_overwrite() {
     ok(run(pack(), &other, "0.02", &[]));
     refused(
         run(&other.join("checkpoint.h5"), &done, "0.05", &[]),
-        "holds the checkpoint of another run",
+        "holds a run's checkpoint",
     );
     assert_eq!(listing(&done), before);
+    // So is an earlier state of the folder's own run: it would cut the
+    // log and frames back to it.
+    let early = d.join("early");
+    ok(run(pack(), &early, "0.05", &[]));
+    let at = d.join("at-0.05.h5");
+    std::fs::copy(early.join("checkpoint.h5"), &at).unwrap();
+    ok(run(&early.join("checkpoint.h5"), &early, "0.08", &[]));
+    let ahead = listing(&early);
+    refused(run(&at, &early, "0.1", &[]), "at t = 0.08 s");
+    assert_eq!(listing(&early), ahead);
+    // A copy of the folder's checkpoint is the same state: it resumes.
+    let copy = d.join("copy.h5");
+    std::fs::copy(early.join("checkpoint.h5"), &copy).unwrap();
+    ok(run(&copy, &early, "0.1", &[]));
     // Resuming the folder's own checkpoint is the way in.
     ok(run(&done.join("checkpoint.h5"), &done, "0.12", &[]));
     assert_eq!(

@@ -11,7 +11,8 @@ UNTIL=${UNTIL:-3}
 BIN=./target/release
 mkdir -p "$OUT"
 "$BIN/silo" pack inputs/demo.yaml -o "$OUT/pack.h5"
-"$BIN/silo" run --restart "$OUT/pack.h5" --rate 6000 --until "$UNTIL" -o "$OUT/r6000"
+# A demo is scratch: a second demo replaces the first (--overwrite).
+"$BIN/silo" run --restart "$OUT/pack.h5" --rate 6000 --until "$UNTIL" -o "$OUT/r6000" --overwrite
 "$BIN/silo" info "$OUT/r6000/checkpoint.h5"
 "$BIN/silo-tools" spectra "$OUT/r6000/log.csv" --from 1 --plots "$OUT/r6000/plots"
 "$BIN/silo-tools" events "$OUT/r6000/log.csv" --from 1

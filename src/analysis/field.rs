@@ -147,7 +147,9 @@ pub fn write_fields(
             "time {t} s -> {} (t = {} s, step {}{far})",
             info.name, info.time, info.step
         ));
-        frames.push(ff.read(&info)?);
+        let frame = ff.read(&info)?;
+        check_finite(&frame, path)?;
+        frames.push(frame);
     }
     let grid = Grid::covering(&frames, cell);
     let cells = grid.ny as f64 * grid.nz as f64;
@@ -424,10 +426,38 @@ pub fn difference(earlier: &CoarseField, later: &CoarseField) -> CoarseField {
     }
 }
 
+/// A frame with a position or velocity that is not finite would give NaN
+/// cells (or none) where its particle sits: refused, naming the particle.
+fn check_finite(frame: &crate::io::frames::Frame, path: &Path) -> Result<()> {
+    let bad = frame
+        .position
+        .iter()
+        .zip(&frame.velocity)
+        .position(|(p, v)| !p.iter().chain(v.iter()).all(|c| c.is_finite()));
+    match bad {
+        None => Ok(()),
+        Some(k) => Err(AnalysisError::new(format!(
+            "{}: {} (t = {} s): particle id {} has a position or velocity that is not finite ({:?}, {:?}); a field of it would be NaN",
+            path.display(),
+            frame.info.name,
+            frame.info.time,
+            frame.id[k],
+            frame.position[k],
+            frame.velocity[k]
+        ))),
+    }
+}
+
 fn create(path: &Path) -> Result<std::io::BufWriter<std::fs::File>> {
-    std::fs::File::create(path)
-        .map(std::io::BufWriter::new)
-        .map_err(|e| AnalysisError::new(format!("{}: cannot create: {e}", path.display())))
+    crate::io::out_path::open_output(
+        path,
+        std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(true),
+    )
+    .map(std::io::BufWriter::new)
+    .map_err(AnalysisError::new)
 }
 
 fn write_err(path: &Path) -> impl Fn(std::io::Error) -> AnalysisError + '_ {

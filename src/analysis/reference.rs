@@ -171,8 +171,8 @@ pub struct ReferenceReport {
 impl ReferenceFile {
     /// Reads and checks a reference file; errors name the file and the field.
     pub fn read(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| AnalysisError::new(format!("{}: cannot read: {e}", path.display())))?;
+        let text =
+            crate::io::read_text(path, crate::io::MAX_YAML_BYTES).map_err(AnalysisError::new)?;
         Self::parse(&text).map_err(|e| AnalysisError::new(format!("{}: {e}", path.display())))
     }
 

@@ -82,8 +82,7 @@ pub fn read_log(path: &Path) -> Result<Log> {
 /// Reads a log file with `columns` as `<F>` and `<V>`; see [`parse_log_columns`].
 pub fn read_log_columns(path: &Path, columns: &Columns) -> Result<Log> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| AnalysisError::new(format!("{name}: cannot read: {e}")))?;
+    let text = crate::io::read_text(path, crate::io::MAX_LOG_BYTES).map_err(AnalysisError::new)?;
     parse_log_columns(&text, &name, columns)
 }
 
@@ -123,7 +122,6 @@ pub fn parse_log_columns(text: &str, source: &str, columns: &Columns) -> Result<
         })
     };
     let cols = [find(COL_T)?, find(&columns.force)?, find(&columns.speed)?];
-    let needed = cols.iter().copied().max().unwrap_or(0) + 1;
     // Optional: a row too short for it or a value that is not a count
     // drops the column (the rate counts instead), never the log.
     let removed_col = names.iter().position(|n| *n == COL_REMOVED);
@@ -142,7 +140,7 @@ pub fn parse_log_columns(text: &str, source: &str, columns: &Columns) -> Result<
         }
         fields.clear();
         fields.extend(l.split(','));
-        if fields.len() < needed {
+        if fields.len() != names.len() {
             return Err(AnalysisError::new(format!(
                 "{source}:{no}: row has {} fields, the header names {}",
                 fields.len(),

@@ -598,8 +598,9 @@ impl Config {
 
     /// `from_file` with `sets` applied (see `from_yaml_with`).
     pub fn from_file_with(path: &Path, sets: &[String]) -> Result<Config, ConfigError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ConfigError::new("", format!("cannot read {}: {e}", path.display())))?;
+        // One byte over the limit is enough for check_text to name it.
+        let text = crate::io::read_text(path, MAX_INPUT_BYTES as u64 + 1)
+            .map_err(|e| ConfigError::new("", e))?;
         Config::from_yaml_with(&text, sets).map_err(|e| ConfigError {
             field: e.field,
             reason: format!("{} (in {})", e.reason, path.display()),

@@ -8,7 +8,7 @@ use std::path::Path;
 /// Positions and velocities of a dump, ordered by the dump's atom id.
 pub fn read_dump(path: &Path) -> Result<(Vec<Vec3>, Vec<Vec3>), String> {
     let e = |m: String| format!("{}: {m}", path.display());
-    let text = std::fs::read_to_string(path).map_err(|x| e(x.to_string()))?;
+    let text = super::read_text(path, super::MAX_LOG_BYTES)?;
     let mut lines = text.lines().enumerate();
     let cols: Vec<&str> = loop {
         match lines.next() {

@@ -15,6 +15,7 @@ pub mod fields;
 mod folder_lock;
 pub mod frames;
 mod h5;
+mod input_file;
 pub mod log;
 pub mod out_path;
 pub mod run_folder;
@@ -31,6 +32,7 @@ pub use frames::{FRAMES_SCHEMA, FRAMES_VERSION};
 pub use h5::{
     waiting_for_lock, without_hdf5_file_locking, HDF5_LOCKING_VAR, READER_PATIENCE, WRITER_PATIENCE,
 };
+pub use input_file::{read_text, MAX_LOG_BYTES, MAX_YAML_BYTES};
 
 use std::fmt;
 use std::path::{Path, PathBuf};

@@ -33,11 +33,24 @@ pub const RUN_FILES: [&str; 9] = [
     LOCK_FILE,
 ];
 
+/// Where a run starts: the checkpoint's path and its state's (time, step)
+/// and stored input.
+pub struct Start<'a> {
+    pub path: &'a Path,
+    pub time: f64,
+    pub step: u64,
+    pub input: &'a str,
+}
+
 /// Check the run folder `dir` before anything is made in it, for a run
-/// from `restart`: the path is UTF-8 and a folder (or nothing yet), each
-/// file silo writes there is nothing or a regular file, and a checkpoint
-/// of another run there is not replaced unless `overwrite`.
-pub fn check(dir: &Path, restart: &Path, overwrite: bool) -> Result<(), String> {
+/// from `start`: the path is UTF-8 and a folder (or nothing yet), each
+/// file silo writes there is nothing or a regular file, and the folder's
+/// checkpoint is not replaced unless `overwrite` or the run starts from it
+/// (the file, or a copy: the same state of the same input). A start from
+/// anything else (a pack, another run, an earlier state of this one) would
+/// cut the folder's log and frames back and lose its checkpoint.
+pub fn check(dir: &Path, start: &Start, overwrite: bool) -> Result<(), String> {
+    let restart = start.path;
     utf8(dir, "-o")?;
     match std::fs::metadata(dir) {
         Ok(m) if !m.is_dir() => {
@@ -58,8 +71,14 @@ pub fn check(dir: &Path, restart: &Path, overwrite: bool) -> Result<(), String> 
         return Ok(());
     }
     let what = match read_checkpoint(&own) {
+        Ok(ck)
+            if (ck.state.time, ck.state.step) == (start.time, start.step)
+                && ck.config_yaml == start.input =>
+        {
+            return Ok(());
+        }
         Ok(ck) => format!(
-            "the checkpoint of another run at t = {} s (step {})",
+            "a run's checkpoint at t = {} s (step {})",
             ck.state.time, ck.state.step
         ),
         Err(e) => format!("a checkpoint ({e})"),
