@@ -139,3 +139,36 @@ impl Made {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn undo_removes_what_the_run_made_and_keeps_what_was_there() {
+        let root = std::env::temp_dir().join(format!("silo-made-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        // A folder this run makes: everything goes, the folder too.
+        let fresh = root.join("fresh");
+        let made = Made::before(&fresh);
+        std::fs::create_dir_all(&fresh).unwrap();
+        for name in ["log.csv", LOCK_FILE, "frames.h5"] {
+            std::fs::write(fresh.join(name), "new").unwrap();
+        }
+        made.undo();
+        assert!(!fresh.exists());
+        // A folder with a log and a note of the user's: both stay.
+        let old = root.join("old");
+        std::fs::create_dir_all(&old).unwrap();
+        std::fs::write(old.join("log.csv"), "old").unwrap();
+        std::fs::write(old.join("notes.txt"), "mine").unwrap();
+        let made = Made::before(&old);
+        std::fs::write(old.join("log.csv"), "old").unwrap();
+        std::fs::write(old.join("frames.h5"), "new").unwrap();
+        made.undo();
+        assert!(!old.join("frames.h5").exists());
+        assert_eq!(std::fs::read_to_string(old.join("log.csv")).unwrap(), "old");
+        assert_eq!(std::fs::read_to_string(old.join("notes.txt")).unwrap(), "mine");
+        let _ = std::fs::remove_dir_all(&root);
+    }
+}
