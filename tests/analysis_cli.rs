@@ -792,3 +792,90 @@ fn odd_rows_non_regular_files_and_non_finite_frames_are_refused() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A silo-like log of a discharging bed: red noise on <F> and <V>, the
+/// contact columns, the spheres removed at the rate, and a header with the
+/// rate, the step and the particle count.
+fn step_log(path: &Path, dt: &str, force_offset: f64, seed: u64) {
+    let n = 40_001;
+    let t = times(n, 1e-3);
+    let (f, v) = (gauss(&mut rng(seed), n), gauss(&mut rng(seed + 100), n));
+    let mut s = format!("# rate_per_min=6000\n# dt={dt}\n# particles=1000\n");
+    s.push_str("t,mean_force,mean_speed,contacts_pp,contacts_wall,max_overlap_d,removed\n");
+    let (mut a, mut b) = (0.0, 0.0);
+    for k in 0..n {
+        a = 0.9 * a + f[k];
+        b = 0.9 * b + v[k];
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{}\n",
+            t[k],
+            40.0 + force_offset + 0.5 * a,
+            8e-3 + 1e-4 * b,
+            2100.0 + a,
+            300.0 + b,
+            0.03 + 1e-4 * a.abs(),
+            (100.0 * t[k]).floor()
+        ));
+    }
+    std::fs::write(path, s).unwrap();
+}
+
+#[test]
+fn steps_sets_each_observable_of_a_larger_step_against_the_reference() {
+    let dir = scratch("cli_steps");
+    let (fine, same, shifted) = (
+        dir.join("fine.csv"),
+        dir.join("same.csv"),
+        dir.join("shifted.csv"),
+    );
+    step_log(&fine, "1e-5", 0.0, 1);
+    step_log(&same, "1e-4", 0.0, 1);
+    step_log(&shifted, "5e-5", 5.0, 1);
+    let (ok, out, err) = tools(&[
+        "steps",
+        fine.to_str().unwrap(),
+        same.to_str().unwrap(),
+        shifted.to_str().unwrap(),
+        "--from",
+        "10",
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let runs = v.as_array().unwrap();
+    assert_eq!(runs.len(), 2, "{out}");
+    assert_eq!(runs[0]["dt"], 5e-5);
+    assert_eq!(runs[1]["dt"], 1e-4);
+    let z = |run: &serde_json::Value, name: &str| -> Option<f64> {
+        run["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["name"] == name)
+            .unwrap_or_else(|| panic!("no row {name}"))["z"]
+            .as_f64()
+    };
+    // The same series at another step: z = 0 everywhere it is defined.
+    assert_eq!(z(&runs[1], "<F> (m g)"), Some(0.0));
+    assert_eq!(z(&runs[1], "coordination (p-p)"), Some(0.0));
+    // <F> 5 m g higher: found far outside the error bars, <V> not.
+    assert!(z(&runs[0], "<F> (m g)").unwrap() > 10.0, "{out}");
+    assert_eq!(z(&runs[0], "<V> (mm/s)"), Some(0.0));
+    let worst = runs[0]["worst"][0].as_str().unwrap();
+    assert!(worst.starts_with("<F>"), "{out}");
+    // A log without its step is refused by name.
+    let bare = dir.join("bare.csv");
+    let text = std::fs::read_to_string(&fine)
+        .unwrap()
+        .replace("# dt=1e-5\n", "");
+    std::fs::write(&bare, text).unwrap();
+    let (ok, _, err) = tools(&[
+        "steps",
+        bare.to_str().unwrap(),
+        same.to_str().unwrap(),
+        "--from",
+        "10",
+    ]);
+    assert!(!ok && err.contains("bare.csv: no `# dt=` header"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -31,6 +31,7 @@ pub mod report;
 pub mod series;
 pub mod spectrum;
 pub mod stats;
+pub mod steps;
 pub mod trend;
 pub mod uncertainty;
 

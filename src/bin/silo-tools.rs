@@ -13,6 +13,7 @@ use silo::analysis::reference::{check_within, ReferenceFile, DEFAULT_WITHIN};
 use silo::analysis::report::{analyse, compare_table, SpectraSpec};
 use silo::analysis::series::{read_log_columns, window, Columns, Log, WindowSpec};
 use silo::analysis::spectrum::PeakSpec;
+use silo::analysis::steps;
 use silo::analysis::uncertainty::UncertaintySpec;
 use silo::analysis::{AnalysisError, Result};
 use std::path::PathBuf;
@@ -41,6 +42,8 @@ enum Command {
     Levels(LevelsArgs),
     /// Particle velocity vectors and coarse-grained y-z velocity fields from a frames file.
     Field(FieldArgs),
+    /// Speed against error: each run at a larger step against the run of its rate at the smallest step, observable by observable, as z on both error bars (docs/accuracy.md).
+    Steps(StepsArgs),
 }
 
 #[derive(Args, Clone)]
@@ -305,6 +308,34 @@ struct LevelsArgs {
 }
 
 #[derive(Args)]
+struct StepsArgs {
+    /// Full scalar logs of silo runs (from t = 0, with the `# rate_per_min=`,
+    /// `# dt=` and `# particles=` header and the contact columns): the
+    /// reference runs (the smallest step of each rate) and those at larger steps.
+    #[arg(required = true)]
+    logs: Vec<PathBuf>,
+    #[command(flatten)]
+    window: WindowArgs,
+    #[command(flatten)]
+    peak: PeakArgs,
+    /// Threshold of the impulse events, in standard deviations of d<F>/dt.
+    #[arg(long, default_value_t = 5.0)]
+    threshold: f64,
+    /// Exceedances closer than this, s, are one event.
+    #[arg(long, default_value_t = 0.5)]
+    dead_time: f64,
+    /// Spheres discharged a bin of the fall of <F>.
+    #[arg(long, default_value_t = 500.0, value_name = "N")]
+    per: f64,
+    /// The last count discharged of the fall of <F>.
+    #[arg(long, default_value_t = 2000.0, value_name = "N")]
+    upto: f64,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
 struct FieldArgs {
     /// Frames HDF5 file written by `silo run`.
     frames: PathBuf,
@@ -345,6 +376,7 @@ fn main() -> ExitCode {
         Command::Events(a) => events(a),
         Command::Levels(a) => levels_cmd(a),
         Command::Field(a) => field_cmd(a),
+        Command::Steps(a) => steps_cmd(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
@@ -416,6 +448,36 @@ fn compare(a: CompareArgs) -> Result<()> {
             }
         }
     }
+    Ok(())
+}
+
+fn steps_cmd(a: StepsArgs) -> Result<()> {
+    let events = EventSpec {
+        threshold: a.threshold,
+        dead_time: a.dead_time,
+    };
+    events.check()?;
+    let levels = LevelSpec {
+        per: a.per,
+        parts: DEFAULT_PARTS,
+    };
+    levels.check()?;
+    let spec = steps::StepSpec {
+        spectra: a.peak.spec(a.window.spec())?,
+        events,
+        levels,
+        levels_upto: a.upto,
+    };
+    let runs = a
+        .logs
+        .iter()
+        .map(|p| steps::run_values(p, &spec))
+        .collect::<Result<Vec<_>>>()?;
+    let comparisons = steps::compare_steps(&runs)?;
+    if a.json {
+        return json(&comparisons);
+    }
+    print!("{}", steps::steps_table(&comparisons));
     Ok(())
 }
 

@@ -168,7 +168,10 @@ mod tests {
         made.undo();
         assert!(!old.join("frames.h5").exists());
         assert_eq!(std::fs::read_to_string(old.join("log.csv")).unwrap(), "old");
-        assert_eq!(std::fs::read_to_string(old.join("notes.txt")).unwrap(), "mine");
+        assert_eq!(
+            std::fs::read_to_string(old.join("notes.txt")).unwrap(),
+            "mine"
+        );
         let _ = std::fs::remove_dir_all(&root);
     }
 }

@@ -1,0 +1,418 @@
+//! Speed against error on the paper's study (docs/accuracy.md): every
+//! observable of the study in a run at a larger time step, against the run
+//! at the reference step (the paper's 1e-5 s) of the same rate, as
+//! z = (x - x_ref) / sqrt(se^2 + se_ref^2) on both runs' error bars.
+//!
+//! The observables are those the reproduction reports, each through the
+//! pipeline `silo-tools compare` uses (the same window, spectra options and
+//! error bars): Table 2's two correlations, the fundamental tests, the
+//! levels and trends of `<F>` and `<V>`, the impulse events (count,
+//! spacing, how often `<V>` peaks first), the contacts, and the fall of
+//! `<F>` with the spheres discharged. One realisation a step cannot tell
+//! the step from chaos: the seeds' spread, where runs of other packs exist,
+//! is added to the combined error.
+
+use super::events::{find_events, EventSpec};
+use super::levels::{levels, LevelSpec};
+use super::report::{analyse, SpectraSpec};
+use super::series::{read_log_columns, window, Columns, Log};
+use super::{AnalysisError, Result};
+use serde::Serialize;
+use std::path::Path;
+
+/// Batches behind the error bar of a mean the spectra do not report (the
+/// contacts): the standard deviation of their means over sqrt(batches).
+pub const BATCHES: usize = 20;
+
+/// One observable of one run, with its standard error (NaN: none).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Value {
+    pub name: String,
+    pub value: f64,
+    pub se: f64,
+}
+
+/// The observables of one run.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunValues {
+    pub source: String,
+    pub rate_per_min: f64,
+    /// The step, s (the log's `# dt=` header).
+    pub dt: f64,
+    pub values: Vec<Value>,
+}
+
+/// What a run is analysed with.
+#[derive(Debug, Clone, Copy)]
+pub struct StepSpec {
+    pub spectra: SpectraSpec,
+    pub events: EventSpec,
+    pub levels: LevelSpec,
+    /// Spheres discharged up to which the levels are compared.
+    pub levels_upto: f64,
+}
+
+/// The step of a log, from its `# dt=` header comment.
+pub fn log_dt(log: &Log) -> Option<f64> {
+    log.comments.iter().find_map(|c| {
+        let (k, v) = c.split_once('=')?;
+        (k.trim() == "dt").then(|| v.trim().parse().ok()).flatten()
+    })
+}
+
+/// Mean of `x` and its batch-means standard error.
+fn batch_mean(x: &[f64]) -> (f64, f64) {
+    let n = x.len() / BATCHES;
+    if n == 0 {
+        return (super::stats::mean(x), f64::NAN);
+    }
+    let means: Vec<f64> = x
+        .chunks_exact(n)
+        .take(BATCHES)
+        .map(super::stats::mean)
+        .collect();
+    (
+        super::stats::mean(x),
+        super::stats::sample_std_dev(&means) / (BATCHES as f64).sqrt(),
+    )
+}
+
+/// Two more columns of `path` over the window `[from, to]`, by reading the
+/// log with them in the places of `<F>` and `<V>`.
+fn columns(
+    path: &Path,
+    a: &str,
+    b: &str,
+    from: f64,
+    to: Option<f64>,
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    let log = read_log_columns(
+        path,
+        &Columns {
+            force: a.into(),
+            speed: b.into(),
+        },
+    )?;
+    let keep = |t: f64| t >= from - 1e-9 && to.is_none_or(|e| t <= e + 1e-9);
+    let (mut x, mut y) = (Vec::new(), Vec::new());
+    for ((&t, &u), &v) in log.t.iter().zip(&log.force).zip(&log.speed) {
+        if keep(t) {
+            x.push(u);
+            y.push(v);
+        }
+    }
+    Ok((x, y))
+}
+
+/// Every observable of the run logged at `path` (a silo log with its
+/// header comments and its contact columns), under `spec`.
+pub fn run_values(path: &Path, spec: &StepSpec) -> Result<RunValues> {
+    let log = read_log_columns(path, &Columns::default())?;
+    let rate = log.rate_per_min.ok_or_else(|| {
+        AnalysisError::new(format!("{}: no `# rate_per_min=` header", log.source))
+    })?;
+    let dt = log_dt(&log)
+        .ok_or_else(|| AnalysisError::new(format!("{}: no `# dt=` header", log.source)))?;
+    let an = analyse(&log, &spec.spectra)?;
+    let r = &an.report;
+    let u = &r.uncertainty;
+    let mut values = Vec::new();
+    let mut put = |name: &str, value: f64, se: f64| {
+        values.push(Value {
+            name: name.to_string(),
+            value,
+            se,
+        })
+    };
+    put("rho(dF/dt, V)", u.rho_df_v.value, u.rho_df_v.se);
+    put("rho(dF/dt, dV/dt)", u.rho_df_dv.value, u.rho_df_dv.se);
+    put("<F> (m g)", u.force_mean.value, u.force_mean.se);
+    put(
+        "<V> (mm/s)",
+        1e3 * u.speed_mean.value,
+        1e3 * u.speed_mean.se,
+    );
+    for (name, trend) in [
+        ("<F> trend (m g/s)", &r.force_trend),
+        ("<V> trend (mm/s^2)", &r.speed_trend),
+    ] {
+        let k = if name.starts_with("<V>") { 1e3 } else { 1.0 };
+        match trend {
+            Some(t) => put(name, k * t.slope, k * t.se),
+            None => put(name, f64::NAN, f64::NAN),
+        }
+    }
+    // The fundamental tests: the smoothed spectrum's highest ratio and its
+    // p-value; the ratio's error bar from its spread over the sub-windows.
+    for (name, whole, part) in [
+        ("<F> line ratio", &r.force_detection, 0),
+        ("<V> line ratio", &r.speed_detection, 1),
+    ] {
+        let subs: Vec<f64> = r
+            .subwindows
+            .iter()
+            .filter_map(|w| {
+                if part == 0 {
+                    w.force.as_ref()
+                } else {
+                    w.speed.as_ref()
+                }
+            })
+            .map(|d| d.ratio)
+            .collect();
+        let se = if subs.len() >= 2 {
+            super::stats::sample_std_dev(&subs) / (subs.len() as f64).sqrt()
+        } else {
+            f64::NAN
+        };
+        match whole {
+            Some(d) => {
+                put(name, d.ratio, se);
+                put(&name.replace("ratio", "p"), d.p_value, f64::NAN);
+            }
+            None => {
+                put(name, f64::NAN, f64::NAN);
+                put(&name.replace("ratio", "p"), f64::NAN, f64::NAN);
+            }
+        }
+    }
+    // Impulse events, on the point samples of the same window.
+    let s = window(&log, &spec.spectra.window)?;
+    let ev = find_events(&s, &spec.events);
+    let n = ev.events.len() as f64;
+    put("events", n, n.sqrt());
+    match ev.spacing() {
+        Some(sp) => put("event spacing (s)", sp.mean, sp.mean_se),
+        None => put("event spacing (s)", f64::NAN, f64::NAN),
+    }
+    let lags: Vec<f64> = ev.events.iter().filter_map(|e| e.v_peak_lag).collect();
+    let first = lags.iter().filter(|&&l| l < 0.0).count() as f64;
+    let m = lags.len() as f64;
+    let f = first / m;
+    put("<V> peak first (fraction)", f, (f * (1.0 - f) / m).sqrt());
+    // Contacts and overlap over the window.
+    let (from, to) = (spec.spectra.window.from, spec.spectra.window.to);
+    let (pp, wall) = columns(path, "contacts_pp", "contacts_wall", from, to)?;
+    let (overlap, _) = columns(path, "max_overlap_d", "mean_speed", from, to)?;
+    let particles = log
+        .comments
+        .iter()
+        .find_map(|c| {
+            c.strip_prefix("particles=")
+                .and_then(|v| v.trim().parse::<f64>().ok())
+        })
+        .ok_or_else(|| AnalysisError::new(format!("{}: no `# particles=` header", log.source)))?;
+    let (c, c_se) = batch_mean(&pp);
+    put(
+        "coordination (p-p)",
+        2.0 * c / particles,
+        2.0 * c_se / particles,
+    );
+    let (w, w_se) = batch_mean(&wall);
+    put("wall contacts", w, w_se);
+    let (o, o_se) = batch_mean(&overlap);
+    put("max overlap / d, mean", o, o_se);
+    put(
+        "max overlap / d, largest",
+        overlap.iter().copied().fold(f64::NAN, f64::max),
+        f64::NAN,
+    );
+    // The fall of <F> with the spheres discharged, from t = 0.
+    let lv = levels(&log, &spec.levels)?;
+    for b in lv.bins.iter().filter(|b| b.to <= spec.levels_upto + 1e-9) {
+        put(
+            &format!("<F> at {:.0}-{:.0} discharged (m g)", b.from, b.to),
+            b.force.mean,
+            b.force.se,
+        );
+    }
+    Ok(RunValues {
+        source: log.source.clone(),
+        rate_per_min: rate,
+        dt,
+        values,
+    })
+}
+
+/// One observable of a run against the reference run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    pub name: String,
+    pub reference: f64,
+    pub reference_se: f64,
+    pub value: f64,
+    pub se: f64,
+    /// (value - reference) / sqrt(se^2 + reference_se^2); None where
+    /// either has no error bar or a value.
+    pub z: Option<f64>,
+}
+
+/// A run at one step against the reference run of its rate.
+#[derive(Debug, Clone, Serialize)]
+pub struct StepComparison {
+    pub rate_per_min: f64,
+    pub dt: f64,
+    pub reference_dt: f64,
+    pub source: String,
+    pub reference_source: String,
+    pub rows: Vec<Row>,
+    /// The largest |z| over the rows, and its observable.
+    pub worst: Option<(String, f64)>,
+}
+
+/// `run` against `reference`, observable by observable.
+pub fn compare_step(reference: &RunValues, run: &RunValues) -> StepComparison {
+    let rows: Vec<Row> = reference
+        .values
+        .iter()
+        .filter_map(|r| {
+            let v = run.values.iter().find(|v| v.name == r.name)?;
+            let combined = (v.se * v.se + r.se * r.se).sqrt();
+            let z = (v.value - r.value) / combined;
+            Some(Row {
+                name: r.name.clone(),
+                reference: r.value,
+                reference_se: r.se,
+                value: v.value,
+                se: v.se,
+                z: z.is_finite().then_some(z),
+            })
+        })
+        .collect();
+    let worst = rows
+        .iter()
+        .filter_map(|r| r.z.map(|z| (r.name.clone(), z)))
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()));
+    StepComparison {
+        rate_per_min: run.rate_per_min,
+        dt: run.dt,
+        reference_dt: reference.dt,
+        source: run.source.clone(),
+        reference_source: reference.source.clone(),
+        rows,
+        worst,
+    }
+}
+
+/// Each run against the reference run of its rate: the reference is the
+/// run of the smallest step at that rate. Runs of a rate without a
+/// reference are refused by name.
+pub fn compare_steps(runs: &[RunValues]) -> Result<Vec<StepComparison>> {
+    let mut out = Vec::new();
+    for run in runs {
+        let reference = runs
+            .iter()
+            .filter(|r| r.rate_per_min == run.rate_per_min)
+            .min_by(|a, b| a.dt.total_cmp(&b.dt))
+            .ok_or_else(|| AnalysisError::new("no runs"))?;
+        if reference.dt == run.dt {
+            continue;
+        }
+        out.push(compare_step(reference, run));
+    }
+    if out.is_empty() {
+        return Err(AnalysisError::new(
+            "no run at a larger step than another of its rate: give the reference logs (dt = 1e-5) and those at other steps",
+        ));
+    }
+    out.sort_by(|a, b| {
+        (a.rate_per_min, a.dt)
+            .partial_cmp(&(b.rate_per_min, b.dt))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    Ok(out)
+}
+
+/// A number with its error bar, for the table.
+fn cell(v: f64, se: f64) -> String {
+    if !v.is_finite() {
+        return "-".into();
+    }
+    let digits = |x: f64| -> usize {
+        if x == 0.0 || !x.is_finite() {
+            4
+        } else {
+            (2 - x.abs().log10().floor() as i64).clamp(0, 8) as usize
+        }
+    };
+    let p = digits(if se.is_finite() && se > 0.0 { se } else { v });
+    if se.is_finite() {
+        format!("{v:.p$} +- {se:.p$}")
+    } else {
+        format!("{v:.p$}")
+    }
+}
+
+/// The comparisons as one markdown table a step and rate.
+pub fn steps_table(comparisons: &[StepComparison]) -> String {
+    let mut s = String::new();
+    for c in comparisons {
+        s += &format!(
+            "\n### {}/min, dt = {:e} s against {:e} s\n\n{} against {}\n\n| observable | dt = {:e} s | dt = {:e} s | z |\n|---|---|---|---|\n",
+            c.rate_per_min, c.dt, c.reference_dt, c.source, c.reference_source, c.reference_dt, c.dt
+        );
+        for r in &c.rows {
+            s += &format!(
+                "| {} | {} | {} | {} |\n",
+                r.name,
+                cell(r.reference, r.reference_se),
+                cell(r.value, r.se),
+                r.z.map_or("-".into(), |z| format!("{z:+.2}"))
+            );
+        }
+        if let Some((name, z)) = &c.worst {
+            s += &format!("\nlargest |z|: {:.2} ({name})\n", z.abs());
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(rate: f64, dt: f64, values: &[(&str, f64, f64)]) -> RunValues {
+        RunValues {
+            source: format!("r{rate}-{dt}"),
+            rate_per_min: rate,
+            dt,
+            values: values
+                .iter()
+                .map(|&(n, v, se)| Value {
+                    name: n.into(),
+                    value: v,
+                    se,
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn z_is_the_difference_over_the_combined_error_and_each_rate_has_its_reference() {
+        let runs = [
+            run(600.0, 1e-5, &[("a", 1.0, 0.3), ("b", 2.0, f64::NAN)]),
+            run(600.0, 1e-4, &[("a", 1.5, 0.4), ("b", 3.0, 0.1)]),
+            run(6000.0, 1e-5, &[("a", 0.0, 0.1)]),
+            run(6000.0, 5e-5, &[("a", -0.2, 0.0)]),
+        ];
+        let c = compare_steps(&runs).unwrap();
+        assert_eq!(c.len(), 2);
+        assert_eq!((c[0].rate_per_min, c[0].dt), (600.0, 1e-4));
+        assert_eq!(c[0].rows[0].z, Some(0.5 / 0.5));
+        assert_eq!(c[0].rows[1].z, None, "no error bar on the reference");
+        assert_eq!(c[1].rows[0].z, Some(-2.0));
+        assert_eq!(c[1].worst, Some(("a".into(), -2.0)));
+        assert!(compare_steps(&runs[..1]).is_err());
+    }
+
+    #[test]
+    fn batch_means_give_the_error_of_a_mean_of_independent_samples() {
+        // A square wave of period 2 samples: every batch has the mean 0.5.
+        let x: Vec<f64> = (0..2000).map(|k| (k % 2) as f64).collect();
+        let (m, se) = batch_mean(&x);
+        assert_eq!(m, 0.5);
+        assert_eq!(se, 0.0);
+        let (_, se) = batch_mean(&x[..10]);
+        assert!(se.is_nan(), "fewer samples than batches");
+    }
+}
