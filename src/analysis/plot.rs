@@ -819,3 +819,90 @@ mod tests {
         assert_eq!((s.top, s.saturated), (QUIVER_CLIP * 1e-2, 0));
     }
 }
+
+/// One time step of the speed-against-error figure: its label, the wall
+/// time of the study at it, and the largest |z| against the reference step
+/// over all observables and over the flow's alone (with the seeds' spread
+/// of the latter, when there are seeds).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepPoint {
+    pub label: String,
+    pub wall_hours: f64,
+    pub worst_all: f64,
+    pub worst_flow: f64,
+    pub flow_spread: Option<f64>,
+}
+
+/// docs/accuracy.md's figure: the largest |z| against the wall time, a
+/// point a step, with the 2-sigma line of the agreement rule.
+pub fn steps_figure(points: &[StepPoint], path: &Path) -> Result<()> {
+    ensure_font();
+    wrap(path, {
+        let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+        (|| -> DynResult {
+            root.fill(&WHITE)?;
+            let x1 = points.iter().map(|p| p.wall_hours).fold(1.0, f64::max) * 1.15;
+            let y1 = points
+                .iter()
+                .map(|p| p.worst_all.max(p.worst_flow + p.flow_spread.unwrap_or(0.0)))
+                .filter(|v| v.is_finite())
+                .fold(3.0, f64::max)
+                * 1.15;
+            let mut chart = linear_chart(
+                &root,
+                "Speed against error: the paper's study at larger steps",
+                (0.0..x1, 0.0..y1),
+                (
+                    "wall time of the study (core-hours)",
+                    "largest |z| against dt = 1e-5 s",
+                ),
+            )?;
+            chart
+                .draw_series(LineSeries::new([(0.0, 2.0), (x1, 2.0)], BLACK.mix(0.5)))?
+                .label("|z| = 2 (the agreement rule)")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.5)));
+            let (all, flow) = (RUN_COLORS[0], RUN_COLORS[1]);
+            chart
+                .draw_series(
+                    points
+                        .iter()
+                        .filter(|p| p.worst_all.is_finite())
+                        .map(|p| Circle::new((p.wall_hours, p.worst_all), 6, all.filled())),
+                )?
+                .label("all observables")
+                .legend(move |(x, y)| Circle::new((x + 10, y), 6, all.filled()));
+            chart
+                .draw_series(
+                    points.iter().filter(|p| p.worst_flow.is_finite()).map(|p| {
+                        TriangleMarker::new((p.wall_hours, p.worst_flow), 8, flow.filled())
+                    }),
+                )?
+                .label("the flow's (Table 2, lines, levels, events)")
+                .legend(move |(x, y)| TriangleMarker::new((x + 10, y), 8, flow.filled()));
+            for p in points {
+                if let Some(s) = p.flow_spread {
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        vec![
+                            (p.wall_hours, p.worst_flow - s),
+                            (p.wall_hours, p.worst_flow + s),
+                        ],
+                        flow.stroke_width(2),
+                    )))?;
+                }
+                let y = if p.worst_all.is_finite() {
+                    p.worst_all
+                } else {
+                    p.worst_flow
+                };
+                chart.draw_series(std::iter::once(Text::new(
+                    p.label.clone(),
+                    (p.wall_hours, y),
+                    (FONT, 14).into_font(),
+                )))?;
+            }
+            legend(&mut chart)?;
+            root.present()?;
+            Ok(())
+        })()
+    })
+}

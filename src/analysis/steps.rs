@@ -323,6 +323,71 @@ pub fn compare_steps(runs: &[RunValues]) -> Result<Vec<StepComparison>> {
     Ok(out)
 }
 
+/// Whether an observable is the flow's (Table 2, the lines, the levels,
+/// the events) rather than the packing's (contacts, overlap): the two break
+/// at different steps, for different reasons.
+pub fn is_flow(name: &str) -> bool {
+    !(name.contains("overlap") || name.contains("coordination") || name.contains("wall contacts"))
+}
+
+/// The run names of the study's folders and exports: `dtDT-rRATE`.
+pub fn run_name(dt: f64, rate: f64) -> String {
+    format!("dt{dt:e}-r{rate}")
+}
+
+/// The points of docs/accuracy.md's figure, a step each: the largest |z|
+/// over the rates (all observables, and the flow's), and the wall time of
+/// the study's runs at that step (`wall`: run name and seconds), with the
+/// rates it counts in the label when not all of them have one. The
+/// reference step is the point at z = 0.
+pub fn step_points(
+    comparisons: &[StepComparison],
+    wall: &[(String, f64)],
+) -> Vec<super::plot::StepPoint> {
+    let mut dts: Vec<f64> = comparisons.iter().map(|c| c.dt).collect();
+    dts.extend(comparisons.iter().map(|c| c.reference_dt));
+    dts.sort_by(f64::total_cmp);
+    dts.dedup();
+    let mut rates: Vec<f64> = comparisons.iter().map(|c| c.rate_per_min).collect();
+    rates.sort_by(f64::total_cmp);
+    rates.dedup();
+    dts.iter()
+        .map(|&dt| {
+            let of: Vec<&StepComparison> = comparisons.iter().filter(|c| c.dt == dt).collect();
+            let worst = |flow_only: bool| {
+                if of.is_empty() {
+                    return 0.0;
+                }
+                of.iter()
+                    .flat_map(|c| &c.rows)
+                    .filter(|r| !flow_only || is_flow(&r.name))
+                    .filter_map(|r| r.z.map(f64::abs))
+                    .fold(f64::NAN, f64::max)
+            };
+            let timed: Vec<f64> = rates
+                .iter()
+                .filter_map(|&r| {
+                    let name = run_name(dt, r);
+                    wall.iter().find(|(n, _)| *n == name).map(|(_, s)| *s)
+                })
+                .collect();
+            let label = if timed.len() == rates.len() {
+                format!("{dt:e} s")
+            } else {
+                format!("{dt:e} s ({} of {} rates)", timed.len(), rates.len())
+            };
+            super::plot::StepPoint {
+                label,
+                wall_hours: timed.iter().sum::<f64>() / 3600.0,
+                worst_all: worst(false),
+                worst_flow: worst(true),
+                flow_spread: None,
+            }
+        })
+        .filter(|p| p.wall_hours > 0.0)
+        .collect()
+}
+
 /// A number with its error bar, for the table.
 fn cell(v: f64, se: f64) -> String {
     if !v.is_finite() {
@@ -361,8 +426,18 @@ pub fn steps_table(comparisons: &[StepComparison]) -> String {
             );
         }
         if let Some((name, z)) = &c.worst {
-            s += &format!("\nlargest |z|: {:.2} ({name})\n", z.abs());
+            s += &format!("\nlargest |z|: {:.2} ({name})", z.abs());
         }
+        let flow = c
+            .rows
+            .iter()
+            .filter(|r| is_flow(&r.name))
+            .filter_map(|r| r.z.map(|z| (z.abs(), &r.name)))
+            .max_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some((z, name)) = flow {
+            s += &format!("; of the flow's: {z:.2} ({name})");
+        }
+        s += "\n";
     }
     s
 }

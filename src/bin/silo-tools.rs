@@ -333,6 +333,14 @@ struct StepsArgs {
     /// Print JSON instead of the table.
     #[arg(long)]
     json: bool,
+    /// Draw the largest |z| of each step against the study's wall time to
+    /// this PNG (needs --wall).
+    #[arg(long, value_name = "FILE", requires = "wall")]
+    plot: Option<PathBuf>,
+    /// The runs' wall times: lines `dtDT-rRATE SECONDS ...`
+    /// (tools/accuracy-data.sh writes docs/accuracy/data/wall.txt).
+    #[arg(long, value_name = "FILE")]
+    wall: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -474,6 +482,26 @@ fn steps_cmd(a: StepsArgs) -> Result<()> {
         .map(|p| steps::run_values(p, &spec))
         .collect::<Result<Vec<_>>>()?;
     let comparisons = steps::compare_steps(&runs)?;
+    if let (Some(png), Some(wall)) = (&a.plot, &a.wall) {
+        let text =
+            silo::io::read_text(wall, silo::io::MAX_YAML_BYTES).map_err(AnalysisError::new)?;
+        let mut times = Vec::new();
+        for (k, line) in text.lines().enumerate() {
+            let mut w = line.split_whitespace();
+            let (Some(name), Some(secs)) = (w.next(), w.next()) else {
+                continue;
+            };
+            let secs: f64 = secs.parse().map_err(|_| {
+                AnalysisError::new(format!(
+                    "{}:{}: `{secs}` is not a number of seconds",
+                    wall.display(),
+                    k + 1
+                ))
+            })?;
+            times.push((name.to_string(), secs));
+        }
+        plot::steps_figure(&steps::step_points(&comparisons, &times), png)?;
+    }
     if a.json {
         return json(&comparisons);
     }
