@@ -790,6 +790,26 @@ fn odd_rows_non_regular_files_and_non_finite_frames_are_refused() {
         !ok && err.contains("is not finite") && err.contains("a field of it would be NaN"),
         "{err}"
     );
+    // A plot or curve whose name is a link is not written through it.
+    let log = dir.join("slow.csv");
+    slow_log(&log, "600", 3);
+    let outside = dir.join("outside.txt");
+    std::fs::write(&outside, "keep").unwrap();
+    for name in ["fig5.png", "acf.csv"] {
+        let plots = dir.join(format!("plots-{name}"));
+        std::fs::create_dir_all(&plots).unwrap();
+        std::os::unix::fs::symlink(&outside, plots.join(name)).unwrap();
+        let (ok, _, err) = tools(&[
+            "spectra",
+            log.to_str().unwrap(),
+            "--from",
+            "100",
+            "--plots",
+            plots.to_str().unwrap(),
+        ]);
+        assert!(!ok && err.contains("is a symbolic link"), "{name}: {err}");
+        assert_eq!(std::fs::read_to_string(&outside).unwrap(), "keep");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

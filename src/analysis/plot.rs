@@ -392,6 +392,7 @@ fn overlay_figure(
             .collect()
     };
     wrap(path, {
+        crate::io::out_path::check_output(path).map_err(AnalysisError::new)?;
         let root = BitMapBackend::new(path, (1200, 900)).into_drawing_area();
         (|| -> DynResult {
             root.fill(&WHITE)?;
@@ -430,6 +431,7 @@ pub fn spectra_plots(a: &SpectraAnalysis, log: &Log, dir: &Path) -> Result<()> {
 
     let p = dir.join("fig2.png");
     wrap(&p, {
+        crate::io::out_path::check_output(&p).map_err(AnalysisError::new)?;
         let root = BitMapBackend::new(&p, (1200, 900)).into_drawing_area();
         (|| -> DynResult {
             root.fill(&WHITE)?;
@@ -459,6 +461,7 @@ pub fn spectra_plots(a: &SpectraAnalysis, log: &Log, dir: &Path) -> Result<()> {
 
     let p = dir.join("fig4.png");
     wrap(&p, {
+        crate::io::out_path::check_output(&p).map_err(AnalysisError::new)?;
         let root = BitMapBackend::new(&p, (1200, 900)).into_drawing_area();
         (|| -> DynResult {
             root.fill(&WHITE)?;
@@ -514,6 +517,7 @@ pub fn spectra_plots(a: &SpectraAnalysis, log: &Log, dir: &Path) -> Result<()> {
             "Fig. 6"
         };
         wrap(&p, {
+            crate::io::out_path::check_output(&p).map_err(AnalysisError::new)?;
             let root = BitMapBackend::new(&p, (1200, 900)).into_drawing_area();
             (|| -> DynResult {
                 root.fill(&WHITE)?;
@@ -641,6 +645,7 @@ pub fn quiver_plot(
         frame.info.time, arrow_len, vref, arrow_scale.label(), clipped, clip, fastest
     );
     wrap(path, {
+        crate::io::out_path::check_output(path).map_err(AnalysisError::new)?;
         let root = BitMapBackend::new(path, pixel_size(y1 - y0, z1 - z0)).into_drawing_area();
         (|| -> DynResult {
             root.fill(&WHITE)?;
@@ -743,6 +748,7 @@ pub fn speed_map(field: &CoarseField, title: &str, scale: ArrowScale, path: &Pat
     let title = format!("{title}  (white = no particles)");
     let (w, h) = pixel_size(y1 - y0, z1 - z0);
     wrap(path, {
+        crate::io::out_path::check_output(path).map_err(AnalysisError::new)?;
         let root = BitMapBackend::new(path, (w + 150, h)).into_drawing_area();
         (|| -> DynResult {
             root.fill(&WHITE)?;
@@ -838,6 +844,7 @@ pub struct StepPoint {
 pub fn steps_figure(points: &[StepPoint], path: &Path) -> Result<()> {
     ensure_font();
     wrap(path, {
+        crate::io::out_path::check_output(path).map_err(AnalysisError::new)?;
         let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
         (|| -> DynResult {
             root.fill(&WHITE)?;

@@ -43,6 +43,8 @@ pub fn write_fields(
         let what = what.to_string();
         move |err: hdf5::Error| fail(format!("cannot write {what}: {err}"))
     };
+    // A new regular file (a link at the name is replaced, not followed).
+    super::out_path::fresh_file(path).map_err(fail)?;
     let file = hdf5::File::create(path).map_err(e("file"))?;
     let text = |s: &str| -> Result<VarLenUnicode, IoError> {
         s.parse::<VarLenUnicode>()
