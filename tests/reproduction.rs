@@ -1,19 +1,21 @@
-//! The committed reproduction data reproduce the committed summary: the
-//! logs under docs/reproduction/data, run through `silo-tools compare` with
-//! the committed options, give docs/reproduction/data/summary.json (numbers
-//! to a relative 1e-9: the FFT's rounding may differ between CPUs).
+//! The committed data reproduce the committed summaries: the logs under
+//! docs/reproduction/data, run through `silo-tools compare` with the
+//! committed options, give docs/reproduction/data/summary.json, and those
+//! under docs/accuracy/data, through `silo-tools steps`, give
+//! docs/accuracy/data/steps.json (numbers to a relative 1e-9: the FFT's
+//! rounding may differ between CPUs).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 const TOOLS: &str = env!("CARGO_BIN_EXE_silo-tools");
 
-fn data() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/reproduction/data")
+fn data(what: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(what)
 }
 
 /// Differences between two JSON trees, numbers compared to a relative
-/// tolerance; `source` (a file path) is skipped.
+/// tolerance; `source` and `reference_source` (file paths) are skipped.
 fn diff(a: &serde_json::Value, b: &serde_json::Value, at: &str, out: &mut Vec<String>) {
     use serde_json::Value::*;
     match (a, b) {
@@ -25,7 +27,7 @@ fn diff(a: &serde_json::Value, b: &serde_json::Value, at: &str, out: &mut Vec<St
         }
         (Object(x), Object(y)) => {
             for (k, v) in x {
-                if k == "source" {
+                if k.ends_with("source") {
                     continue;
                 }
                 match y.get(k) {
@@ -49,25 +51,25 @@ fn diff(a: &serde_json::Value, b: &serde_json::Value, at: &str, out: &mut Vec<St
     }
 }
 
-#[test]
-fn the_committed_logs_reproduce_the_committed_summary() {
-    let dir = data();
-    let summary = dir.join("summary.json");
+/// `silo-tools COMMAND` on the logs of `dir` with the options of
+/// `dir/NAME.args` gives `dir/NAME.json`.
+fn recomputes(dir: &Path, command: &str, name: &str) {
+    let summary = dir.join(format!("{name}.json"));
     assert!(summary.exists(), "{} is missing", summary.display());
-    let args: Vec<String> = std::fs::read_to_string(dir.join("summary.args"))
+    let args: Vec<String> = std::fs::read_to_string(dir.join(format!("{name}.args")))
         .unwrap()
         .lines()
         .map(str::to_owned)
         .filter(|l| !l.is_empty())
         .collect();
-    let mut logs: Vec<PathBuf> = std::fs::read_dir(&dir)
+    let mut logs: Vec<PathBuf> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.to_string_lossy().ends_with(".csv.xz"))
         .collect();
     logs.sort();
     assert!(!logs.is_empty(), "no logs under {}", dir.display());
-    let tmp = std::env::temp_dir().join(format!("silo-repro-{}", std::process::id()));
+    let tmp = std::env::temp_dir().join(format!("silo-repro-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&tmp).unwrap();
     let mut plain = Vec::new();
     for log in &logs {
@@ -88,7 +90,7 @@ fn the_committed_logs_reproduce_the_committed_summary() {
     }
     // The order of the committed summary: the export script's glob order.
     let out = Command::new(TOOLS)
-        .arg("compare")
+        .arg(command)
         .args(&plain)
         .args(&args)
         .arg("--json")
@@ -103,11 +105,22 @@ fn the_committed_logs_reproduce_the_committed_summary() {
     let then: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
     let mut d = Vec::new();
-    diff(&then, &now, "summary", &mut d);
+    diff(&then, &now, name, &mut d);
     let _ = std::fs::remove_dir_all(&tmp);
     assert!(
         d.is_empty(),
         "the logs no longer give the summary:\n{}",
         d.join("\n")
     );
+}
+
+#[test]
+fn the_committed_logs_reproduce_the_committed_summary() {
+    recomputes(&data("docs/reproduction/data"), "compare", "summary");
+}
+
+/// The speed-against-error table of docs/accuracy.md.
+#[test]
+fn the_committed_step_logs_reproduce_the_committed_table() {
+    recomputes(&data("docs/accuracy/data"), "steps", "steps");
 }
