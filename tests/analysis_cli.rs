@@ -899,3 +899,106 @@ fn steps_sets_each_observable_of_a_larger_step_against_the_reference() {
     assert!(!ok && err.contains("bare.csv: no `# dt=` header"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--difference` and `--lag-scan` on a log whose force changes as the
+/// speed did 40 ms before (dF/dt(t) = V(t - 0.04 s) exactly, in forward
+/// differences): the scan peaks at s = +0.04 s with rho = 1, the window
+/// line and the JSON name the scheme and its pairing.
+#[test]
+fn difference_schemes_and_the_lag_scan_find_a_pure_delay() {
+    let dir = scratch("cli_lag");
+    let n = 60_001;
+    let dt = 1e-3;
+    let t = times(n, dt);
+    let noise = gauss(&mut rng(11), n);
+    let mut v = vec![0.0; n];
+    for k in 1..n {
+        v[k] = 0.8 * v[k - 1] + noise[k];
+    }
+    let speed: Vec<f64> = v.iter().map(|x| 1e-2 + 1e-3 * x).collect();
+    let lag = 40;
+    let mut force = vec![40.0; n];
+    for k in 0..n - 1 {
+        let past = if k >= lag { speed[k - lag] } else { speed[0] };
+        force[k + 1] = force[k] + past * dt;
+    }
+    let log = dir.join("delay.csv");
+    std::fs::write(&log, log_text(&["rate_per_min=600"], &t, &force, &speed)).unwrap();
+    let plots = dir.join("plots");
+    let (ok, out, err) = tools(&[
+        "spectra",
+        log.to_str().unwrap(),
+        "--from",
+        "0",
+        "--difference",
+        "forward",
+        "--lag-scan",
+        "0.1",
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let r: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(r["difference"], "forward");
+    assert_eq!(r["derivative_interval"], 1e-3);
+    let scan = r["lag_scan"].as_array().unwrap();
+    assert_eq!(scan.len(), 201);
+    let best = scan
+        .iter()
+        .max_by(|a, b| {
+            a["value"]
+                .as_f64()
+                .unwrap()
+                .total_cmp(&b["value"].as_f64().unwrap())
+        })
+        .unwrap();
+    assert!(
+        (best["lag"].as_f64().unwrap() - 0.04).abs() < 1e-9,
+        "{best}"
+    );
+    assert!(
+        (best["value"].as_f64().unwrap() - 1.0).abs() < 1e-9,
+        "{best}"
+    );
+    assert!(best["se"].as_f64().unwrap() < 1e-9, "{best}");
+    // The table says the scheme; --plots draws the scan.
+    let (ok, out, err) = tools(&[
+        "spectra",
+        log.to_str().unwrap(),
+        "--from",
+        "0",
+        "--difference",
+        "backward",
+        "--lag-scan",
+        "0.1",
+        "--plots",
+        plots.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains(
+            "backward difference over dt = 1.0000e-3 s (dF over [t - dt, t]), against V(t)"
+        ),
+        "{out}"
+    );
+    assert!(out.contains("largest |rho| +1.000"), "{out}");
+    assert!(plots.join("lag-scan.png").exists());
+    // compare and events take the scheme too.
+    let (ok, out, err) = tools(&[
+        "compare",
+        log.to_str().unwrap(),
+        "--from",
+        "0",
+        "--difference",
+        "forward",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("1.000e-3"), "{out}");
+    let (ok, out, err) = tools(&["events", log.to_str().unwrap(), "--difference", "forward"]);
+    assert!(ok && out.contains("forward difference"), "{err}{out}");
+    let (ok, _, err) = tools(&["spectra", log.to_str().unwrap(), "--lag-scan", "0"]);
+    assert!(
+        !ok && err.contains("--lag-scan must be a positive time"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

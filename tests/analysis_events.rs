@@ -114,6 +114,7 @@ fn spec_check_and_table() {
         let e = EventSpec {
             threshold,
             dead_time,
+            ..EventSpec::default()
         }
         .check()
         .unwrap_err();
@@ -130,7 +131,7 @@ fn spec_check_and_table() {
     assert_eq!(lines.len(), 3 + found.events.len(), "{table}");
     assert!(
         lines[0].starts_with(
-            "log.csv: t = 60.0000 .. 79.9990 s, dt = 1.000e-3 s, derivative over 2 dt"
+            "log.csv: t = 60.0000 .. 79.9990 s, dt = 1.000e-3 s, derivative: central difference over 2 dt"
         ),
         "{table}"
     );

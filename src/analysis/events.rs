@@ -2,7 +2,8 @@
 //! paper's Fig. 2A, each with its size and the lag to the nearest `<V>` peak.
 //!
 //! Definitions (docs/analysis.md repeats them):
-//! - z_k = (dF/dt_k - mean) / std over the window (central differences);
+//! - z_k = (dF/dt_k - mean) / std over the window (central differences, or
+//!   the scheme of `EventSpec::difference`);
 //! - samples with z_k > `threshold` are candidates; candidates closer than
 //!   `dead_time` to the previous one belong to the same event;
 //! - the event time is that of the largest dF/dt in the event;
@@ -13,7 +14,7 @@
 //!   paper's "pre-increase of velocity").
 
 use super::error::{AnalysisError, Result};
-use super::series::{central_derivative, Series};
+use super::series::{Difference, Series};
 use super::stats::{mean, sample_std_dev, std_dev};
 use serde::Serialize;
 
@@ -28,6 +29,9 @@ pub struct EventSpec {
     /// Exceedances closer than this, s, are one event. Default 0.5 s, well
     /// below the paper's 10 s between t1 and t2, above one collision cascade.
     pub dead_time: f64,
+    /// How d<F>/dt is taken (the event's time is the sample its largest
+    /// difference pairs with).
+    pub difference: Difference,
 }
 
 impl Default for EventSpec {
@@ -35,6 +39,7 @@ impl Default for EventSpec {
         Self {
             threshold: 5.0,
             dead_time: 0.5,
+            difference: Difference::Central,
         }
     }
 }
@@ -75,7 +80,7 @@ pub struct Event {
 /// threshold is measured in (so a report states them as found).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Events {
-    /// Interval of the central difference, 2 dt, s.
+    /// Interval one difference spans (2 dt central, dt forward or backward), s.
     pub derivative_interval: f64,
     /// Mean of `d<F>/dt` over the window, 1/s (NaN for a window too short
     /// for a derivative).
@@ -93,13 +98,13 @@ impl Events {
     /// the threshold of `spec` was measured in, and a line per event.
     pub fn to_table(&self, source: &str, s: &Series, spec: &EventSpec) -> String {
         let mut out = format!(
-            "{}: t = {:.4} .. {:.4} s, dt = {:.3e} s{}, derivative over 2 dt = {:.3e} s\n",
+            "{}: t = {:.4} .. {:.4} s, dt = {:.3e} s{}, derivative: {}\n",
             source,
             s.t0,
             s.time(s.len() - 1),
             s.dt,
             s.sampling_note(),
-            self.derivative_interval
+            spec.difference.describe(s.dt)
         );
         out.push_str(&format!(
             "d<F>/dt mean {:.4e} std {:.4e} 1/s; threshold {} std = {:.4e} 1/s; dead time {} s: {} events\n",
@@ -185,10 +190,11 @@ pub struct Spacing {
 
 /// Finds impulse events in a window.
 pub fn find_events(s: &Series, spec: &EventSpec) -> Events {
-    let d = central_derivative(&s.force, s.dt);
+    let diff = spec.difference;
+    let d = diff.derivative(&s.force, s.dt);
     let (m, sd) = (mean(&d), std_dev(&d));
     let mut found = Events {
-        derivative_interval: 2.0 * s.dt,
+        derivative_interval: diff.span() as f64 * s.dt,
         rate_mean: m,
         rate_std: sd,
         rate_threshold: m + spec.threshold * sd,
@@ -198,8 +204,9 @@ pub fn find_events(s: &Series, spec: &EventSpec) -> Events {
     if d.is_empty() || sd <= 0.0 {
         return found;
     }
-    // d[j] is the derivative at sample j + 1.
-    let time_d = |j: usize| s.time(j + 1);
+    // d[j] pairs with sample j + first (the scheme's pairing).
+    let first = diff.paired(s.len()).start;
+    let time_d = |j: usize| s.time(j + first);
     let dead = (spec.dead_time / s.dt).round() as usize;
     let mut groups: Vec<(usize, usize)> = Vec::new();
     for (j, &v) in d.iter().enumerate() {
@@ -224,8 +231,8 @@ pub fn find_events(s: &Series, spec: &EventSpec) -> Events {
                 end += 1;
             }
             // The rise spans derivative samples start..=end, i.e. series samples
-            // start .. end + 2 (a central difference at j+1 uses j and j+2).
-            let (i0, i1) = (start, end + 2);
+            // start .. end + span (difference j uses samples j and j + span).
+            let (i0, i1) = (start, end + diff.span());
             let time = time_d(jmax);
             let v_peak_lag = v_peaks
                 .iter()

@@ -467,9 +467,14 @@ pub fn spectra_plots(a: &SpectraAnalysis, log: &Log, dir: &Path) -> Result<()> {
             root.fill(&WHITE)?;
             let (up, down) = root.split_vertically(450);
             let dt2 = a.report.derivative_interval;
+            let scheme = match a.report.difference {
+                super::series::Difference::Central => "central",
+                super::series::Difference::Forward => "forward",
+                super::series::Difference::Backward => "backward",
+            };
             line_panel(
                 &up,
-                &format!("Fig. 4  d<F>/dt (central difference over {dt2:.3e} s), {label}"),
+                &format!("Fig. 4  d<F>/dt ({scheme} difference over {dt2:.3e} s), {label}"),
                 "t (s)",
                 "d<F>/dt (1/s)",
                 &decimate(ti, &a.dforce, BUCKETS),
@@ -547,7 +552,67 @@ pub fn spectra_plots(a: &SpectraAnalysis, log: &Log, dir: &Path) -> Result<()> {
             })()
         })?;
     }
+    if let Some(scan) = &a.report.lag_scan {
+        lag_scan_plot(
+            scan,
+            &a.report.difference.describe(a.report.dt),
+            label,
+            &dir.join("lag-scan.png"),
+        )?;
+    }
     Ok(())
+}
+
+/// rho(dF/dt(t + s), V(t)) against s, with the sub-windows' error band.
+fn lag_scan_plot(
+    scan: &[super::report::LagPoint],
+    scheme: &str,
+    label: &str,
+    path: &Path,
+) -> Result<()> {
+    let line = |f: fn(&super::report::LagPoint) -> f64| -> Vec<(f64, f64)> {
+        scan.iter()
+            .map(|p| (p.lag, f(p)))
+            .filter(|p| p.1.is_finite())
+            .collect()
+    };
+    let mid = line(|p| p.value);
+    let lo = line(|p| p.value - p.se);
+    let hi = line(|p| p.value + p.se);
+    wrap(path, {
+        crate::io::out_path::check_output(path).map_err(AnalysisError::new)?;
+        let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
+        (|| -> DynResult {
+            root.fill(&WHITE)?;
+            let x0 = scan.first().map_or(-1.0, |p| p.lag);
+            let x1 = scan.last().map_or(1.0, |p| p.lag);
+            let all: Vec<(f64, f64)> = lo.iter().chain(&hi).copied().collect();
+            let (y0, y1) = range(&all);
+            let mut chart = linear_chart(
+                &root,
+                &format!("rho(dF/dt(t + s), V(t)), {label}"),
+                (x0..x1, y0..y1),
+                (
+                    "s (s): > 0, the force's change after the velocity sample",
+                    "rho",
+                ),
+            )?;
+            let c = RUN_COLORS[0];
+            chart
+                .draw_series(LineSeries::new(mid, c.stroke_width(2)))?
+                .label(scheme.to_string())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                });
+            for band in [lo, hi] {
+                chart.draw_series(LineSeries::new(band, c.mix(0.4)))?;
+            }
+            chart.draw_series(LineSeries::new([(0.0, y0), (0.0, y1)], BLACK.mix(0.3)))?;
+            legend(&mut chart)?;
+            root.present()?;
+            Ok(())
+        })()
+    })
 }
 
 /// Colour ramp (dark blue - teal - yellow) for a value in [0, 1].

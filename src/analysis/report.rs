@@ -4,7 +4,7 @@
 use super::error::{AnalysisError, Result};
 use super::multitaper::{detect, sine_multitaper, Detection, DEFAULT_FALSE_ALARM, DEFAULT_TAPERS};
 use super::regime::{classify, Classification};
-use super::series::{central_derivative, sampling_note, window, Log, Series, WindowSpec};
+use super::series::{sampling_note, window, Difference, Log, Series, WindowSpec};
 use super::spectrum::{acf, ccf, fundamental, periodogram, Fundamental, PeakSpec, Spectrum};
 use super::stats::{detrended, mean, pearson, std_dev};
 use super::trend::{trend, Trend, DEFAULT_TREND_BATCHES};
@@ -34,6 +34,11 @@ pub struct SpectraSpec {
     pub ccf_max_lag: f64,
     /// Batches of the stationarity test (`trend`).
     pub trend_batches: usize,
+    /// How d<F>/dt and d<V>/dt are taken, and paired with <V>.
+    pub difference: Difference,
+    /// The lag scan rho(dF/dt(t + s), V(t)) for |s| up to this, s (None:
+    /// not computed).
+    pub lag_scan: Option<f64>,
 }
 
 /// Default `ccf_max_lag`, s: longer than the force-velocity cycles of the
@@ -51,6 +56,8 @@ impl Default for SpectraSpec {
             uncertainty: UncertaintySpec::default(),
             ccf_max_lag: DEFAULT_CCF_MAX_LAG,
             trend_batches: DEFAULT_TREND_BATCHES,
+            difference: Difference::Central,
+            lag_scan: None,
         }
     }
 }
@@ -99,6 +106,11 @@ impl SpectraSpec {
                 "--ccf-max-lag must be a positive time in s, got {}",
                 self.ccf_max_lag
             ));
+        }
+        if let Some(s) = self.lag_scan {
+            if !(s.is_finite() && s > 0.0) {
+                return bad(format!("--lag-scan must be a positive time in s, got {s}"));
+            }
         }
         if !(3..=10_000).contains(&self.trend_batches) {
             return bad(format!(
@@ -242,7 +254,10 @@ pub struct SpectraReport {
     /// Samples of the grid behind each sample: 1, or the block length of
     /// `--average` (the series are then block means over `dt`).
     pub averaged: usize,
-    /// Interval spanned by one central difference, 2 dt, s.
+    /// How the derivatives were taken and paired with <V>.
+    pub difference: Difference,
+    /// Interval spanned by one difference (2 dt central, dt forward or
+    /// backward), s.
     pub derivative_interval: f64,
     /// `<F>`.
     pub force: Moments,
@@ -289,6 +304,37 @@ pub struct SpectraReport {
     pub force_speed_ccf: ForceSpeedCcf,
     /// Flow regime and the reason.
     pub regime: Classification,
+    /// rho(dF/dt(t + s), V(t)) against s, when asked for (`--lag-scan`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lag_scan: Option<Vec<LagPoint>>,
+}
+
+/// One lag of the scan: rho(dF/dt(t + s), V(t)) over the window, with the
+/// spread of the sub-windows' values over sqrt(K) as its error bar.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LagPoint {
+    /// s, in s: > 0, the force's change after the velocity sample.
+    pub lag: f64,
+    pub value: f64,
+    pub se: f64,
+}
+
+/// rho(d[k + j], v[k]) for j = -max .. max, over the overlapping part of
+/// `d` and `v` (aligned: d[k] pairs with v[k]).
+pub fn lag_scan_values(d: &[f64], v: &[f64], max: usize) -> Vec<f64> {
+    let n = d.len().min(v.len());
+    let max = max.min(n.saturating_sub(2));
+    (0..=2 * max)
+        .map(|i| {
+            let j = i as isize - max as isize;
+            let m = n - j.unsigned_abs();
+            if j >= 0 {
+                pearson(&d[j as usize..j as usize + m], &v[..m])
+            } else {
+                pearson(&d[..m], &v[j.unsigned_abs()..j.unsigned_abs() + m])
+            }
+        })
+        .collect()
 }
 
 /// The report together with the curves behind it (for plots and CSV output).
@@ -326,20 +372,25 @@ fn smoothed(x: &[f64], dt: f64, spec: &SpectraSpec) -> (Spectrum, Option<Detecti
     (mt, d)
 }
 
-/// The derivatives of a window and the four series aligned on its interior
-/// samples.
-fn derivatives(s: &Series) -> (Vec<f64>, Vec<f64>) {
+/// The derivatives of a window by the scheme `diff`.
+fn derivatives(s: &Series, diff: Difference) -> (Vec<f64>, Vec<f64>) {
     (
-        central_derivative(&s.force, s.dt),
-        central_derivative(&s.speed, s.dt),
+        diff.derivative(&s.force, s.dt),
+        diff.derivative(&s.speed, s.dt),
     )
 }
 
-fn aligned<'a>(s: &'a Series, dforce: &'a [f64], dspeed: &'a [f64]) -> Aligned<'a> {
-    let n = s.len();
+/// The four series aligned on the samples the derivatives pair with.
+fn aligned<'a>(
+    s: &'a Series,
+    dforce: &'a [f64],
+    dspeed: &'a [f64],
+    diff: Difference,
+) -> Aligned<'a> {
+    let at = diff.paired(s.len());
     Aligned {
-        force: &s.force[1..n - 1],
-        speed: &s.speed[1..n - 1],
+        force: &s.force[at.clone()],
+        speed: &s.speed[at],
         dforce,
         dspeed,
     }
@@ -354,9 +405,10 @@ fn force_speed_ccf(s: &Series, max_lag: usize) -> Vec<f64> {
 pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
     let series = window(log, &spec.window)?;
     let dt = series.dt;
-    let (dforce, dspeed) = derivatives(&series);
-    // The derivatives live at the interior samples 1 .. n-2: correlate with V there.
-    let v_inner = &series.speed[1..series.len() - 1];
+    let diff = spec.difference;
+    let (dforce, dspeed) = derivatives(&series, diff);
+    // Each difference is paired with one sample of V (the scheme's).
+    let v_inner = &series.speed[diff.paired(series.len())];
     let rho_df_v = pearson(&dforce, v_inner);
     let rho_df_dv = pearson(&dforce, &dspeed);
     let acf_force = acf(&series.force);
@@ -381,6 +433,8 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
     let mut subwindows = Vec::new();
     let max_lag = (spec.ccf_max_lag / dt).round() as usize;
     let mut sub_ccf = Vec::new();
+    let scan_lags = spec.lag_scan.map(|s| (s / dt).round() as usize);
+    let mut sub_scans = Vec::new();
     if k >= 2 && part >= super::series::MIN_SAMPLES {
         for j in 0..k {
             let sub = Series {
@@ -391,8 +445,12 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
                 force: series.force[j * part..(j + 1) * part].to_vec(),
                 speed: series.speed[j * part..(j + 1) * part].to_vec(),
             };
-            let (df, dv) = derivatives(&sub);
-            sub_stats.push(statistics(&aligned(&sub, &df, &dv)));
+            let (df, dv) = derivatives(&sub, diff);
+            let a = aligned(&sub, &df, &dv, diff);
+            if let Some(m) = scan_lags {
+                sub_scans.push(lag_scan_values(a.dforce, a.speed, m));
+            }
+            sub_stats.push(statistics(&a));
             sub_ccf.push(force_speed_ccf(&sub, max_lag));
             subwindows.push(SubWindow {
                 t_from: sub.t0,
@@ -404,7 +462,27 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
     }
     let ccf_force_speed = force_speed_ccf(&series, max_lag);
     let force_speed_ccf = ForceSpeedCcf::of(&ccf_force_speed, &sub_ccf, dt);
-    let all = aligned(&series, &dforce, &dspeed);
+    let all = aligned(&series, &dforce, &dspeed, diff);
+    let lag_scan = scan_lags.map(|m| {
+        let whole = lag_scan_values(all.dforce, all.speed, m);
+        let half = (whole.len() / 2) as f64;
+        whole
+            .iter()
+            .enumerate()
+            .map(|(i, &value)| {
+                let subs: Vec<f64> = sub_scans.iter().filter_map(|s| s.get(i).copied()).collect();
+                LagPoint {
+                    lag: (i as f64 - half) * dt,
+                    value,
+                    se: if subs.len() >= 2 {
+                        se_of(&subs)
+                    } else {
+                        f64::NAN
+                    },
+                }
+            })
+            .collect()
+    });
     let uncertainty = uncertainty(&all, dt, statistics(&all), &sub_stats, &spec.uncertainty);
     let regime = classify(
         rho_df_v,
@@ -423,7 +501,8 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
         dt,
         resampled: series.resampled,
         averaged: series.averaged,
-        derivative_interval: 2.0 * dt,
+        difference: diff,
+        derivative_interval: diff.span() as f64 * dt,
         force: Moments::of(&series.force),
         speed: Moments::of(&series.speed),
         dforce_dt: Moments::of(&dforce),
@@ -447,6 +526,7 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
         speed_trend: trend(&series.speed, dt, spec.trend_batches),
         force_speed_ccf,
         regime,
+        lag_scan,
     };
     Ok(SpectraAnalysis {
         report,
@@ -617,13 +697,30 @@ impl SpectraReport {
                 sampling_note(self.resampled, self.averaged)
             ),
         );
-        line(
-            "derivative",
-            format!(
-                "central difference over 2 dt = {:.4e} s",
-                self.derivative_interval
-            ),
-        );
+        line("derivative", self.difference.describe(self.dt));
+        if let Some(scan) = &self.lag_scan {
+            let best = scan
+                .iter()
+                .filter(|p| p.value.is_finite())
+                .max_by(|a, b| a.value.abs().total_cmp(&b.value.abs()));
+            let at0 = scan
+                .iter()
+                .min_by(|a, b| a.lag.abs().total_cmp(&b.lag.abs()));
+            if let (Some(b), Some(z)) = (best, at0) {
+                line(
+                    "lag scan",
+                    format!(
+                        "rho(dF/dt(t + s), V(t)): largest |rho| {:+.3} +- {:.3} at s = {:+.4} s, {:+.3} +- {:.3} at s = 0 (|s| <= {:.3} s)",
+                        b.value,
+                        b.se,
+                        b.lag,
+                        z.value,
+                        z.se,
+                        scan.last().map_or(0.0, |p| p.lag)
+                    ),
+                );
+            }
+        }
         let u = &self.uncertainty;
         let pm = |e: &Estimate| format!("{:.5e} +- {:.2e}", e.value, e.se);
         line(

@@ -10,6 +10,7 @@
 //! core may add columns without breaking the tools.
 
 use super::error::{AnalysisError, Result};
+use serde::Serialize;
 use std::path::Path;
 
 /// Column names the analysis reads (everything else in the header is ignored).
@@ -457,6 +458,70 @@ fn grid(log: &Log, spec: &WindowSpec) -> Result<Series> {
     }
 }
 
+/// How d<F>/dt is taken from the samples, and which sample of <V> each
+/// difference is paired with. The paper says neither; the pairing sets
+/// Table 2's rho(dF/dt, V) as much as the physics does (a forward
+/// difference against V at the interval's start is `diff(F)` against
+/// `V[:-1]`, a common way to compute it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Difference {
+    /// (x_{k+1} - x_{k-1}) / 2 dt against V(t_k): centred, over 2 dt.
+    #[default]
+    Central,
+    /// (x_{k+1} - x_k) / dt against V(t_k): dF over [t, t + dt] against V(t).
+    Forward,
+    /// (x_{k+1} - x_k) / dt against V(t_{k+1}): dF over [t - dt, t] against V(t).
+    Backward,
+}
+
+impl Difference {
+    /// The derivative of `x` sampled every `dt`, one value per pair of
+    /// [`Difference::paired`].
+    pub fn derivative(self, x: &[f64], dt: f64) -> Vec<f64> {
+        match self {
+            Difference::Central => central_derivative(x, dt),
+            Difference::Forward | Difference::Backward => {
+                let inv = 1.0 / dt;
+                x.windows(2).map(|w| (w[1] - w[0]) * inv).collect()
+            }
+        }
+    }
+
+    /// The samples of a series of `n` the derivative's values pair with.
+    pub fn paired(self, n: usize) -> std::ops::Range<usize> {
+        match self {
+            Difference::Central => 1..n.saturating_sub(1).max(1),
+            Difference::Forward => 0..n.saturating_sub(1),
+            Difference::Backward => n.min(1)..n,
+        }
+    }
+
+    /// The interval one difference spans, in samples.
+    pub fn span(self) -> usize {
+        match self {
+            Difference::Central => 2,
+            Difference::Forward | Difference::Backward => 1,
+        }
+    }
+
+    /// The scheme and its pairing, in words.
+    pub fn describe(self, dt: f64) -> String {
+        let h = self.span() as f64 * dt;
+        match self {
+            Difference::Central => {
+                format!("central difference over 2 dt = {h:.4e} s, against V at its centre")
+            }
+            Difference::Forward => format!(
+                "forward difference over dt = {h:.4e} s (dF over [t, t + dt]), against V(t)"
+            ),
+            Difference::Backward => format!(
+                "backward difference over dt = {h:.4e} s (dF over [t - dt, t]), against V(t)"
+            ),
+        }
+    }
+}
+
 /// Central-difference derivative (x_{k+1} - x_{k-1}) / (2 dt) at the interior
 /// samples k = 1 .. n-2; the result has n - 2 values, the first at t0 + dt.
 ///
@@ -468,4 +533,34 @@ pub fn central_derivative(x: &[f64], dt: f64) -> Vec<f64> {
     }
     let inv = 1.0 / (2.0 * dt);
     x.windows(3).map(|w| (w[2] - w[0]) * inv).collect()
+}
+
+#[cfg(test)]
+mod difference_tests {
+    use super::Difference;
+
+    #[test]
+    fn each_scheme_is_exact_on_a_ramp_and_pairs_as_it_says() {
+        let dt = 1e-3;
+        let x: Vec<f64> = (0..10).map(|k| 2.5 * k as f64 * dt).collect();
+        for d in [
+            Difference::Central,
+            Difference::Forward,
+            Difference::Backward,
+        ] {
+            let v = d.derivative(&x, dt);
+            assert_eq!(v.len(), d.paired(x.len()).len(), "{d:?}");
+            for r in &v {
+                assert!((r - 2.5).abs() < 1e-12, "{d:?}: {r}");
+            }
+        }
+        assert_eq!(Difference::Central.paired(10), 1..9);
+        assert_eq!(Difference::Forward.paired(10), 0..9);
+        assert_eq!(Difference::Backward.paired(10), 1..10);
+        // Forward: dF over [t_k, t_k+1] against V(t_k); backward against V(t_k+1).
+        let step = [0.0, 0.0, 1.0, 1.0];
+        assert_eq!(Difference::Forward.derivative(&step, 1.0), [0.0, 1.0, 0.0]);
+        assert!(Difference::Forward.describe(dt).contains("against V(t)"));
+        assert!(Difference::Backward.describe(dt).contains("[t - dt, t]"));
+    }
 }

@@ -11,7 +11,7 @@ use silo::analysis::levels::{
 use silo::analysis::plot;
 use silo::analysis::reference::{check_within, ReferenceFile, DEFAULT_WITHIN};
 use silo::analysis::report::{analyse, compare_table, SpectraSpec};
-use silo::analysis::series::{read_log_columns, window, Columns, Log, WindowSpec};
+use silo::analysis::series::{read_log_columns, window, Columns, Difference, Log, WindowSpec};
 use silo::analysis::spectrum::PeakSpec;
 use silo::analysis::steps;
 use silo::analysis::uncertainty::UncertaintySpec;
@@ -138,6 +138,16 @@ struct PeakArgs {
     /// series' memory).
     #[arg(long, default_value_t = silo::analysis::trend::DEFAULT_TREND_BATCHES)]
     trend_batches: usize,
+    /// How d<F>/dt and d<V>/dt are taken and paired with <V>: central (over
+    /// 2 dt, against V at the centre), forward (dF over [t, t + dt] against
+    /// V(t): `diff(F)` against `V[:-1]`) or backward (against V(t + dt)).
+    #[arg(long, value_enum, default_value_t = Difference::Central)]
+    difference: Difference,
+    /// Scan rho(dF/dt(t + s), V(t)) for |s| up to S, s, in steps of the
+    /// sampling (with error bars from the sub-windows; in the JSON and as
+    /// lag-scan.png with --plots).
+    #[arg(long, value_name = "S")]
+    lag_scan: Option<f64>,
 }
 
 impl PeakArgs {
@@ -160,6 +170,8 @@ impl PeakArgs {
             },
             ccf_max_lag: self.ccf_max_lag,
             trend_batches: self.trend_batches,
+            difference: self.difference,
+            lag_scan: self.lag_scan,
         };
         spec.check()?;
         Ok(spec)
@@ -278,6 +290,9 @@ struct EventsArgs {
     /// Exceedances closer than this, s, are merged into one event.
     #[arg(long, default_value_t = 0.5)]
     dead_time: f64,
+    /// How d<F>/dt is taken: central, forward or backward (as `spectra`).
+    #[arg(long, value_enum, default_value_t = Difference::Central)]
+    difference: Difference,
     /// Print JSON instead of the table.
     #[arg(long)]
     json: bool,
@@ -463,6 +478,7 @@ fn steps_cmd(a: StepsArgs) -> Result<()> {
     let events = EventSpec {
         threshold: a.threshold,
         dead_time: a.dead_time,
+        difference: a.peak.difference,
     };
     events.check()?;
     let levels = LevelSpec {
@@ -513,6 +529,7 @@ fn events(a: EventsArgs) -> Result<()> {
     let spec = EventSpec {
         threshold: a.threshold,
         dead_time: a.dead_time,
+        difference: a.difference,
     };
     spec.check()?;
     let log = read_log_columns(&a.log, &a.columns.columns())?;

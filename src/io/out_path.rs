@@ -82,7 +82,7 @@ pub fn open_output(path: &Path, options: &mut OpenOptions) -> Result<File, Strin
                 "{}: is a symbolic link; silo writes no output through a link",
                 path.display()
             ),
-            _ => format!("{}: cannot be opened for writing: {e}", path.display()),
+            _ => format!("{}: cannot create: {e}", path.display()),
         })
 }
 
