@@ -19,6 +19,7 @@
 set -euo pipefail
 export LC_ALL=C
 cd "$(dirname "$0")/.."
+source tools/cases.sh
 RUNS=${RUNS:-/var/tmp/silo-dt}
 REF=${REF:-docs/reproduction/resume}
 UNTIL=${UNTIL:-200}
@@ -51,13 +52,8 @@ files=()
 for s in "${sources[@]}"; do
   src=${s%:*} name=${s##*:}
   case $src in *.xz) reader=(xz -dc "$src") ;; *) reader=(cat "$src") ;; esac
-  "${reader[@]}" | awk -F, -v OFS=, '
-    /^#/ { print; next }
-    !have { for (i = 1; i <= NF; i++) col[$i] = i; have = 1
-            n = split("t,mean_force,mean_speed,contacts_pp,contacts_wall,max_overlap_d,removed", want, ",")
-            for (j = 1; j <= n; j++) if (!(want[j] in col)) { print "no column " want[j] > "/dev/stderr"; exit 1 } }
-    { line = $(col[want[1]]); for (j = 2; j <= n; j++) line = line OFS $(col[want[j]]); print line }
-  ' | xz -9 -T1 > "$DATA/$name.csv.xz"
+  "${reader[@]}" | log_columns t,mean_force,mean_speed,contacts_pp,contacts_wall,max_overlap_d,removed \
+    | xz -9 -T1 > "$DATA/$name.csv.xz"
   files+=("$DATA/$name.csv.xz")
   wall="$(dirname "$src")/wall.txt"
   if [ -f "$wall" ]; then

@@ -10,6 +10,9 @@
 #   is one; else branch $BRANCH (a stored run's checkpoint) into DIR with
 #   the `silo run --set` changes SETS and run it to $UNTIL; on $THREADS
 #   threads; then write DIR/spectra.txt from $FROM on.
+# log_columns COLUMNS: a silo log on stdin with only COLUMNS (comma
+#   separated, in that order) and its comment lines, on stdout; a missing
+#   column stops it.
 # compare_cases OUT LABELS LOGS...: `silo-tools compare` of the logs with
 #   those labels (comma separated) over $FROM..$UNTIL, into OUT/compare.txt
 #   (also printed) and OUT/compare.json.
@@ -53,4 +56,14 @@ compare_cases() {
   shift 2
   "$TOOLS" compare "$@" --labels "$labels" --from "$FROM" --to "$UNTIL" | tee "$out/compare.txt"
   "$TOOLS" compare "$@" --labels "$labels" --from "$FROM" --to "$UNTIL" --json > "$out/compare.json"
+}
+
+log_columns() {
+  awk -F, -v OFS=, -v cols="$1" '
+    /^#/ { print; next }
+    !have { for (i = 1; i <= NF; i++) col[$i] = i; have = 1
+            n = split(cols, want, ",")
+            for (j = 1; j <= n; j++) if (!(want[j] in col)) { print "no column " want[j] > "/dev/stderr"; exit 1 } }
+    { line = $(col[want[1]]); for (j = 2; j <= n; j++) line = line OFS $(col[want[j]]); print line }
+  '
 }

@@ -20,6 +20,7 @@
 set -euo pipefail
 export LC_ALL=C
 cd "$(dirname "$0")/.."
+source tools/cases.sh
 RUNS=${1:-/var/tmp/silo-paper}
 shift || true
 ARGS=("$@")
@@ -32,13 +33,7 @@ logs=()
 for dir in "$RUNS"/r*/; do
   [ -f "$dir/log.csv" ] || continue
   name=$(basename "$dir")
-  awk -F, -v OFS=, '
-    /^#/ { print; next }
-    !have { for (i = 1; i <= NF; i++) col[$i] = i; have = 1
-            n = split("t,mean_force,mean_force_pp,mean_force_wall,mean_speed", want, ",")
-            for (j = 1; j <= n; j++) if (!(want[j] in col)) { print "no column " want[j] > "/dev/stderr"; exit 1 } }
-    { line = $(col[want[1]]); for (j = 2; j <= n; j++) line = line OFS $(col[want[j]]); print line }
-  ' "$dir/log.csv" | xz -9 -T1 > "$DATA/$name.csv.xz"
+  log_columns t,mean_force,mean_force_pp,mean_force_wall,mean_speed < "$dir/log.csv" | xz -9 -T1 > "$DATA/$name.csv.xz"
   logs+=("$DATA/$name.csv.xz")
 done
 [ ${#logs[@]} -gt 0 ] || { echo "no run folders with a log.csv under $RUNS" >&2; exit 1; }

@@ -449,15 +449,9 @@ fn check_finite(frame: &crate::io::frames::Frame, path: &Path) -> Result<()> {
 }
 
 fn create(path: &Path) -> Result<std::io::BufWriter<std::fs::File>> {
-    crate::io::out_path::open_output(
-        path,
-        std::fs::OpenOptions::new()
-            .write(true)
-            .create(true)
-            .truncate(true),
-    )
-    .map(std::io::BufWriter::new)
-    .map_err(AnalysisError::new)
+    crate::io::out_path::create_output(path)
+        .map(std::io::BufWriter::new)
+        .map_err(AnalysisError::new)
 }
 
 fn write_err(path: &Path) -> impl Fn(std::io::Error) -> AnalysisError + '_ {

@@ -611,16 +611,10 @@ impl SpectraAnalysis {
     pub fn write_curves(&self, dir: &Path) -> Result<()> {
         let open = |name: &str| {
             let p = dir.join(name);
-            crate::io::out_path::open_output(
-                &p,
-                std::fs::OpenOptions::new()
-                    .write(true)
-                    .create(true)
-                    .truncate(true),
-            )
-            .map(std::io::BufWriter::new)
-            .map_err(AnalysisError::new)
-            .map(|w| (w, p))
+            crate::io::out_path::create_output(&p)
+                .map(std::io::BufWriter::new)
+                .map_err(AnalysisError::new)
+                .map(|w| (w, p))
         };
         let err = |p: &Path, e: std::io::Error| {
             AnalysisError::new(format!("{}: cannot write: {e}", p.display()))

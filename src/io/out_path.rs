@@ -86,6 +86,14 @@ pub fn open_output(path: &Path, options: &mut OpenOptions) -> Result<File, Strin
         })
 }
 
+/// Create (or truncate) an output file for writing, as [`open_output`].
+pub fn create_output(path: &Path) -> Result<File, String> {
+    open_output(
+        path,
+        OpenOptions::new().write(true).create(true).truncate(true),
+    )
+}
+
 /// Make `path` a new, empty regular file of this process, for HDF5 to
 /// write by name: a stale temporary or a link there is removed first (the
 /// link itself, never what it points to); a folder or other non-regular
