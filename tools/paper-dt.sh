@@ -11,7 +11,7 @@
 # CASES defaults to every DTS (default "1e-4 5e-5") at every RATES (default
 # "6000 600 1200"); runs go to OUT/dtDT/rRATE. PACK defaults to
 # OUT/pack.h5, packed from INPUT (inputs/paper.yaml) when absent; BIN a fixed
-# silo binary (a study that spans sessions must not pick up a rebuild).
+# silo binary (a study that runs for days must not pick up a rebuild).
 # DRY=1 checks the set-up (binary, pack, cases) and prints the runs it would
 # start, without running them.
 set -euo pipefail
