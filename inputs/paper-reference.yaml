@@ -23,3 +23,13 @@ runs:
     force_fundamental: none    # "fluctuates intensely", no fundamental
     speed_fundamental: 3.333   # T* = 0.3 s
     regime: kinematic
+# The paper's central claim, the contrast of its slow and fast flow
+# (sections (2)-(4)): rho(dF/dt, V) 0.21 higher at 6000/min than at
+# 600/min (0.70 against 0.49); a line of <F> at 600/min and none at
+# 6000/min; a line of <V> at 6000/min and none at 600/min.
+contrast:
+  slow: 600/min
+  fast: 6000/min
+  rho_df_v_gap: 0.21
+  force_line: 0.122
+  speed_line: 3.333

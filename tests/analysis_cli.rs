@@ -591,12 +591,16 @@ fn published_values_get_a_verdict_against_the_error_bar() {
     )
     .unwrap();
     let args = |extra: &[&str]| {
+        // The band to 9 Hz, as the paper pipeline's: the power's tests
+        // over a band to the 1 ms log's Nyquist frequency take seconds.
         let mut v = vec![
             "compare".to_string(),
             a.to_str().unwrap().into(),
             b.to_str().unwrap().into(),
             "--reference".into(),
             reference.to_str().unwrap().into(),
+            "--fmax".into(),
+            "9".into(),
         ];
         v.extend(extra.iter().map(|s| s.to_string()));
         v
@@ -624,13 +628,37 @@ fn published_values_get_a_verdict_against_the_error_bar() {
     assert_eq!(verdict("600/min", "smoothed f* <V> (Hz)"), "agrees");
     assert_eq!(verdict("600/min", "regime"), "agrees");
     assert_eq!(verdict("1200/min", "smoothed f* <F> (Hz)"), "differs");
-    assert_eq!(
-        verdict("1200/min", "smoothed f* <V> (Hz)"),
-        "not_established"
-    );
+    // No line where the reference has one differs, as a line where it has
+    // none would: one rule for both sides.
+    assert_eq!(verdict("1200/min", "smoothed f* <V> (Hz)"), "differs");
     assert_eq!(verdict("1200/min", "regime"), "differs");
+    // z on the combined error: the reference scatters as the run does.
     let z = rows[0]["z"].as_f64().unwrap();
-    assert!((z + 0.5).abs() < 1e-6, "{z}");
+    assert!((z + 0.5 / 2f64.sqrt()).abs() < 1e-6, "{z}");
+    // The non-detection carries the test's power at the published line.
+    let silo = |run: &str, q: &str| {
+        rows.iter()
+            .find(|r| r["run"] == run && r["quantity"] == q)
+            .unwrap()["silo"]
+            .as_str()
+            .unwrap()
+            .to_string()
+    };
+    let cell = silo("1200/min", "smoothed f* <V> (Hz)");
+    assert!(
+        cell.contains("of the variance at 3.333 Hz would be found"),
+        "{cell}"
+    );
+    let power = &j["runs"][1]["power"]["speed"];
+    assert!(
+        power
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|p| p["freq"] == 3.333
+                && p["fraction"].as_f64().is_some_and(|q| q > 0.0 && q < 1.0)),
+        "{power}"
+    );
     assert_eq!(rows.len(), 8, "{out}");
     let notes = j["reference"]["notes"].as_array().unwrap();
     assert!(
@@ -643,8 +671,8 @@ fn published_values_get_a_verdict_against_the_error_bar() {
     let (ok, out, err) = run(&[]);
     assert!(ok, "{err}");
     assert!(
-        out.contains("against a constructed reference (agrees: within 2 standard errors")
-            && out.contains("not established"),
+        out.contains("against a constructed reference (agrees: within 2 combined standard errors")
+            && out.contains("differs"),
         "{out}"
     );
     // A window that starts before the reference's is noted; a tighter bar
@@ -666,6 +694,8 @@ fn published_values_get_a_verdict_against_the_error_bar() {
         c.to_str().unwrap(),
         "--reference",
         reference.to_str().unwrap(),
+        "--fmax",
+        "9",
         "--json",
     ]);
     assert!(ok, "{err}");
@@ -1001,4 +1031,132 @@ fn difference_schemes_and_the_lag_scan_find_a_pure_delay() {
         "{err}"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A fast run's log: <V> with a line at 3.333 Hz, <F> without a line.
+fn fast_log(path: &Path, seed: u64) {
+    let n = 200_001;
+    let t = times(n, 1e-3);
+    let mut r = rng(seed);
+    let (nf, nv) = (gauss(&mut r, n), gauss(&mut r, n));
+    let f: Vec<f64> = (0..n).map(|k| 2.0 + 0.005 * nf[k]).collect();
+    let v: Vec<f64> = (0..n)
+        .map(|k| 0.008 + 4e-4 * (2.0 * std::f64::consts::PI * 3.333 * t[k]).sin() + 5e-4 * nv[k])
+        .collect();
+    std::fs::write(
+        path,
+        log_text(&["silo 0.1.0", "rate_per_min=6000"], &t, &f, &v),
+    )
+    .unwrap();
+}
+
+#[test]
+fn a_declared_pipeline_fixes_the_analysis_and_the_contrast_is_scored() {
+    let dir = scratch("cli_pipeline");
+    let (slow, fast) = (dir.join("slow.csv"), dir.join("fast.csv"));
+    slow_log(&slow, "600", 4);
+    fast_log(&fast, 5);
+    let pipeline = dir.join("pipeline.yaml");
+    std::fs::write(
+        &pipeline,
+        "name: constructed\nfrom: 100\nto: 200\nsampling: points\ninterval: 0.002\n\
+         difference: central\nfmax: 9\nsubwindows: 4\nblock: 5\nreplicates: 50\n\
+         agree_within: 2\npaper_spread: 1\n",
+    )
+    .unwrap();
+    let reference = dir.join("reference.yaml");
+    std::fs::write(
+        &reference,
+        "source: constructed\nfrom: 100\nruns:\n\
+         - label: 600/min\n  rho_df_v: 0.0\n  force_fundamental: 0.122\n\
+         - label: 6000/min\n  rho_df_v: 0.0\n  speed_fundamental: 3.333\n\
+         contrast:\n  slow: 600/min\n  fast: 6000/min\n  rho_df_v_gap: 0.21\n  \
+         force_line: 0.122\n  speed_line: 3.333\n",
+    )
+    .unwrap();
+    let (s, f, p, r) = (
+        slow.to_str().unwrap(),
+        fast.to_str().unwrap(),
+        pipeline.to_str().unwrap(),
+        reference.to_str().unwrap(),
+    );
+    let (ok, out, err) = tools(&["compare", s, f, "--pipeline", p, "--reference", r, "--json"]);
+    assert!(ok, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(
+        j["pipeline"]
+            .as_str()
+            .unwrap()
+            .starts_with("constructed: points every 0.002 s, central difference"),
+        "{out}"
+    );
+    // The pipeline's sampling and error bars, not compare's defaults.
+    assert_eq!(j["runs"][0]["dt"].as_f64(), Some(0.002), "{out}");
+    assert_eq!(j["runs"][0]["resampled"], true);
+    let contrast = j["reference"]["contrast"].as_array().unwrap();
+    assert_eq!(contrast.len(), 3, "{out}");
+    let row = |q: &str| {
+        contrast
+            .iter()
+            .find(|c| c["quantity"].as_str().unwrap().starts_with(q))
+            .unwrap_or_else(|| panic!("no {q}: {out}"))
+    };
+    // The slow log has a force line and the fast none, and the reverse for
+    // the velocity: both contrasts shown, far beyond their error bars.
+    for q in ["ln(line ratio of <F>", "ln(line ratio of <V>"] {
+        let c = row(q);
+        assert_eq!(c["verdict"], "agrees", "{c}");
+        assert!(c["z"].as_f64().unwrap() > 3.0, "{c}");
+    }
+    // The rho gap of two uncorrelated logs is about 0, against 0.21.
+    let gap = row("rho(dF/dt, V) at 6000/min less at 600/min");
+    assert!(gap["value"].as_f64().unwrap().abs() < 0.05, "{gap}");
+    assert_eq!(gap["verdict"], "differs", "{gap}");
+    let (ok, out, err) = tools(&["compare", s, f, "--pipeline", p, "--reference", r]);
+    assert!(ok, "{err}");
+    assert!(
+        out.starts_with("pipeline constructed: points every 0.002 s")
+            && out.contains("the contrast between the slow and the fast flow:"),
+        "{out}"
+    );
+    // An option the pipeline fixes is refused beside it.
+    for extra in [
+        &["--average", "0.1"][..],
+        &["--difference", "forward"],
+        &["--agree-within", "3"],
+        &["--from", "50"],
+    ] {
+        let mut v = vec!["compare", s, "--pipeline", p];
+        v.extend_from_slice(extra);
+        let (ok, _, err) = tools(&v);
+        assert!(
+            !ok && err.contains("cannot be used with"),
+            "{extra:?}: {err}"
+        );
+    }
+    // A bad pipeline file names the field.
+    let bad = dir.join("bad.yaml");
+    for (text, needle) in [
+        ("name: x\n", "missing field"),
+        (
+            &std::fs::read_to_string(&pipeline)
+                .unwrap()
+                .replace("sampling: points", "sampling: instants"),
+            "sampling",
+        ),
+        (
+            &std::fs::read_to_string(&pipeline)
+                .unwrap()
+                .replace("block: 5", "block: 5\nwindow: 3"),
+            "unknown field `window`",
+        ),
+    ] {
+        std::fs::write(&bad, text).unwrap();
+        let (ok, _, err) = tools(&["compare", s, "--pipeline", bad.to_str().unwrap()]);
+        assert!(
+            !ok && err.contains(needle) && err.contains("bad.yaml"),
+            "{err}"
+        );
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    }
 }

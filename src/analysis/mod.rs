@@ -11,8 +11,12 @@
 //! - [`trend`]: whether the window is stationary (the slope of batch means);
 //! - [`report`]: everything `spectra` prints, in one serialisable struct;
 //! - [`regime`]: the kinetic / kinematic classification of the paper;
+//! - [`pipeline`]: the one declared analysis every verdict uses;
+//! - [`power`]: the smallest line the fundamental test would find;
 //! - [`reference`]: published values beside a run's, each with a verdict
 //!   against the run's error bar;
+//! - [`sensitivity`]: Table 2 and the lines under every sampling and
+//!   difference, scored by the declared pipeline's rule;
 //! - [`events`]: sudden rises of `<F>`;
 //! - [`levels`]: `<F>` and `<V>` at equal numbers of spheres discharged;
 //! - [`field`]: coarse-grained y-z velocity fields of the frames (which
@@ -24,10 +28,13 @@ pub mod events;
 pub mod field;
 pub mod levels;
 pub mod multitaper;
+pub mod pipeline;
 pub mod plot;
+pub mod power;
 pub mod reference;
 pub mod regime;
 pub mod report;
+pub mod sensitivity;
 pub mod series;
 pub mod spectrum;
 pub mod stats;

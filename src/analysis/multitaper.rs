@@ -111,6 +111,21 @@ pub struct Detection {
     pub evident: bool,
 }
 
+impl Detection {
+    /// Whether the candidate stands for a line at `f`, Hz: within the
+    /// estimate's resolution of it, plus half a bin, since f need not lie on
+    /// the grid (the smoothed line is a plateau of K + 1 bins about the bin
+    /// nearest f, and noise sets which of them is highest).
+    pub fn covers(&self, f: f64) -> bool {
+        let half_bin = if self.bin > 0 {
+            0.5 * self.freq / self.bin as f64
+        } else {
+            0.0
+        };
+        (self.freq - f).abs() <= self.resolution + half_bin
+    }
+}
+
 /// Local maxima given the exact test, ranked by their coarse excess.
 const CANDIDATES: usize = 24;
 
@@ -280,6 +295,29 @@ mod tests {
         }
         // chi2_2 / 2 is exponential: P(> r) = e^-r.
         assert!((chi2_ratio_quantile(0.01, 2.0) - 100f64.ln()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_line_off_the_grid_is_covered_by_its_plateau() {
+        // A sine at 12.2 bins of a 5-taper estimate spreads over bins 9-15
+        // and noise picks the highest: any of them stands for it; a bin
+        // beyond the plateau does not.
+        let at = |bin: usize| Detection {
+            freq: 0.01 * bin as f64,
+            period: 1.0 / (0.01 * bin as f64),
+            bin,
+            resolution: 0.03,
+            ratio: 5.0,
+            background: 1.0,
+            threshold: 3.0,
+            false_alarm: 0.01,
+            p_value: 0.001,
+            dof: 10.0,
+            cells: 100.0,
+            evident: true,
+        };
+        assert!(at(9).covers(0.122) && at(15).covers(0.122) && at(12).covers(0.122));
+        assert!(!at(8).covers(0.122) && !at(16).covers(0.122));
     }
 
     #[test]

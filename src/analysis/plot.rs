@@ -978,3 +978,186 @@ pub fn steps_figure(points: &[StepPoint], path: &Path) -> Result<()> {
         })()
     })
 }
+
+/// The sensitivity map (docs/reproduction/sensitivity.png): each published
+/// correlation of each run against the sample interval, a marker per
+/// sampling and difference scheme with silo's error bar, the published
+/// value as a black line, the declared pipeline ringed; the number of
+/// variants tried is in the title.
+pub fn sensitivity_figure(
+    map: &super::sensitivity::Sensitivity,
+    reference: &super::reference::ReferenceFile,
+    path: &Path,
+) -> Result<()> {
+    use super::pipeline::Sampling;
+    use super::series::Difference;
+    ensure_font();
+    let quantities = ["rho(dF/dt, V)", "rho(dF/dt, dV/dt)"];
+    let labels: Vec<String> = reference
+        .runs
+        .iter()
+        .filter(|r| r.rho_df_v.is_some() || r.rho_df_dv.is_some())
+        .map(|r| r.label.clone())
+        .collect();
+    let published = |q: &str, label: &str| {
+        let r = reference.runs.iter().find(|r| r.label == label)?;
+        if q == quantities[0] {
+            r.rho_df_v
+        } else {
+            r.rho_df_dv
+        }
+    };
+    let (x0, x1) = map
+        .rows
+        .iter()
+        .map(|r| r.variant.interval)
+        .fold((f64::INFINITY, 0.0f64), |(a, b), h| (a.min(h), b.max(h)));
+    let (x0, x1) = (x0 / 1.5, x1 * 1.8);
+    let schemes = [
+        (Sampling::Points, Difference::Central),
+        (Sampling::Points, Difference::Forward),
+        (Sampling::Points, Difference::Backward),
+        (Sampling::Means, Difference::Central),
+        (Sampling::Means, Difference::Forward),
+        (Sampling::Means, Difference::Backward),
+    ];
+    wrap(path, {
+        crate::io::out_path::check_output(path).map_err(AnalysisError::new)?;
+        let cols = labels.len().max(1);
+        let root = BitMapBackend::new(path, (560 * cols as u32, 1040)).into_drawing_area();
+        (|| -> DynResult {
+            root.fill(&WHITE)?;
+            let (top, body) = root.split_vertically(70);
+            top.draw(&Text::new(
+                format!(
+                    "Table 2 against the sample interval: {} variants (points / block means x central / forward / backward); the paper's value black, the declared pipeline ringed",
+                    map.variants
+                ),
+                (20, 12),
+                (FONT, 18).into_font(),
+            ))?;
+            top.draw(&Text::new(
+                map.pipeline.clone(),
+                (20, 40),
+                (FONT, 13).into_font(),
+            ))?;
+            let panels = body.split_evenly((quantities.len(), cols));
+            for (qi, q) in quantities.iter().enumerate() {
+                for (li, label) in labels.iter().enumerate() {
+                    let area = &panels[qi * cols + li];
+                    let name = format!("{q} {label}");
+                    let pts: Vec<(usize, f64, f64, f64, bool)> = map
+                        .rows
+                        .iter()
+                        .filter_map(|r| {
+                            let i = r.items.iter().find(|i| i.name == name)?;
+                            let k = schemes
+                                .iter()
+                                .position(|s| *s == (r.variant.sampling, r.variant.difference))?;
+                            (i.value.is_finite() && i.se.is_finite()).then_some((
+                                k,
+                                r.variant.interval,
+                                i.value,
+                                i.se,
+                                r.declared,
+                            ))
+                        })
+                        .collect();
+                    let mut lo = pts.iter().map(|p| p.2 - p.3).fold(f64::INFINITY, f64::min);
+                    let mut hi = pts
+                        .iter()
+                        .map(|p| p.2 + p.3)
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    if let Some(v) = published(q, label) {
+                        lo = lo.min(v);
+                        hi = hi.max(v);
+                    }
+                    if !(lo.is_finite() && hi.is_finite()) {
+                        continue;
+                    }
+                    let pad = 0.08 * (hi - lo).max(0.05);
+                    let mut chart = ChartBuilder::on(area)
+                        .caption(format!("{q}, {label}"), (FONT, 18))
+                        .margin(10)
+                        .x_label_area_size(40)
+                        .y_label_area_size(60)
+                        .build_cartesian_2d((x0..x1).log_scale(), (lo - pad)..(hi + pad))?;
+                    chart
+                        .configure_mesh()
+                        .x_desc("sample interval h (s)")
+                        .y_desc("rho")
+                        .label_style((FONT, 13))
+                        .draw()?;
+                    if let Some(v) = published(q, label) {
+                        chart
+                            .draw_series(LineSeries::new(
+                                [(x0, v), (x1, v)],
+                                BLACK.stroke_width(2),
+                            ))?
+                            .label(format!("paper {v}"))
+                            .legend(|(x, y)| {
+                                PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2))
+                            });
+                    }
+                    for (k, (sampling, diff)) in schemes.iter().enumerate() {
+                        let c = RUN_COLORS[k % 3];
+                        // Offsets in log x keep the six markers of an interval apart.
+                        let dx = (1.0 + 0.045 * (k as f64 - 2.5)).max(0.5);
+                        let series: Vec<(f64, f64, f64)> = pts
+                            .iter()
+                            .filter(|p| p.0 == k)
+                            .map(|p| (p.1 * dx, p.2, p.3))
+                            .collect();
+                        for &(x, y, se) in &series {
+                            chart.draw_series(std::iter::once(PathElement::new(
+                                vec![(x, y - se), (x, y + se)],
+                                c.mix(0.7),
+                            )))?;
+                        }
+                        let word = super::sensitivity::difference_word(*diff);
+                        let name = match sampling {
+                            Sampling::Points => format!("points, {word}"),
+                            Sampling::Means => format!("means, {word}"),
+                        };
+                        let filled = *sampling == Sampling::Points;
+                        let anno = chart.draw_series(series.iter().map(|&(x, y, _)| {
+                            if filled {
+                                Circle::new((x, y), 4, c.filled())
+                            } else {
+                                Circle::new((x, y), 4, c.stroke_width(2))
+                            }
+                        }))?;
+                        if qi == 0 && li == 0 {
+                            anno.label(name).legend(move |(x, y)| {
+                                if filled {
+                                    Circle::new((x + 10, y), 4, c.filled())
+                                } else {
+                                    Circle::new((x + 10, y), 4, c.stroke_width(2))
+                                }
+                            });
+                        }
+                    }
+                    for p in pts.iter().filter(|p| p.4) {
+                        let dx = 1.0 + 0.045 * (p.0 as f64 - 2.5);
+                        chart.draw_series(std::iter::once(Circle::new(
+                            (p.1 * dx, p.2),
+                            10,
+                            BLACK.stroke_width(2),
+                        )))?;
+                    }
+                    if qi == 0 && li == 0 {
+                        chart
+                            .configure_series_labels()
+                            .position(SeriesLabelPosition::LowerRight)
+                            .label_font((FONT, 12))
+                            .background_style(WHITE.mix(0.8))
+                            .border_style(BLACK)
+                            .draw()?;
+                    }
+                }
+            }
+            root.present()?;
+            Ok(())
+        })()
+    })
+}

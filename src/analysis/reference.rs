@@ -1,22 +1,32 @@
 //! Published values beside a run's: `silo-tools compare --reference FILE`.
 //!
 //! A reproduction is a comparison of one realisation of a chaotic flow with
-//! another, so "differs" has to mean "further than the run's own error bar
-//! says another run of the same length would be". This module reads the
-//! published numbers (a YAML file, one entry per run label) and gives each a
-//! verdict against the run's estimate:
+//! another: the published number scatters about the model's expectation as
+//! much as silo's does. This module reads the published numbers (a YAML
+//! file, one entry per run label) and gives each a verdict by one rule,
+//! scored the same way on both sides:
 //!
-//! - a number (a correlation, a level): *agrees* when it lies within
-//!   `within` standard errors of silo's value (2 by default, about 95 % for a
-//!   normal error), *differs* beyond that;
-//! - a fundamental given in Hz: *agrees* when silo's smoothed test finds an
-//!   evident line there (within the estimate's resolution), *differs* when the
-//!   line it finds is elsewhere, and *not established* when it finds none: a
-//!   test that does not pass is no proof that the line is absent;
-//! - a fundamental given as `none`: *agrees* when silo's test finds none,
-//!   *differs* when it finds one;
-//! - a regime: *agrees* or *differs*; silo's `indeterminate` is *not
-//!   established*.
+//! - a number (a correlation, a level): *agrees* when silo's value lies
+//!   within `within` combined standard errors of it (2 by default), the
+//!   combined error being sqrt(1 + s^2) times silo's, with s the published
+//!   value's own spread as a multiple of silo's (`paper_spread`, 1 by
+//!   default: the paper's run scatters as silo's does); *differs* beyond;
+//! - a fundamental: each side's statement is "a line at f" or "none".
+//!   The same statement *agrees* (a line within the estimate's resolution
+//!   of the published one), a different one *differs*, whichever side finds
+//!   the line. silo's non-detection carries the test's power beside it (the
+//!   smallest line it would have found, `power`), so a reader sees how
+//!   strong a line "none" excludes; the paper states no test, so its own
+//!   "none" carries no power;
+//! - a regime: the same regime *agrees*; any other, `indeterminate`
+//!   included, *differs*;
+//! - *not established* is kept for what silo could not test: a frequency
+//!   outside the band searched, a number without an error bar.
+//!
+//! The `contrast` section of a file sets the paper's central claim, the
+//! difference between its slow and fast flow, against silo's with error
+//! bars: the gap in rho(dF/dt, V), and the force and velocity lines of one
+//! rate against the other.
 //!
 //! A reference may state the window its values hold for (`from`, s); a run
 //! whose window starts earlier is compared all the same, with a note, since
@@ -24,14 +34,60 @@
 
 use super::error::{AnalysisError, Result};
 use super::multitaper::Detection;
+use super::power::LinePower;
 use super::regime::Regime;
-use super::report::SpectraReport;
+use super::report::{RunPower, SpectraReport};
 use super::uncertainty::Estimate;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// Default of `--agree-within`: standard errors.
+/// Default of `--agree-within`: combined standard errors.
 pub const DEFAULT_WITHIN: f64 = 2.0;
+
+/// Default of `--paper-spread`: the published value's standard error as a
+/// multiple of silo's (one realisation each of the same flow).
+pub const DEFAULT_PAPER_SPREAD: f64 = 1.0;
+
+/// The agreement rule: within `within` combined standard errors, the
+/// published value's own error `paper_spread` times silo's.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Rule {
+    pub within: f64,
+    pub paper_spread: f64,
+}
+
+impl Default for Rule {
+    fn default() -> Self {
+        Rule {
+            within: DEFAULT_WITHIN,
+            paper_spread: DEFAULT_PAPER_SPREAD,
+        }
+    }
+}
+
+impl Rule {
+    /// The combined standard error as a multiple of silo's.
+    pub fn factor(&self) -> f64 {
+        (1.0 + self.paper_spread * self.paper_spread).sqrt()
+    }
+
+    /// Refuses a rule that cannot be applied (before a long analysis).
+    pub fn check(&self) -> Result<()> {
+        if !(self.within.is_finite() && self.within > 0.0) {
+            return Err(AnalysisError::new(format!(
+                "--agree-within must be > 0 standard errors, got {}",
+                self.within
+            )));
+        }
+        if !(self.paper_spread.is_finite() && self.paper_spread >= 0.0) {
+            return Err(AnalysisError::new(format!(
+                "--paper-spread must be >= 0 (a multiple of silo's error bar), got {}",
+                self.paper_spread
+            )));
+        }
+        Ok(())
+    }
+}
 
 /// A reference file: where the values come from and one entry per run.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -43,6 +99,25 @@ pub struct ReferenceFile {
     pub from: Option<f64>,
     /// The values, per run label (`600/min`, or a `compare --labels` label).
     pub runs: Vec<ReferenceRun>,
+    /// The contrast between a slow and a fast run, if the publication
+    /// draws one.
+    pub contrast: Option<ReferenceContrast>,
+}
+
+/// The published contrast between two runs (`slow` and `fast` labels).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceContrast {
+    pub slow: String,
+    pub fast: String,
+    /// rho(dF/dt, V) of the fast run less that of the slow.
+    pub rho_df_v_gap: Option<f64>,
+    /// A force line at this frequency, Hz, at the slow rate and none at
+    /// the fast.
+    pub force_line: Option<f64>,
+    /// A velocity line at this frequency, Hz, at the fast rate and none at
+    /// the slow.
+    pub speed_line: Option<f64>,
 }
 
 /// The published values of one run; every value is optional (a missing
@@ -158,14 +233,33 @@ pub struct Comparison {
 pub struct ReferenceReport {
     /// The file's `source`.
     pub source: String,
-    /// Standard errors within which a number agrees.
-    pub within: f64,
+    /// The agreement rule.
+    pub rule: Rule,
     /// The file's `from`, s.
     pub reference_from: Option<f64>,
     pub rows: Vec<Comparison>,
+    /// The contrast between the slow and the fast run (empty without a
+    /// `contrast` section, or when a label matches no run).
+    pub contrast: Vec<ContrastRow>,
     /// Runs compared over a window that starts before `reference_from`, and
     /// reference labels that match no run.
     pub notes: Vec<String>,
+}
+
+/// One quantity of the contrast, silo's against the publication's.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ContrastRow {
+    pub quantity: String,
+    /// The published contrast as written.
+    pub reference: String,
+    /// silo's value and standard error.
+    pub value: f64,
+    pub se: f64,
+    /// For the gap: (silo - published) / combined error; for a line: silo's
+    /// contrast over its own error (the publication gives a sign, not a
+    /// number).
+    pub z: f64,
+    pub verdict: Verdict,
 }
 
 impl ReferenceFile {
@@ -229,12 +323,73 @@ impl ReferenceFile {
                 }
             }
         }
+        if let Some(c) = &self.contrast {
+            for (name, label) in [("slow", &c.slow), ("fast", &c.fast)] {
+                if !self.runs.iter().any(|r| &r.label == label) {
+                    return Err(format!(
+                        "contrast.{name}: `{label}` is not the label of an entry of runs"
+                    ));
+                }
+            }
+            if c.slow == c.fast {
+                return Err("contrast: slow and fast are the same run".into());
+            }
+            if let Some(g) = c.rho_df_v_gap {
+                if !(-2.0..=2.0).contains(&g) {
+                    return Err(format!(
+                        "contrast.rho_df_v_gap: a difference of correlations lies in [-2, 2], got {g}"
+                    ));
+                }
+            }
+            for (name, v) in [("force_line", c.force_line), ("speed_line", c.speed_line)] {
+                if let Some(f) = v {
+                    if !(f.is_finite() && f > 0.0) {
+                        return Err(format!("contrast.{name}: a frequency in Hz > 0, got {f}"));
+                    }
+                }
+            }
+        }
         Ok(())
     }
 
+    /// Whether the file states any line (a fundamental, `none` included, or
+    /// a contrast of lines): only then is the test's power needed.
+    pub fn has_lines(&self) -> bool {
+        self.runs
+            .iter()
+            .any(|r| r.force_fundamental.is_some() || r.speed_fundamental.is_some())
+            || self
+                .contrast
+                .as_ref()
+                .is_some_and(|c| c.force_line.is_some() || c.speed_line.is_some())
+    }
+
+    /// Every frequency the file names (the lines and the contrast's), for
+    /// the detection power to be measured at.
+    pub fn frequencies(&self) -> Vec<f64> {
+        let mut f: Vec<f64> = self
+            .runs
+            .iter()
+            .flat_map(|r| [r.force_fundamental, r.speed_fundamental])
+            .filter_map(|l| match l {
+                Some(Line::Hz(f)) => Some(f),
+                _ => None,
+            })
+            .chain(
+                self.contrast
+                    .iter()
+                    .flat_map(|c| [c.force_line, c.speed_line])
+                    .flatten(),
+            )
+            .collect();
+        f.sort_by(f64::total_cmp);
+        f.dedup();
+        f
+    }
+
     /// Compares every value with the run of the same label.
-    pub fn compare(&self, reports: &[SpectraReport], within: f64) -> Result<ReferenceReport> {
-        check_within(within)?;
+    pub fn compare(&self, reports: &[SpectraReport], rule: Rule) -> Result<ReferenceReport> {
+        rule.check()?;
         let mut rows = Vec::new();
         let mut notes = Vec::new();
         for entry in &self.runs {
@@ -272,7 +427,7 @@ impl ReferenceFile {
                         ));
                     }
                 }
-                rows.extend(compare_run(entry, r, &name, within));
+                rows.extend(compare_run(entry, r, &name, rule));
             }
         }
         if rows.is_empty() {
@@ -283,39 +438,28 @@ impl ReferenceFile {
                 labels.join(", ")
             )));
         }
+        let contrast = match &self.contrast {
+            Some(c) => contrast_rows(c, reports, rule, &mut notes),
+            None => Vec::new(),
+        };
         Ok(ReferenceReport {
             source: self.source.clone(),
-            within,
+            rule,
             reference_from: self.from,
             rows,
+            contrast,
             notes,
         })
     }
 }
 
-/// Checks `--agree-within` (before a long analysis, not after it).
-pub fn check_within(within: f64) -> Result<()> {
-    if within.is_finite() && within > 0.0 {
-        Ok(())
-    } else {
-        Err(AnalysisError::new(format!(
-            "--agree-within must be > 0 standard errors, got {within}"
-        )))
-    }
-}
-
 /// The rows of one run (`name` in the output) against its entry.
-fn compare_run(
-    entry: &ReferenceRun,
-    r: &SpectraReport,
-    name: &str,
-    within: f64,
-) -> Vec<Comparison> {
+fn compare_run(entry: &ReferenceRun, r: &SpectraReport, name: &str, rule: Rule) -> Vec<Comparison> {
     let u = &r.uncertainty;
     let mut rows = Vec::new();
     let mut number = |quantity, reference: Option<f64>, e: &Estimate, silo: String| {
         if let Some(x) = reference {
-            let (z, verdict) = number_verdict(e.value, e.se, x, within);
+            let (z, verdict) = number_verdict(e.value, e.se, x, rule);
             rows.push(Comparison {
                 run: name.to_string(),
                 quantity,
@@ -351,16 +495,19 @@ fn compare_run(
         &u.speed_mean,
         format!("{:.4e} +- {:.1e}", u.speed_mean.value, u.speed_mean.se),
     );
-    for (quantity, line, d) in [
+    let power = r.power.as_ref();
+    for (quantity, line, d, p) in [
         (
             "smoothed f* <F> (Hz)",
             entry.force_fundamental,
             &r.force_detection,
+            power.map(|p| &p.force[..]),
         ),
         (
             "smoothed f* <V> (Hz)",
             entry.speed_fundamental,
             &r.speed_detection,
+            power.map(|p| &p.speed[..]),
         ),
     ] {
         if let Some(line) = line {
@@ -371,7 +518,7 @@ fn compare_run(
                     Line::Hz(f) => format!("{f} Hz"),
                     Line::None => "none".into(),
                 },
-                silo: detection_cell(d.as_ref(), line, r.search_band),
+                silo: detection_cell(d.as_ref(), line, r.search_band, p.unwrap_or(&[])),
                 z: None,
                 verdict: line_verdict(d.as_ref(), line, r.search_band),
             });
@@ -389,10 +536,10 @@ fn compare_run(
             reference: published.into(),
             silo: format!("{got:?}").to_lowercase(),
             z: None,
+            // Neither regime's signature is a statement of its own, scored
+            // as any other: the publication names one, silo another or none.
             verdict: if got == expected {
                 Verdict::Agrees
-            } else if got == Regime::Indeterminate {
-                Verdict::NotEstablished
             } else {
                 Verdict::Differs
             },
@@ -401,13 +548,14 @@ fn compare_run(
     rows
 }
 
-/// A number against an estimate with standard error `se`: z and verdict.
-pub fn number_verdict(value: f64, se: f64, reference: f64, within: f64) -> (Option<f64>, Verdict) {
+/// A number against an estimate with standard error `se`: z on the
+/// combined error of `rule`, and the verdict.
+pub fn number_verdict(value: f64, se: f64, reference: f64, rule: Rule) -> (Option<f64>, Verdict) {
     if !(se.is_finite() && se > 0.0 && value.is_finite()) {
         return (None, Verdict::NotEstablished);
     }
-    let z = (value - reference) / se;
-    let verdict = if z.abs() <= within {
+    let z = (value - reference) / (se * rule.factor());
+    let verdict = if z.abs() <= rule.within {
         Verdict::Agrees
     } else {
         Verdict::Differs
@@ -422,33 +570,58 @@ fn outside(line: Line, (lo, hi): (f64, f64)) -> bool {
 }
 
 /// A published fundamental against silo's smoothed test over `band` (Hz;
-/// `d` is `None` when the band held no candidate).
+/// `d` is `None` when the band held no candidate): the same statement
+/// agrees, another differs, on either side.
 pub fn line_verdict(d: Option<&Detection>, line: Line, band: (f64, f64)) -> Verdict {
     if outside(line, band) {
         return Verdict::NotEstablished;
     }
-    match (line, d) {
-        (Line::None, Some(d)) if d.evident => Verdict::Differs,
-        (Line::None, _) => Verdict::Agrees,
-        (Line::Hz(f), Some(d)) if d.evident => {
-            if (d.freq - f).abs() <= d.resolution {
-                Verdict::Agrees
-            } else {
-                Verdict::Differs
-            }
-        }
-        (Line::Hz(_), _) => Verdict::NotEstablished,
+    let found = d.filter(|d| d.evident);
+    match (line, found) {
+        (Line::None, None) => Verdict::Agrees,
+        (Line::None, Some(_)) => Verdict::Differs,
+        (Line::Hz(f), Some(d)) if d.covers(f) => Verdict::Agrees,
+        (Line::Hz(_), _) => Verdict::Differs,
     }
 }
 
-fn detection_cell(d: Option<&Detection>, line: Line, band: (f64, f64)) -> String {
+/// The power at `f` among a run's measured ones, in words.
+fn power_words(powers: &[LinePower], f: f64) -> Option<String> {
+    let p = powers.iter().find(|p| (p.freq - f).abs() < 1e-9)?;
+    Some(match p.fraction {
+        Some(q) => format!(
+            "a line of {} of the variance at {:.3} Hz would be found",
+            percent(q),
+            p.freq
+        ),
+        None => format!("no line at {:.3} Hz would be found", p.freq),
+    })
+}
+
+/// A share as a percentage with two significant digits.
+pub fn percent(q: f64) -> String {
+    let pc = 100.0 * q;
+    let digits = if pc >= 10.0 {
+        0
+    } else {
+        (1.0 - pc.log10().floor()).max(0.0) as usize
+    };
+    format!("{pc:.digits$} %")
+}
+
+fn detection_cell(
+    d: Option<&Detection>,
+    line: Line,
+    band: (f64, f64),
+    powers: &[LinePower],
+) -> String {
     if outside(line, band) {
         return format!(
             "not searched: the band was {:.3}-{:.3} Hz (--fmin, --fmax, a longer window)",
             band.0, band.1
         );
     }
-    match d {
+    let mut cell = match d {
         Some(d) => format!(
             "{} at {:.3} +- {:.3} (ratio {:.1} / {:.1})",
             if d.evident {
@@ -462,15 +635,148 @@ fn detection_cell(d: Option<&Detection>, line: Line, band: (f64, f64)) -> String
             d.threshold
         ),
         None => "no candidate in the band".into(),
+    };
+    // Where silo finds no line, how strong a line its test excludes: at the
+    // published frequency, else at its own highest candidate.
+    if !d.is_some_and(|d| d.evident) {
+        let at = match (line, d) {
+            (Line::Hz(f), _) => Some(f),
+            (Line::None, Some(d)) => Some(d.freq),
+            (Line::None, None) => None,
+        };
+        if let Some(words) = at.and_then(|f| power_words(powers, f)) {
+            cell.push_str("; ");
+            cell.push_str(&words);
+        }
     }
+    cell
+}
+
+/// Var(ln(chi2_nu / nu)) for nu = 2K: the trigamma function at K,
+/// pi^2 / 6 - sum_{n < K} 1 / n^2 (exact for whole K).
+pub fn log_chi2_variance(tapers: usize) -> f64 {
+    std::f64::consts::PI.powi(2) / 6.0
+        - (1..tapers.max(1))
+            .map(|n| 1.0 / (n * n) as f64)
+            .sum::<f64>()
+}
+
+/// Mean value and standard error of a quantity over the runs of one label
+/// (seeds of a rate): the mean of their values, its error sqrt(sum se^2) / m.
+fn pooled(values: &[(f64, f64)]) -> Option<(f64, f64)> {
+    if values.is_empty() {
+        return None;
+    }
+    let m = values.len() as f64;
+    let v = values.iter().map(|x| x.0).sum::<f64>() / m;
+    let se = values.iter().map(|x| x.1 * x.1).sum::<f64>().sqrt() / m;
+    Some((v, se))
+}
+
+/// The contrast rows of `c` from the runs of its two labels.
+fn contrast_rows(
+    c: &ReferenceContrast,
+    reports: &[SpectraReport],
+    rule: Rule,
+    notes: &mut Vec<String>,
+) -> Vec<ContrastRow> {
+    let runs = |label: &str| -> Vec<&SpectraReport> {
+        reports.iter().filter(|r| r.label == label).collect()
+    };
+    let (slow, fast) = (runs(&c.slow), runs(&c.fast));
+    if slow.is_empty() || fast.is_empty() {
+        notes.push(format!(
+            "contrast {} against {}: a label matches no log, skipped",
+            c.fast, c.slow
+        ));
+        return Vec::new();
+    }
+    let mut rows = Vec::new();
+    if let Some(gap) = c.rho_df_v_gap {
+        let rho = |rs: &[&SpectraReport]| {
+            let v: Vec<(f64, f64)> = rs
+                .iter()
+                .map(|r| (r.uncertainty.rho_df_v.value, r.uncertainty.rho_df_v.se))
+                .collect();
+            pooled(&v)
+        };
+        if let (Some((f, sf)), Some((s, ss))) = (rho(&fast), rho(&slow)) {
+            let (value, se) = (f - s, (sf * sf + ss * ss).sqrt());
+            let (z, verdict) = number_verdict(value, se, gap, rule);
+            rows.push(ContrastRow {
+                quantity: format!("rho(dF/dt, V) at {} less at {}", c.fast, c.slow),
+                reference: format!("{gap:+}"),
+                value,
+                se,
+                z: z.unwrap_or(f64::NAN),
+                verdict,
+            });
+        }
+    }
+    for (what, line, at, against, pick) in [
+        (
+            "<F>",
+            c.force_line,
+            &slow,
+            &fast,
+            (|p: &RunPower| p.force.clone()) as fn(&RunPower) -> Vec<LinePower>,
+        ),
+        (
+            "<V>",
+            c.speed_line,
+            &fast,
+            &slow,
+            (|p: &RunPower| p.speed.clone()) as fn(&RunPower) -> Vec<LinePower>,
+        ),
+    ] {
+        let Some(f) = line else { continue };
+        // ln(ratio at f) of each run: the test's statistic, chi-square with
+        // 2K degrees of freedom over a background of many bins.
+        let ln_ratio = |rs: &[&SpectraReport]| -> Option<(f64, f64)> {
+            let v: Option<Vec<(f64, f64)>> = rs
+                .iter()
+                .map(|r| {
+                    let p = pick(r.power.as_ref()?);
+                    let ratio = p.iter().find(|p| (p.freq - f).abs() < 1e-9)?.ratio?;
+                    Some((ratio.ln(), log_chi2_variance(r.tapers).sqrt()))
+                })
+                .collect();
+            pooled(&v?)
+        };
+        let (with, without) = (at[0].label.clone(), against[0].label.clone());
+        match (ln_ratio(at), ln_ratio(against)) {
+            (Some((a, sa)), Some((b, sb))) => {
+                let (value, se) = (a - b, (sa * sa + sb * sb).sqrt());
+                let z = value / se;
+                rows.push(ContrastRow {
+                    quantity: format!(
+                        "ln(line ratio of {what} at {f} Hz): {with} less {without}"
+                    ),
+                    reference: format!("> 0 (a line at {with}, none at {without})"),
+                    value,
+                    se,
+                    z,
+                    verdict: if z > rule.within {
+                        Verdict::Agrees
+                    } else {
+                        Verdict::Differs
+                    },
+                });
+            }
+            _ => notes.push(format!(
+                "contrast of the {what} line at {f} Hz: the line ratio is not known (outside the band, or the power was not measured)"
+            )),
+        }
+    }
+    rows
 }
 
 impl ReferenceReport {
     /// The table printed under the `compare` table.
     pub fn to_table(&self) -> String {
         let mut s = format!(
-            "\nagainst {} (agrees: within {} standard errors of silo's value)\n",
-            self.source, self.within
+            "\nagainst {} (agrees: within {} combined standard errors, the published value's own {} x silo's; z on the combined error)\n",
+            self.source, self.rule.within, self.rule.paper_spread
         );
         let head = ["run", "quantity", "reference", "silo", "z", "verdict"];
         let cells: Vec<[String; 6]> = self
@@ -508,6 +814,20 @@ impl ReferenceReport {
         for c in &cells {
             s.push_str(&line(&c.iter().map(String::as_str).collect::<Vec<_>>()));
         }
+        if !self.contrast.is_empty() {
+            s.push_str("\nthe contrast between the slow and the fast flow:\n");
+            for c in &self.contrast {
+                s.push_str(&format!(
+                    "{}: silo {:+.3} +- {:.3}, published {}, z {:+.1}: {}\n",
+                    c.quantity,
+                    c.value,
+                    c.se,
+                    c.reference,
+                    c.z,
+                    c.verdict.word()
+                ));
+            }
+        }
         for n in &self.notes {
             s.push_str(&format!("note: {n}\n"));
         }
@@ -537,27 +857,51 @@ mod tests {
     }
 
     #[test]
-    fn numbers_agree_within_the_error_bar_only() {
-        let (z, v) = number_verdict(0.44, 0.02, 0.70, 2.0);
+    fn numbers_agree_within_the_combined_error_bar_only() {
+        // The rule as the published value exact (spread 0): z on silo's bar.
+        let exact = Rule {
+            within: 2.0,
+            paper_spread: 0.0,
+        };
+        let (z, v) = number_verdict(0.44, 0.02, 0.70, exact);
         assert!((z.unwrap() + 13.0).abs() < 1e-9);
         assert_eq!(v, Verdict::Differs);
-        let (z, v) = number_verdict(0.66, 0.02, 0.70, 2.0);
+        let (z, v) = number_verdict(0.66, 0.02, 0.70, exact);
         assert!((z.unwrap() + 2.0).abs() < 1e-9);
         assert_eq!(v, Verdict::Agrees);
-        assert_eq!(number_verdict(0.6, 0.02, 0.70, 2.0).1, Verdict::Differs);
-        assert_eq!(number_verdict(0.6, 0.1, 0.70, 2.0).1, Verdict::Agrees);
+        assert_eq!(number_verdict(0.6, 0.02, 0.70, exact).1, Verdict::Differs);
+        assert_eq!(number_verdict(0.6, 0.1, 0.70, exact).1, Verdict::Agrees);
+        // The default: the paper scatters as silo does, so z is sqrt(2)
+        // smaller and 2.8 of silo's bars still agree, 2.9 do not.
+        let rule = Rule::default();
+        let (z, v) = number_verdict(0.644, 0.02, 0.70, rule);
+        assert!((z.unwrap() + 2.8 / 2f64.sqrt()).abs() < 1e-9);
+        assert_eq!(v, Verdict::Agrees);
+        assert_eq!(number_verdict(0.642, 0.02, 0.70, rule).1, Verdict::Differs);
         assert_eq!(
-            number_verdict(0.6, f64::NAN, 0.7, 2.0),
+            number_verdict(0.6, f64::NAN, 0.7, rule),
             (None, Verdict::NotEstablished)
         );
         assert_eq!(
-            number_verdict(0.6, 0.0, 0.7, 2.0),
+            number_verdict(0.6, 0.0, 0.7, rule),
             (None, Verdict::NotEstablished)
         );
+        assert!(Rule {
+            within: 0.0,
+            paper_spread: 1.0
+        }
+        .check()
+        .is_err());
+        assert!(Rule {
+            within: 2.0,
+            paper_spread: -1.0
+        }
+        .check()
+        .is_err());
     }
 
     #[test]
-    fn a_line_agrees_only_where_the_test_passes_near_it() {
+    fn a_line_is_scored_the_same_way_on_both_sides() {
         let hz = Line::Hz(3.333);
         let none = Line::None;
         let line_verdict = |d: Option<&Detection>, l| line_verdict(d, l, (0.3, 9.0));
@@ -569,20 +913,78 @@ mod tests {
             line_verdict(Some(&detection(3.50, true)), hz),
             Verdict::Differs
         );
+        // A line on one side and none on the other differs, whichever side.
         assert_eq!(
             line_verdict(Some(&detection(3.33, false)), hz),
-            Verdict::NotEstablished
+            Verdict::Differs
         );
-        assert_eq!(line_verdict(None, hz), Verdict::NotEstablished);
+        assert_eq!(line_verdict(None, hz), Verdict::Differs);
+        assert_eq!(
+            line_verdict(Some(&detection(1.0, true)), none),
+            Verdict::Differs
+        );
         assert_eq!(
             line_verdict(Some(&detection(1.0, false)), none),
             Verdict::Agrees
         );
         assert_eq!(line_verdict(None, none), Verdict::Agrees);
-        assert_eq!(
-            line_verdict(Some(&detection(1.0, true)), none),
-            Verdict::Differs
+        // Only a frequency silo did not search is left open.
+        assert_eq!(line_verdict(None, Line::Hz(0.1)), Verdict::NotEstablished);
+    }
+
+    #[test]
+    fn a_non_detection_states_the_power_of_the_test() {
+        let powers = [LinePower {
+            freq: 3.333,
+            fraction: Some(0.035),
+            ratio: Some(2.2),
+            phases: 10,
+            level: 0.9,
+        }];
+        let cell = detection_cell(
+            Some(&detection(3.40, false)),
+            Line::Hz(3.333),
+            (0.06, 9.0),
+            &powers,
         );
+        assert!(
+            cell.contains("a line of 3.5 % of the variance at 3.333 Hz would be found"),
+            "{cell}"
+        );
+        // A detection needs no power beside it.
+        let cell = detection_cell(
+            Some(&detection(3.33, true)),
+            Line::Hz(3.333),
+            (0.06, 9.0),
+            &powers,
+        );
+        assert!(!cell.contains("would be found"), "{cell}");
+        assert_eq!(percent(0.0018), "0.18 %");
+        assert_eq!(percent(0.25), "25 %");
+    }
+
+    #[test]
+    fn the_log_chi_square_variance_is_the_trigamma_function() {
+        // psi'(1) = pi^2 / 6; psi'(5) = pi^2 / 6 - (1 + 1/4 + 1/9 + 1/16).
+        assert!((log_chi2_variance(1) - 1.644934066848226).abs() < 1e-12);
+        assert!((log_chi2_variance(5) - 0.221322955).abs() < 1e-8);
+        // It is Var(ln(chi2_2K / 2K)): check against a sample of chi2_10 / 10.
+        let mut state = 99u64;
+        let mut uniform = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let logs: Vec<f64> = (0..40_000)
+            .map(|_| {
+                // chi2 with 10 dof: the sum of 5 exponentials of mean 2.
+                let s: f64 = (0..5).map(|_| -2.0 * uniform().ln()).sum();
+                (s / 10.0).ln()
+            })
+            .collect();
+        let var = crate::analysis::stats::variance(&logs);
+        assert!((var / log_chi2_variance(5) - 1.0).abs() < 0.03, "{var}");
     }
 
     #[test]
@@ -618,6 +1020,27 @@ mod tests {
         bad("source: x\nruns: []\n", "runs");
         bad("runs:\n  - label: a\n", "source");
         bad("source: x\nfrom: -1\nruns:\n  - label: a\n", "from");
+        let runs = "source: x\nruns:\n  - label: a\n  - label: b\n";
+        bad(
+            &format!("{runs}contrast:\n  slow: a\n  fast: c\n"),
+            "contrast.fast",
+        );
+        bad(
+            &format!("{runs}contrast:\n  slow: a\n  fast: a\n"),
+            "same run",
+        );
+        bad(
+            &format!("{runs}contrast:\n  slow: a\n  fast: b\n  rho_df_v_gap: 3\n"),
+            "rho_df_v_gap",
+        );
+        bad(
+            &format!("{runs}contrast:\n  slow: a\n  fast: b\n  force_line: -1\n"),
+            "force_line",
+        );
+        bad(
+            &format!("{runs}contrast:\n  slow: a\n  fast: b\n  line: 1\n"),
+            "line",
+        );
     }
 
     #[test]
@@ -641,5 +1064,11 @@ mod tests {
         assert_eq!(f.runs[0].force_fundamental, Some(Line::Hz(0.122)));
         assert_eq!(f.runs[2].speed_fundamental, Some(Line::Hz(3.333)));
         assert_eq!(f.runs[2].regime, Some(ReferenceRegime::Kinematic));
+        let c = f.contrast.unwrap();
+        assert_eq!((c.slow.as_str(), c.fast.as_str()), ("600/min", "6000/min"));
+        assert_eq!(
+            (c.rho_df_v_gap, c.force_line, c.speed_line),
+            (Some(0.21), Some(0.122), Some(3.333))
+        );
     }
 }

@@ -3,6 +3,7 @@
 
 use super::error::{AnalysisError, Result};
 use super::multitaper::{detect, sine_multitaper, Detection, DEFAULT_FALSE_ALARM, DEFAULT_TAPERS};
+use super::power::{detection_power, LinePower};
 use super::regime::{classify, Classification};
 use super::series::{sampling_note, window, Difference, Log, Series, WindowSpec};
 use super::spectrum::{acf, ccf, fundamental, periodogram, Fundamental, PeakSpec, Spectrum};
@@ -307,6 +308,16 @@ pub struct SpectraReport {
     /// rho(dF/dt(t + s), V(t)) against s, when asked for (`--lag-scan`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lag_scan: Option<Vec<LagPoint>>,
+    /// The line test's power at chosen frequencies (`attach_power`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub power: Option<RunPower>,
+}
+
+/// The detection power of the line test on one run's <F> and <V>.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunPower {
+    pub force: Vec<LinePower>,
+    pub speed: Vec<LinePower>,
 }
 
 /// One lag of the scan: rho(dF/dt(t + s), V(t)) over the window, with the
@@ -527,6 +538,7 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
         force_speed_ccf,
         regime,
         lag_scan,
+        power: None,
     };
     Ok(SpectraAnalysis {
         report,
@@ -541,6 +553,26 @@ pub fn analyse(log: &Log, spec: &SpectraSpec) -> Result<SpectraAnalysis> {
         mt_speed,
         ccf_force_speed,
     })
+}
+
+impl SpectraAnalysis {
+    /// Measures the line test's power on this window's <F> and <V> at
+    /// `freqs` and at each series' own highest candidate (`power` module),
+    /// with the test of `spec`, and keeps it in the report.
+    pub fn attach_power(&mut self, spec: &SpectraSpec, freqs: &[f64], phases: usize, level: f64) {
+        let at = |x: &[f64], own: Option<&Detection>| {
+            let mut f: Vec<f64> = freqs.to_vec();
+            if let Some(d) = own {
+                if !f.iter().any(|&g| (g - d.freq).abs() <= d.resolution) {
+                    f.push(d.freq);
+                }
+            }
+            detection_power(x, self.series.dt, spec, &f, phases, level)
+        };
+        let force = at(&self.series.force, self.report.force_detection.as_ref());
+        let speed = at(&self.series.speed, self.report.speed_detection.as_ref());
+        self.report.power = Some(RunPower { force, speed });
+    }
 }
 
 /// Which harmonic n of the discharge frequency f* sits on (within one bin), if any.

@@ -463,7 +463,9 @@ fn grid(log: &Log, spec: &WindowSpec) -> Result<Series> {
 /// Table 2's rho(dF/dt, V) as much as the physics does (a forward
 /// difference against V at the interval's start is `diff(F)` against
 /// `V[:-1]`, a common way to compute it).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default, clap::ValueEnum)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize, Default, clap::ValueEnum,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum Difference {
     /// (x_{k+1} - x_{k-1}) / 2 dt against V(t_k): centred, over 2 dt.

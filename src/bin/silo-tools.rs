@@ -8,8 +8,9 @@ use silo::analysis::field::{self, FieldSpec};
 use silo::analysis::levels::{
     discharged_rows, levels, levels_table, LevelSpec, DEFAULT_PARTS, DEFAULT_PER,
 };
+use silo::analysis::pipeline::{Pipeline, FIXED_OPTIONS};
 use silo::analysis::plot;
-use silo::analysis::reference::{check_within, ReferenceFile, DEFAULT_WITHIN};
+use silo::analysis::reference::{ReferenceFile, Rule, DEFAULT_PAPER_SPREAD, DEFAULT_WITHIN};
 use silo::analysis::report::{analyse, compare_table, SpectraSpec};
 use silo::analysis::series::{read_log_columns, window, Columns, Difference, Log, WindowSpec};
 use silo::analysis::spectrum::PeakSpec;
@@ -42,6 +43,8 @@ enum Command {
     Levels(LevelsArgs),
     /// Particle velocity vectors and coarse-grained y-z velocity fields from a frames file.
     Field(FieldArgs),
+    /// The sensitivity map: the declared pipeline's comparison under every sampling interval, point samples and block means, and each difference scheme, scored by its rule, with the sets of published values any one variant reproduces together.
+    Sensitivity(SensitivityArgs),
     /// Speed against error: each run at a larger step against the run of its rate at the smallest step, observable by observable, as z on both error bars (docs/accuracy.md).
     Steps(StepsArgs),
 }
@@ -260,9 +263,20 @@ struct CompareArgs {
     /// inputs/paper-reference.yaml holds the paper's.
     #[arg(long, value_name = "FILE")]
     reference: Option<PathBuf>,
-    /// Standard errors within which a published number agrees with the run's.
+    /// Combined standard errors within which a published number agrees
+    /// with the run's.
     #[arg(long, default_value_t = DEFAULT_WITHIN, value_name = "K")]
     agree_within: f64,
+    /// The published value's own standard error as a multiple of the run's
+    /// (1: one realisation each of the same flow, so the combined error is
+    /// sqrt(2) times the run's; 0 takes the published value as exact).
+    #[arg(long, default_value_t = DEFAULT_PAPER_SPREAD, value_name = "S")]
+    paper_spread: f64,
+    /// The declared analysis (YAML: window, sampling, difference, line
+    /// test, error bars, agreement rule; inputs/paper-pipeline.yaml is the
+    /// paper's): every option it fixes is refused beside it.
+    #[arg(long, value_name = "FILE", conflicts_with_all = FIXED_OPTIONS)]
+    pipeline: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -320,6 +334,28 @@ struct LevelsArgs {
     /// reaches, where every run is drawn and the faster go on].
     #[arg(long, value_name = "N")]
     upto: Option<f64>,
+}
+
+#[derive(Args)]
+struct SensitivityArgs {
+    #[command(flatten)]
+    runs: RunLogs,
+    /// The declared pipeline the variants depart from (everything but the
+    /// sampling and the difference is held).
+    #[arg(long, value_name = "FILE", required = true)]
+    pipeline: PathBuf,
+    /// The published values (as `compare --reference`).
+    #[arg(long, value_name = "FILE", required = true)]
+    reference: PathBuf,
+    /// Sample intervals, s, comma separated [default: 0.001 to 0.3 s].
+    #[arg(long, value_delimiter = ',', value_name = "S")]
+    intervals: Vec<f64>,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Draw the correlations against the interval to this PNG.
+    #[arg(long, value_name = "FILE")]
+    plot: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -399,6 +435,7 @@ fn main() -> ExitCode {
         Command::Events(a) => events(a),
         Command::Levels(a) => levels_cmd(a),
         Command::Field(a) => field_cmd(a),
+        Command::Sensitivity(a) => sensitivity_cmd(a),
         Command::Steps(a) => steps_cmd(a),
     };
     match r {
@@ -434,43 +471,100 @@ fn spectra(a: SpectraArgs) -> Result<()> {
 }
 
 fn compare(a: CompareArgs) -> Result<()> {
-    let spec = a.peak.spec(a.window.spec())?;
+    let base = a.peak.spec(a.window.spec())?;
     a.runs.check()?;
+    let pipeline = a.pipeline.as_deref().map(Pipeline::read).transpose()?;
     let reference = a
         .reference
         .as_deref()
         .map(ReferenceFile::read)
         .transpose()?;
+    let rule = match &pipeline {
+        Some(p) => p.rule(),
+        None => Rule {
+            within: a.agree_within,
+            paper_spread: a.paper_spread,
+        },
+    };
     if reference.is_some() {
-        check_within(a.agree_within)?;
+        rule.check()?;
     }
+    let (phases, level) = pipeline.as_ref().map_or(
+        (
+            silo::analysis::pipeline::DEFAULT_POWER_PHASES,
+            silo::analysis::pipeline::DEFAULT_POWER_LEVEL,
+        ),
+        |p| (p.power_phases, p.power_level),
+    );
     let logs = a.runs.read()?;
-    let reports = logs
-        .iter()
-        .map(|log| analyse(log, &spec).map(|an| an.report))
-        .collect::<Result<Vec<_>>>()?;
+    let mut reports = Vec::new();
+    for log in &logs {
+        let spec = match &pipeline {
+            Some(p) => p.apply_to_log(base, log),
+            None => base,
+        };
+        let mut an = analyse(log, &spec)?;
+        if let Some(r) = reference.as_ref().filter(|r| r.has_lines()) {
+            an.attach_power(&spec, &r.frequencies(), phases, level);
+        }
+        reports.push(an.report);
+    }
     if let Some(dir) = &a.plots {
         std::fs::create_dir_all(dir)
             .map_err(|e| AnalysisError::new(format!("{}: cannot create: {e}", dir.display())))?;
         plot::fig2_overlay(&logs, &dir.join("fig2.png"))?;
         eprintln!("fig2.png written to {}", dir.display());
     }
-    let against = reference
-        .map(|r| r.compare(&reports, a.agree_within))
-        .transpose()?;
+    let against = reference.map(|r| r.compare(&reports, rule)).transpose()?;
+    let declared = pipeline.as_ref().map(|p| p.describe());
     match (a.json, &against) {
-        (true, None) => json(&reports)?,
-        (true, Some(against)) => json(&serde_json::json!({
+        (true, None) if declared.is_none() => json(&reports)?,
+        (true, _) => json(&serde_json::json!({
+            "pipeline": declared,
             "runs": reports,
             "reference": against,
         }))?,
         (false, _) => {
+            if let Some(d) = &declared {
+                println!("pipeline {d}");
+            }
             print!("{}", compare_table(&reports));
             if let Some(against) = &against {
                 print!("{}", against.to_table());
             }
         }
     }
+    Ok(())
+}
+
+fn sensitivity_cmd(a: SensitivityArgs) -> Result<()> {
+    use silo::analysis::sensitivity::{sensitivity, DEFAULT_INTERVALS};
+    a.runs.check()?;
+    let intervals = if a.intervals.is_empty() {
+        DEFAULT_INTERVALS.to_vec()
+    } else {
+        a.intervals.clone()
+    };
+    if let Some(bad) = intervals.iter().find(|h| !(h.is_finite() && **h > 0.0)) {
+        return Err(AnalysisError::new(format!(
+            "--intervals: {bad} is not a positive interval in s"
+        )));
+    }
+    let pipeline = Pipeline::read(&a.pipeline)?;
+    let reference = ReferenceFile::read(&a.reference)?;
+    if let Some(png) = &a.plot {
+        silo::io::out_path::check_output(png).map_err(AnalysisError::new)?;
+    }
+    let logs = a.runs.read()?;
+    let map = sensitivity(&logs, &pipeline, &reference, &intervals)?;
+    if let Some(png) = &a.plot {
+        plot::sensitivity_figure(&map, &reference, png)?;
+        eprintln!("{} written", png.display());
+    }
+    if a.json {
+        return json(&map);
+    }
+    print!("{}", map.to_table());
     Ok(())
 }
 
