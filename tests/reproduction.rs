@@ -1,6 +1,8 @@
 //! The committed data reproduce the committed summaries: the logs under
 //! docs/reproduction/data, run through `silo-tools compare` with the
-//! committed options, give docs/reproduction/data/summary.json, and those
+//! committed options, give docs/reproduction/data/summary.json, through the
+//! declared pipeline declared.json (every verdict of docs/reproduction.md),
+//! through `silo-tools sensitivity` sensitivity.json, and those
 //! under docs/accuracy/data, through `silo-tools steps`, give
 //! docs/accuracy/data/steps.json (numbers to a relative 1e-9: the FFT's
 //! rounding may differ between CPUs).
@@ -117,6 +119,23 @@ fn recomputes(dir: &Path, command: &str, name: &str) {
 #[test]
 fn the_committed_logs_reproduce_the_committed_summary() {
     recomputes(&data("docs/reproduction/data"), "compare", "summary");
+}
+
+/// The verdicts of docs/reproduction.md: the declared pipeline against the
+/// paper, with the detection powers and the contrast.
+#[test]
+fn the_committed_logs_reproduce_the_declared_verdicts() {
+    recomputes(&data("docs/reproduction/data"), "compare", "declared");
+}
+
+/// The sensitivity map and its reachable sets.
+#[test]
+fn the_committed_logs_reproduce_the_sensitivity_map() {
+    recomputes(
+        &data("docs/reproduction/data"),
+        "sensitivity",
+        "sensitivity",
+    );
 }
 
 /// The speed-against-error table of docs/accuracy.md.

@@ -84,4 +84,7 @@ for f in "${plain[@]}"; do
   ./target/release/silo-tools spectra "$f" "${ARGS[@]}" --plots "$tmp/plots" > /dev/null 2>&1
   for fig in fig4 fig5 fig6; do cp "$tmp/plots/$fig.png" "$FIGS/$name-$fig.png"; done
 done
+# The declared pipeline's verdicts and the sensitivity map, from the logs
+# just exported.
+tools/pipeline-data.sh
 ls -l "$DATA" "$FIGS"

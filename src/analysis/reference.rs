@@ -520,7 +520,7 @@ fn compare_run(entry: &ReferenceRun, r: &SpectraReport, name: &str, rule: Rule) 
                 },
                 silo: detection_cell(d.as_ref(), line, r.search_band, p.unwrap_or(&[])),
                 z: None,
-                verdict: line_verdict(d.as_ref(), line, r.search_band),
+                verdict: line_verdict(d.as_ref(), line, r.search_band, p.unwrap_or(&[])),
             });
         }
     }
@@ -571,8 +571,16 @@ fn outside(line: Line, (lo, hi): (f64, f64)) -> bool {
 
 /// A published fundamental against silo's smoothed test over `band` (Hz;
 /// `d` is `None` when the band held no candidate): the same statement
-/// agrees, another differs, on either side.
-pub fn line_verdict(d: Option<&Detection>, line: Line, band: (f64, f64)) -> Verdict {
+/// agrees, another differs, on either side. A line silo's test could not
+/// have found (outside the band, or `powers` measured at it show that not
+/// even a sine holding the whole variance would be found) is not
+/// established: a blind test's "none" says nothing.
+pub fn line_verdict(
+    d: Option<&Detection>,
+    line: Line,
+    band: (f64, f64),
+    powers: &[LinePower],
+) -> Verdict {
     if outside(line, band) {
         return Verdict::NotEstablished;
     }
@@ -581,8 +589,16 @@ pub fn line_verdict(d: Option<&Detection>, line: Line, band: (f64, f64)) -> Verd
         (Line::None, None) => Verdict::Agrees,
         (Line::None, Some(_)) => Verdict::Differs,
         (Line::Hz(f), Some(d)) if d.covers(f) => Verdict::Agrees,
+        (Line::Hz(f), None) if blind_at(powers, f) => Verdict::NotEstablished,
         (Line::Hz(_), _) => Verdict::Differs,
     }
+}
+
+/// Whether the measured power at `f` says no line there would be found.
+fn blind_at(powers: &[LinePower], f: f64) -> bool {
+    powers
+        .iter()
+        .any(|p| (p.freq - f).abs() < 1e-9 && p.fraction.is_none())
 }
 
 /// The power at `f` among a run's measured ones, in words.
@@ -594,7 +610,12 @@ fn power_words(powers: &[LinePower], f: f64) -> Option<String> {
             percent(q),
             p.freq
         ),
-        None => format!("no line at {:.3} Hz would be found", p.freq),
+        None => format!(
+            "no line at {:.3} Hz would be found, not even one holding the whole variance, at {} of {} phases",
+            p.freq,
+            (p.level * p.phases as f64).ceil(),
+            p.phases
+        ),
     })
 }
 
@@ -748,6 +769,11 @@ fn contrast_rows(
             (Some((a, sa)), Some((b, sb))) => {
                 let (value, se) = (a - b, (sa * sa + sb * sb).sqrt());
                 let z = value / se;
+                // A line the test could not find in the run said to hold it
+                // leaves the contrast open, as it does the line's verdict.
+                let blind = at
+                    .iter()
+                    .any(|r| r.power.as_ref().is_some_and(|p| blind_at(&pick(p), f)));
                 rows.push(ContrastRow {
                     quantity: format!(
                         "ln(line ratio of {what} at {f} Hz): {with} less {without}"
@@ -758,6 +784,8 @@ fn contrast_rows(
                     z,
                     verdict: if z > rule.within {
                         Verdict::Agrees
+                    } else if blind {
+                        Verdict::NotEstablished
                     } else {
                         Verdict::Differs
                     },
@@ -904,7 +932,7 @@ mod tests {
     fn a_line_is_scored_the_same_way_on_both_sides() {
         let hz = Line::Hz(3.333);
         let none = Line::None;
-        let line_verdict = |d: Option<&Detection>, l| line_verdict(d, l, (0.3, 9.0));
+        let line_verdict = |d: Option<&Detection>, l| line_verdict(d, l, (0.3, 9.0), &[]);
         assert_eq!(
             line_verdict(Some(&detection(3.30, true)), hz),
             Verdict::Agrees
