@@ -1,3 +1,4 @@
+# shellcheck shell=bash
 # Shared by the scripts that run several variants of one bed side by side
 # (tools/paper-ensemble.sh, tools/paper-sensitivity.sh); sourced, not run.
 #

@@ -6,11 +6,26 @@
 # `silo import` takes the same positions into inputs/paper-channel.yaml.
 # Both are then timed on 1 and 2 cores, in the same run, and the ratio printed.
 #   tools/liggghts-compare.sh            (WORK=runs/liggghts CLEAN=3 by default)
+# DRY=1 checks the set-up (the LIGGGHTS inputs, python3, whether LIGGGHTS
+# is installed) and prints what it would run, without installing or timing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
 WORK=${WORK:-runs/liggghts}
 CLEAN=${CLEAN:-3}
+if [ -n "${DRY:-}" ]; then
+  for f in in.fill in.materials_walls in.production gen_hopper_stl.py run_timing.sh summarize_timing.py; do
+    [ -f "tools/liggghts/$f" ] || { echo "liggghts-compare.sh: tools/liggghts/$f is missing" >&2; exit 1; }
+  done
+  command -v python3 >/dev/null || { echo "liggghts-compare.sh: needs python3" >&2; exit 1; }
+  if command -v liggghts >/dev/null; then
+    echo "LIGGGHTS: $(command -v liggghts)"
+  else
+    echo "LIGGGHTS: not installed; would install liggghts openmpi-bin (as root)"
+  fi
+  echo "would fill and settle the bed in $WORK (unless $WORK/out/settled.dump exists), import it with silo, and time both on 1 and 2 cores (CLEAN=$CLEAN)"
+  exit 0
+fi
 ./tools/setup.sh
 if ! command -v liggghts >/dev/null; then
   if [ "$(id -u)" -eq 0 ]; then
@@ -22,7 +37,8 @@ fi
 cargo build --release --locked --bins
 SILO=$ROOT/target/release/silo
 mkdir -p "$WORK/out"
-cp tools/liggghts/* "$WORK/"
+# The inputs and helpers, with the large bed's folder (tools/liggghts-large.sh).
+cp -R tools/liggghts/. "$WORK/"
 cd "$WORK"
 python3 gen_hopper_stl.py
 if [ ! -f out/settled.dump ]; then

@@ -1,14 +1,21 @@
 #!/usr/bin/env bash
 # Install the system packages silo needs on Debian/Ubuntu (as root through
 # apt-get), or say exactly what to install. With --mpi, also what the `mpi`
-# feature needs: Open MPI and libclang for rsmpi's bindings.
+# feature needs: Open MPI and libclang for rsmpi's bindings; with --lint,
+# the script linter tools/check-scripts.sh runs (Debian's shellcheck).
 set -euo pipefail
 need=()
-if [ "${1:-}" = "--mpi" ]; then
-  command -v mpirun >/dev/null || need+=(openmpi-bin)
-  pkg-config --exists ompi 2>/dev/null || need+=(libopenmpi-dev)
-  ls /usr/lib/llvm-*/lib/libclang.so* /usr/lib/x86_64-linux-gnu/libclang*.so* >/dev/null 2>&1 || need+=(libclang-dev)
-fi
+for flag in "$@"; do
+  case $flag in
+    --mpi)
+      command -v mpirun >/dev/null || need+=(openmpi-bin)
+      pkg-config --exists ompi 2>/dev/null || need+=(libopenmpi-dev)
+      ls /usr/lib/llvm-*/lib/libclang.so* /usr/lib/x86_64-linux-gnu/libclang*.so* >/dev/null 2>&1 || need+=(libclang-dev)
+      ;;
+    --lint) command -v shellcheck >/dev/null || need+=(shellcheck) ;;
+    *) echo "setup.sh: unknown option $flag (--mpi, --lint)" >&2; exit 2 ;;
+  esac
+done
 pkg-config --exists hdf5 2>/dev/null || need+=(libhdf5-dev)
 command -v pkg-config >/dev/null || need+=(pkg-config)
 command -v cc >/dev/null || need+=(build-essential)

@@ -7,6 +7,7 @@
 # ...`, the lines `silo-tools steps --wall` reads) to OUT/wall-projected.txt.
 # Run it on a quiet machine: not beside the study's runs.
 #
+#   tools/steps-bench.sh       (CK: the stashed 6000/min bed at t = 200 s)
 #   CK=/var/tmp/silo-paper/r6000/checkpoint.h5 tools/steps-bench.sh
 #   DTS="1e-5 2e-5 5e-5 1e-4 2e-4" SPAN=0.2 ROUNDS=3 BIN=... tools/steps-bench.sh
 #
@@ -17,13 +18,21 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 source tools/cases.sh
 silo_binaries
-CK=${CK:?the checkpoint of a developed bed (CK=...)}
 DTS=${DTS:-1e-5 5e-5 1e-4 2e-4}
 SPAN=${SPAN:-0.2}
 ROUNDS=${ROUNDS:-3}
 UNTIL=${UNTIL:-200}
 RATES=${RATES:-600 1200 6000}
 OUT=${OUT:-/var/tmp/silo-steps-bench}
+# CK defaults to the reproduction's stashed 6000/min bed at t = 200 s.
+if [ -z "${CK:-}" ]; then
+  CK=$OUT/r6000-checkpoint.h5
+  if [ ! -f "$CK" ]; then
+    mkdir -p "$OUT"
+    xz -dc docs/reproduction/resume/r6000-checkpoint.h5.xz > "$CK.part"
+    mv "$CK.part" "$CK"
+  fi
+fi
 t0=$("$BIN" info "$CK" | awk '$1 == "time" {print $2}')
 [ -n "$t0" ] || { echo "steps-bench.sh: cannot read the time of $CK" >&2; exit 1; }
 if [ -n "${DRY:-}" ]; then

@@ -3,8 +3,9 @@
 # behind the quality gates: formatting, and clippy without warnings.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-# The MPI packages too: the suite tests the `mpi` feature.
-./tools/setup.sh --mpi
+# The MPI packages too: the suite tests the `mpi` feature; shellcheck for
+# the scripts' check.
+./tools/setup.sh --mpi --lint
 # The gates need rustfmt and clippy; rustup adds them where they are missing.
 for tool in rustfmt clippy; do
   if ! cargo "${tool/rustfmt/fmt}" --version >/dev/null 2>&1; then
@@ -20,6 +21,9 @@ cargo fmt --check
 cargo clippy --release --locked --all-targets -- -D warnings
 cargo clippy --release --locked --features mpi --lib --bins --tests -- -D warnings
 cargo build --release --locked --all-targets
+# Every script parses, passes shellcheck's errors, and checks its own
+# set-up in its dry mode (tools/check-scripts.sh).
+./tools/check-scripts.sh
 cargo test --release --locked
 # The `mpi` feature: silo on 1-4 Open MPI ranks against threads
 # (tests/mpi.rs; oversubscribes the cores).
