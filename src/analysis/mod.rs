@@ -17,6 +17,7 @@
 //!   against the run's error bar;
 //! - [`sensitivity`]: Table 2 and the lines under every sampling and
 //!   difference, scored by the declared pipeline's rule;
+//! - [`table`]: plain-text tables with aligned columns;
 //! - [`events`]: sudden rises of `<F>`;
 //! - [`levels`]: `<F>` and `<V>` at equal numbers of spheres discharged;
 //! - [`field`]: coarse-grained y-z velocity fields of the frames (which
@@ -39,6 +40,7 @@ pub mod series;
 pub mod spectrum;
 pub mod stats;
 pub mod steps;
+pub mod table;
 pub mod trend;
 pub mod uncertainty;
 

@@ -807,11 +807,11 @@ impl ReferenceReport {
             self.source, self.rule.within, self.rule.paper_spread
         );
         let head = ["run", "quantity", "reference", "silo", "z", "verdict"];
-        let cells: Vec<[String; 6]> = self
+        let cells: Vec<Vec<String>> = self
             .rows
             .iter()
             .map(|c| {
-                [
+                vec![
                     c.run.clone(),
                     c.quantity.to_string(),
                     c.reference.clone(),
@@ -821,27 +821,7 @@ impl ReferenceReport {
                 ]
             })
             .collect();
-        let width: Vec<usize> = (0..6)
-            .map(|k| {
-                cells
-                    .iter()
-                    .map(|c| c[k].len())
-                    .chain([head[k].len()])
-                    .max()
-                    .unwrap_or(0)
-            })
-            .collect();
-        let line = |c: &[&str]| {
-            let mut l = String::new();
-            for (k, x) in c.iter().enumerate() {
-                l.push_str(&format!("{x:<w$}  ", w = width[k]));
-            }
-            l.trim_end().to_string() + "\n"
-        };
-        s.push_str(&line(&head));
-        for c in &cells {
-            s.push_str(&line(&c.iter().map(String::as_str).collect::<Vec<_>>()));
-        }
+        s.push_str(&super::table::aligned(&head, &cells));
         if !self.contrast.is_empty() {
             s.push_str("\nthe contrast between the slow and the fast flow:\n");
             for c in &self.contrast {

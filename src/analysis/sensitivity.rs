@@ -332,27 +332,7 @@ impl Sensitivity {
             }
             cells.push(c);
         }
-        let width: Vec<usize> = (0..head.len())
-            .map(|k| {
-                cells
-                    .iter()
-                    .map(|c| c[k].len())
-                    .chain([head[k].len()])
-                    .max()
-                    .unwrap_or(0)
-            })
-            .collect();
-        let line = |c: &[String]| {
-            let mut l = String::new();
-            for (k, x) in c.iter().enumerate() {
-                l.push_str(&format!("{x:<w$}  ", w = width[k]));
-            }
-            l.trim_end().to_string() + "\n"
-        };
-        s.push_str(&line(&head));
-        for c in &cells {
-            s.push_str(&line(c));
-        }
+        s.push_str(&super::table::aligned(&head, &cells));
         for r in &self.rows {
             for k in &r.skipped {
                 s.push_str(&format!("note: {}: {k}\n", r.variant.name()));
