@@ -172,7 +172,7 @@ impl Pipeline {
         // are, with the file's field names in the message.
         self.spec_for(None)
             .check()
-            .map_err(|e| e.to_string().replace("--", "").replace('-', "_"))?;
+            .map_err(|e| field_names(&e.to_string()))?;
         Ok(())
     }
 
@@ -258,6 +258,19 @@ impl Pipeline {
             self.paper_spread
         )
     }
+}
+
+/// A `compare` message with its option names (`--false-alarm`) as the
+/// file's fields (`false_alarm`); numbers, signs included, untouched.
+fn field_names(message: &str) -> String {
+    message
+        .split(' ')
+        .map(|w| match w.strip_prefix("--") {
+            Some(name) => name.replace('-', "_"),
+            None => w.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// The median spacing of a log's times (None with fewer than two rows).
