@@ -223,6 +223,9 @@ pub struct Comparison {
     pub reference: String,
     /// silo's value as printed.
     pub silo: String,
+    /// silo's value and standard error, for numbers (the cell rounds them).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub estimate: Option<(f64, f64)>,
     /// (silo - reference) / standard error, for numbers.
     pub z: Option<f64>,
     pub verdict: Verdict,
@@ -465,6 +468,7 @@ fn compare_run(entry: &ReferenceRun, r: &SpectraReport, name: &str, rule: Rule) 
                 quantity,
                 reference: format!("{x}"),
                 silo,
+                estimate: Some((e.value, e.se)),
                 z,
                 verdict,
             });
@@ -519,6 +523,7 @@ fn compare_run(entry: &ReferenceRun, r: &SpectraReport, name: &str, rule: Rule) 
                     Line::None => "none".into(),
                 },
                 silo: detection_cell(d.as_ref(), line, r.search_band, p.unwrap_or(&[])),
+                estimate: None,
                 z: None,
                 verdict: line_verdict(d.as_ref(), line, r.search_band, p.unwrap_or(&[])),
             });
@@ -535,6 +540,7 @@ fn compare_run(entry: &ReferenceRun, r: &SpectraReport, name: &str, rule: Rule) 
             quantity: "regime",
             reference: published.into(),
             silo: format!("{got:?}").to_lowercase(),
+            estimate: None,
             z: None,
             // Neither regime's signature is a statement of its own, scored
             // as any other: the publication names one, silo another or none.
@@ -740,14 +746,14 @@ fn contrast_rows(
             c.force_line,
             &slow,
             &fast,
-            (|p: &RunPower| p.force.clone()) as fn(&RunPower) -> Vec<LinePower>,
+            (|p: &RunPower| &p.force[..]) as fn(&RunPower) -> &[LinePower],
         ),
         (
             "<V>",
             c.speed_line,
             &fast,
             &slow,
-            (|p: &RunPower| p.speed.clone()) as fn(&RunPower) -> Vec<LinePower>,
+            (|p: &RunPower| &p.speed[..]) as fn(&RunPower) -> &[LinePower],
         ),
     ] {
         let Some(f) = line else { continue };
@@ -773,7 +779,7 @@ fn contrast_rows(
                 // leaves the contrast open, as it does the line's verdict.
                 let blind = at
                     .iter()
-                    .any(|r| r.power.as_ref().is_some_and(|p| blind_at(&pick(p), f)));
+                    .any(|r| r.power.as_ref().is_some_and(|p| blind_at(pick(p), f)));
                 rows.push(ContrastRow {
                     quantity: format!(
                         "ln(line ratio of {what} at {f} Hz): {with} less {without}"

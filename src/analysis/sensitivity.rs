@@ -201,7 +201,7 @@ pub fn sensitivity(
                         .iter()
                         .filter_map(|c| {
                             let name = item_name(c)?;
-                            let (value, se) = number_of(&c.silo);
+                            let (value, se) = c.estimate.unwrap_or((f64::NAN, f64::NAN));
                             Some(Item {
                                 name,
                                 value,
@@ -246,18 +246,6 @@ pub fn sensitivity(
         reachable,
         all_at_once,
     })
-}
-
-/// "+0.390 +- 0.018" -> (0.390, 0.018); a line's cell -> (NaN, NaN).
-fn number_of(cell: &str) -> (f64, f64) {
-    let mut w = cell.split(" +- ");
-    match (
-        w.next().and_then(|v| v.trim().parse::<f64>().ok()),
-        w.next().and_then(|v| v.trim().parse::<f64>().ok()),
-    ) {
-        (Some(v), Some(se)) => (v, se),
-        _ => (f64::NAN, f64::NAN),
-    }
 }
 
 /// The maximal sets of agreeing items (no set inside another), largest
@@ -418,7 +406,5 @@ mod tests {
         assert!(!v
             .iter()
             .any(|v| v.sampling == Sampling::Means && v.interval == 0.001));
-        assert_eq!(number_of("+0.390 +- 0.018"), (0.390, 0.018));
-        assert!(number_of("none evident").0.is_nan());
     }
 }
