@@ -44,7 +44,7 @@ fn kernels(c: &mut Criterion) {
     let fresh = || Simulation::resume(&cfg, packed.scene.clone(), packed.snapshot(), cfg.time.dt);
     let mut sim = fresh();
     c.bench_function("step (400 settled spheres, 1 thread)", |b| {
-        b.iter_custom(|n| on_one_thread(&pool, n, || sim.step().expect("stable")))
+        b.iter_custom(|n| on_one_thread(&pool, n, || sim.advance(1).expect("stable")))
     });
     let mut sim = fresh();
     c.bench_function("forces: pairs + walls + sums", |b| {

@@ -67,7 +67,7 @@ pub fn impact(cfg: &Config, dt: Real, v0: Real) -> Impact {
     let (mut on, mut max_overlap) = (0u64, 0.0f64);
     let limit = (1.0 / dt) as u64; // 1 s: far beyond any contact time
     for _ in 0..limit {
-        if sim.step().is_err() {
+        if sim.advance(1).is_err() {
             break;
         }
         let d = (sim.particles.pos[1] - sim.particles.pos[0]).norm();
@@ -145,7 +145,7 @@ pub fn production(
     while k < total {
         let n = (every - k % every).min(total - k);
         let t0 = Instant::now();
-        let ok = sim.run_steps(n).is_ok();
+        let ok = sim.advance(n).is_ok();
         stepping += t0.elapsed().as_secs_f64();
         if !ok {
             break;
@@ -180,7 +180,7 @@ pub fn stable_dt_found(cfg: &Config, bed: &Simulation, steps: u64) -> Real {
         let mut done = 0;
         while done < steps {
             let n = if done == 0 { 1 } else { 50.min(steps - done) };
-            if sim.run_steps(n).is_err() {
+            if sim.advance(n).is_err() {
                 return false;
             }
             done += n;

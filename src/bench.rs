@@ -3,7 +3,6 @@
 //! before and outside the timed region.
 
 use crate::config::Config;
-use crate::run::{Engine, Single};
 use crate::step::{Simulation, StageTimers};
 use crate::threads::with_threads;
 use std::time::Instant;
@@ -24,7 +23,7 @@ pub struct BenchResult {
     pub rebuilds: u64,
     pub steps: u64,
     pub particles: usize,
-    /// On ranks: what the decomposition did (`decomp::SlabRun::report`).
+    /// On ranks: what the decomposition did (`decomp::Decomposition::report`).
     pub decomposition: Option<String>,
 }
 
@@ -62,8 +61,27 @@ pub fn try_time_steps(
 ) -> Result<BenchResult, String> {
     with_threads(threads, || {
         check_pool(threads)?;
-        let sim = fresh_copy(cfg, bed, threads)?;
-        time_engine(&mut Single::new(sim), cfg, threads, plan)
+        let mut sim = fresh_copy(cfg, bed, threads)?;
+        time_steps_of(&mut sim, cfg, threads, plan)
+    })
+}
+
+/// `try_time_steps` on the ranks of MPI_COMM_WORLD, `threads` threads
+/// each: the bed in slabs, timed as production runs it, in the input's
+/// order of the sums.
+#[cfg(feature = "mpi")]
+pub fn time_steps_on_ranks(
+    cfg: &Config,
+    bed: &Simulation,
+    threads: usize,
+    plan: Plan,
+) -> Result<BenchResult, String> {
+    use crate::decomp::{mpi::MpiTransport, MARGIN_SKINS};
+    with_threads(threads, || {
+        check_pool(threads)?;
+        let mut sim = fresh_copy(cfg, bed, threads)?;
+        sim.decompose(Box::new(MpiTransport::world()), MARGIN_SKINS, None)?;
+        time_steps_of(&mut sim, cfg, threads, plan)
     })
 }
 
@@ -90,10 +108,10 @@ pub fn fresh_copy(cfg: &Config, bed: &Simulation, threads: usize) -> Result<Simu
     Ok(sim)
 }
 
-/// Time `plan` on `engine` (threads or this rank's slab; on ranks every
-/// rank times the same steps, collectively).
-pub fn time_engine(
-    engine: &mut impl Engine,
+/// Time `plan` on `sim` (on threads, or this rank's slab: then every rank
+/// times the same steps, collectively).
+pub fn time_steps_of(
+    sim: &mut Simulation,
     cfg: &Config,
     threads: usize,
     plan: Plan,
@@ -104,18 +122,18 @@ pub fn time_engine(
         repeats,
     } = plan;
     // Slot forces on production's output cadence.
-    engine.set_record_every(crate::run::record_cadence(cfg));
-    engine.advance(warmup).map_err(|e| {
+    sim.record_every = crate::run::record_cadence(cfg);
+    sim.advance(warmup).map_err(|e| {
         format!("bench on {threads} thread(s): unstable in the {warmup} warm-up steps: {e}")
     })?;
-    let (t0, r0) = (engine.timers(), engine.counters().rebuilds);
+    let (t0, r0) = (sim.timers, sim.counters().rebuilds);
     let mut samples = Vec::with_capacity(repeats);
     let mut wall = std::time::Duration::ZERO;
-    let n = engine.bed_len();
+    let n = sim.bed_len();
     for k in 0..repeats {
         let start = Instant::now();
         // A bed that goes unstable here fails the same way in production.
-        engine.advance(steps).map_err(|e| {
+        sim.advance(steps).map_err(|e| {
             format!(
                 "bench on {threads} thread(s): unstable in timed repeat {} of {repeats}: {e}",
                 k + 1
@@ -129,12 +147,12 @@ pub fn time_engine(
         threads,
         median: median(&samples),
         samples,
-        split: engine.timers().since(&t0),
+        split: sim.timers.since(&t0),
         wall,
-        rebuilds: engine.counters().rebuilds - r0,
+        rebuilds: sim.counters().rebuilds - r0,
         steps: steps * repeats as u64,
         particles: n,
-        decomposition: engine.report(),
+        decomposition: sim.decomposition_report(),
     })
 }
 

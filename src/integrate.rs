@@ -79,7 +79,7 @@ pub fn finish_step(
 
 /// The first half of the next step, fused into the sums of this one
 /// (`forces::accumulate`) when nothing reads the state between the two
-/// (inside `Simulation::run_steps`): the same arithmetic as [`kick_drift`],
+/// (between the steps of `Simulation::advance`): the same arithmetic as [`kick_drift`],
 /// particle by particle, while the new force is still in cache. The
 /// displacement is measured from the lists' build positions (`ref_pos`).
 #[derive(Debug)]

@@ -1,28 +1,33 @@
 //! silo: discrete-element simulation of dense granular flow in silos and
 //! pebble beds, with the flow-regime analysis of the reference study built in.
 //!
-//! One time step ([`step::Simulation::step`]), in this order:
+//! One time step (of [`step::Simulation::advance`]), in this order:
 //! 1. half kick with the old forces and drift, measuring the largest
 //!    displacement since the last neighbour build ([`integrate::kick_drift`]);
-//! 2. recirculation: scheduled removal at the orifice, reinsertion at the top;
-//! 3. neighbours: particles that moved more than half the skin since the last
+//! 2. on ranks only, the decomposition's stage ([`decomp`]): the ghosts'
+//!    motion from their owners, and when due a redistribution, which applies
+//!    the recirculation to the whole bed alike on every rank;
+//! 3. recirculation: scheduled removal at the orifice, reinsertion at the top
+//!    (on one process);
+//! 4. neighbours: particles that moved more than half the skin since the last
 //!    build (or were moved by recirculation) are fast, and the cell grid is
 //!    searched around each of them for contacts the list lacks (extra slots,
 //!    [`neighbor`]'s `fast` module); when they are more than
 //!    [`step::fast_limit`], the whole list is rebuilt instead, with a spatial
 //!    reorder every few rebuilds;
-//! 4. particle-pair forces, SIMD where the CPU has AVX-512, summed per
+//! 5. particle-pair forces, SIMD where the CPU has AVX-512, summed per
 //!    chunk of list slots, and
-//! 5. particle-wall forces into the wall slots, both in one parallel phase
+//! 6. particle-wall forces into the wall slots, both in one parallel phase
 //!    ([`forces::contact_pass`]);
-//! 6. per-particle sums, a second phase: the chunks' sums in chunk order,
+//! 7. per-particle sums, a second phase: the chunks' sums in chunk order,
 //!    then walls, then extra slots ([`forces::accumulate`]);
-//! 7. second half kick, applied as the sums are made ([`integrate::HalfKick`]);
-//!    inside [`step::Simulation::run_steps`], the next step's stage 1 too
+//! 8. second half kick, applied as the sums are made ([`integrate::HalfKick`]);
+//!    between the steps of one `advance`, the next step's stage 1 too
 //!    ([`integrate::Drift`]): one pass over the particles a step, the same
 //!    bits as single steps;
-//! 8. diagnostics and output, by the caller, on their own cadence (between
-//!    `run_steps` calls, where the state is always a whole step's).
+//! 9. diagnostics and output, by the caller, on their own cadence (between
+//!    `advance` calls, where the state is always a whole step's), through
+//!    the whole-bed reads of [`whole_bed`], collective on ranks.
 //!
 //! The phases run on a [`team`] of the pool's threads, held awake through a
 //! batch of steps, each member on the same share of the particles every
@@ -58,3 +63,4 @@ pub mod state;
 pub mod step;
 pub mod team;
 pub mod threads;
+pub mod whole_bed;

@@ -3,6 +3,7 @@
 //! under gravity until it is at rest, and measure the bed.
 
 use crate::config::{Config, ConfigError};
+use crate::decomp::{BoxedTransport, MARGIN_SKINS};
 use crate::diagnostics::measure;
 use crate::io::Checkpoint;
 use crate::math::{Real, Vec3};
@@ -120,30 +121,48 @@ pub fn pack(
     finish(cfg, sim.snapshot(), time, steps, wall0)
 }
 
-/// A bed being settled: one simulation on threads, or one rank's slab of
-/// it (`decomp::SlabRun`), whose speeds are then the whole bed's.
-pub trait Settling {
-    /// Take `n` steps (collective on ranks).
-    fn settle_steps(&mut self, n: u64) -> Result<(), Instability>;
-    /// The whole bed's mean and largest speed, m/s (collective on ranks).
-    fn speeds(&mut self) -> (Real, Real);
-    /// Simulated time, s.
-    fn settle_time(&self) -> Real;
+/// `pack` on the ranks of `transport`: every rank places the same random
+/// cloud from the seed, the ranks settle it slab by slab (`cfg` must say
+/// `sum_order: canonical`: then the bed has the bits of `pack` on one
+/// process with that input), and every rank gets the whole bed and its
+/// statistics (rank 0 writes it; a bench on ranks times it). `progress`
+/// as `pack`'s, on every rank. Collective.
+pub fn pack_on(
+    transport: BoxedTransport,
+    cfg: &Config,
+    progress: impl FnMut(Real, Real, Real),
+) -> Result<(Simulation, PackStats), String> {
+    let wall0 = Instant::now();
+    let mut cloud = start(cfg).map_err(|e| e.to_string())?;
+    cloud.decompose(transport, MARGIN_SKINS, None)?;
+    settle(cfg, &mut cloud, progress).map_err(|e| e.to_string())?;
+    let (time, steps) = (cloud.time, cloud.step);
+    let bed = cloud.whole_state();
+    drop(cloud);
+    finish(cfg, bed, time, steps, wall0).map_err(|e| e.to_string())
 }
 
-impl Settling for Simulation {
-    fn settle_steps(&mut self, n: u64) -> Result<(), Instability> {
-        self.run_steps(n)
+/// `silo pack` on the ranks of MPI_COMM_WORLD (`pack_on`), in the
+/// canonical order whatever the input says; every rank gets the bed and
+/// its statistics, with the input it was packed with.
+#[cfg(feature = "mpi")]
+pub fn pack_on_ranks(
+    cfg: &Config,
+    progress: impl FnMut(f64, f64, f64),
+) -> Result<(Config, Simulation, PackStats), String> {
+    use crate::config::SumOrder;
+    use crate::decomp::{mpi::MpiTransport, Transport};
+    let transport = MpiTransport::world();
+    let mut cfg = cfg.clone();
+    if cfg.sum_order != SumOrder::Canonical && transport.rank() == 0 {
+        eprintln!(
+            "silo: note: on {} ranks the forces are summed in the canonical order (sum_order: canonical, docs/input.md), which the checkpoint records; `silo pack` on threads gives the same bed with that input",
+            transport.size()
+        );
     }
-
-    fn speeds(&mut self) -> (Real, Real) {
-        let d = measure(self);
-        (d.mean_speed, d.max_speed)
-    }
-
-    fn settle_time(&self) -> Real {
-        self.time
-    }
+    cfg.sum_order = SumOrder::Canonical;
+    let (bed, stats) = pack_on(Box::new(transport), &cfg, progress)?;
+    Ok((cfg, bed, stats))
 }
 
 /// The random cloud at rest under the raised walls, at the packing step:
@@ -167,16 +186,17 @@ pub fn start(cfg: &Config) -> Result<Simulation, PackError> {
 /// decides alike: the speeds are the whole bed's.
 pub fn settle(
     cfg: &Config,
-    bed: &mut impl Settling,
+    bed: &mut Simulation,
     mut progress: impl FnMut(Real, Real, Real),
 ) -> Result<(), PackError> {
     let pk = &cfg.packing;
     let check_every = ((0.01 / pk.dt).round() as u64).max(1);
     let mut rest_since: Option<Real> = None;
     loop {
-        bed.settle_steps(check_every).map_err(PackError::Unstable)?;
-        let (mean, max) = bed.speeds();
-        let t = bed.settle_time();
+        bed.advance(check_every).map_err(PackError::Unstable)?;
+        // The whole bed's speeds: every rank of a decomposed pack alike.
+        let d = bed.whole_diagnostics();
+        let (mean, max, t) = (d.mean_speed, d.max_speed, bed.time);
         progress(t, mean, max);
         if mean < pk.rest_mean_speed && max < pk.rest_max_speed {
             let since = *rest_since.get_or_insert(t);
@@ -269,7 +289,7 @@ pub fn import(
     let mut particles = Particles::at_rest(pos);
     particles.vel = vel;
     let mut bed = Simulation::new(cfg, scene, particles, cfg.time.dt);
-    bed.run_steps(relax).map_err(|e| e.to_string())?;
+    bed.advance(relax).map_err(|e| e.to_string())?;
     let mut state = bed.snapshot();
     state.time = 0.0;
     state.step = 0;

@@ -4,23 +4,20 @@
 //! (keeping the last good checkpoint) when the state goes bad.
 
 use crate::config::{Config, SumOrder};
-use crate::diagnostics::Diagnostics;
-use crate::diagnostics::{contact_force_sums, measure, worst_overlap};
 use crate::io::frames::FrameWriter;
-use crate::io::log::{Counters, ScalarLog};
-use crate::io::{read_checkpoint, run_folder, write_checkpoint, Checkpoint, FolderLock};
+use crate::io::log::ScalarLog;
+use crate::io::{read_checkpoint, run_folder, write_checkpoint, FolderLock};
 use crate::math::Real;
-use crate::particles::Particles;
-use crate::restart::{checkpoint_of, resume_with};
+use crate::restart::resume_with;
 use crate::state::RankLayout;
-use crate::step::{Clock, Instability, Simulation, StageTimers};
+use crate::step::{Clock, Simulation, StageTimers};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// Most steps between two looks at the clock and the signals (about 0.1 s
 /// of wall time on the paper bed); between outputs the steps run fused
-/// (`Simulation::run_steps`).
+/// (`Simulation::advance`).
 const BATCH: u64 = 200;
 
 /// What `silo run` was asked to do.
@@ -70,7 +67,7 @@ pub struct RunSummary {
     /// What was repaired in the outputs before the run went on (damaged
     /// frames dropped), one line each.
     pub repaired: Vec<String>,
-    /// On ranks: what the decomposition did (`decomp::SlabRun::report`).
+    /// On ranks: what the decomposition did (`decomp::Decomposition::report`).
     pub decomposition: Option<String>,
 }
 
@@ -167,124 +164,6 @@ fn end_step_of(until: f64, time: f64, step: u64, dt: f64) -> Result<u64, String>
     }
 }
 
-/// Where a frame goes: (time, step, particles, per-particle contact force
-/// sums) into the frames file.
-pub type FrameSink<'a> = dyn FnMut(f64, u64, &Particles, &[Real]) -> Result<(), String> + 'a;
-
-/// What the production loop drives: one simulation in this process
-/// ([`Single`]), or this rank's slab of a decomposed one
-/// (`decomp::SlabRun`). Methods marked collective are called on every rank
-/// in the same order; on one process they are plain calls.
-pub trait Engine {
-    /// Steps taken since the bed was packed.
-    fn step_index(&self) -> u64;
-    /// Simulated time, s.
-    fn time(&self) -> f64;
-    /// Spheres in the whole bed.
-    fn bed_len(&self) -> usize;
-    /// Record the slot forces every `every` steps (the log's and frames'
-    /// cadence; `Simulation::record_every`).
-    fn set_record_every(&mut self, every: u64);
-    /// Take `n` steps. Collective.
-    fn advance(&mut self, n: u64) -> Result<(), Instability>;
-    /// The log's scalars of the whole bed. Collective.
-    fn diagnostics(&mut self) -> Diagnostics;
-    /// The worst overlap of the whole bed: (id, partner id or a wall,
-    /// overlap / d). Collective.
-    fn worst_overlap(&self) -> (u32, Option<u32>, Real);
-    /// The log's counters. Collective.
-    fn counters(&self) -> Counters;
-    /// Is `flag` set on any rank? Collective: every rank stops, or
-    /// checkpoints, at the same step.
-    fn any(&self, flag: bool) -> bool;
-    /// Does this process write the files (rank 0)?
-    fn writes(&self) -> bool;
-    /// Hand the frame of this step (time, step, particles, per-particle
-    /// contact force sums) to `write` on the writing rank. Collective.
-    fn frame(&mut self, write: &mut FrameSink) -> Result<(), String>;
-    /// The checkpoint of this step, on the writing rank. Collective.
-    fn checkpoint(&self, cfg: &Config) -> Option<Checkpoint>;
-    /// Stage times of this process's steps.
-    fn timers(&self) -> StageTimers;
-    /// What the decomposition did, one line (collective; none on one
-    /// process).
-    fn report(&self) -> Option<String> {
-        None
-    }
-}
-
-/// One simulation on the threads of this process.
-pub struct Single {
-    pub sim: Simulation,
-    force_sum: Vec<Real>,
-}
-
-impl Single {
-    pub fn new(sim: Simulation) -> Self {
-        let force_sum = Vec::with_capacity(sim.particles.len());
-        Single { sim, force_sum }
-    }
-}
-
-impl Engine for Single {
-    fn step_index(&self) -> u64 {
-        self.sim.step
-    }
-    fn time(&self) -> f64 {
-        self.sim.time
-    }
-    fn bed_len(&self) -> usize {
-        self.sim.particles.len()
-    }
-    fn set_record_every(&mut self, every: u64) {
-        self.sim.record_every = every;
-    }
-    fn advance(&mut self, n: u64) -> Result<(), Instability> {
-        self.sim.run_steps(n)
-    }
-    fn diagnostics(&mut self) -> Diagnostics {
-        measure(&self.sim)
-    }
-    fn worst_overlap(&self) -> (u32, Option<u32>, Real) {
-        worst_overlap(&self.sim)
-    }
-    fn counters(&self) -> Counters {
-        let s = &self.sim;
-        let (removed, inserted, queued) = s
-            .recirculation
-            .as_ref()
-            .map(|(d, _)| (d.removed, d.inserted, d.queue.len() as u64))
-            .unwrap_or_default();
-        Counters {
-            removed,
-            inserted,
-            queued,
-            rebuilds: s.rebuilds,
-        }
-    }
-    fn any(&self, flag: bool) -> bool {
-        flag
-    }
-    fn writes(&self) -> bool {
-        true
-    }
-    fn frame(&mut self, write: &mut FrameSink) -> Result<(), String> {
-        contact_force_sums(&self.sim, &mut self.force_sum);
-        write(
-            self.sim.time,
-            self.sim.step,
-            &self.sim.particles,
-            &self.force_sum,
-        )
-    }
-    fn checkpoint(&self, cfg: &Config) -> Option<Checkpoint> {
-        Some(checkpoint_of(cfg, &self.sim))
-    }
-    fn timers(&self) -> StageTimers {
-        self.sim.timers
-    }
-}
-
 /// Run production on the threads of this process. `stop` is raised by
 /// signal handlers; `progress` gets (simulated time, target time,
 /// particle-steps/s) now and then.
@@ -293,7 +172,7 @@ pub fn run(
     stop: &AtomicBool,
     progress: impl FnMut(f64, f64, f64),
 ) -> Result<RunSummary, String> {
-    run_with(opts, stop, progress, |_, sim, layout| {
+    run_with(opts, stop, progress, |_, _, layout| {
         if let Some(l) = layout {
             eprintln!(
                 "silo: note: {} was written by a run on {} ranks in the list order of the sums; on threads it goes on with other bits than those ranks give (only a restart on {} ranks continues it bit for bit)",
@@ -302,26 +181,72 @@ pub fn run(
                 l.ranks.len()
             );
         }
-        Ok(Single::new(sim))
+        Ok(())
     })
 }
 
-/// Run production on the engine `engine_of` makes of the resumed input and
-/// simulation (and the checkpoint's rank layout, if it has one): the one
-/// loop of threads and ranks alike. On ranks, only
-/// rank 0 touches the output folder; every decision that changes what the
-/// ranks do next (stop, checkpoint) is agreed through `Engine::any`.
-pub fn run_with<E: Engine>(
+/// `silo run` on the ranks of MPI_COMM_WORLD: the bed in slabs, rank 0
+/// writing the files. The force sums run in the order `--sum-order` asks
+/// for, by default the canonical one (ranks need it to give one process's
+/// bits), and the checkpoint records it.
+#[cfg(feature = "mpi")]
+pub fn run_on_ranks(
+    opts: &RunOptions,
+    stop: &AtomicBool,
+    progress: impl FnMut(f64, f64, f64),
+) -> Result<RunSummary, String> {
+    use crate::decomp::{mpi::MpiTransport, Transport, MARGIN_SKINS};
+    run_with(opts, stop, progress, |cfg, sim, layout| {
+        let transport = MpiTransport::world();
+        let (k, rank) = (transport.size(), transport.rank());
+        // A list-order run of ranks goes on in its order; anything else
+        // in the canonical one unless `--sum-order` says otherwise.
+        let order = opts.sum_order.unwrap_or(if layout.is_some() {
+            SumOrder::List
+        } else {
+            SumOrder::Canonical
+        });
+        if cfg.sum_order != order && rank == 0 {
+            eprintln!(
+                "silo: note: the stored input sums forces in list order; on {k} ranks they are summed in the canonical order from step {} on (sum_order: canonical, docs/input.md), which the checkpoint records; `--sum-order list` is faster and matches only runs on {k} ranks",
+                sim.step,
+            );
+        }
+        sim.sum_order = order;
+        let had_layout = layout.is_some();
+        let why = sim.decompose(Box::new(transport), MARGIN_SKINS, layout)?;
+        if rank == 0 {
+            match why {
+                Some(why) => eprintln!(
+                    "silo: note: the bed is split afresh ({why}): a list-order run continues bit for bit only on the ranks that wrote it"
+                ),
+                None if order == SumOrder::List && !had_layout => eprintln!(
+                    "silo: note: the forces are summed in the list order on {k} ranks: the bits are those of {k} ranks only (threads and other rank counts give others); restarts on {k} ranks continue them"
+                ),
+                None => {}
+            }
+        }
+        Ok(())
+    })
+}
+
+/// Run production on the resumed input and simulation, after `prepare` has
+/// had them (and the checkpoint's rank layout, if it has one: on ranks it
+/// decomposes the simulation): the one loop of threads and ranks alike. On
+/// ranks, only rank 0 touches the output folder; every decision that
+/// changes what the ranks do next (stop, checkpoint) is agreed through
+/// `Simulation::agree_any`.
+pub fn run_with(
     opts: &RunOptions,
     stop: &AtomicBool,
     mut progress: impl FnMut(f64, f64, f64),
-    engine_of: impl FnOnce(&Config, Simulation, Option<RankLayout>) -> Result<E, String>,
+    prepare: impl FnOnce(&Config, &mut Simulation, Option<RankLayout>) -> Result<(), String>,
 ) -> Result<RunSummary, String> {
     let mut ck = read_checkpoint(&opts.restart).map_err(|e| e.to_string())?;
     let layout = ck.layout.take();
     let stored_dt = ck.dt;
     let from = (ck.state.time, ck.state.step, ck.config_yaml.clone());
-    let (cfg, sim, changed) = resume_with(ck, opts.rate, opts.sum_order, &opts.sets)
+    let (cfg, mut sim, changed) = resume_with(ck, opts.rate, opts.sum_order, &opts.sets)
         .map_err(|e| format!("{}: {e}", opts.restart.display()))?;
     // The step count on the run's own clock (a branch at another step is
     // renumbered onto it).
@@ -345,12 +270,13 @@ pub fn run_with<E: Engine>(
         });
     }
     let n = sim.particles.len();
-    let mut engine = engine_of(&cfg, sim, layout)?;
+    prepare(&cfg, &mut sim, layout)?;
+    let mut force_sum = Vec::with_capacity(n);
     // A branch's log and frames are its own: appended to the run it
     // branched from, they would hold two inputs under one header. The
     // writing rank looks; all ranks agree to stop.
-    let taken = engine.writes() && !changed.is_empty() && opts.out.join("log.csv").exists();
-    if engine.any(taken) {
+    let taken = sim.writes_files() && !changed.is_empty() && opts.out.join("log.csv").exists();
+    if sim.agree_any(taken) {
         return Err(format!(
             "--set changes the stored input ({}): a branch starts its own output folder, and {} holds a log already (give -o another folder)",
             changed.join(", "),
@@ -359,7 +285,7 @@ pub fn run_with<E: Engine>(
     }
     // The folder, looked at before anything is made in it (the writing
     // rank looks; all ranks agree).
-    let folder = if engine.writes() {
+    let folder = if sim.writes_files() {
         let start = run_folder::Start {
             path: &opts.restart,
             time: from.0,
@@ -370,7 +296,7 @@ pub fn run_with<E: Engine>(
     } else {
         Ok(())
     };
-    if engine.any(folder.is_err()) {
+    if sim.agree_any(folder.is_err()) {
         return Err(folder
             .err()
             .unwrap_or_else(|| "rank 0 refused the output folder".into()));
@@ -378,7 +304,7 @@ pub fn run_with<E: Engine>(
     // A stored state that overlaps beyond the limit already would stop at
     // the first log row: refused before the folder is touched.
     let limit = cfg.output.max_overlap_fraction;
-    let (a, b, o) = engine.worst_overlap();
+    let (a, b, o) = sim.whole_worst_overlap();
     if o > limit {
         let with = b
             .map(|b| format!("particle id {b}"))
@@ -391,14 +317,16 @@ pub fn run_with<E: Engine>(
     let ck_path = opts.out.join("checkpoint.h5");
     // The files, on the writing rank; the others learn whether it could
     // open them. A failure takes back what the opening made.
-    let made = engine.writes().then(|| run_folder::Made::before(&opts.out));
-    let opened = if engine.writes() {
-        Some(Outputs::open(opts, &cfg, &engine))
+    let made = sim
+        .writes_files()
+        .then(|| run_folder::Made::before(&opts.out));
+    let opened = if sim.writes_files() {
+        Some(Outputs::open(opts, &cfg, &sim))
     } else {
         None
     };
     let failed = matches!(opened, Some(Err(_)));
-    if engine.any(failed) {
+    if sim.agree_any(failed) {
         if let Some(m) = &made {
             m.undo();
         }
@@ -426,66 +354,64 @@ pub fn run_with<E: Engine>(
         steps_of(cfg.output.frame_interval, dt),
         steps_of(cfg.output.checkpoint_interval, dt),
     );
-    engine.set_record_every(record_cadence(&cfg));
+    sim.record_every = record_cadence(&cfg);
     // An output that fails stops the run: say what is left to resume from.
     let stopped = |e: String| format!("{e}; stopped, {}", kept(&ck_path));
-    if engine.step_index() == 0 {
-        let (d, c) = (engine.diagnostics(), engine.counters());
+    if sim.step == 0 {
+        let (d, c) = (sim.whole_diagnostics(), sim.counters());
         if let Some(o) = out.as_mut() {
-            o.log.row(engine.time(), &d, &c)?;
+            o.log.row(sim.time, &d, &c)?;
         }
-        write_frame(&mut engine, out.as_mut())?;
+        write_frame(&sim, &mut force_sum, out.as_mut())?;
     }
     let start = Instant::now();
-    let (step0, mut last_ck_wall, mut last_report) =
-        (engine.step_index(), Instant::now(), Instant::now());
-    let timers0 = engine.timers();
+    let (step0, mut last_ck_wall, mut last_report) = (sim.step, Instant::now(), Instant::now());
+    let timers0 = sim.timers;
     let mut output = Duration::ZERO;
     let mut interrupted = false;
-    while engine.step_index() < end_step {
-        let step = engine.step_index();
+    while sim.step < end_step {
+        let step = sim.step;
         // Fused steps up to the next output, the end, or a look at the
         // clock and the signals.
         let next = [log_every, frame_every, ck_every]
             .iter()
             .map(|e| (step / e + 1) * e)
             .fold(end_step.min(step + BATCH), u64::min);
-        engine
-            .advance(next - step)
+        sim.advance(next - step)
             .map_err(|e| format!("{e}; stopped, {}", kept(&ck_path)))?;
-        let step = engine.step_index();
+        let step = sim.step;
         let t_out = Instant::now();
         if step.is_multiple_of(log_every) {
-            let d = engine.diagnostics();
+            let d = sim.whole_diagnostics();
             if d.max_overlap_d > limit {
-                let (a, b, o) = engine.worst_overlap();
+                let (a, b, o) = sim.whole_worst_overlap();
                 let with = b
                     .map(|b| format!("particle id {b}"))
                     .unwrap_or("a wall".into());
                 return Err(format!(
                     "unstable at step {step} (t = {:.6} s): particle id {a} overlaps {with} by {o:.4} d, above output.max_overlap_fraction = {limit}; stopped, {}",
-                    engine.time(),
+                    sim.time,
                     kept(&ck_path)
                 ));
             }
-            let c = engine.counters();
+            let c = sim.counters();
             if let Some(o) = out.as_mut() {
-                o.log.row(engine.time(), &d, &c).map_err(&stopped)?;
+                o.log.row(sim.time, &d, &c).map_err(&stopped)?;
             }
         }
         if step.is_multiple_of(frame_every) {
-            write_frame(&mut engine, out.as_mut()).map_err(&stopped)?;
+            write_frame(&sim, &mut force_sum, out.as_mut()).map_err(&stopped)?;
         }
-        let wall_due =
-            engine.any(last_ck_wall.elapsed().as_secs_f64() >= cfg.output.checkpoint_wall_interval);
-        let asked = engine.any(
+        let wall_due = sim
+            .agree_any(last_ck_wall.elapsed().as_secs_f64() >= cfg.output.checkpoint_wall_interval);
+        let asked = sim.agree_any(
             stop.load(Ordering::Relaxed)
                 || opts
                     .wall_limit
                     .is_some_and(|w| start.elapsed().as_secs_f64() >= w),
         );
         if step.is_multiple_of(ck_every) || wall_due || asked {
-            save_checkpoint(&engine, &cfg, out.as_mut(), &ck_path).map_err(&stopped)?;
+            save_checkpoint(&sim, &cfg, out.as_mut(), &ck_path).map_err(&stopped)?;
             last_ck_wall = Instant::now();
         }
         output += t_out.elapsed();
@@ -495,7 +421,7 @@ pub fn run_with<E: Engine>(
         }
         if last_report.elapsed().as_secs_f64() >= 1.0 {
             let speed = (step - step0) as f64 * n as f64 / start.elapsed().as_secs_f64();
-            progress(engine.time(), until, speed);
+            progress(sim.time, until, speed);
             last_report = Instant::now();
         }
     }
@@ -505,24 +431,24 @@ pub fn run_with<E: Engine>(
             o.log.flush()?;
         }
     } else {
-        save_checkpoint(&engine, &cfg, out.as_mut(), &ck_path)?;
+        save_checkpoint(&sim, &cfg, out.as_mut(), &ck_path)?;
     }
     output += t_out.elapsed();
     let wall = start.elapsed();
     let secs = wall.as_secs_f64().max(1e-9);
-    let steps = engine.step_index() - step0;
+    let steps = sim.step - step0;
     Ok(RunSummary {
-        time: engine.time(),
+        time: sim.time,
         steps,
         interrupted,
         already_done: false,
         checkpoint: ck_path,
         speed: steps as f64 * n as f64 / secs,
-        split: engine.timers().since(&timers0),
+        split: sim.timers.since(&timers0),
         output,
         wall,
         repaired,
-        decomposition: engine.report(),
+        decomposition: sim.decomposition_report(),
     })
 }
 
@@ -535,7 +461,7 @@ struct Outputs {
 }
 
 impl Outputs {
-    fn open(opts: &RunOptions, cfg: &Config, engine: &impl Engine) -> Result<Outputs, String> {
+    fn open(opts: &RunOptions, cfg: &Config, sim: &Simulation) -> Result<Outputs, String> {
         std::fs::create_dir_all(&opts.out)
             .map_err(|e| format!("cannot create {}: {e}", opts.out.display()))?;
         // Held to the end of the run: one job per folder.
@@ -544,23 +470,23 @@ impl Outputs {
             format!("silo {}", env!("CARGO_PKG_VERSION")),
             format!("rate_per_min={}", cfg.discharge.rate_per_min),
             format!("dt={:e}", cfg.time.dt),
-            format!("particles={}", engine.bed_len()),
+            format!("particles={}", sim.bed_len()),
         ];
         if !opts.sets.is_empty() {
             comments.push(format!(
                 "branch of {} at t = {} s: --set {}",
                 opts.restart.display(),
-                engine.time(),
+                sim.time,
                 opts.sets.join(" --set ")
             ));
         }
         // A run from step 0 (a packed bed) starts its outputs afresh, rows
         // at t = 0 included; a resumed one keeps what came before its
         // checkpoint.
-        let keep_until = if engine.step_index() == 0 {
+        let keep_until = if sim.step == 0 {
             f64::NEG_INFINITY
         } else {
-            engine.time()
+            sim.time
         };
         let log = ScalarLog::open(&opts.out.join("log.csv"), &comments, keep_until)?;
         let frames =
@@ -573,21 +499,27 @@ impl Outputs {
     }
 }
 
-fn write_frame(engine: &mut impl Engine, out: Option<&mut Outputs>) -> Result<(), String> {
+fn write_frame(
+    sim: &Simulation,
+    force_sum: &mut Vec<Real>,
+    out: Option<&mut Outputs>,
+) -> Result<(), String> {
     match out {
-        Some(o) => engine.frame(&mut |t, step, p, f| o.frames.write(t, step, p, f)),
-        None => engine.frame(&mut |_, _, _, _| Ok(())),
+        Some(o) => sim.frame(force_sum, &mut |t, step, p, f| {
+            o.frames.write(t, step, p, f)
+        }),
+        None => sim.frame(force_sum, &mut |_, _, _, _| Ok(())),
     }
 }
 
 /// The log flushed, then the checkpoint written atomically (collective).
 fn save_checkpoint(
-    engine: &impl Engine,
+    sim: &Simulation,
     cfg: &Config,
     out: Option<&mut Outputs>,
     path: &Path,
 ) -> Result<(), String> {
-    let ck = engine.checkpoint(cfg);
+    let ck = sim.checkpoint(cfg);
     if let (Some(o), Some(ck)) = (out, ck) {
         o.log.flush()?;
         write_checkpoint(path, &ck).map_err(|e| e.to_string())?;

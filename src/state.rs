@@ -30,6 +30,16 @@ pub struct History {
     pub walls: Vec<(u32, u32, Vec3)>,
 }
 
+impl History {
+    /// Forget the contacts of the spheres whose id `gone` flags (moved by
+    /// the recirculation: their springs end with the jump).
+    pub fn drop_spheres(&mut self, gone: &[bool]) {
+        self.pairs
+            .retain(|e| !gone[e.0 as usize] && !gone[e.1 as usize]);
+        self.walls.retain(|e| !gone[e.0 as usize]);
+    }
+}
+
 /// The recirculation's whole state (`discharge::Discharge`): schedule,
 /// counters, queue and random stream.
 #[derive(Debug, Clone, PartialEq)]

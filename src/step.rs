@@ -1,11 +1,14 @@
 //! One time step, in one documented stage order (see the crate docs): half
-//! kick and drift, measuring the displacement since the last build;
-//! recirculation; neighbour rebuild if needed; pair and wall forces (one
-//! parallel region); per-particle sums with the second half kick. Each
-//! stage has a timer.
+//! kick and drift, measuring the displacement since the last build; on
+//! ranks, the decomposition's stage (ghost update, redistribution with the
+//! replicated recirculation); recirculation; neighbour rebuild if needed;
+//! pair and wall forces (one parallel region); per-particle sums with the
+//! second half kick. Each stage has a timer. `Simulation::advance` is the
+//! one way to take steps, on threads and ranks alike.
 
 use crate::config::{Config, ConfigError, SumOrder};
 use crate::contact::ContactParams;
+use crate::decomp::{BoxedTransport, Decomposition};
 use crate::discharge::{Discharge, DischargeEvents, DischargeGeometry};
 use crate::forces::{
     accumulate, accumulate_canonical, contact_pass, CanonicalOrder, ForceInputs, ForceParams,
@@ -16,6 +19,7 @@ use crate::math::{Real, Vec3};
 use crate::neighbor::NeighborLists;
 use crate::particles::{ParticleKind, Particles, PermuteScratch};
 use crate::scene::Scene;
+use crate::state::RankLayout;
 use crate::state::State;
 use crate::team::{with_team, Busy, Team};
 use std::time::{Duration, Instant};
@@ -77,10 +81,9 @@ pub struct Simulation {
     pub record_every: u64,
     /// The step whose slot forces `contact_forces` holds (u64::MAX: none).
     slot_forces_of: u64,
-    /// Set inside `run_steps` when the last step's sums already took the
-    /// first half kick and drift of the next one: that drift's largest
-    /// squared displacement. None whenever control is outside the loop.
-    drifted: Option<Real>,
+    /// This rank's part of a decomposed bed (`decompose`); None on one
+    /// process.
+    decomposition: Option<Box<Decomposition>>,
 }
 
 /// Most fast particles searched each step before the whole list is rebuilt.
@@ -133,7 +136,8 @@ impl Simulation {
     /// A simulation of `particles` in the scene of `cfg` with time step `dt`,
     /// lists built and forces evaluated (springs start unstretched).
     pub fn new(cfg: &Config, scene: Scene, particles: Particles, dt: Real) -> Self {
-        let mut sim = Self::without_lists(cfg, scene, particles, dt);
+        let mut sim = Self::without_particles(cfg, scene, dt);
+        sim.take_particles(particles);
         sim.rebuild();
         sim.evaluate_forces(0.0);
         sim
@@ -158,43 +162,54 @@ impl Simulation {
         Self::resumed(cfg, scene, state, dt, true)
     }
 
-    fn resumed(cfg: &Config, scene: Scene, mut state: State, dt: Real, grid_order: bool) -> Self {
-        let mut sim = Self::without_lists(cfg, scene, state.particles, dt);
+    fn resumed(cfg: &Config, scene: Scene, state: State, dt: Real, grid_order: bool) -> Self {
+        let mut sim = Self::without_particles(cfg, scene, dt);
+        sim.clock = Clock::resumed(state.time, state.step, dt);
+        sim.time = sim.clock.at(state.step, dt);
+        sim.step = state.step;
+        with_team(|team| sim.take_state(team, state, grid_order));
+        sim
+    }
+
+    /// This simulation's bed replaced by `state` (a rank's new slab), as
+    /// `resume` would make it in this scene with these parameters: the
+    /// same lists and workspace, forces as stored; the clock, the timers
+    /// and the cadences kept.
+    pub(crate) fn install_bed(&mut self, team: &Team, state: State) {
+        let timers = self.timers;
+        self.take_state(team, state, false);
+        self.timers = timers;
+    }
+
+    /// Take `state`'s particles, springs and build count (see `resumed`).
+    fn take_state(&mut self, team: &Team, mut state: State, grid_order: bool) {
+        self.take_particles(state.particles);
         if grid_order {
             // By the positions the lists are built from.
-            sim.lists.grid.bin(&state.ref_pos);
-            sim.order.clear();
-            sim.order.extend_from_slice(&sim.lists.grid.items);
-            sim.particles.permute(&sim.order, &mut sim.scratch);
-            state.ref_pos = sim
+            self.lists.grid.bin(&state.ref_pos);
+            self.order.clear();
+            self.order.extend_from_slice(&self.lists.grid.items);
+            self.particles.permute(&self.order, &mut self.scratch);
+            state.ref_pos = self
                 .order
                 .iter()
                 .map(|&k| state.ref_pos[k as usize])
                 .collect();
         }
-        sim.clock = Clock::resumed(state.time, state.step, dt);
-        sim.time = sim.clock.at(state.step, dt);
-        sim.step = state.step;
-        sim.rebuilds = state.rebuilds;
-        let ids = sim.particles.id.clone();
-        sim.lists
-            .build_from_history(&state.ref_pos, &ids, &sim.scene, &state.history);
-        sim.fit_workspace();
-        sim.refresh_slot_forces();
-        sim
+        self.rebuilds = state.rebuilds;
+        let ids = self.particles.id.clone();
+        self.lists
+            .build_from_history(&state.ref_pos, &ids, &self.scene, &state.history);
+        self.fit_workspace();
+        self.refresh_slot_forces(team);
     }
 
-    fn without_lists(cfg: &Config, scene: Scene, particles: Particles, dt: Real) -> Self {
+    /// The parameters of `cfg` in `scene`, at step `dt`, with no particles.
+    fn without_particles(cfg: &Config, scene: Scene, dt: Real) -> Self {
         let kind = ParticleKind::new(cfg.particles.diameter, cfg.particles.density);
         let params = force_params(cfg);
         let skin = cfg.skin();
-        let top = particles
-            .pos
-            .iter()
-            .map(|p| p.z)
-            .fold(scene.top(), Real::max);
-        let lists = NeighborLists::new(&scene, kind.radius, skin, top);
-        let n = particles.len();
+        let lists = NeighborLists::new(&scene, kind.radius, skin, scene.top());
         let spin = !cfg.particles.lock_rotation && (params.pair.mu > 0.0 || params.wall.mu > 0.0);
         Simulation {
             scene,
@@ -205,7 +220,7 @@ impl Simulation {
             skin,
             reorder_every: cfg.neighbor.reorder_every,
             spin,
-            particles,
+            particles: Particles::default(),
             lists,
             contact_forces: ForceWorkspace::default(),
             sum_order: cfg.sum_order,
@@ -222,13 +237,33 @@ impl Simulation {
             moved: Vec::new(),
             prev_ids: Vec::new(),
             order: Vec::new(),
-            fast: Vec::with_capacity(fast_limit(n) + 16),
-            beyond: vec![false; n],
+            fast: Vec::new(),
+            beyond: Vec::new(),
             fast_particle_steps: 0,
             record_every: 1,
             slot_forces_of: u64::MAX,
-            drifted: None,
+            decomposition: None,
         }
+    }
+
+    /// `particles` in place of the bed: lists sized to their top (no
+    /// contacts yet), the force workspace and the per-particle scratch
+    /// new.
+    fn take_particles(&mut self, particles: Particles) {
+        let n = particles.len();
+        let top = particles
+            .pos
+            .iter()
+            .map(|p| p.z)
+            .fold(self.scene.top(), Real::max);
+        self.lists = NeighborLists::new(&self.scene, self.kind.radius, self.skin, top);
+        self.particles = particles;
+        self.contact_forces = ForceWorkspace::default();
+        self.canonical = CanonicalOrder::default();
+        self.fast = Vec::with_capacity(fast_limit(n) + 16);
+        self.beyond = vec![false; n];
+        self.moved.clear();
+        self.slot_forces_of = u64::MAX;
     }
 
     /// Rebuild the lists from the current positions, reordering the
@@ -284,7 +319,11 @@ impl Simulation {
     /// Pair and wall forces at the current positions, summed per particle
     /// (without moving anything).
     pub fn evaluate_forces(&mut self, spring_dt: Real) {
-        with_team(|team| self.forces_and_kick(team, spring_dt, None, true, false));
+        with_team(|team| self.evaluate_forces_on(team, spring_dt));
+    }
+
+    fn evaluate_forces_on(&mut self, team: &Team, spring_dt: Real) {
+        self.forces_and_kick(team, spring_dt, None, true, false);
         self.slot_forces_of = self.step;
     }
 
@@ -369,11 +408,11 @@ impl Simulation {
 
     /// Recompute the slot forces of a resumed state for the diagnostics
     /// without touching springs or particle forces.
-    fn refresh_slot_forces(&mut self) {
+    fn refresh_slot_forces(&mut self, team: &Team) {
         let pairs_springs: Vec<Vec3> = self.lists.pairs.iter().map(|s| s.spring).collect();
         let wall_springs: Vec<Vec3> = self.lists.walls.iter().map(|s| s.spring).collect();
         let (f, t) = (self.particles.force.clone(), self.particles.torque.clone());
-        self.evaluate_forces(0.0);
+        self.evaluate_forces_on(team, 0.0);
         for (s, k) in self.lists.pairs.iter_mut().zip(pairs_springs) {
             s.spring = k;
         }
@@ -396,27 +435,72 @@ impl Simulation {
         }
     }
 
-    /// Advance one step of `dt`.
-    pub fn step(&mut self) -> Result<(), Instability> {
-        with_team(|team| self.advance(team, false))
+    /// Advance `n` steps of `dt`: the one way to step, on one process and
+    /// on ranks alike. Each step's sums take the next step's first half
+    /// kick and drift while the new forces are in cache (one pass over the
+    /// particles per step instead of two); the last is not fused, so the
+    /// state between calls is always a whole step's. On ranks, collective:
+    /// a failure on any rank is an error on every rank.
+    pub fn advance(&mut self, n: u64) -> Result<(), Instability> {
+        // One team for the batch: its threads stay awake between steps.
+        with_team(|team| {
+            let mut drifted = None;
+            for k in 0..n {
+                drifted = self.step_on(team, drifted, k + 1 < n)?;
+            }
+            debug_assert!(drifted.is_none());
+            Ok(())
+        })?;
+        match &self.decomposition {
+            Some(d) => d.settle(self.step),
+            None => Ok(()),
+        }
     }
 
-    /// One step; with `fuse_next`, its sums also take the first half of the
-    /// next step, which must then be taken by `advance` at once.
-    fn advance(&mut self, team: &Team, fuse_next: bool) -> Result<(), Instability> {
-        let half = 0.5 * self.skin;
-        let kick = HalfKick::new(&self.kind, self.gravity, self.dt, self.spin);
-        let max2 = match self.drifted.take() {
+    /// One step, its first half kick and drift already taken when
+    /// `drifted` holds that drift's largest squared displacement; with
+    /// `fuse_next`, its sums take the next step's first half too, whose
+    /// largest squared displacement comes back.
+    fn step_on(
+        &mut self,
+        team: &Team,
+        drifted: Option<Real>,
+        fuse_next: bool,
+    ) -> Result<Option<Real>, Instability> {
+        let max2 = match drifted {
             Some(max2) => max2,
-            None => self.first_half(&kick),
+            None => self.first_half(),
         };
+        let Some(mut d) = self.decomposition.take() else {
+            return self.own_step(team, max2, true, fuse_next);
+        };
+        let stepped = d.step(self, team, |sim, max2| {
+            sim.own_step(team, max2, false, fuse_next)
+        });
+        self.decomposition = Some(d);
+        stepped
+    }
+
+    /// The step of this process's particles after the drift (`max2` its
+    /// largest squared displacement since the build): with `recirculates`,
+    /// recirculation (on ranks the decomposition applies it to the whole
+    /// bed); the fast particles or a rebuild; forces, sums and the second
+    /// half kick.
+    fn own_step(
+        &mut self,
+        team: &Team,
+        max2: Real,
+        recirculates: bool,
+        fuse_next: bool,
+    ) -> Result<Option<Real>, Instability> {
+        let half = 0.5 * self.skin;
         if !max2.is_finite() {
             return Err(self.first_bad_particle());
         }
         // Particles beyond half the skin (or moved by recirculation) are
         // fast: searched each step for contacts the list lacks, until they
         // are too many for that and the whole list is rebuilt.
-        let moved = self.recirculate();
+        let moved = recirculates && self.recirculate();
         let t0 = Instant::now();
         self.find_fast(moved || max2 > half * half);
         self.timers.neighbor += t0.elapsed();
@@ -437,25 +521,31 @@ impl Simulation {
         // The canonical sums read every slot force: every step records.
         let record = self.sum_order == SumOrder::Canonical
             || (self.step + 1).is_multiple_of(self.record_every.max(1));
-        self.drifted = self.forces_and_kick(team, self.dt, Some(kick), record, fuse_next);
+        let kick = self.half_kick();
+        let drifted = self.forces_and_kick(team, self.dt, Some(kick), record, fuse_next);
         self.step += 1;
         if record {
             self.slot_forces_of = self.step;
         }
         self.time = self.clock.at(self.step, self.dt);
-        Ok(())
+        Ok(drifted)
+    }
+
+    fn half_kick(&self) -> HalfKick {
+        HalfKick::new(&self.kind, self.gravity, self.dt, self.spin)
     }
 
     /// The first half kick and drift of a step; the largest squared
     /// displacement since the build.
-    fn first_half(&mut self, kick: &HalfKick) -> Real {
+    fn first_half(&mut self) -> Real {
         let t0 = Instant::now();
         let half = 0.5 * self.skin;
+        let kick = self.half_kick();
         self.beyond.resize(self.particles.len(), false);
         let max2 = kick_drift(
             &mut self.particles,
             &self.lists.ref_pos,
-            kick,
+            &kick,
             self.dt,
             self.spin,
             half * half,
@@ -465,35 +555,11 @@ impl Simulation {
         max2
     }
 
-    /// The first half kick and drift of the next step alone: the next
-    /// `step` goes on from there. For a domain decomposition, which
-    /// updates its ghosts between the two (then `resync_drift`).
-    pub fn drift_first_half(&mut self) {
-        assert!(self.drifted.is_none(), "the first half is taken once");
-        let kick = HalfKick::new(&self.kind, self.gravity, self.dt, self.spin);
-        let max2 = self.first_half(&kick);
-        self.drifted = Some(max2);
-    }
-
-    /// One step whose sums also take the next step's first half kick and
-    /// drift, as `run_steps` does between its steps (bit for bit the same):
-    /// the next step's `drift_first_half` is then taken already. For a
-    /// caller that acts between the drift and the forces (a rank's ghost
-    /// update); the state is a whole step's again after a plain `step`.
-    pub fn step_and_drift(&mut self) -> Result<(), Instability> {
-        with_team(|team| self.advance(team, true))
-    }
-
-    /// Is the first half of the next step taken (`drift_first_half`, or
-    /// fused by `step_and_drift`)?
-    pub fn drift_taken(&self) -> bool {
-        self.drifted.is_some()
-    }
-
-    /// After positions were set from outside between `drift_first_half`
-    /// and `step` (ghost updates, a new subdomain built mid-step): the
-    /// displacement flags and the largest displacement measured again.
-    pub fn resync_drift(&mut self) {
+    /// The drift's measure taken again after positions were set from
+    /// outside between the drift and the forces (ghost updates, a new slab
+    /// built mid-step): the displacement flags, and the largest squared
+    /// displacement since the build (infinite for a NaN).
+    pub(crate) fn displacement_since_build(&mut self) -> Real {
         let half = 0.5 * self.skin;
         let limit2 = half * half;
         self.beyond.resize(self.particles.len(), false);
@@ -510,7 +576,15 @@ impl Simulation {
             *b = d2 > limit2;
             max2 = max2.max(d2);
         }
-        self.drifted = Some(max2);
+        max2
+    }
+
+    /// When the recirculation of the next step acts: the removal due at
+    /// time t happens in the step that ends nearest t, half a step of
+    /// slack absorbing the rounding of the summed schedule (0.1 + 0.1 +
+    /// 0.1 > 0.3). One home for the threads' and the ranks' recirculation.
+    pub(crate) fn recirculation_time(&self) -> Real {
+        self.clock.at(self.step + 1, self.dt) + 0.5 * self.dt
     }
 
     /// Collect the fast particles when `any` says there may be some: those
@@ -553,15 +627,12 @@ impl Simulation {
     /// The recirculation stage; true when particles were moved (their
     /// springs are dropped; they are fast from now on).
     fn recirculate(&mut self) -> bool {
+        let now = self.recirculation_time();
         let Some((state, geo)) = self.recirculation.as_mut() else {
             return false;
         };
         let t0 = Instant::now();
         self.moved.clear();
-        // The removal due at time t happens in the step that ends nearest
-        // t: half a step of slack absorbs the rounding of the summed
-        // schedule (0.1 + 0.1 + 0.1 > 0.3).
-        let now = self.clock.at(self.step + 1, self.dt) + 0.5 * self.dt;
         self.last_events = state.apply(
             now,
             &mut self.particles,
@@ -597,21 +668,29 @@ impl Simulation {
         Ok(())
     }
 
-    /// Advance `n` steps, as `n` calls of `step` would (bit for bit), but
-    /// with each step's sums taking the next step's first half kick and
-    /// drift while the new forces are in cache: one pass over the particles
-    /// per step instead of two. The last step is not fused, so the state
-    /// between calls is always a whole step's.
-    pub fn run_steps(&mut self, n: u64) -> Result<(), Instability> {
-        // `advance` takes the fused drift before it can fail, so an error
-        // leaves none pending either.
-        // One team for the batch: its threads stay awake between steps.
-        with_team(|team| {
-            for k in 0..n {
-                self.advance(team, k + 1 < n)?;
-            }
-            debug_assert!(self.drifted.is_none());
-            Ok(())
-        })
+    /// Split this simulation (the whole bed, the same on every rank of
+    /// `transport`) into slabs (`decomp::Decomposition::attach`); it keeps
+    /// this rank's. Every later `advance` and whole-bed read is then
+    /// collective. Returns why a stored `layout` could not be taken up,
+    /// when it could not.
+    pub fn decompose(
+        &mut self,
+        transport: BoxedTransport,
+        margin_skins: Real,
+        layout: Option<RankLayout>,
+    ) -> Result<Option<String>, String> {
+        let (d, why) =
+            with_team(|team| Decomposition::attach(self, team, transport, margin_skins, layout))?;
+        self.decomposition = Some(Box::new(d));
+        Ok(why)
+    }
+
+    /// This rank's part of a decomposed bed; None on one process.
+    pub fn decomposition(&self) -> Option<&Decomposition> {
+        self.decomposition.as_deref()
+    }
+
+    pub fn decomposition_mut(&mut self) -> Option<&mut Decomposition> {
+        self.decomposition.as_deref_mut()
     }
 }

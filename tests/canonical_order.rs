@@ -52,7 +52,7 @@ fn run(cfg: &Config, state: State, threads: usize) -> Outcome {
         let mut sim = Simulation::resume(cfg, scene, state, cfg.time.dt);
         sim.enable_discharge(cfg, None).unwrap();
         for _ in 0..STEPS / 500 {
-            sim.run_steps(500).unwrap();
+            sim.advance(500).unwrap();
         }
         let (d, _) = sim.recirculation.as_ref().unwrap();
         let counts = (d.removed, d.inserted);

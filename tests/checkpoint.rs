@@ -35,7 +35,7 @@ fn packed() -> &'static Checkpoint {
     CK.get_or_init(|| {
         let cfg = small_bed(3);
         let (mut sim, stats) = pack(&cfg, |_, _, _| {}).unwrap();
-        sim.run_steps(300).unwrap();
+        sim.advance(300).unwrap();
         let mut ck = Checkpoint::new(cfg.to_yaml(), sim.snapshot(), sim.dt);
         ck.discharge = Some(discharge_of(&ck));
         ck.pack_stats = Some(stats);
@@ -231,14 +231,14 @@ fn resuming_from_the_file_continues_bit_for_bit() {
     for (k, v) in sim.particles.vel.iter_mut().enumerate() {
         *v += Vec3::new(0.0, 0.3 * (k as f64).sin(), 0.5);
     }
-    sim.run_steps(500).unwrap();
+    sim.advance(500).unwrap();
     write_checkpoint(&path, &silo::restart::checkpoint_of(&cfg, &sim)).unwrap();
     let (cfg2, mut resumed) =
         silo::restart::resume(read_checkpoint(&path).unwrap(), None, None).unwrap();
     assert_eq!(cfg2.to_yaml(), cfg.to_yaml());
     let builds = sim.rebuilds;
-    sim.run_steps(2000).unwrap();
-    resumed.run_steps(2000).unwrap();
+    sim.advance(2000).unwrap();
+    resumed.advance(2000).unwrap();
     assert!(
         sim.rebuilds > builds,
         "the continuation should rebuild lists"

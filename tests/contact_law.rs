@@ -41,7 +41,7 @@ fn binary(e: f64, v0: f64, theta: f64) -> (Measured, ContactParams) {
     let mut sim = sim_with(&cfg, pos, vel);
     let (mut steps_on, mut max_overlap) = (0usize, 0.0f64);
     for _ in 0..20_000 {
-        sim.step().unwrap();
+        sim.advance(1).unwrap();
         let d = (sim.particles.pos[1] - sim.particles.pos[0]).norm();
         max_overlap = max_overlap.max(2.0 * R - d);
         if sim
@@ -81,7 +81,7 @@ fn on_wall(e: f64, v0: f64, theta: f64) -> (Measured, ContactParams) {
     );
     let (mut steps_on, mut max_overlap) = (0usize, 0.0f64);
     for _ in 0..20_000 {
-        sim.step().unwrap();
+        sim.advance(1).unwrap();
         let z = sim.particles.pos[0].z;
         max_overlap = max_overlap.max(R - z);
         if active_walls(&sim, 0) > 0 {
@@ -215,7 +215,7 @@ fn oblique_wall_impact_in_gross_sliding_matches_coulomb() {
         vec![Vec3::new(0.0, vt, -vn)],
     );
     for _ in 0..20_000 {
-        sim.step().unwrap();
+        sim.advance(1).unwrap();
         if sim.particles.pos[0].z > R + 2.0 * gap {
             break;
         }

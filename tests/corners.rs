@@ -79,7 +79,7 @@ fn particle_fired_at_a_convex_corner_rebounds_radially() {
     let mut sim = sim_with(&cfg, vec![corner + (R + 1e-4) * u], vec![-v0 * u]);
     let scene = sim.scene.clone();
     for _ in 0..5000 {
-        sim.step().unwrap();
+        sim.advance(1).unwrap();
         assert!(active_walls(&sim, 0) <= 1, "double force at the corner");
         assert!(scene.contains(&sim.particles.pos[0]));
     }
@@ -109,7 +109,7 @@ fn particle_fired_into_a_concave_corner_rebounds_along_the_bisector() {
     let scene = sim.scene.clone();
     let mut both = 0;
     for _ in 0..5000 {
-        sim.step().unwrap();
+        sim.advance(1).unwrap();
         let n = active_walls(&sim, 0);
         assert!(n <= 2);
         if n == 2 {
@@ -141,7 +141,7 @@ fn fast_particle_does_not_tunnel_through_a_wall() {
     );
     let mut lowest = f64::INFINITY;
     for _ in 0..3000 {
-        sim.step().unwrap();
+        sim.advance(1).unwrap();
         lowest = lowest.min(sim.particles.pos[0].z);
     }
     assert!(lowest > 0.0, "centre reached z = {lowest}");

@@ -1,4 +1,4 @@
-//! The bed in K slabs with ghosts (`decomp::SlabRun` over
+//! The bed in K slabs with ghosts (`Simulation::decompose` over
 //! `ThreadTransport`: the protocol of the MPI ranks, run as threads of one
 //! process) gives the bits of one simulation with `sum_order: canonical`:
 //! every particle's position, velocity, spin and force, through removals
@@ -8,10 +8,9 @@
 mod common;
 
 use silo::config::{Config, SumOrder};
-use silo::decomp::{Rebalance, SlabRun, ThreadTransport, Transport};
+use silo::decomp::{Rebalance, ThreadTransport};
 use silo::diagnostics::{measure, Diagnostics};
 use silo::io::{read_checkpoint, write_checkpoint, Checkpoint};
-use silo::run::Engine;
 use silo::state::State;
 use silo::step::Simulation;
 
@@ -79,24 +78,27 @@ fn decomposed(
     let state = first.snapshot();
     let cfg = cfg.clone();
     let results = on_thread_ranks(ThreadTransport::ranks(k), move |t| {
-        let mut run = SlabRun::new(t, &cfg, state.clone(), recirculation.clone(), margin).unwrap();
-        run.set_rebalance(rebalance);
-        let counts = run.counts();
-        let me = run.transport().rank();
-        let mine: Vec<u32> = run.sim.particles.id[run.owned.clone()].to_vec();
+        let mut run = Simulation::resume(&cfg, cfg.scene().unwrap(), state.clone(), cfg.time.dt);
+        run.recirculation = recirculation.clone();
+        run.decompose(Box::new(t), margin, None).unwrap();
+        run.decomposition_mut().unwrap().set_rebalance(rebalance);
+        let d = run.decomposition().unwrap();
+        let counts = d.counts(&run);
+        let me = d.transport().rank();
+        let mine: Vec<u32> = run.particles.id[d.owned.clone()].to_vec();
         for _ in 0..STEPS {
-            run.step().unwrap();
+            run.advance(1).unwrap();
         }
-        let end = run.gather();
-        let diagnostics = run.diagnostics();
+        let end = run.whole_state();
+        let diagnostics = run.whole_diagnostics();
+        let d = run.decomposition().unwrap();
         let moved = mine
             .iter()
-            .filter(|&&id| run.slabs().owner(&end.particles.pos[id as usize]) != me)
+            .filter(|&&id| d.slabs().owner(&end.particles.pos[id as usize]) != me)
             .count();
-        let rebalances = run.stats.rebalances;
         (
             end,
-            (run.redistributions, rebalances),
+            (d.redistributions, d.stats.rebalances),
             moved,
             counts,
             diagnostics,
@@ -115,7 +117,7 @@ fn slabs_with_ghosts_give_the_bits_of_one_simulation() {
     let bed = packed.snapshot();
     let mut one = start(&cfg, &bed);
     for _ in 0..STEPS {
-        one.step().unwrap();
+        one.advance(1).unwrap();
     }
     let (d, _) = one.recirculation.as_ref().unwrap();
     assert!(d.removed >= 10 && d.inserted >= 10, "recirculated");
@@ -190,27 +192,27 @@ fn list_run(
         .collect();
     let (cfg, file) = (cfg.clone(), file.to_path_buf());
     let mut results = on_thread_ranks(pairs, move |(t, t2)| {
-        let mut run = SlabRun::new(t, &cfg, state.clone(), recirculation.clone(), 1.0).unwrap();
+        let mut run = Simulation::resume(&cfg, cfg.scene().unwrap(), state.clone(), cfg.time.dt);
+        run.recirculation = recirculation.clone();
+        run.decompose(Box::new(t), 1.0, None).unwrap();
         let Some(stop) = stop_at else {
             run.advance(STEPS).unwrap();
-            return (run.gather(), None);
+            return (run.whole_state(), None);
         };
         run.advance(stop).unwrap();
-        if let Some(ck) = Engine::checkpoint(&run, &cfg) {
+        if let Some(ck) = run.checkpoint(&cfg) {
             write_checkpoint(&file, &ck).unwrap();
         }
         // Every rank waits for rank 0's file.
-        run.transport().any(false);
+        run.agree_any(false);
         let stored = read_checkpoint(&file).unwrap();
         let mut ck = stored.clone();
         let layout = ck.layout.take().filter(|_| keep_layout);
-        let (cfg, mut sim) = silo::restart::resume(ck, None, None).unwrap();
-        let recirculation = sim.recirculation.take();
-        let (mut run, why) =
-            SlabRun::resumed(t2, &cfg, sim.snapshot(), recirculation, 1.0, layout).unwrap();
+        let (_, mut run) = silo::restart::resume(ck, None, None).unwrap();
+        let why = run.decompose(Box::new(t2), 1.0, layout).unwrap();
         assert!(why.is_none(), "{why:?}");
         run.advance(STEPS - stop).unwrap();
-        (run.gather(), Some(stored))
+        (run.whole_state(), Some(stored))
     });
     results.swap_remove(0)
 }
@@ -351,7 +353,7 @@ fn a_decomposed_pack_gives_the_bed_of_one_process() {
     for k in [2, 3] {
         let c = cfg.clone();
         let results = on_thread_ranks(ThreadTransport::ranks(k), move |t| {
-            silo::decomp::pack_decomposed(t, &c, |_, _, _| {}).unwrap()
+            silo::pack::pack_on(Box::new(t), &c, |_, _, _| {}).unwrap()
         });
         let rank0 = bits(&results[0].0.snapshot());
         assert!(

@@ -20,7 +20,7 @@ fn removals_follow_the_schedule_and_nothing_is_lost() {
         let steps = 50_000; // 0.5 s
         let mut inserted_checked = 0;
         for _ in 0..steps {
-            sim.step().unwrap();
+            sim.advance(1).unwrap();
             if sim.last_events.inserted > 0 {
                 // The particle just put back (placed after this step's drift,
                 // so still exactly at the insertion height) overlaps nothing.

@@ -37,7 +37,7 @@ fn elastic_gas_in_a_box_conserves_energy() {
     let e0 = measure(&sim);
     let (mut worst, mut collisions) = (0.0f64, 0usize);
     for _ in 0..1000 {
-        sim.run_steps(100).unwrap();
+        sim.advance(100).unwrap();
         let d = measure(&sim);
         collisions += d.contacts_pp;
         worst = worst.max((d.total_energy() - e0.total_energy()).abs());
@@ -88,7 +88,7 @@ fn grazing_impact_with_backspin_stores_no_energy_that_no_work_put_in() {
     let (mut previous, mut steps_on) = (e0, 0usize);
     let (mut worst_step_rise, mut uncapped_peak, mut tangential_peak) = (f64::MIN, 0.0f64, 0.0f64);
     for _ in 0..20_000 {
-        sim.step().unwrap();
+        sim.advance(1).unwrap();
         let d = measure(&sim);
         let total = d.total_energy();
         worst_step_rise = worst_step_rise.max(total - previous);

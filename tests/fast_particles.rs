@@ -68,7 +68,7 @@ fn no_contact_is_missed_while_reinserted_spheres_fall() {
     let builds = sim.rebuilds;
     let removed = sim.recirculation.as_ref().unwrap().0.removed;
     for _ in 0..6000 {
-        sim.step().unwrap();
+        sim.advance(1).unwrap();
         let n = assert_no_contact_missed(&sim);
         if n > 0 {
             with_extras += 1;
@@ -100,7 +100,7 @@ fn a_restart_with_extra_slots_open_continues_bit_for_bit() {
             .iter()
             .any(|s| s.spring != Vec3::zeros()))
     {
-        sim.step().unwrap();
+        sim.advance(1).unwrap();
         tries += 1;
         assert!(
             tries < 20000,
@@ -115,8 +115,8 @@ fn a_restart_with_extra_slots_open_continues_bit_for_bit() {
     let (_, mut resumed) = resume(read_checkpoint(&path).unwrap(), None, None).unwrap();
     assert_eq!(resumed.lists.extra_pairs(), sim.lists.extra_pairs());
     assert_eq!(resumed.lists.extra_walls(), sim.lists.extra_walls());
-    sim.run_steps(3000).unwrap();
-    resumed.run_steps(3000).unwrap();
+    sim.advance(3000).unwrap();
+    resumed.advance(3000).unwrap();
     let bits = |v: &[Vec3]| {
         v.iter()
             .flat_map(|x| x.iter().map(|c| c.to_bits()))
@@ -151,9 +151,9 @@ fn a_restart_with_extra_slots_open_continues_bit_for_bit() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// `run_steps` fuses each step's sums with the next step's first half kick
+/// `advance(n)` fuses each step's sums with the next step's first half kick
 /// and drift; through rebuilds, reinsertions and extra slots it must give
-/// the bits of the same number of single `step` calls.
+/// the bits of the same number of `advance(1)` calls.
 #[test]
 fn fused_steps_match_single_steps_bit_for_bit() {
     let (_, mut single) = discharging_bed();
@@ -164,14 +164,14 @@ fn fused_steps_match_single_steps_bit_for_bit() {
     );
     let mut with_extras = 0;
     for _ in 0..3000 {
-        single.step().unwrap();
+        single.advance(1).unwrap();
         with_extras += single.lists.has_extras() as u32;
     }
     // Batches of several lengths, so that batch ends fall anywhere.
     let mut left = 3000u64;
     for n in [1u64, 2, 7, 100, 333].iter().cycle() {
         let n = (*n).min(left);
-        fused.run_steps(n).unwrap();
+        fused.advance(n).unwrap();
         left -= n;
         if left == 0 {
             break;

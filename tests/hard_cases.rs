@@ -30,7 +30,7 @@ fn ten_m_per_s_into_a_concave_corner_rebounds_without_tunnelling() {
     let mut sim = sim_with(&cfg, vec![start], vec![-10.0 * b]);
     let mut deepest = 0.0f64;
     for _ in 0..3000 {
-        sim.step().unwrap();
+        sim.advance(1).unwrap();
         let p = sim.particles.pos[0];
         assert!(sim.scene.contains(&p), "left the bed at {p:?}");
         deepest = deepest.max(measure(&sim).max_overlap_d);
@@ -57,7 +57,7 @@ fn arch_over_a_narrow_outlet_neither_stalls_the_run_nor_loses_particles() {
     let (mut sim, _) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();
     sim.enable_discharge(&cfg, None).unwrap();
     let steps = 50_000; // 0.5 s: 50 removals due
-    sim.run_steps(steps).unwrap();
+    sim.advance(steps).unwrap();
     assert_eq!(sim.step, steps, "the run must go on while removals wait");
     let (d, _) = sim.recirculation.as_ref().unwrap();
     println!(
@@ -94,7 +94,7 @@ fn reinsertion_into_a_crowded_top_queues_and_never_overlaps() {
     let (mut most_queued, mut checked) = (0usize, 0usize);
     let z_in = 0.17 - R;
     for _ in 0..50_000 {
-        sim.step().unwrap();
+        sim.advance(1).unwrap();
         let (d, _) = sim.recirculation.as_ref().unwrap();
         most_queued = most_queued.max(d.queue.len());
         if sim.last_events.inserted > 0 {
@@ -139,7 +139,7 @@ fn static_bed_held_ten_seconds_neither_drifts_nor_heats() {
     let e0 = measure(&sim).total_energy();
     let mut hottest = 0.0f64;
     for _ in 0..100 {
-        sim.run_steps(10_000).unwrap();
+        sim.advance(10_000).unwrap();
         hottest = hottest.max(measure(&sim).mean_speed);
     }
     let drift = (com(&sim) - c0).norm();
@@ -168,12 +168,12 @@ fn restart_in_the_middle_of_a_collision_continues_bit_for_bit() {
         )
     };
     let mut straight = start();
-    straight.run_steps(600).unwrap();
+    straight.advance(600).unwrap();
     let mut first = start();
     let mut n = 0;
     // Stop while the pair is in contact with a stretched tangential spring.
     while first.lists.pairs.iter().all(|s| s.spring == Vec3::zeros()) || n < 30 {
-        first.step().unwrap();
+        first.advance(1).unwrap();
         n += 1;
         assert!(n < 500, "no collision");
     }
@@ -185,7 +185,7 @@ fn restart_in_the_middle_of_a_collision_continues_bit_for_bit() {
     let path = dir.join("mid.h5");
     write_checkpoint(&path, &checkpoint_of(&cfg, &first)).unwrap();
     let (_, mut resumed) = resume(read_checkpoint(&path).unwrap(), None, None).unwrap();
-    resumed.run_steps(600 - n).unwrap();
+    resumed.advance(600 - n).unwrap();
     let bits = |s: &Simulation| -> Vec<u64> {
         let p = &s.particles;
         p.pos
@@ -218,7 +218,7 @@ fn steps_just_below_the_bound_are_stable_and_just_above_are_refused() {
         vec![Vec3::new(0.0, 0.5, 0.0), Vec3::new(0.0, -0.5, 0.0)],
     );
     for _ in 0..200 {
-        sim.step().unwrap();
+        sim.advance(1).unwrap();
     }
     let speed: f64 = sim.particles.vel.iter().map(|v| v.norm()).sum();
     assert!(

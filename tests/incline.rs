@@ -26,9 +26,9 @@ fn run(cfg: &Config, t1: f64, t2: f64) -> (f64, f64, f64, f64) {
     let y0 = sim.particles.pos[0].y;
     let n1 = (t1 / cfg.time.dt).round() as u64;
     let n2 = (t2 / cfg.time.dt).round() as u64;
-    sim.run_steps(n1).unwrap();
+    sim.advance(n1).unwrap();
     let v1 = sim.particles.vel[0].y;
-    sim.run_steps(n2 - n1).unwrap();
+    sim.advance(n2 - n1).unwrap();
     (v1, sim.particles.vel[0].y, y0, sim.particles.pos[0].y)
 }
 

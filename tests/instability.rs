@@ -20,11 +20,11 @@ seed: 2
 fn nan_state_stops_the_step_naming_the_particle() {
     let cfg = Config::from_yaml(BED).unwrap();
     let (mut sim, _) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();
-    sim.run_steps(10).unwrap();
+    sim.advance(10).unwrap();
     let k = 17;
     sim.particles.vel[k] = Vec3::new(f64::NAN, 0.0, 0.0);
     let id = sim.particles.id[k];
-    let err = sim.step().unwrap_err().to_string();
+    let err = sim.advance(1).unwrap_err().to_string();
     assert!(err.contains(&format!("particle id {id}")), "{err}");
     assert!(
         err.contains("step 10") && err.contains("non-finite"),

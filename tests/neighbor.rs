@@ -83,8 +83,8 @@ pub fn pour() -> Simulation {
 fn dropping_the_workspace_changes_no_bit() {
     let mut straight = pour();
     let mut resumed = pour();
-    straight.run_steps(6000).unwrap();
-    resumed.run_steps(3000).unwrap();
+    straight.advance(6000).unwrap();
+    resumed.advance(3000).unwrap();
     assert!(resumed.rebuilds > 3, "the test needs rebuilds and reorders");
     let cfg = box_config(0.06, 0.2, 0.2, 0.9, 0.3, [0.0, 0.0, -9.81], 800);
     let mut cfg = cfg;
@@ -92,7 +92,7 @@ fn dropping_the_workspace_changes_no_bit() {
     let state = resumed.snapshot();
     let scene = resumed.scene.clone();
     let mut again = Simulation::resume(&cfg, scene, state, cfg.time.dt);
-    again.run_steps(3000).unwrap();
+    again.advance(3000).unwrap();
     assert_same(&straight, &again);
 }
 
@@ -101,7 +101,7 @@ fn same_bytes_on_1_2_and_4_threads() {
     let run = |threads| {
         silo::threads::with_threads(threads, || {
             let mut s = pour();
-            s.run_steps(4000).unwrap();
+            s.advance(4000).unwrap();
             s
         })
     };
@@ -110,18 +110,18 @@ fn same_bytes_on_1_2_and_4_threads() {
     assert_same(&one, &run(4));
 }
 
-/// The fused steps of `run_steps` (each step's sums take the next step's
+/// The fused steps of `advance(n)` (each step's sums take the next step's
 /// first half kick and drift) through rebuilds and reorders give the bits
-/// of single `step` calls.
+/// of `advance(1)` calls.
 #[test]
 fn fused_steps_match_single_steps_through_rebuilds() {
     let (mut single, mut fused) = (pour(), pour());
     for _ in 0..3000 {
-        single.step().unwrap();
+        single.advance(1).unwrap();
     }
-    fused.run_steps(1000).unwrap();
-    fused.run_steps(1).unwrap();
-    fused.run_steps(1999).unwrap();
+    fused.advance(1000).unwrap();
+    fused.advance(1).unwrap();
+    fused.advance(1999).unwrap();
     assert!(single.rebuilds > 6, "the test needs rebuilds and reorders");
     assert_eq!(single.rebuilds, fused.rebuilds);
     assert_same(&single, &fused);
@@ -138,7 +138,7 @@ fn fused_steps_match_single_steps_through_rebuilds() {
 #[test]
 fn diagnostics_are_the_same_on_1_2_and_4_threads() {
     let mut sim = pour();
-    sim.run_steps(4000).unwrap();
+    sim.advance(4000).unwrap();
     let on = |t| silo::threads::with_threads(t, || silo::diagnostics::measure(&sim));
     let one = on(1);
     assert!(
@@ -176,8 +176,8 @@ fn diagnostics_are_the_same_on_1_2_and_4_threads() {
 #[test]
 fn the_sums_leave_the_chunk_arrays_zeroed() {
     let mut sim = pour();
-    sim.run_steps(2500).unwrap();
-    sim.step().unwrap();
+    sim.advance(2500).unwrap();
+    sim.advance(1).unwrap();
     let sums = &sim.contact_forces.chunk_sums;
     assert!(sums.chunks() > 0 && sim.rebuilds > 3);
     let zero = silo::forces::PairSum::default();

@@ -66,11 +66,11 @@ sum_order: {order}
         let (mut sim, _) = silo::pack::pack(&cfg, |_, _, _| {}).unwrap();
         sim.enable_discharge(&cfg, None).unwrap();
         // Warm up: buffers reach their working sizes (reorders included).
-        sim.run_steps(STRETCH).unwrap();
+        sim.advance(STRETCH).unwrap();
         let (a0, r0) = (ALLOCS.load(Ordering::Relaxed), sim.rebuilds);
         let fast0 = sim.fast_particle_steps;
         let removed0 = sim.recirculation.as_ref().unwrap().0.removed;
-        sim.run_steps(STRETCH).unwrap();
+        sim.advance(STRETCH).unwrap();
         let (a1, r1) = (ALLOCS.load(Ordering::Relaxed), sim.rebuilds);
         eprintln!(
             "{} rebuilds, {} fast particle-steps in {STRETCH} steps",

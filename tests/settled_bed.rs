@@ -39,7 +39,7 @@ fn settled_bed_stays_at_rest() {
     );
     let mut speeds = Vec::new();
     for _ in 0..30 {
-        sim.run_steps(1000).unwrap();
+        sim.advance(1000).unwrap();
         speeds.push(measure(&sim).mean_speed);
     }
     println!("mean speeds every 0.01 s: {speeds:?}");
@@ -150,7 +150,7 @@ fn a_tiled_bed_repeats_a_settled_bed_through_the_depth_and_comes_to_rest() {
     }
     // And it is at rest: production steps keep it so.
     for _ in 0..10 {
-        sim.run_steps(1000).unwrap();
+        sim.advance(1000).unwrap();
     }
     assert!(
         measure(&sim).mean_speed < 1e-4,
@@ -180,7 +180,7 @@ fn a_tiled_bed_repeats_a_settled_bed_through_the_depth_and_comes_to_rest() {
     let (flowing, mut run) =
         silo::restart::resume(silo::restart::checkpoint_of(&cfg, &bed), Some(6000.0), None)
             .unwrap();
-    run.run_steps(10).unwrap();
+    run.advance(10).unwrap();
     let ran = dir.join("run.h5");
     silo::io::write_checkpoint(&ran, &silo::restart::checkpoint_of(&flowing, &run)).unwrap();
     let e = silo::pack::start_tiled(&deep, &input, &ran).err().unwrap();

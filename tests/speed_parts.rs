@@ -52,7 +52,7 @@ fn spheres_falling_freely_are_all_free_until_they_land() {
     let mut sim = sim_with(&cfg, pos, vec![Vec3::zeros(); 3]);
     let mut landed_at = None;
     for ms in 1..=200 {
-        sim.run_steps(100).unwrap();
+        sim.advance(100).unwrap();
         let d = measure(&sim);
         if d.free == 3 {
             assert_eq!(d.mean_speed_bed, 0.0);

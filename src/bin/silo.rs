@@ -275,7 +275,7 @@ fn pack_on(ranks: Ranks, cfg: &Config) -> Result<Packed, String> {
         return Ok((cfg.clone(), bed, stats));
     }
     #[cfg(feature = "mpi")]
-    return silo::decomp::mpi::pack_on_ranks(cfg, progress);
+    return silo::pack::pack_on_ranks(cfg, progress);
     #[cfg(not(feature = "mpi"))]
     unreachable!("ranks without the mpi feature are refused at start-up")
 }
@@ -620,7 +620,7 @@ fn bench_on(
         return silo::bench::try_time_steps(cfg, bed, threads, plan);
     }
     #[cfg(feature = "mpi")]
-    return silo::decomp::mpi::bench_on_ranks(cfg, bed, threads, plan);
+    return silo::bench::time_steps_on_ranks(cfg, bed, threads, plan);
     #[cfg(not(feature = "mpi"))]
     unreachable!("ranks without the mpi feature are refused at start-up")
 }
@@ -636,7 +636,7 @@ fn run_on(
         return run(opts, stop, progress);
     }
     #[cfg(feature = "mpi")]
-    return silo::decomp::mpi::run_on_ranks(opts, stop, progress);
+    return silo::run::run_on_ranks(opts, stop, progress);
     #[cfg(not(feature = "mpi"))]
     unreachable!("ranks without the mpi feature are refused at start-up")
 }

@@ -3,7 +3,7 @@
 
 use std::sync::{Arc, Barrier, Mutex};
 
-/// The collective operations a `SlabRun` needs. Every rank calls each one,
+/// The collective operations a `Decomposition` needs. Every rank calls each one,
 /// in the same order.
 pub trait Transport {
     fn rank(&self) -> usize;

@@ -179,6 +179,12 @@ impl Discharge {
         })
     }
 
+    /// Does `apply` at `now` change anything: a removal due, or a sphere
+    /// waiting to go back (a decomposed run gathers the bed for it).
+    pub fn acts_at(&self, now: Real) -> bool {
+        now >= self.next_due || !self.queue.is_empty()
+    }
+
     /// Remove what is due at `time` and put queued particles back.
     /// With `by_id` the candidates are drawn from in id order (the same
     /// sphere whatever the layout), else in index order.

@@ -1,6 +1,6 @@
 //! The per-particle sums: each particle's chunk sums, then its wall slots,
 //! then its extra slots, in that fixed order (the same bits on any thread
-//! count), with the second half kick, and inside `run_steps` the next
+//! count), with the second half kick, and inside `Simulation::advance` the next
 //! step's first half kick and drift, applied as each sum is made: one pass
 //! over the particles a step.
 
