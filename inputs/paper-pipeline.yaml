@@ -4,7 +4,7 @@
 # difference or window is sensitivity (`silo-tools sensitivity`) and is
 # labelled so. The reasons come from the paper's text and the physics, not
 # from which choice agrees; docs/reproduction.md says what had been looked
-# at before this file was written.
+# at before this file was written (docs/reproduction/history.md has it).
 name: paper Table 2 and fundamentals (declared pipeline)
 
 # The paper's stationary part: "the variables are almost steady in time

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Carry unfinished paper runs across machines through the repository: a
-# 200 s case takes longer than one session on a slow host, and the run
-# folders under /var/tmp do not always survive to the next session.
+# 200 s case can outlast the machine it was started on (16-32 h on the
+# slowest host measured, docs/performance/history.md), and the run folders
+# under /var/tmp do not survive a move to another machine.
 #   tools/paper-stash.sh save    [RUNS=/var/tmp/silo-paper] [STASH]   run folders -> STASH
 #   tools/paper-stash.sh restore [RUNS=/var/tmp/silo-paper] [STASH]   the other way (never over a newer run)
 # STASH defaults to docs/reproduction/resume; the ensemble's seeds go to

@@ -12,10 +12,11 @@
 # not wipe weeks of runs. JOBS runs that many rates side by side with
 # THREADS = cores / JOBS threads each: with recirculation two 1-thread runs
 # make more particle-steps per second together than one 2-thread run
-# (docs/reproduction.md). RATES picks the rates and their order (default
+# (docs/performance.md, "The paper's study"). RATES picks the rates and their order (default
 # "600 1200 6000"; the first JOBS start at once, the next as a slot frees),
 # INPUT the bed (default inputs/paper.yaml), BIN a fixed silo binary (a run
-# that spans sessions must not pick up a rebuild; silo-tools beside it).
+# resumed over days or on another machine must not pick up a rebuild;
+# silo-tools beside it).
 #   BIN=/var/tmp/silo-paper/silo.bin RATES="600 6000 1200" JOBS=2 tools/paper.sh
 # DT runs the study at another time step than the input's (the paper's
 # 1e-5 s): each rate starts from the pack with `--set time.dt=$DT`, checked
