@@ -11,9 +11,10 @@
 # OUT defaults to a folder outside the work tree, so that a new checkout does
 # not wipe weeks of runs. JOBS runs that many rates side by side with
 # THREADS = cores / JOBS threads each: with recirculation two 1-thread runs
-# make more particle-steps per second together than one 2-thread run
-# (docs/performance.md, "The paper's study"). RATES picks the rates and their order (default
-# "600 1200 6000"; the first JOBS start at once, the next as a slot frees),
+# made more particle-steps per second together than one 2-thread run on the
+# AMD EPYC (Zen 5) of docs/performance.md, "The paper's study". RATES picks
+# the rates and their order (default "600 1200 6000"; the first JOBS start
+# at once, the next as a slot frees),
 # INPUT the bed (default inputs/paper.yaml), BIN a fixed silo binary (a run
 # resumed over days or on another machine must not pick up a rebuild;
 # silo-tools beside it).
