@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The paper's whole study on this machine: pack the Table 1 bed, run the
+# The paper's whole study on the local machine: pack the Table 1 bed, run the
 # three discharge rates to 200 s, and compare them (Table 2, fundamentals,
 # regimes, error bars). Each run resumes from its own checkpoint when the
 # script is started again; a finished run is a no-op.
