@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The paper's whole study on this machine: pack the Table 1 bed, run the
+# The paper's whole study on the local machine: pack the Table 1 bed, run the
 # three discharge rates to 200 s, and compare them (Table 2, fundamentals,
 # regimes, error bars). Each run resumes from its own checkpoint when the
 # script is started again; a finished run is a no-op.
@@ -11,11 +11,13 @@
 # OUT defaults to a folder outside the work tree, so that a new checkout does
 # not wipe weeks of runs. JOBS runs that many rates side by side with
 # THREADS = cores / JOBS threads each: with recirculation two 1-thread runs
-# make more particle-steps per second together than one 2-thread run
-# (docs/reproduction.md). RATES picks the rates and their order (default
-# "600 1200 6000"; the first JOBS start at once, the next as a slot frees),
+# made more particle-steps per second together than one 2-thread run on the
+# AMD EPYC (Zen 5) of docs/performance.md, "The paper's study". RATES picks
+# the rates and their order (default "600 1200 6000"; the first JOBS start
+# at once, the next as a slot frees),
 # INPUT the bed (default inputs/paper.yaml), BIN a fixed silo binary (a run
-# that spans sessions must not pick up a rebuild; silo-tools beside it).
+# resumed over days or on another machine must not pick up a rebuild;
+# silo-tools beside it).
 #   BIN=/var/tmp/silo-paper/silo.bin RATES="600 6000 1200" JOBS=2 tools/paper.sh
 # DT runs the study at another time step than the input's (the paper's
 # 1e-5 s): each rate starts from the pack with `--set time.dt=$DT`, checked
