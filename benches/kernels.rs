@@ -4,7 +4,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use silo::config::Config;
-use silo::step::Simulation;
+use silo::step::{Phase, Simulation};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
@@ -41,7 +41,14 @@ fn kernels(c: &mut Criterion) {
         .num_threads(1)
         .build()
         .expect("a one-thread pool");
-    let fresh = || Simulation::resume(&cfg, packed.scene.clone(), packed.snapshot(), cfg.time.dt);
+    let fresh = || {
+        Simulation::resume(
+            &cfg,
+            Phase::Production,
+            packed.scene().clone(),
+            packed.snapshot(),
+        )
+    };
     let mut sim = fresh();
     c.bench_function("step (400 settled spheres, 1 thread)", |b| {
         b.iter_custom(|n| on_one_thread(&pool, n, || sim.advance(1).expect("stable")))

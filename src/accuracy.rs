@@ -14,7 +14,7 @@ use crate::diagnostics::measure;
 use crate::math::{Real, Vec3};
 use crate::pack::{pack, PackError};
 use crate::particles::Particles;
-use crate::step::{force_params, Simulation};
+use crate::step::{force_params, Phase, Simulation};
 use std::path::Path;
 use std::time::Instant;
 use Shown::{Fixed, Sci};
@@ -52,6 +52,7 @@ pub fn impact(cfg: &Config, dt: Real, v0: Real) -> Impact {
     let mut c = cfg.clone();
     c.gravity = [0.0; 3];
     c.discharge.rate_per_min = 0.0;
+    c.time.dt = dt;
     let scene = c.scene().expect("validated input");
     let r = c.radius();
     let (y0, y1, _) = scene.extent();
@@ -63,7 +64,7 @@ pub fn impact(cfg: &Config, dt: Real, v0: Real) -> Impact {
     ]);
     p.vel[0].y = 0.5 * v0;
     p.vel[1].y = -0.5 * v0;
-    let mut sim = Simulation::new(&c, scene, p, dt);
+    let mut sim = Simulation::new(&c, Phase::Production, scene, p);
     let (mut on, mut max_overlap) = (0u64, 0.0f64);
     let limit = (1.0 / dt) as u64; // 1 s: far beyond any contact time
     for _ in 0..limit {
@@ -129,7 +130,8 @@ pub fn production(
 ) -> Production {
     let mut c = cfg.clone();
     c.neighbor.skin = Some(skin);
-    let mut sim = Simulation::resume(&c, bed.scene.clone(), bed.snapshot(), dt);
+    c.time.dt = dt;
+    let mut sim = Simulation::resume(&c, Phase::Production, bed.scene().clone(), bed.snapshot());
     if c.discharge.rate_per_min > 0.0 {
         // The scene has an orifice when the input asks for discharge.
         let _ = sim.enable_discharge(&c, None);
@@ -165,7 +167,7 @@ pub fn production(
         force_std,
         speed_mean,
         speed_std,
-        speed: sim.step as Real * sim.particles.len() as Real / secs,
+        speed: sim.steps_taken() as Real * sim.particles.len() as Real / secs,
     }
 }
 
@@ -175,7 +177,10 @@ pub fn production(
 pub fn stable_dt_found(cfg: &Config, bed: &Simulation, steps: u64) -> Real {
     let bound = stability_bound(cfg).dt_max;
     let stable = |dt: Real| {
-        let mut sim = Simulation::resume(cfg, bed.scene.clone(), bed.snapshot(), dt);
+        let mut c = cfg.clone();
+        c.time.dt = dt;
+        let mut sim =
+            Simulation::resume(&c, Phase::Production, bed.scene().clone(), bed.snapshot());
         // Checked after steps 1, 51, 101, ...: one step, then batches.
         let mut done = 0;
         while done < steps {

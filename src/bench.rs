@@ -3,7 +3,7 @@
 //! before and outside the timed region.
 
 use crate::config::Config;
-use crate::step::{Simulation, StageTimers};
+use crate::step::{Phase, Simulation, StageTimers};
 use crate::threads::with_threads;
 use std::time::Instant;
 
@@ -99,7 +99,7 @@ pub fn check_pool(threads: usize) -> Result<(), String> {
 
 /// The bed to time: `bed` resumed, with recirculation at the input's rate.
 pub fn fresh_copy(cfg: &Config, bed: &Simulation, threads: usize) -> Result<Simulation, String> {
-    let mut sim = Simulation::resume(cfg, bed.scene.clone(), bed.snapshot(), bed.dt);
+    let mut sim = Simulation::resume(cfg, Phase::Production, bed.scene().clone(), bed.snapshot());
     if cfg.discharge.rate_per_min > 0.0 {
         sim.enable_discharge(cfg, None).map_err(|e| {
             format!("bench on {threads} thread(s): cannot start recirculation: {e}")
@@ -182,5 +182,5 @@ pub fn bed_of(cfg: &Config, path: &std::path::Path) -> Result<Simulation, String
         ));
     }
     let scene = cfg.scene().map_err(|e| e.to_string())?;
-    Ok(Simulation::resume(cfg, scene, ck.state, cfg.time.dt))
+    Ok(Simulation::resume(cfg, Phase::Production, scene, ck.state))
 }

@@ -1,5 +1,6 @@
 //! The simulated time of a step, from the step count: one home for "what
-//! time is step n", used by the step, the run's end and the recirculation.
+//! time is step n", used by the step, the run's end and the recirculation;
+//! and `TimeStep`, the simulation's one owner of its step and time.
 
 use crate::math::Real;
 
@@ -50,6 +51,62 @@ impl Clock {
         let n = ((t - self.origin_time) / dt).round();
         (n.is_finite() && n >= 0.0 && n <= (1u64 << 53) as Real)
             .then(|| self.origin_step + n as u64)
+    }
+}
+
+/// A simulation's step and where it stands: the step size, the steps
+/// taken, and the clock that turns a step count into a time. The one owner
+/// of time: the time is derived from the count, never stored beside it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeStep {
+    dt: Real,
+    step: u64,
+    clock: Clock,
+}
+
+impl TimeStep {
+    /// Steps of `dt` from step 0 at time 0.
+    pub fn new(dt: Real) -> Self {
+        TimeStep {
+            dt,
+            step: 0,
+            clock: Clock::default(),
+        }
+    }
+
+    /// Steps of `dt` on from a state stored at (`time`, `step`), on the
+    /// clock from zero when that state lies on it (`Clock::resumed`).
+    pub fn resumed(time: Real, step: u64, dt: Real) -> Self {
+        TimeStep {
+            dt,
+            step,
+            clock: Clock::resumed(time, step, dt),
+        }
+    }
+
+    /// The step size, s.
+    pub fn dt(&self) -> Real {
+        self.dt
+    }
+
+    /// Steps taken.
+    pub fn step(&self) -> u64 {
+        self.step
+    }
+
+    /// Simulated time now, s.
+    pub fn time(&self) -> Real {
+        self.time_of(self.step)
+    }
+
+    /// Simulated time at step `step`, s.
+    pub fn time_of(&self, step: u64) -> Real {
+        self.clock.at(step, self.dt)
+    }
+
+    /// One more step taken.
+    pub fn advance(&mut self) {
+        self.step += 1;
     }
 }
 

@@ -57,6 +57,7 @@ pub mod pack;
 pub mod particles;
 pub mod restart;
 pub mod run;
+pub mod scalars;
 pub mod scene;
 pub mod stage_timers;
 pub mod state;

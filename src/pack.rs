@@ -11,7 +11,7 @@ use crate::neighbor::CellGrid;
 use crate::particles::Particles;
 use crate::scene::WallFeature;
 use crate::state::State;
-use crate::step::{Instability, Simulation};
+use crate::step::{Instability, Phase, Simulation};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use std::path::Path;
@@ -117,7 +117,7 @@ pub fn pack(
     let wall0 = Instant::now();
     let mut sim = start(cfg)?;
     settle(cfg, &mut sim, progress)?;
-    let (time, steps) = (sim.time, sim.step);
+    let (time, steps) = (sim.time(), sim.steps_taken());
     finish(cfg, sim.snapshot(), time, steps, wall0)
 }
 
@@ -136,7 +136,7 @@ pub fn pack_on(
     let mut cloud = start(cfg).map_err(|e| e.to_string())?;
     cloud.decompose(transport, MARGIN_SKINS, None)?;
     settle(cfg, &mut cloud, progress).map_err(|e| e.to_string())?;
-    let (time, steps) = (cloud.time, cloud.step);
+    let (time, steps) = (cloud.time(), cloud.steps_taken());
     let bed = cloud.whole_state();
     drop(cloud);
     finish(cfg, bed, time, steps, wall0).map_err(|e| e.to_string())
@@ -175,9 +175,9 @@ pub fn start(cfg: &Config) -> Result<Simulation, PackError> {
     let raised = cfg.scene().map_err(PackError::Config)?.with_top(top);
     Ok(Simulation::new(
         cfg,
+        Phase::Packing,
         raised,
         Particles::at_rest(pos),
-        cfg.packing.dt,
     ))
 }
 
@@ -196,7 +196,7 @@ pub fn settle(
         bed.advance(check_every).map_err(PackError::Unstable)?;
         // The whole bed's speeds: every rank of a decomposed pack alike.
         let d = bed.whole_diagnostics();
-        let (mean, max, t) = (d.mean_speed, d.max_speed, bed.time);
+        let (mean, max, t) = (d.mean_speed, d.max_speed, bed.time());
         progress(t, mean, max);
         if mean < pk.rest_mean_speed && max < pk.rest_max_speed {
             let since = *rest_since.get_or_insert(t);
@@ -236,7 +236,7 @@ pub fn finish(
     }
     state.time = 0.0;
     state.step = 0;
-    let bed = Simulation::resume(cfg, scene, state, cfg.time.dt);
+    let bed = Simulation::resume(cfg, Phase::Production, scene, state);
     let mut stats = bed_stats(&bed);
     stats.settle_time = time;
     stats.steps = steps;
@@ -288,7 +288,7 @@ pub fn import(
     }
     let mut particles = Particles::at_rest(pos);
     particles.vel = vel;
-    let mut bed = Simulation::new(cfg, scene, particles, cfg.time.dt);
+    let mut bed = Simulation::new(cfg, Phase::Production, scene, particles);
     bed.advance(relax).map_err(|e| e.to_string())?;
     let mut state = bed.snapshot();
     state.time = 0.0;
@@ -313,7 +313,7 @@ pub fn pack_tiled(
     let wall0 = Instant::now();
     let mut sim = start_tiled(cfg, input, bed).map_err(PackError::Failed)?;
     settle(cfg, &mut sim, progress)?;
-    let (time, steps) = (sim.time, sim.step);
+    let (time, steps) = (sim.time(), sim.steps_taken());
     finish(cfg, sim.snapshot(), time, steps, wall0)
 }
 
@@ -423,9 +423,9 @@ pub fn start_tiled(cfg: &Config, input: &Path, bed: &Path) -> Result<Simulation,
     };
     Ok(Simulation::resume_in_grid_order(
         cfg,
+        Phase::Packing,
         scene,
         state,
-        cfg.packing.dt,
     ))
 }
 

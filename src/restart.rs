@@ -14,12 +14,12 @@ use crate::clock::Clock;
 use crate::config::{Config, SumOrder};
 use crate::discharge::Discharge;
 use crate::io::{Checkpoint, MAX_STEP};
-use crate::step::Simulation;
+use crate::step::{Phase, Simulation};
 
 /// The checkpoint of a running simulation of input `cfg`, its recirculation
 /// included.
 pub fn checkpoint_of(cfg: &Config, sim: &Simulation) -> Checkpoint {
-    let mut ck = Checkpoint::new(cfg.to_yaml(), sim.snapshot(), sim.dt);
+    let mut ck = Checkpoint::new(cfg.to_yaml(), sim.snapshot(), sim.dt());
     ck.discharge = sim.recirculation.as_ref().map(|(d, _)| d.state());
     ck
 }
@@ -218,7 +218,7 @@ pub fn resume_with(
         cfg.set_rate(r)?;
     }
     let scene = cfg.scene().map_err(|e| e.to_string())?;
-    let mut sim = Simulation::resume(&cfg, scene, ck.state, cfg.time.dt);
+    let mut sim = Simulation::resume(&cfg, Phase::Production, scene, ck.state);
     if cfg.discharge.rate_per_min > 0.0 {
         sim.enable_discharge(&cfg, stored)
             .map_err(|e| e.to_string())?;

@@ -5,7 +5,7 @@
 
 use crate::config::{Config, SumOrder};
 use crate::io::frames::FrameWriter;
-use crate::io::log::ScalarLog;
+use crate::io::log::{Branch, LogHeader, ScalarLog};
 use crate::io::{read_checkpoint, run_folder, write_checkpoint, FolderLock};
 use crate::math::Real;
 use crate::restart::resume_with;
@@ -209,7 +209,7 @@ pub fn run_on_ranks(
         if cfg.sum_order != order && rank == 0 {
             eprintln!(
                 "silo: note: the stored input sums forces in list order; on {k} ranks they are summed in the canonical order from step {} on (sum_order: canonical, docs/input.md), which the checkpoint records; `--sum-order list` is faster and matches only runs on {k} ranks",
-                sim.step,
+                sim.steps_taken(),
             );
         }
         sim.sum_order = order;
@@ -250,7 +250,7 @@ pub fn run_with(
         .map_err(|e| format!("{}: {e}", opts.restart.display()))?;
     // The step count on the run's own clock (a branch at another step is
     // renumbered onto it).
-    let (stored_time, stored_step) = (sim.time, sim.step);
+    let (stored_time, stored_step) = (sim.time(), sim.steps_taken());
     let until = opts.until.unwrap_or(cfg.time.end_time);
     let end_step = end_step_of(until, stored_time, stored_step, cfg.time.dt)?;
     if end_step == stored_step {
@@ -357,20 +357,21 @@ pub fn run_with(
     sim.record_every = record_cadence(&cfg);
     // An output that fails stops the run: say what is left to resume from.
     let stopped = |e: String| format!("{e}; stopped, {}", kept(&ck_path));
-    if sim.step == 0 {
+    if sim.steps_taken() == 0 {
         let (d, c) = (sim.whole_diagnostics(), sim.counters());
         if let Some(o) = out.as_mut() {
-            o.log.row(sim.time, &d, &c)?;
+            o.log.row(sim.time(), &d, &c)?;
         }
         write_frame(&sim, &mut force_sum, out.as_mut())?;
     }
     let start = Instant::now();
-    let (step0, mut last_ck_wall, mut last_report) = (sim.step, Instant::now(), Instant::now());
+    let (step0, mut last_ck_wall, mut last_report) =
+        (sim.steps_taken(), Instant::now(), Instant::now());
     let timers0 = sim.timers;
     let mut output = Duration::ZERO;
     let mut interrupted = false;
-    while sim.step < end_step {
-        let step = sim.step;
+    while sim.steps_taken() < end_step {
+        let step = sim.steps_taken();
         // Fused steps up to the next output, the end, or a look at the
         // clock and the signals.
         let next = [log_every, frame_every, ck_every]
@@ -379,7 +380,7 @@ pub fn run_with(
             .fold(end_step.min(step + BATCH), u64::min);
         sim.advance(next - step)
             .map_err(|e| format!("{e}; stopped, {}", kept(&ck_path)))?;
-        let step = sim.step;
+        let step = sim.steps_taken();
         let t_out = Instant::now();
         if step.is_multiple_of(log_every) {
             let d = sim.whole_diagnostics();
@@ -390,13 +391,13 @@ pub fn run_with(
                     .unwrap_or("a wall".into());
                 return Err(format!(
                     "unstable at step {step} (t = {:.6} s): particle id {a} overlaps {with} by {o:.4} d, above output.max_overlap_fraction = {limit}; stopped, {}",
-                    sim.time,
+                    sim.time(),
                     kept(&ck_path)
                 ));
             }
             let c = sim.counters();
             if let Some(o) = out.as_mut() {
-                o.log.row(sim.time, &d, &c).map_err(&stopped)?;
+                o.log.row(sim.time(), &d, &c).map_err(&stopped)?;
             }
         }
         if step.is_multiple_of(frame_every) {
@@ -421,7 +422,7 @@ pub fn run_with(
         }
         if last_report.elapsed().as_secs_f64() >= 1.0 {
             let speed = (step - step0) as f64 * n as f64 / start.elapsed().as_secs_f64();
-            progress(sim.time, until, speed);
+            progress(sim.time(), until, speed);
             last_report = Instant::now();
         }
     }
@@ -436,9 +437,9 @@ pub fn run_with(
     output += t_out.elapsed();
     let wall = start.elapsed();
     let secs = wall.as_secs_f64().max(1e-9);
-    let steps = sim.step - step0;
+    let steps = sim.steps_taken() - step0;
     Ok(RunSummary {
-        time: sim.time,
+        time: sim.time(),
         steps,
         interrupted,
         already_done: false,
@@ -466,29 +467,26 @@ impl Outputs {
             .map_err(|e| format!("cannot create {}: {e}", opts.out.display()))?;
         // Held to the end of the run: one job per folder.
         let lock = FolderLock::acquire(&opts.out)?;
-        let mut comments = vec![
-            format!("silo {}", env!("CARGO_PKG_VERSION")),
-            format!("rate_per_min={}", cfg.discharge.rate_per_min),
-            format!("dt={:e}", cfg.time.dt),
-            format!("particles={}", sim.bed_len()),
-        ];
-        if !opts.sets.is_empty() {
-            comments.push(format!(
-                "branch of {} at t = {} s: --set {}",
-                opts.restart.display(),
-                sim.time,
-                opts.sets.join(" --set ")
-            ));
-        }
+        let branch = (!opts.sets.is_empty()).then(|| Branch {
+            from: opts.restart.display().to_string(),
+            at: sim.time().to_string(),
+            sets: opts.sets.clone(),
+        });
+        let header = LogHeader::of_run(
+            cfg.discharge.rate_per_min,
+            cfg.time.dt,
+            sim.bed_len(),
+            branch,
+        );
         // A run from step 0 (a packed bed) starts its outputs afresh, rows
         // at t = 0 included; a resumed one keeps what came before its
         // checkpoint.
-        let keep_until = if sim.step == 0 {
+        let keep_until = if sim.steps_taken() == 0 {
             f64::NEG_INFINITY
         } else {
-            sim.time
+            sim.time()
         };
-        let log = ScalarLog::open(&opts.out.join("log.csv"), &comments, keep_until)?;
+        let log = ScalarLog::open(&opts.out.join("log.csv"), &header, keep_until)?;
         let frames =
             FrameWriter::open(&opts.out.join("frames.h5"), cfg.geometry.depth, keep_until)?;
         Ok(Outputs {

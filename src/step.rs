@@ -24,45 +24,61 @@ use crate::state::State;
 use crate::team::{with_team, Busy, Team};
 use std::time::{Duration, Instant};
 
-pub use crate::clock::Clock;
+pub use crate::clock::{Clock, TimeStep};
 pub use crate::stage_timers::{StageShares, StageTimers};
+
+/// Which of the input's two steps a simulation takes: packing's
+/// (`packing.dt`, settling under the raised walls) or production's
+/// (`time.dt`). The step comes from the input, never beside it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    Packing,
+    Production,
+}
+
+impl Phase {
+    /// The step of this phase in `cfg`, s.
+    pub fn dt(self, cfg: &Config) -> Real {
+        match self {
+            Phase::Packing => cfg.packing.dt,
+            Phase::Production => cfg.time.dt,
+        }
+    }
+}
 
 /// A simulation: the state (particles, springs in the lists, time) plus the
 /// workspace (lists, grid, scratch), and the parameters derived from the input.
+/// What a caller may change is public (the particles, the recirculation, and
+/// the lists and forces the diagnostics read); what follows from the input,
+/// and the time, are read through methods.
 pub struct Simulation {
-    pub scene: Scene,
-    pub kind: ParticleKind,
-    pub params: ForceParams,
-    pub gravity: Vec3,
-    /// Time step, s.
-    pub dt: Real,
+    pub(crate) scene: Scene,
+    pub(crate) kind: ParticleKind,
+    pub(crate) params: ForceParams,
+    pub(crate) gravity: Vec3,
+    /// The step, the steps taken and the clock.
+    time_step: TimeStep,
     /// Verlet skin, m.
-    pub skin: Real,
+    pub(crate) skin: Real,
     /// Reorder along the grid every this many rebuilds (0 = never).
-    pub reorder_every: u32,
+    pub(crate) reorder_every: u32,
     /// Integrate angular velocity (false when locked or frictionless).
-    pub spin: bool,
+    spin: bool,
     pub particles: Particles,
     pub lists: NeighborLists,
     /// The slot forces and chunk sums of the lists (fitted to them).
     pub contact_forces: ForceWorkspace,
     /// The order of each particle's force sum (see `SumOrder`).
-    pub sum_order: SumOrder,
+    pub(crate) sum_order: SumOrder,
     /// With `SumOrder::Canonical`: each particle's slots by partner id.
     canonical: CanonicalOrder,
-    /// Simulated time, s: `clock.at(step)`, never accumulated.
-    pub time: Real,
-    /// Steps taken.
-    pub step: u64,
-    /// Where the time of a step comes from (see `Clock`).
-    pub clock: Clock,
-    /// Neighbour-list builds so far (sets the reorder cadence).
-    pub rebuilds: u64,
-    pub timers: StageTimers,
+    /// Neighbour-list builds (sets the reorder cadence).
+    pub(crate) rebuilds: u64,
+    pub(crate) timers: StageTimers,
     /// Recirculation, when the scene discharges.
     pub recirculation: Option<(Discharge, DischargeGeometry)>,
     /// What recirculation did in the last step.
-    pub last_events: DischargeEvents,
+    last_events: DischargeEvents,
     scratch: PermuteScratch,
     candidates: Vec<u32>,
     moved: Vec<u32>,
@@ -73,12 +89,12 @@ pub struct Simulation {
     /// Set by the drift: particle k moved more than half the skin.
     beyond: Vec<bool>,
     /// Sum over steps of the number of fast particles searched.
-    pub fast_particle_steps: u64,
+    fast_particle_steps: u64,
     /// Steps that end on a multiple of this write each slot's force
     /// (`contact_forces`) for the diagnostics; the others only sum
     /// them. 1 (the default) records every step; production sets its output
     /// cadence (the slot forces cost about a tenth of a step).
-    pub record_every: u64,
+    pub(crate) record_every: u64,
     /// The step whose slot forces `contact_forces` holds (u64::MAX: none).
     slot_forces_of: u64,
     /// This rank's part of a decomposed bed (`decompose`); None on one
@@ -133,10 +149,70 @@ pub fn force_params(cfg: &Config) -> ForceParams {
 }
 
 impl Simulation {
-    /// A simulation of `particles` in the scene of `cfg` with time step `dt`,
-    /// lists built and forces evaluated (springs start unstretched).
-    pub fn new(cfg: &Config, scene: Scene, particles: Particles, dt: Real) -> Self {
-        let mut sim = Self::without_particles(cfg, scene, dt);
+    /// The step size, s.
+    pub fn dt(&self) -> Real {
+        self.time_step.dt()
+    }
+
+    /// Simulated time, s (from the step count, never accumulated).
+    pub fn time(&self) -> Real {
+        self.time_step.time()
+    }
+
+    /// Steps taken since the bed was packed.
+    pub fn steps_taken(&self) -> u64 {
+        self.time_step.step()
+    }
+
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    pub fn kind(&self) -> &ParticleKind {
+        &self.kind
+    }
+
+    pub fn params(&self) -> &ForceParams {
+        &self.params
+    }
+
+    /// The order of each particle's force sum.
+    pub fn sum_order(&self) -> SumOrder {
+        self.sum_order
+    }
+
+    /// Neighbour-list builds of this simulation (on ranks, of this rank's
+    /// slab since the last split; `counters` has the run's).
+    pub fn rebuilds(&self) -> u64 {
+        self.rebuilds
+    }
+
+    /// The time of each stage of this process's steps.
+    pub fn timers(&self) -> StageTimers {
+        self.timers
+    }
+
+    /// What recirculation did in the last step.
+    pub fn last_events(&self) -> DischargeEvents {
+        self.last_events
+    }
+
+    /// Sum over steps of the number of fast particles searched.
+    pub fn fast_particle_steps(&self) -> u64 {
+        self.fast_particle_steps
+    }
+
+    /// Record the slot forces every `every` steps (the log's and frames'
+    /// cadence; see `record_every`).
+    pub fn set_record_every(&mut self, every: u64) {
+        self.record_every = every;
+    }
+
+    /// A simulation of `particles` in `scene` (the input's, or packing's
+    /// raised walls) at the step of `phase`, lists built and forces
+    /// evaluated (springs start unstretched).
+    pub fn new(cfg: &Config, phase: Phase, scene: Scene, particles: Particles) -> Self {
+        let mut sim = Self::without_particles(cfg, scene, phase.dt(cfg));
         sim.take_particles(particles);
         sim.rebuild();
         sim.evaluate_forces(0.0);
@@ -146,8 +222,8 @@ impl Simulation {
     /// A simulation resumed from stored state: lists rebuilt from the stored
     /// reference positions and springs, forces as stored (no re-evaluation,
     /// so no spring advances twice).
-    pub fn resume(cfg: &Config, scene: Scene, state: State, dt: Real) -> Self {
-        Self::resumed(cfg, scene, state, dt, false)
+    pub fn resume(cfg: &Config, phase: Phase, scene: Scene, state: State) -> Self {
+        Self::resumed(cfg, scene, state, phase.dt(cfg), false)
     }
 
     /// [`Simulation::resume`] with the particles first put in grid order,
@@ -158,15 +234,13 @@ impl Simulation {
     /// indices, more than the arrays' two windows cover without the gaps.)
     /// Not for restarts: the order sets the sums' order, and a restart must
     /// keep the bits of the run it continues.
-    pub fn resume_in_grid_order(cfg: &Config, scene: Scene, state: State, dt: Real) -> Self {
-        Self::resumed(cfg, scene, state, dt, true)
+    pub fn resume_in_grid_order(cfg: &Config, phase: Phase, scene: Scene, state: State) -> Self {
+        Self::resumed(cfg, scene, state, phase.dt(cfg), true)
     }
 
     fn resumed(cfg: &Config, scene: Scene, state: State, dt: Real, grid_order: bool) -> Self {
         let mut sim = Self::without_particles(cfg, scene, dt);
-        sim.clock = Clock::resumed(state.time, state.step, dt);
-        sim.time = sim.clock.at(state.step, dt);
-        sim.step = state.step;
+        sim.time_step = TimeStep::resumed(state.time, state.step, dt);
         with_team(|team| sim.take_state(team, state, grid_order));
         sim
     }
@@ -216,7 +290,7 @@ impl Simulation {
             kind,
             params,
             gravity: Vec3::from(cfg.gravity),
-            dt,
+            time_step: TimeStep::new(dt),
             skin,
             reorder_every: cfg.neighbor.reorder_every,
             spin,
@@ -225,9 +299,6 @@ impl Simulation {
             contact_forces: ForceWorkspace::default(),
             sum_order: cfg.sum_order,
             canonical: CanonicalOrder::default(),
-            time: 0.0,
-            step: 0,
-            clock: Clock::default(),
             rebuilds: 0,
             timers: StageTimers::default(),
             recirculation: None,
@@ -307,8 +378,8 @@ impl Simulation {
         Instability {
             message: format!(
                 "non-finite state at step {} (t = {:.6} s): particle id {} at {:?} with velocity {:?}",
-                self.step,
-                self.time,
+                self.time_step.step(),
+                self.time_step.time(),
                 p.id[k],
                 p.pos[k].as_slice(),
                 p.vel[k].as_slice()
@@ -324,13 +395,13 @@ impl Simulation {
 
     fn evaluate_forces_on(&mut self, team: &Team, spring_dt: Real) {
         self.forces_and_kick(team, spring_dt, None, true, false);
-        self.slot_forces_of = self.step;
+        self.slot_forces_of = self.time_step.step();
     }
 
     /// Does `contact_forces` hold the slot forces of the current state (the last
     /// evaluation recorded them)? The diagnostics need them.
     pub fn slot_forces_current(&self) -> bool {
-        self.slot_forces_of == self.step
+        self.slot_forces_of == self.time_step.step()
     }
 
     /// Forces, sums and the second half kick (when `kick`); with
@@ -368,7 +439,7 @@ impl Simulation {
         let t2 = Instant::now();
         let half = 0.5 * self.skin;
         let drift = (fuse_next && kick.is_some()).then(|| Drift {
-            dt: self.dt,
+            dt: self.time_step.dt(),
             spin: self.spin,
             limit2: half * half,
             beyond: &mut self.beyond,
@@ -429,8 +500,8 @@ impl Simulation {
             particles: self.particles.clone(),
             ref_pos: self.lists.ref_pos.clone(),
             history: self.lists.history(&self.particles.id),
-            time: self.time,
-            step: self.step,
+            time: self.time_step.time(),
+            step: self.time_step.step(),
             rebuilds: self.rebuilds,
         }
     }
@@ -452,7 +523,7 @@ impl Simulation {
             Ok(())
         })?;
         match &self.decomposition {
-            Some(d) => d.settle(self.step),
+            Some(d) => d.settle(self.time_step.step()),
             None => Ok(()),
         }
     }
@@ -520,19 +591,19 @@ impl Simulation {
         }
         // The canonical sums read every slot force: every step records.
         let record = self.sum_order == SumOrder::Canonical
-            || (self.step + 1).is_multiple_of(self.record_every.max(1));
+            || (self.time_step.step() + 1).is_multiple_of(self.record_every.max(1));
         let kick = self.half_kick();
-        let drifted = self.forces_and_kick(team, self.dt, Some(kick), record, fuse_next);
-        self.step += 1;
+        let drifted =
+            self.forces_and_kick(team, self.time_step.dt(), Some(kick), record, fuse_next);
+        self.time_step.advance();
         if record {
-            self.slot_forces_of = self.step;
+            self.slot_forces_of = self.time_step.step();
         }
-        self.time = self.clock.at(self.step, self.dt);
         Ok(drifted)
     }
 
     fn half_kick(&self) -> HalfKick {
-        HalfKick::new(&self.kind, self.gravity, self.dt, self.spin)
+        HalfKick::new(&self.kind, self.gravity, self.time_step.dt(), self.spin)
     }
 
     /// The first half kick and drift of a step; the largest squared
@@ -546,7 +617,7 @@ impl Simulation {
             &mut self.particles,
             &self.lists.ref_pos,
             &kick,
-            self.dt,
+            self.time_step.dt(),
             self.spin,
             half * half,
             &mut self.beyond,
@@ -584,7 +655,7 @@ impl Simulation {
     /// slack absorbing the rounding of the summed schedule (0.1 + 0.1 +
     /// 0.1 > 0.3). One home for the threads' and the ranks' recirculation.
     pub(crate) fn recirculation_time(&self) -> Real {
-        self.clock.at(self.step + 1, self.dt) + 0.5 * self.dt
+        self.time_step.time_of(self.time_step.step() + 1) + 0.5 * self.time_step.dt()
     }
 
     /// Collect the fast particles when `any` says there may be some: those
@@ -662,8 +733,9 @@ impl Simulation {
             cfg.discharge.insert_tries,
         )
         .ok_or_else(|| ConfigError::new("discharge.rate_per_min", "the scene has no orifice"))?;
-        let state = state
-            .unwrap_or_else(|| Discharge::new(cfg.discharge.rate_per_min, self.time, cfg.seed));
+        let state = state.unwrap_or_else(|| {
+            Discharge::new(cfg.discharge.rate_per_min, self.time_step.time(), cfg.seed)
+        });
         self.recirculation = Some((state, geo));
         Ok(())
     }

@@ -93,12 +93,12 @@ impl Simulation {
     pub fn frame(&self, force_sum: &mut Vec<Real>, write: &mut FrameSink) -> Result<(), String> {
         match self.decomposition() {
             Some(d) => match d.frame(self, force_sum) {
-                Some((bed, sums)) => write(self.time, self.step, &bed, &sums),
+                Some((bed, sums)) => write(self.time(), self.steps_taken(), &bed, &sums),
                 None => Ok(()),
             },
             None => {
                 contact_force_sums(self, force_sum);
-                write(self.time, self.step, &self.particles, force_sum)
+                write(self.time(), self.steps_taken(), &self.particles, force_sum)
             }
         }
     }
@@ -113,7 +113,7 @@ impl Simulation {
         let (state, layout) = d.stored_state(self)?;
         let mut stored = cfg.clone();
         stored.sum_order = self.sum_order;
-        let mut ck = Checkpoint::new(stored.to_yaml(), state, self.dt);
+        let mut ck = Checkpoint::new(stored.to_yaml(), state, self.dt());
         ck.discharge = self.recirculation.as_ref().map(|(r, _)| r.state());
         ck.layout = layout;
         Some(ck)

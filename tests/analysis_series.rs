@@ -20,7 +20,9 @@ fn columns_are_read_by_name_in_any_order_with_extras() {
     assert_eq!(log.force, vec![2.0, 2.1]);
     assert_eq!(log.speed, vec![0.5, 0.6]);
     assert_eq!(log.label, "600/min");
-    assert_eq!(log.comments[0], "silo 0.1.0");
+    assert_eq!(log.header.comments[0], "silo 0.1.0");
+    assert_eq!(log.header.written_by.as_deref(), Some("silo 0.1.0"));
+    assert_eq!(log.header.rate_per_min, Some(600.0));
     let plain = parse_log("t,mean_force,mean_speed\n0,1,1\n", "runs/r6000/log.csv").unwrap();
     assert_eq!(
         plain.label, "runs/r6000/log.csv",

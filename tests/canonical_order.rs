@@ -13,7 +13,7 @@ use silo::config::{Config, SumOrder};
 use silo::diagnostics::measure;
 use silo::particles::PermuteScratch;
 use silo::state::State;
-use silo::step::Simulation;
+use silo::step::{Phase, Simulation};
 
 /// 0.25 s at 6000/min: 25 removals and reinsertions, fast particles.
 const STEPS: u64 = 25_000;
@@ -49,7 +49,7 @@ fn run(cfg: &Config, state: State, threads: usize) -> Outcome {
         .unwrap();
     pool.install(|| {
         let scene = cfg.scene().unwrap();
-        let mut sim = Simulation::resume(cfg, scene, state, cfg.time.dt);
+        let mut sim = Simulation::resume(cfg, Phase::Production, scene, state);
         sim.enable_discharge(cfg, None).unwrap();
         for _ in 0..STEPS / 500 {
             sim.advance(500).unwrap();

@@ -11,7 +11,7 @@ use silo::io::{
 use silo::math::Vec3;
 use silo::pack::pack;
 use silo::state::{DischargeState, Pcg64Words};
-use silo::step::Simulation;
+use silo::step::{Phase, Simulation};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -36,7 +36,7 @@ fn packed() -> &'static Checkpoint {
         let cfg = small_bed(3);
         let (mut sim, stats) = pack(&cfg, |_, _, _| {}).unwrap();
         sim.advance(300).unwrap();
-        let mut ck = Checkpoint::new(cfg.to_yaml(), sim.snapshot(), sim.dt);
+        let mut ck = Checkpoint::new(cfg.to_yaml(), sim.snapshot(), sim.dt());
         ck.discharge = Some(discharge_of(&ck));
         ck.pack_stats = Some(stats);
         assert!(!ck.state.history.pairs.is_empty() && !ck.state.history.walls.is_empty());
@@ -187,8 +187,8 @@ time: {dt: 1.0e-5, end_time: 1.0}
         Vec3::new(0.02, 0.1, 0.1),
         Vec3::new(0.02, 0.2, 0.1),
     ]);
-    let sim = Simulation::new(&cfg, cfg.scene().unwrap(), p, cfg.time.dt);
-    let ck = Checkpoint::new(cfg.to_yaml(), sim.snapshot(), sim.dt);
+    let sim = Simulation::new(&cfg, Phase::Production, cfg.scene().unwrap(), p);
+    let ck = Checkpoint::new(cfg.to_yaml(), sim.snapshot(), sim.dt());
     assert!(ck.state.history.pairs.is_empty() && ck.state.history.walls.is_empty());
     let path = dir.join("c.h5");
     write_checkpoint(&path, &ck).unwrap();
@@ -236,16 +236,16 @@ fn resuming_from_the_file_continues_bit_for_bit() {
     let (cfg2, mut resumed) =
         silo::restart::resume(read_checkpoint(&path).unwrap(), None, None).unwrap();
     assert_eq!(cfg2.to_yaml(), cfg.to_yaml());
-    let builds = sim.rebuilds;
+    let builds = sim.rebuilds();
     sim.advance(2000).unwrap();
     resumed.advance(2000).unwrap();
     assert!(
-        sim.rebuilds > builds,
+        sim.rebuilds() > builds,
         "the continuation should rebuild lists"
     );
-    assert_eq!(sim.step, resumed.step);
-    assert_eq!(sim.time.to_bits(), resumed.time.to_bits());
-    assert_eq!(sim.rebuilds, resumed.rebuilds);
+    assert_eq!(sim.steps_taken(), resumed.steps_taken());
+    assert_eq!(sim.time().to_bits(), resumed.time().to_bits());
+    assert_eq!(sim.rebuilds(), resumed.rebuilds());
     if let Some(d) = first_difference(&sim, &resumed) {
         panic!("restart from file diverged after 2000 steps: {d}");
     }

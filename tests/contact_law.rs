@@ -65,7 +65,7 @@ fn binary(e: f64, v0: f64, theta: f64) -> (Measured, ContactParams) {
             contact_time: steps_on as f64 * cfg.time.dt,
             max_overlap,
         },
-        sim.params.pair,
+        sim.params().pair,
     )
 }
 
@@ -97,7 +97,7 @@ fn on_wall(e: f64, v0: f64, theta: f64) -> (Measured, ContactParams) {
             contact_time: steps_on as f64 * cfg.time.dt,
             max_overlap,
         },
-        sim.params.wall,
+        sim.params().wall,
     )
 }
 
@@ -220,7 +220,7 @@ fn oblique_wall_impact_in_gross_sliding_matches_coulomb() {
             break;
         }
     }
-    let (m, i) = (sim.kind.mass, sim.kind.inertia);
+    let (m, i) = (sim.kind().mass, sim.kind().inertia);
     let v = sim.particles.vel[0];
     let w = sim.particles.omega[0];
     let jn = m * (v.z + vn);

@@ -77,7 +77,7 @@ fn particle_fired_at_a_convex_corner_rebounds_radially() {
     let corner = Vec3::new(0.025, 0.12, 0.0);
     let v0 = 1.0;
     let mut sim = sim_with(&cfg, vec![corner + (R + 1e-4) * u], vec![-v0 * u]);
-    let scene = sim.scene.clone();
+    let scene = sim.scene().clone();
     for _ in 0..5000 {
         sim.advance(1).unwrap();
         assert!(active_walls(&sim, 0) <= 1, "double force at the corner");
@@ -85,9 +85,9 @@ fn particle_fired_at_a_convex_corner_rebounds_radially() {
     }
     let out = sim.particles.vel[0];
     let a = head_on(
-        sim.params.wall.kn,
-        sim.params.wall.beta_n,
-        sim.kind.mass,
+        sim.params().wall.kn,
+        sim.params().wall.beta_n,
+        sim.kind().mass,
         v0,
     );
     // Rebound straight back along the radius, at the wall restitution
@@ -106,7 +106,7 @@ fn particle_fired_into_a_concave_corner_rebounds_along_the_bisector() {
     let reach = (R + 1e-4) / 75f64.to_radians().sin();
     let v0 = 1.0;
     let mut sim = sim_with(&cfg, vec![corner + reach * b], vec![-v0 * b]);
-    let scene = sim.scene.clone();
+    let scene = sim.scene().clone();
     let mut both = 0;
     for _ in 0..5000 {
         sim.advance(1).unwrap();
@@ -121,8 +121,8 @@ fn particle_fired_into_a_concave_corner_rebounds_along_the_bisector() {
     // Two faces at 15 deg to the bisector act as one spring-dashpot with
     // k and beta scaled by 2 cos^2(15 deg) along the bisector.
     let c2 = 2.0 * 15f64.to_radians().cos().powi(2);
-    let w = sim.params.wall;
-    let a = head_on(c2 * w.kn, c2 * w.beta_n, sim.kind.mass, v0);
+    let w = sim.params().wall;
+    let a = head_on(c2 * w.kn, c2 * w.beta_n, sim.kind().mass, v0);
     let out = sim.particles.vel[0];
     println!("concave rebound {} (model {})", out.norm(), a.restitution);
     assert!((out.normalize() - b).norm() < 1e-9, "direction {out:?}");

@@ -12,7 +12,7 @@ use silo::decomp::{Rebalance, ThreadTransport};
 use silo::diagnostics::{measure, Diagnostics};
 use silo::io::{read_checkpoint, write_checkpoint, Checkpoint};
 use silo::state::State;
-use silo::step::Simulation;
+use silo::step::{Phase, Simulation};
 
 const STEPS: u64 = 12_000;
 
@@ -29,7 +29,7 @@ fn bits(s: &State) -> Vec<[u64; 12]> {
 }
 
 fn start(cfg: &Config, bed: &State) -> Simulation {
-    let mut sim = Simulation::resume(cfg, cfg.scene().unwrap(), bed.clone(), cfg.time.dt);
+    let mut sim = Simulation::resume(cfg, Phase::Production, cfg.scene().unwrap(), bed.clone());
     sim.enable_discharge(cfg, None).unwrap();
     sim
 }
@@ -78,7 +78,8 @@ fn decomposed(
     let state = first.snapshot();
     let cfg = cfg.clone();
     let results = on_thread_ranks(ThreadTransport::ranks(k), move |t| {
-        let mut run = Simulation::resume(&cfg, cfg.scene().unwrap(), state.clone(), cfg.time.dt);
+        let mut run =
+            Simulation::resume(&cfg, Phase::Production, cfg.scene().unwrap(), state.clone());
         run.recirculation = recirculation.clone();
         run.decompose(Box::new(t), margin, None).unwrap();
         run.decomposition_mut().unwrap().set_rebalance(rebalance);
@@ -192,7 +193,8 @@ fn list_run(
         .collect();
     let (cfg, file) = (cfg.clone(), file.to_path_buf());
     let mut results = on_thread_ranks(pairs, move |(t, t2)| {
-        let mut run = Simulation::resume(&cfg, cfg.scene().unwrap(), state.clone(), cfg.time.dt);
+        let mut run =
+            Simulation::resume(&cfg, Phase::Production, cfg.scene().unwrap(), state.clone());
         run.recirculation = recirculation.clone();
         run.decompose(Box::new(t), 1.0, None).unwrap();
         let Some(stop) = stop_at else {

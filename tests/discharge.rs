@@ -16,12 +16,12 @@ fn removals_follow_the_schedule_and_nothing_is_lost() {
     for rate in [600.0, 6000.0] {
         let mut sim = bed(rate);
         let n = sim.particles.len();
-        let r = sim.kind.radius;
+        let r = sim.kind().radius;
         let steps = 50_000; // 0.5 s
         let mut inserted_checked = 0;
         for _ in 0..steps {
             sim.advance(1).unwrap();
-            if sim.last_events.inserted > 0 {
+            if sim.last_events().inserted > 0 {
                 // The particle just put back (placed after this step's drift,
                 // so still exactly at the insertion height) overlaps nothing.
                 let p = &sim.particles;

@@ -58,7 +58,7 @@ fn elastic_gas_in_a_box_conserves_energy() {
 /// The uncapped 1/2 k_t |xi|^2 of the wall springs, J: what the energy
 /// bookkeeping counted before the tangential energy was capped.
 fn uncapped_wall_spring_energy(sim: &Simulation) -> f64 {
-    let kt = sim.params.wall.kt;
+    let kt = sim.params().wall.kt;
     sim.lists
         .walls
         .iter()

@@ -26,7 +26,7 @@ fn discharging_bed() -> (silo::config::Config, Simulation) {
 /// features) has a slot, listed or extra. Returns the number of extra slots.
 fn assert_no_contact_missed(sim: &Simulation) -> usize {
     let p = &sim.particles.pos;
-    let r = sim.kind.radius;
+    let r = sim.kind().radius;
     let lists = &sim.lists;
     let extra = lists.extra_pairs();
     for i in 0..p.len() {
@@ -36,14 +36,14 @@ fn assert_no_contact_missed(sim: &Simulation) -> usize {
                 assert!(
                     lists.is_listed(a, b) || extra.iter().any(|s| s.i == a && s.j == b),
                     "step {}: touching pair ({i}, {j}) has no slot",
-                    sim.step
+                    sim.steps_taken()
                 );
             }
         }
     }
     for (k, x) in p.iter().enumerate() {
-        for (f, &feature) in sim.scene.features.iter().enumerate() {
-            if sim.scene.touch(feature, x, r).is_some() {
+        for (f, &feature) in sim.scene().features.iter().enumerate() {
+            if sim.scene().touch(feature, x, r).is_some() {
                 let row = lists.wall_start[k] as usize..lists.wall_start[k + 1] as usize;
                 let has = lists.walls[row].iter().any(|s| s.feature == f as u32)
                     || lists
@@ -53,7 +53,7 @@ fn assert_no_contact_missed(sim: &Simulation) -> usize {
                 assert!(
                     has,
                     "step {}: particle {k} touches wall feature {f} without a slot",
-                    sim.step
+                    sim.steps_taken()
                 );
             }
         }
@@ -65,7 +65,7 @@ fn assert_no_contact_missed(sim: &Simulation) -> usize {
 fn no_contact_is_missed_while_reinserted_spheres_fall() {
     let (_, mut sim) = discharging_bed();
     let (mut with_extras, mut extra_slots) = (0, 0);
-    let builds = sim.rebuilds;
+    let builds = sim.rebuilds();
     let removed = sim.recirculation.as_ref().unwrap().0.removed;
     for _ in 0..6000 {
         sim.advance(1).unwrap();
@@ -78,8 +78,8 @@ fn no_contact_is_missed_while_reinserted_spheres_fall() {
     let removed = sim.recirculation.as_ref().unwrap().0.removed - removed;
     eprintln!(
         "{removed} removals, {} rebuilds, {} fast particle-steps, extra slots in {with_extras} of 6000 steps ({extra_slots} in all)",
-        sim.rebuilds - builds,
-        sim.fast_particle_steps
+        sim.rebuilds() - builds,
+        sim.fast_particle_steps()
     );
     assert!(removed >= 5, "spheres were reinserted ({removed})");
     assert!(
@@ -143,7 +143,7 @@ fn a_restart_with_extra_slots_open_continues_bit_for_bit() {
         resumed.snapshot().history,
         "springs"
     );
-    assert_eq!(sim.rebuilds, resumed.rebuilds);
+    assert_eq!(sim.rebuilds(), resumed.rebuilds());
     assert!(
         sim.recirculation.as_ref().unwrap().0.removed > removed,
         "the continuation includes removals"
@@ -159,7 +159,7 @@ fn fused_steps_match_single_steps_bit_for_bit() {
     let (_, mut single) = discharging_bed();
     let (_, mut fused) = discharging_bed();
     let (builds, removed) = (
-        single.rebuilds,
+        single.rebuilds(),
         single.recirculation.as_ref().unwrap().0.removed,
     );
     let mut with_extras = 0;
@@ -179,7 +179,7 @@ fn fused_steps_match_single_steps_bit_for_bit() {
     }
     eprintln!(
         "{} rebuilds, {with_extras} steps with extra slots",
-        single.rebuilds - builds
+        single.rebuilds() - builds
     );
     assert!(
         single.recirculation.as_ref().unwrap().0.removed > removed,

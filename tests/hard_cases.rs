@@ -32,7 +32,7 @@ fn ten_m_per_s_into_a_concave_corner_rebounds_without_tunnelling() {
     for _ in 0..3000 {
         sim.advance(1).unwrap();
         let p = sim.particles.pos[0];
-        assert!(sim.scene.contains(&p), "left the bed at {p:?}");
+        assert!(sim.scene().contains(&p), "left the bed at {p:?}");
         deepest = deepest.max(measure(&sim).max_overlap_d);
     }
     let v = sim.particles.vel[0];
@@ -58,7 +58,11 @@ fn arch_over_a_narrow_outlet_neither_stalls_the_run_nor_loses_particles() {
     sim.enable_discharge(&cfg, None).unwrap();
     let steps = 50_000; // 0.5 s: 50 removals due
     sim.advance(steps).unwrap();
-    assert_eq!(sim.step, steps, "the run must go on while removals wait");
+    assert_eq!(
+        sim.steps_taken(),
+        steps,
+        "the run must go on while removals wait"
+    );
     let (d, _) = sim.recirculation.as_ref().unwrap();
     println!(
         "removed {} of 50 due, inserted {}, queued {}",
@@ -73,7 +77,7 @@ fn arch_over_a_narrow_outlet_neither_stalls_the_run_nor_loses_particles() {
     assert_eq!(ids, (0..400).collect::<Vec<u32>>(), "a particle was lost");
     for p in &sim.particles.pos {
         assert!(
-            sim.scene.contains(p) || p.z > sim.scene.top(),
+            sim.scene().contains(p) || p.z > sim.scene().top(),
             "outside the walls: {p:?}"
         );
     }
@@ -97,7 +101,7 @@ fn reinsertion_into_a_crowded_top_queues_and_never_overlaps() {
         sim.advance(1).unwrap();
         let (d, _) = sim.recirculation.as_ref().unwrap();
         most_queued = most_queued.max(d.queue.len());
-        if sim.last_events.inserted > 0 {
+        if sim.last_events().inserted > 0 {
             let p = &sim.particles.pos;
             for (k, x) in p.iter().enumerate().filter(|(_, x)| x.z == z_in) {
                 for (j, y) in p.iter().enumerate() {

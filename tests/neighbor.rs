@@ -5,7 +5,7 @@ mod common;
 use common::*;
 use silo::math::Vec3;
 use silo::neighbor::brute_force_pairs;
-use silo::step::Simulation;
+use silo::step::{Phase, Simulation};
 
 fn cloud(n: usize, seed: u64) -> Vec<Vec3> {
     let mut s = seed;
@@ -85,13 +85,16 @@ fn dropping_the_workspace_changes_no_bit() {
     let mut resumed = pour();
     straight.advance(6000).unwrap();
     resumed.advance(3000).unwrap();
-    assert!(resumed.rebuilds > 3, "the test needs rebuilds and reorders");
+    assert!(
+        resumed.rebuilds() > 3,
+        "the test needs rebuilds and reorders"
+    );
     let cfg = box_config(0.06, 0.2, 0.2, 0.9, 0.3, [0.0, 0.0, -9.81], 800);
     let mut cfg = cfg;
     cfg.neighbor.reorder_every = 3;
     let state = resumed.snapshot();
-    let scene = resumed.scene.clone();
-    let mut again = Simulation::resume(&cfg, scene, state, cfg.time.dt);
+    let scene = resumed.scene().clone();
+    let mut again = Simulation::resume(&cfg, Phase::Production, scene, state);
     again.advance(3000).unwrap();
     assert_same(&straight, &again);
 }
@@ -122,8 +125,11 @@ fn fused_steps_match_single_steps_through_rebuilds() {
     fused.advance(1000).unwrap();
     fused.advance(1).unwrap();
     fused.advance(1999).unwrap();
-    assert!(single.rebuilds > 6, "the test needs rebuilds and reorders");
-    assert_eq!(single.rebuilds, fused.rebuilds);
+    assert!(
+        single.rebuilds() > 6,
+        "the test needs rebuilds and reorders"
+    );
+    assert_eq!(single.rebuilds(), fused.rebuilds());
     assert_same(&single, &fused);
     let bits = |v: &[Vec3]| v.iter().map(|x| x.map(|c| c.to_bits())).collect::<Vec<_>>();
     assert_eq!(bits(&single.particles.force), bits(&fused.particles.force));
@@ -156,7 +162,7 @@ fn diagnostics_are_the_same_on_1_2_and_4_threads() {
     let ke: f64 = p
         .vel
         .iter()
-        .map(|v| 0.5 * sim.kind.mass * v.norm_squared())
+        .map(|v| 0.5 * sim.kind().mass * v.norm_squared())
         .sum();
     assert!(
         (one.mean_speed - speed).abs() <= 1e-12 * speed,
@@ -179,7 +185,7 @@ fn the_sums_leave_the_chunk_arrays_zeroed() {
     sim.advance(2500).unwrap();
     sim.advance(1).unwrap();
     let sums = &sim.contact_forces.chunk_sums;
-    assert!(sums.chunks() > 0 && sim.rebuilds > 3);
+    assert!(sums.chunks() > 0 && sim.rebuilds() > 3);
     let zero = silo::forces::PairSum::default();
     let left = sums.sums.iter().filter(|e| **e != zero).count();
     assert_eq!(left, 0, "{left} of {} entries not zeroed", sums.sums.len());

@@ -67,18 +67,18 @@ sum_order: {order}
         sim.enable_discharge(&cfg, None).unwrap();
         // Warm up: buffers reach their working sizes (reorders included).
         sim.advance(STRETCH).unwrap();
-        let (a0, r0) = (ALLOCS.load(Ordering::Relaxed), sim.rebuilds);
-        let fast0 = sim.fast_particle_steps;
+        let (a0, r0) = (ALLOCS.load(Ordering::Relaxed), sim.rebuilds());
+        let fast0 = sim.fast_particle_steps();
         let removed0 = sim.recirculation.as_ref().unwrap().0.removed;
         sim.advance(STRETCH).unwrap();
-        let (a1, r1) = (ALLOCS.load(Ordering::Relaxed), sim.rebuilds);
+        let (a1, r1) = (ALLOCS.load(Ordering::Relaxed), sim.rebuilds());
         eprintln!(
             "{} rebuilds, {} fast particle-steps in {STRETCH} steps",
             r1 - r0,
-            sim.fast_particle_steps - fast0
+            sim.fast_particle_steps() - fast0
         );
         assert!(
-            sim.fast_particle_steps > fast0 + 1000,
+            sim.fast_particle_steps() > fast0 + 1000,
             "the stretch must search fast particles"
         );
         let removed = sim.recirculation.as_ref().unwrap().0.removed - removed0;

@@ -47,7 +47,10 @@ fn settled_bed_stays_at_rest() {
     // (here: over the last 0.15 s of 0.3 s of production steps).
     assert!(speeds[15..].iter().all(|&v| v < 1e-5), "{speeds:?}");
     for p in &sim.particles.pos {
-        assert!(sim.scene.contains(p), "particle outside the walls at {p:?}");
+        assert!(
+            sim.scene().contains(p),
+            "particle outside the walls at {p:?}"
+        );
     }
 }
 
@@ -98,7 +101,12 @@ fn a_tiled_bed_repeats_a_settled_bed_through_the_depth_and_comes_to_rest() {
         .particles
         .permute(&order, &mut silo::particles::PermuteScratch::default());
     tiled.ref_pos = order.iter().map(|&k| tiled.ref_pos[k as usize]).collect();
-    let as_tiled = silo::step::Simulation::resume(&deep, start.scene.clone(), tiled, 5e-5);
+    let as_tiled = silo::step::Simulation::resume(
+        &deep,
+        silo::step::Phase::Packing,
+        start.scene().clone(),
+        tiled,
+    );
     let in_cell_order = |s: &silo::step::Simulation| {
         let cells = &s.lists.grid.cell_of;
         cells.len() == 1200 && cells.windows(2).all(|w| w[0] <= w[1])
@@ -117,7 +125,7 @@ fn a_tiled_bed_repeats_a_settled_bed_through_the_depth_and_comes_to_rest() {
     ids.sort_unstable();
     assert_eq!(ids, (0..1200).collect::<Vec<u32>>());
     for p in &sim.particles.pos {
-        assert!(sim.scene.contains(p), "outside the walls at {p:?}");
+        assert!(sim.scene().contains(p), "outside the walls at {p:?}");
     }
     // Without the inner planes' friction the deep bed sits no looser and no
     // higher than the source bed, and still a random packing.

@@ -152,11 +152,7 @@ fn count_of(log: &Log) -> Result<Count<'_>> {
     })?;
     // A branch that changed its rate (`silo run --set`) discharged at
     // another rate before its branch point.
-    if log
-        .comments
-        .iter()
-        .any(|c| c.starts_with("branch of") && c.contains("discharge.rate_per_min"))
-    {
+    if log.header.branch_sets("discharge.rate_per_min") {
         return Err(AnalysisError::new(format!(
             "{}: a branch at another rate without a `removed` column: its spheres discharged are not R t / 60 from t = 0",
             log.source

@@ -10,6 +10,7 @@
 //! core may add columns without breaking the tools.
 
 use super::error::{AnalysisError, Result};
+use crate::io::log::LogHeader;
 use serde::Serialize;
 use std::path::Path;
 
@@ -55,10 +56,11 @@ pub struct Log {
     pub source: String,
     /// Human label: from a `# rate=...` / `# rate_per_min=...` comment, else the path.
     pub label: String,
-    /// Discharge rate R_d in particles per minute, when a rate comment gives a number.
+    /// Discharge rate R_d in particles per minute, when a rate comment gives
+    /// a positive number.
     pub rate_per_min: Option<f64>,
-    /// The `#` comment lines, without the leading `#` and surrounding blanks.
-    pub comments: Vec<String>,
+    /// The comment lines, typed (`io::log::LogHeader`).
+    pub header: LogHeader,
     /// Time, s.
     pub t: Vec<f64>,
     /// `<F>` (paper Eq. 4), dimensionless.
@@ -176,34 +178,24 @@ pub fn parse_log_columns(text: &str, source: &str, columns: &Columns) -> Result<
         }
         line.push(no);
     }
-    let rate = rate_from(&comments);
-    let label = rate
+    let header = LogHeader::parse(comments);
+    let label = header
+        .rate_text
         .as_ref()
         .map(|r| format!("{r}/min"))
         .unwrap_or_else(|| source.to_string());
-    let rate_per_min = rate
-        .and_then(|r| r.parse::<f64>().ok())
-        .filter(|r| *r > 0.0);
+    let rate_per_min = header.rate_per_min.filter(|r| *r > 0.0);
     Ok(Log {
         source: source.to_string(),
         label,
         rate_per_min,
-        comments,
+        header,
         t,
         force,
         speed,
         removed,
         columns: columns.clone(),
         line,
-    })
-}
-
-/// The value of a `rate=600` or `rate_per_min=600` comment, as written.
-fn rate_from(comments: &[String]) -> Option<String> {
-    comments.iter().find_map(|c| {
-        let (k, v) = c.split_once('=')?;
-        let k = k.trim();
-        (k == "rate" || k == "rate_per_min").then(|| v.trim().to_string())
     })
 }
 

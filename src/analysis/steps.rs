@@ -54,10 +54,7 @@ pub struct StepSpec {
 
 /// The step of a log, from its `# dt=` header comment.
 pub fn log_dt(log: &Log) -> Option<f64> {
-    log.comments.iter().find_map(|c| {
-        let (k, v) = c.split_once('=')?;
-        (k.trim() == "dt").then(|| v.trim().parse().ok()).flatten()
-    })
+    log.header.dt
 }
 
 /// Mean of `x` and its batch-means standard error.
@@ -194,14 +191,10 @@ pub fn run_values(path: &Path, spec: &StepSpec) -> Result<RunValues> {
     let (from, to) = (spec.spectra.window.from, spec.spectra.window.to);
     let (pp, wall) = columns(path, "contacts_pp", "contacts_wall", from, to)?;
     let (overlap, _) = columns(path, "max_overlap_d", "mean_speed", from, to)?;
-    let particles = log
-        .comments
-        .iter()
-        .find_map(|c| {
-            c.strip_prefix("particles=")
-                .and_then(|v| v.trim().parse::<f64>().ok())
-        })
-        .ok_or_else(|| AnalysisError::new(format!("{}: no `# particles=` header", log.source)))?;
+    let particles =
+        log.header.particles.map(|n| n as f64).ok_or_else(|| {
+            AnalysisError::new(format!("{}: no `# particles=` header", log.source))
+        })?;
     let (c, c_se) = batch_mean(&pp);
     put(
         "coordination (p-p)",

@@ -544,7 +544,7 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
                     String::new()
                 },
                 bed.particles.len(),
-                bed.dt,
+                bed.dt(),
                 cfg.discharge.rate_per_min,
                 silo::forces::Kernel::detect().name(),
                 cfg.sum_order.name()

@@ -270,7 +270,7 @@ impl Decomposition {
             &mut self.window,
         );
         if flags & FAILED != 0 {
-            return Err(self.failure(sim.step));
+            return Err(self.failure(sim.steps_taken()));
         }
         // Every rank holds the same window, so all decide alike.
         let steps = self.stats.steps - self.steps_at_split;
@@ -316,7 +316,7 @@ impl Decomposition {
         self.stats.redistribution_words += mine.len() as u64;
         let all = self.transport.all_gather(&mine);
         let shares: Vec<Share> = all.iter().map(|b| Share::decode(b)).collect();
-        let mut state = Share::assemble(&shares, sim.time, sim.step);
+        let mut state = Share::assemble(&shares, sim.time(), sim.steps_taken());
         let mut moves = Vec::new();
         if let Some((d, geo)) = sim.recirculation.as_mut() {
             let (mut candidates, mut moved) = (Vec::new(), Vec::new());
@@ -375,7 +375,7 @@ impl Decomposition {
             .transport
             .all_gather(&Share::of(sim, self.owned.clone()).encode());
         let shares: Vec<Share> = all.iter().map(|b| Share::decode(b)).collect();
-        Share::assemble(&shares, sim.time, sim.step)
+        Share::assemble(&shares, sim.time(), sim.steps_taken())
     }
 
     /// The whole bed with its rank layout (see `layout`), on rank 0 (`None`
@@ -387,7 +387,7 @@ impl Decomposition {
         let mine = Share::of(sim, self.owned.clone()).encode();
         let all = self.transport.gather_to_root(&mine)?;
         let shares: Vec<Share> = all.iter().map(|b| Share::decode(b)).collect();
-        let mut state = Share::assemble(&shares, sim.time, sim.step);
+        let mut state = Share::assemble(&shares, sim.time(), sim.steps_taken());
         state.rebuilds = rebuilds;
         Some((state, layout?))
     }

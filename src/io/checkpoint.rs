@@ -5,8 +5,8 @@
 //! Layout, units and the schema-version policy: `docs/checkpoint.md`.
 
 use super::h5::{
-    brief, create, get_attr, get_rows, get_str_attr, get_text, group, open, put_attr, put_data,
-    put_str_attr, put_text,
+    brief, check_schema, create, get_attr, get_rows, get_str_attr, get_text, group, open, put_attr,
+    put_data, put_str_attr, put_text,
 };
 use super::out_path::{self, Existing};
 use super::{seal, IoError, IoErrorKind};
@@ -511,68 +511,6 @@ pub fn read_checkpoint(path: impl AsRef<Path>) -> Result<Checkpoint, IoError> {
     let ck = read_h5(&file, version).map_err(|m| IoError::new(path, IoErrorKind::Invalid, m))?;
     validate(&ck).map_err(|m| IoError::new(path, IoErrorKind::Invalid, m))?;
     Ok(ck)
-}
-
-/// Check the root `schema` and `schema_version` attributes: the version,
-/// one of `versions`.
-pub(crate) fn check_schema(
-    path: &Path,
-    file: &hdf5::File,
-    schema: &str,
-    versions: &[u32],
-) -> Result<u32, IoError> {
-    let found = file.attr_names().map_err(|e| {
-        IoError::new(
-            path,
-            IoErrorKind::Damaged,
-            format!("cannot list the root attributes: {e}"),
-        )
-    })?;
-    if !found.iter().any(|a| a == "schema") {
-        return Err(IoError::new(
-            path,
-            IoErrorKind::Foreign,
-            format!("an HDF5 file but not a {schema} file (no root attribute `schema`)"),
-        ));
-    }
-    let got = get_str_attr(file, "schema").map_err(|m| {
-        IoError::new(
-            path,
-            IoErrorKind::Foreign,
-            format!("not a {schema} file: {m}"),
-        )
-    })?;
-    if got != schema {
-        return Err(IoError::new(
-            path,
-            IoErrorKind::Foreign,
-            format!("a \"{got}\" file, not a {schema} file"),
-        ));
-    }
-    let v: u32 = get_attr(file, "schema_version")
-        .map_err(|m| IoError::new(path, IoErrorKind::Invalid, m))?;
-    if !versions.contains(&v) {
-        let read = match versions {
-            [one] => format!("version {one} only"),
-            _ => format!(
-                "versions {}",
-                versions
-                    .iter()
-                    .map(u32::to_string)
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        };
-        return Err(IoError::new(
-            path,
-            IoErrorKind::Version,
-            format!(
-                "{schema} schema version {v}; this build of silo {} reads {read}",
-                env!("CARGO_PKG_VERSION")
-            ),
-        ));
-    }
-    Ok(v)
 }
 
 /// How the four u64 of `/discharge/pcg64` make the generator's two 128-bit

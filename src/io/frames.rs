@@ -7,7 +7,7 @@
 //! writes it and [`open_frames`] reads it back, checked, for `silo info`
 //! and `silo-tools field`.
 
-use super::checkpoint::check_schema;
+use super::h5::check_schema;
 use super::h5::{
     brief, get_attr, get_rows, group, open, put_attr, put_data, put_str_attr, waiting_for_lock,
     READER_PATIENCE, WRITER_PATIENCE,

@@ -337,3 +337,65 @@ pub fn get_rows<T: Stored>(
         .map_err(|e| format!("cannot read dataset {path}: {e}"))?;
     Ok((data, shape[0]))
 }
+
+/// Check the root `schema` and `schema_version` attributes: the version,
+/// one of `versions`.
+pub fn check_schema(
+    path: &Path,
+    file: &hdf5::File,
+    schema: &str,
+    versions: &[u32],
+) -> Result<u32, IoError> {
+    let found = file.attr_names().map_err(|e| {
+        IoError::new(
+            path,
+            IoErrorKind::Damaged,
+            format!("cannot list the root attributes: {e}"),
+        )
+    })?;
+    if !found.iter().any(|a| a == "schema") {
+        return Err(IoError::new(
+            path,
+            IoErrorKind::Foreign,
+            format!("an HDF5 file but not a {schema} file (no root attribute `schema`)"),
+        ));
+    }
+    let got = get_str_attr(file, "schema").map_err(|m| {
+        IoError::new(
+            path,
+            IoErrorKind::Foreign,
+            format!("not a {schema} file: {m}"),
+        )
+    })?;
+    if got != schema {
+        return Err(IoError::new(
+            path,
+            IoErrorKind::Foreign,
+            format!("a \"{got}\" file, not a {schema} file"),
+        ));
+    }
+    let v: u32 = get_attr(file, "schema_version")
+        .map_err(|m| IoError::new(path, IoErrorKind::Invalid, m))?;
+    if !versions.contains(&v) {
+        let read = match versions {
+            [one] => format!("version {one} only"),
+            _ => format!(
+                "versions {}",
+                versions
+                    .iter()
+                    .map(u32::to_string)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        };
+        return Err(IoError::new(
+            path,
+            IoErrorKind::Version,
+            format!(
+                "{schema} schema version {v}; this build of silo {} reads {read}",
+                env!("CARGO_PKG_VERSION")
+            ),
+        ));
+    }
+    Ok(v)
+}

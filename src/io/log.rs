@@ -3,7 +3,7 @@
 //! file back to the checkpoint's time and appends, so rows have no gap and
 //! no duplicate.
 
-use crate::diagnostics::Diagnostics;
+use crate::scalars::Diagnostics;
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
@@ -37,6 +37,138 @@ pub const LEGACY_COLUMNS: usize = 14;
 
 /// Flush at least this often.
 const FLUSH_EVERY: Duration = Duration::from_secs(2);
+
+/// The comment lines a log begins with, typed: which silo wrote it, the
+/// rate, the step, the bed's size, and what it branched from. `lines`
+/// writes them and `parse` reads them back, so no reader of a log matches
+/// strings of its own.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LogHeader {
+    /// `silo X.Y.Z`.
+    pub written_by: Option<String>,
+    /// Discharge rate, particles/min (`# rate_per_min=`, or the `# rate=`
+    /// of a log written by hand).
+    pub rate_per_min: Option<f64>,
+    /// The rate as written (a label says it so), also when not a number.
+    pub rate_text: Option<String>,
+    /// The step, s (`# dt=`).
+    pub dt: Option<f64>,
+    /// Spheres in the bed (`# particles=`).
+    pub particles: Option<usize>,
+    /// The checkpoint a branch started from, and its changes.
+    pub branch: Option<Branch>,
+    /// Every comment line, without the `#` and the blanks around it, in
+    /// order (notes of other tools too).
+    pub comments: Vec<String>,
+}
+
+/// What a branch (`silo run --set`) started from: `# branch of FROM at t =
+/// AT s: --set A --set B`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Branch {
+    pub from: String,
+    /// The time of the branch point, as written, s.
+    pub at: String,
+    /// The `--set` changes, `key=value`.
+    pub sets: Vec<String>,
+}
+
+impl LogHeader {
+    /// The header of a run of this build: rate, step and bed size, and the
+    /// branch it is, if it is one.
+    pub fn of_run(rate_per_min: f64, dt: f64, particles: usize, branch: Option<Branch>) -> Self {
+        let mut h = LogHeader {
+            written_by: Some(format!("silo {}", env!("CARGO_PKG_VERSION"))),
+            rate_per_min: Some(rate_per_min),
+            rate_text: Some(rate_per_min.to_string()),
+            dt: Some(dt),
+            particles: Some(particles),
+            branch,
+            comments: Vec::new(),
+        };
+        h.comments = h.lines();
+        h
+    }
+
+    /// The comment lines of this header, without the `#`.
+    pub fn lines(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if let Some(w) = &self.written_by {
+            out.push(w.clone());
+        }
+        if let Some(r) = &self.rate_text {
+            out.push(format!("rate_per_min={r}"));
+        }
+        if let Some(dt) = self.dt {
+            out.push(format!("dt={dt:e}"));
+        }
+        if let Some(n) = self.particles {
+            out.push(format!("particles={n}"));
+        }
+        if let Some(b) = &self.branch {
+            out.push(format!(
+                "branch of {} at t = {} s: --set {}",
+                b.from,
+                b.at,
+                b.sets.join(" --set ")
+            ));
+        }
+        out
+    }
+
+    /// The header of a log's comment lines (without the `#`): the fields
+    /// this build writes, the others kept in `comments` only.
+    pub fn parse(comments: Vec<String>) -> Self {
+        let mut h = LogHeader::default();
+        for c in &comments {
+            if c.starts_with("silo ") && h.written_by.is_none() {
+                h.written_by = Some(c.clone());
+            } else if let Some(rest) = c.strip_prefix("branch of ") {
+                h.branch = Branch::parse(rest);
+            } else if let Some((k, v)) = c.split_once('=') {
+                let v = v.trim();
+                match k.trim() {
+                    "rate" | "rate_per_min" if h.rate_text.is_none() => {
+                        h.rate_text = Some(v.to_string());
+                        h.rate_per_min = v.parse().ok();
+                    }
+                    "dt" if h.dt.is_none() => h.dt = v.parse().ok(),
+                    "particles" if h.particles.is_none() => h.particles = v.parse().ok(),
+                    _ => {}
+                }
+            }
+        }
+        h.comments = comments;
+        h
+    }
+
+    /// Did this log's run change `key` at its branch point (`--set key=...`)?
+    pub fn branch_sets(&self, key: &str) -> bool {
+        self.branch.as_ref().is_some_and(|b| {
+            b.sets
+                .iter()
+                .any(|s| s.split_once('=').is_some_and(|(k, _)| k.trim() == key))
+        })
+    }
+}
+
+impl Branch {
+    /// `FROM at t = AT s: --set A --set B` (after `branch of `).
+    fn parse(text: &str) -> Option<Branch> {
+        let (from, rest) = text.rsplit_once(" at t = ")?;
+        let (at, sets) = rest.split_once(" s: ")?;
+        let sets = sets
+            .strip_prefix("--set ")?
+            .split(" --set ")
+            .map(str::to_string)
+            .collect();
+        Some(Branch {
+            from: from.to_string(),
+            at: at.to_string(),
+            sets,
+        })
+    }
+}
 
 /// An open scalar log.
 pub struct ScalarLog {
@@ -90,7 +222,8 @@ impl ScalarLog {
     /// comment lines and the header; an existing one is cut back after its
     /// last row with t <= t_resume (rows written after the checkpoint the run
     /// resumes from are dropped, they will be written again).
-    pub fn open(path: &Path, comments: &[String], t_resume: f64) -> Result<ScalarLog, String> {
+    pub fn open(path: &Path, header: &LogHeader, t_resume: f64) -> Result<ScalarLog, String> {
+        let comments = &header.lines();
         let exists = path.exists();
         let mut file = super::out_path::open_output(
             path,
@@ -225,5 +358,42 @@ impl ScalarLog {
     pub fn flush(&mut self) -> Result<(), String> {
         self.last_flush = Instant::now();
         self.out.flush().map_err(|e| err(&self.path, e))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_header_reads_back_what_it_writes() {
+        let branch = Branch {
+            from: "runs/r600/checkpoint.h5".into(),
+            at: "100".into(),
+            sets: vec!["time.dt=5e-5".into(), "discharge.rate_per_min=1200".into()],
+        };
+        let h = LogHeader::of_run(1200.0, 5e-5, 15210, Some(branch));
+        assert_eq!(
+            h.lines(),
+            [
+                format!("silo {}", env!("CARGO_PKG_VERSION")),
+                "rate_per_min=1200".into(),
+                "dt=5e-5".into(),
+                "particles=15210".into(),
+                "branch of runs/r600/checkpoint.h5 at t = 100 s: --set time.dt=5e-5 --set discharge.rate_per_min=1200".into(),
+            ]
+        );
+        let back = LogHeader::parse(h.lines());
+        assert_eq!(back, h);
+        assert!(back.branch_sets("discharge.rate_per_min"));
+        assert!(back.branch_sets("time.dt") && !back.branch_sets("time"));
+        // A hand-made log: `rate=`, a rate that is no number, other notes.
+        let hand = LogHeader::parse(vec!["rate=fast".into(), "from the lab".into()]);
+        assert_eq!(hand.rate_text.as_deref(), Some("fast"));
+        assert_eq!(
+            (hand.rate_per_min, hand.dt, hand.particles),
+            (None, None, None)
+        );
+        assert_eq!(hand.comments.len(), 2);
     }
 }

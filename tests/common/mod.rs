@@ -4,7 +4,7 @@
 use silo::config::Config;
 use silo::math::Vec3;
 use silo::particles::Particles;
-use silo::step::Simulation;
+use silo::step::{Phase, Simulation};
 
 /// An input with the paper's material in a box profile [0, w] x [0, h],
 /// depth `depth`, gravity `g`, and `extra` YAML lines appended at top level.
@@ -36,7 +36,7 @@ pub fn sim_with(cfg: &Config, pos: Vec<Vec3>, vel: Vec<Vec3>) -> Simulation {
     let mut p = Particles::at_rest(pos);
     p.vel = vel;
     let scene = cfg.scene().expect("valid scene");
-    Simulation::new(cfg, scene, p, cfg.time.dt)
+    Simulation::new(cfg, Phase::Production, scene, p)
 }
 
 /// Number of wall slots of particle `k` with a non-zero force.

@@ -1,0 +1,64 @@
+//! The whole bed's scalars at one instant, as plain data: what the log's
+//! rows hold and what packing and the bench read. Below `io` (which writes
+//! them) and `diagnostics` (which measures them).
+
+use crate::math::Real;
+
+/// Scalars of one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Diagnostics {
+    /// Paper Eq. 4: sum over particles of the |F| of each of their contacts,
+    /// over N_p and m g. Each particle pair counts twice (once per particle).
+    pub mean_force: Real,
+    /// The particle-particle part of `mean_force`.
+    pub mean_force_pp: Real,
+    /// The particle-wall part of `mean_force`.
+    pub mean_force_wall: Real,
+    /// Paper Eq. 5: mean |v|, m/s.
+    pub mean_speed: Real,
+    /// The part of `mean_speed` from spheres that carry a contact force
+    /// (sum of their |v| over N_p): the bed without what flies over it.
+    pub mean_speed_bed: Real,
+    /// The part from spheres that touch nothing (sum of their |v| over
+    /// N_p): in a recirculating silo mostly the reinserted spheres falling
+    /// onto the bed and those bouncing off it, whose speed would otherwise
+    /// add to <V> something the bed's own motion does not do.
+    pub mean_speed_free: Real,
+    /// Spheres that touch nothing (no contact force this step).
+    pub free: usize,
+    /// Largest |v|, m/s.
+    pub max_speed: Real,
+    /// Translational kinetic energy, J.
+    pub ke_trans: Real,
+    /// Rotational kinetic energy, J.
+    pub ke_rot: Real,
+    /// Gravitational potential energy relative to the origin, J.
+    pub potential: Real,
+    /// Energy stored in the normal springs, sum of 1/2 k_n delta^2, J: the
+    /// potential of the linear spring. What a contact that the no-attraction
+    /// rule ends at delta > 0 still holds is lost as it opens (the total
+    /// falls), never returned.
+    pub elastic_normal: Real,
+    /// Work the tangential springs hold, J: per contact 1/2 k_t |xi|^2 with
+    /// the spring force k_t |xi| capped at the Coulomb limit mu F_n of the
+    /// last force evaluation (see `tangential_stored`): what the springs can
+    /// give back, not the length the slip rule left them.
+    pub elastic_tangential: Real,
+    /// Overlapping particle pairs.
+    pub contacts_pp: usize,
+    /// Overlapping particle-wall contacts.
+    pub contacts_wall: usize,
+    /// Largest overlap over the diameter.
+    pub max_overlap_d: Real,
+}
+
+impl Diagnostics {
+    /// Kinetic plus potential plus normal and tangential elastic energy, J.
+    /// Damping, slip and contacts that open with energy left take from it;
+    /// the tangential part counts only what the springs can give back, so
+    /// the slip rule's resets add nothing to it either (tests/energy.rs).
+    /// Beyond that it moves only by velocity Verlet's O(dt^2) error.
+    pub fn total_energy(&self) -> Real {
+        self.ke_trans + self.ke_rot + self.potential + self.elastic_normal + self.elastic_tangential
+    }
+}
