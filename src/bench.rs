@@ -184,3 +184,75 @@ pub fn bed_of(cfg: &Config, path: &std::path::Path) -> Result<Simulation, String
     let scene = cfg.scene().map_err(|e| e.to_string())?;
     Ok(Simulation::resume(cfg, Phase::Production, scene, ck.state))
 }
+
+/// The bench's table, in the order it prints: what is timed, how to read
+/// it, the column heads. `ranks` is the job's rank count.
+pub fn table_heading(cfg: &Config, bed: &Simulation, plan: Plan, ranks: usize) -> [String; 3] {
+    let Plan {
+        warmup,
+        steps,
+        repeats,
+    } = plan;
+    [
+        format!(
+            "\n{}{} particles, dt = {:e} s, recirculation {} /min, {steps} steps x {repeats} repeats after {warmup} warm-up steps, {} pair kernel, sums in {} order",
+            if ranks > 1 {
+                format!("{ranks} MPI ranks, threads per rank below; ")
+            } else {
+                String::new()
+            },
+            bed.particles.len(),
+            bed.dt(),
+            cfg.discharge.rate_per_min,
+            crate::forces::Kernel::detect().name(),
+            cfg.sum_order.name()
+        ),
+        "percent of the timed wall time; pairs and walls are their tasks' time per thread inside the force phase, whose rest is waiting".to_string(),
+        format!(
+            "{:>7} {:>14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+            "threads",
+            "p-steps/s",
+            "forces %",
+            "pairs %",
+            "walls %",
+            "sums %",
+            "integr %",
+            "neigh %",
+            "recirc %",
+            "other %",
+            "rebuilds"
+        ),
+    ]
+}
+
+/// The table's lines for one thread count: its row, what the
+/// decomposition did (on ranks), and its speed-up over `first` (the first
+/// count and its median), when it is not the first.
+pub fn table_rows(r: &BenchResult, first: (usize, f64)) -> Vec<String> {
+    let s = r.split.shares(r.wall, std::time::Duration::ZERO);
+    let mut out = vec![format!(
+        "{:>7} {:>14.4e} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9}",
+        r.threads,
+        r.median,
+        s.forces,
+        s.pairs,
+        s.walls,
+        s.sums,
+        s.integrate,
+        s.neighbor,
+        s.discharge,
+        s.other,
+        r.rebuilds
+    )];
+    if let Some(d) = &r.decomposition {
+        out.push(format!("        decomposition: {d}"));
+    }
+    if r.threads != first.0 {
+        out.push(format!(
+            "        speed-up over {} thread(s): {:.2}x",
+            first.0,
+            r.median / first.1
+        ));
+    }
+    out
+}

@@ -20,6 +20,73 @@ use std::time::{Duration, Instant};
 /// (`Simulation::advance`).
 const BATCH: u64 = 200;
 
+/// What kind of failure stopped a run, for a caller that acts on it (the
+/// binary's exit status, a job script that decides whether to go on).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunErrorKind {
+    /// Refused before anything was written: the arguments, the input, the
+    /// checkpoint, the output folder. Fix the cause and start again.
+    Refused,
+    /// The state went bad (not finite, or an overlap beyond
+    /// `output.max_overlap_fraction`); the last good checkpoint is kept, and
+    /// resuming it fails the same way: the input or the step must change.
+    Unstable,
+    /// An output could not be written (a full disk, a lost mount); the last
+    /// good checkpoint is kept: resume once the output is fixed.
+    Output,
+}
+
+/// Why a run stopped, with the kind of failure (`RunErrorKind`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunError {
+    pub kind: RunErrorKind,
+    pub message: String,
+}
+
+impl RunError {
+    pub fn unstable(message: String) -> Self {
+        RunError {
+            kind: RunErrorKind::Unstable,
+            message,
+        }
+    }
+
+    pub fn output(message: String) -> Self {
+        RunError {
+            kind: RunErrorKind::Output,
+            message,
+        }
+    }
+
+    /// The exit status of `silo run` for this failure: 2 refused, 3
+    /// unstable, 4 an output failed (docs/long-jobs.md).
+    pub fn exit_status(&self) -> u8 {
+        match self.kind {
+            RunErrorKind::Refused => 2,
+            RunErrorKind::Unstable => 3,
+            RunErrorKind::Output => 4,
+        }
+    }
+}
+
+/// A refusal: what every check before the first output returns.
+impl From<String> for RunError {
+    fn from(message: String) -> Self {
+        RunError {
+            kind: RunErrorKind::Refused,
+            message,
+        }
+    }
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for RunError {}
+
 /// What `silo run` was asked to do.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunOptions {
@@ -164,6 +231,22 @@ fn end_step_of(until: f64, time: f64, step: u64, dt: f64) -> Result<u64, String>
     }
 }
 
+/// The output folder of a run given none (`-o`): a run's own checkpoint
+/// (`DIR/checkpoint.h5`) continues in its folder; anything else (a pack, a
+/// checkpoint copied elsewhere) starts `runs/rRATE` (`runs/rinput` at the
+/// stored rate).
+pub fn default_out(restart: &Path, rate: Option<f64>) -> PathBuf {
+    let is_run_dir = restart.file_name().is_some_and(|f| f == "checkpoint.h5");
+    match (is_run_dir, restart.parent()) {
+        (true, Some(dir)) => dir.to_path_buf(),
+        _ => PathBuf::from(format!(
+            "runs/r{}",
+            rate.map(|r| r.to_string())
+                .unwrap_or_else(|| "input".into())
+        )),
+    }
+}
+
 /// Run production on the threads of this process. `stop` is raised by
 /// signal handlers; `progress` gets (simulated time, target time,
 /// particle-steps/s) now and then.
@@ -171,7 +254,7 @@ pub fn run(
     opts: &RunOptions,
     stop: &AtomicBool,
     progress: impl FnMut(f64, f64, f64),
-) -> Result<RunSummary, String> {
+) -> Result<RunSummary, RunError> {
     run_with(opts, stop, progress, |_, _, layout| {
         if let Some(l) = layout {
             eprintln!(
@@ -194,7 +277,7 @@ pub fn run_on_ranks(
     opts: &RunOptions,
     stop: &AtomicBool,
     progress: impl FnMut(f64, f64, f64),
-) -> Result<RunSummary, String> {
+) -> Result<RunSummary, RunError> {
     use crate::decomp::{mpi::MpiTransport, Transport, MARGIN_SKINS};
     run_with(opts, stop, progress, |cfg, sim, layout| {
         let transport = MpiTransport::world();
@@ -241,7 +324,7 @@ pub fn run_with(
     stop: &AtomicBool,
     mut progress: impl FnMut(f64, f64, f64),
     prepare: impl FnOnce(&Config, &mut Simulation, Option<RankLayout>) -> Result<(), String>,
-) -> Result<RunSummary, String> {
+) -> Result<RunSummary, RunError> {
     let mut ck = read_checkpoint(&opts.restart).map_err(|e| e.to_string())?;
     let layout = ck.layout.take();
     let stored_dt = ck.dt;
@@ -277,11 +360,11 @@ pub fn run_with(
     // writing rank looks; all ranks agree to stop.
     let taken = sim.writes_files() && !changed.is_empty() && opts.out.join("log.csv").exists();
     if sim.agree_any(taken) {
-        return Err(format!(
+        return Err(RunError::from(format!(
             "--set changes the stored input ({}): a branch starts its own output folder, and {} holds a log already (give -o another folder)",
             changed.join(", "),
             opts.out.display()
-        ));
+        )));
     }
     // The folder, looked at before anything is made in it (the writing
     // rank looks; all ranks agree).
@@ -297,9 +380,11 @@ pub fn run_with(
         Ok(())
     };
     if sim.agree_any(folder.is_err()) {
-        return Err(folder
-            .err()
-            .unwrap_or_else(|| "rank 0 refused the output folder".into()));
+        return Err(RunError::from(
+            folder
+                .err()
+                .unwrap_or_else(|| "rank 0 refused the output folder".into()),
+        ));
     }
     // A stored state that overlaps beyond the limit already would stop at
     // the first log row: refused before the folder is touched.
@@ -309,10 +394,10 @@ pub fn run_with(
         let with = b
             .map(|b| format!("particle id {b}"))
             .unwrap_or("a wall".into());
-        return Err(format!(
+        return Err(RunError::unstable(format!(
             "{}: the stored state is unstable already: particle id {a} overlaps {with} by {o:.4} d, above output.max_overlap_fraction = {limit}",
             opts.restart.display()
-        ));
+        )));
     }
     let ck_path = opts.out.join("checkpoint.h5");
     // The files, on the writing rank; the others learn whether it could
@@ -330,10 +415,10 @@ pub fn run_with(
         if let Some(m) = &made {
             m.undo();
         }
-        return Err(match opened {
+        return Err(RunError::output(match opened {
             Some(Err(e)) => e,
             _ => "rank 0 could not open the output folder".into(),
-        });
+        }));
     }
     let mut out = opened.and_then(Result::ok);
     if out.is_some() {
@@ -356,13 +441,13 @@ pub fn run_with(
     );
     sim.record_every = record_cadence(&cfg);
     // An output that fails stops the run: say what is left to resume from.
-    let stopped = |e: String| format!("{e}; stopped, {}", kept(&ck_path));
+    let stopped = |e: String| RunError::output(format!("{e}; stopped, {}", kept(&ck_path)));
     if sim.steps_taken() == 0 {
         let (d, c) = (sim.whole_diagnostics(), sim.counters());
         if let Some(o) = out.as_mut() {
-            o.log.row(sim.time(), &d, &c)?;
+            o.log.row(sim.time(), &d, &c).map_err(RunError::output)?;
         }
-        write_frame(&sim, &mut force_sum, out.as_mut())?;
+        write_frame(&sim, &mut force_sum, out.as_mut()).map_err(RunError::output)?;
     }
     let start = Instant::now();
     let (step0, mut last_ck_wall, mut last_report) =
@@ -379,7 +464,7 @@ pub fn run_with(
             .map(|e| (step / e + 1) * e)
             .fold(end_step.min(step + BATCH), u64::min);
         sim.advance(next - step)
-            .map_err(|e| format!("{e}; stopped, {}", kept(&ck_path)))?;
+            .map_err(|e| RunError::unstable(format!("{e}; stopped, {}", kept(&ck_path))))?;
         let step = sim.steps_taken();
         let t_out = Instant::now();
         if step.is_multiple_of(log_every) {
@@ -389,11 +474,11 @@ pub fn run_with(
                 let with = b
                     .map(|b| format!("particle id {b}"))
                     .unwrap_or("a wall".into());
-                return Err(format!(
+                return Err(RunError::unstable(format!(
                     "unstable at step {step} (t = {:.6} s): particle id {a} overlaps {with} by {o:.4} d, above output.max_overlap_fraction = {limit}; stopped, {}",
                     sim.time(),
                     kept(&ck_path)
-                ));
+                )));
             }
             let c = sim.counters();
             if let Some(o) = out.as_mut() {
@@ -429,10 +514,10 @@ pub fn run_with(
     let t_out = Instant::now();
     if interrupted {
         if let Some(o) = out.as_mut() {
-            o.log.flush()?;
+            o.log.flush().map_err(RunError::output)?;
         }
     } else {
-        save_checkpoint(&sim, &cfg, out.as_mut(), &ck_path)?;
+        save_checkpoint(&sim, &cfg, out.as_mut(), &ck_path).map_err(RunError::output)?;
     }
     output += t_out.elapsed();
     let wall = start.elapsed();

@@ -73,7 +73,7 @@ fn overlap_above_the_limit_stops_the_run_and_keeps_the_checkpoint() {
     write_checkpoint(&start, &Checkpoint::new(cfg.to_yaml(), bad, cfg.time.dt)).unwrap();
     let out = run_into(&start, &dir.join("run"));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success());
+    assert_eq!(out.status.code(), Some(3), "unstable: exit status 3: {err}");
     assert!(
         err.contains("unstable at step") && err.contains("t = "),
         "{err}"

@@ -315,7 +315,9 @@ fn failed_checkpoint_write_is_reported_and_keeps_the_last_good_one() {
     std::fs::create_dir_all(o.join("checkpoint.h5.tmp")).unwrap();
     let out = silo(&run_args(ck.to_str().unwrap(), o.to_str().unwrap(), "0.1"));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success());
+    // The folder check finds it before the run starts: refused (2); the
+    // full-disk test below has outputs failing mid-run (4).
+    assert_eq!(out.status.code(), Some(2), "refused: exit status 2: {err}");
     assert!(err.contains("checkpoint.h5.tmp"), "{err}");
     // The run's first line names its step; then the error, in one line.
     let after_start = err.lines().filter(|l| !l.starts_with("silo run: dt = "));
@@ -536,7 +538,11 @@ fn runs_land_on_until_exactly_and_a_finished_job_is_a_no_op() {
     for bad in ["NaN", "inf", "1e300"] {
         let out = silo(&run_args(ck.to_str().unwrap(), r.to_str().unwrap(), bad));
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "--until {bad} accepted");
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "--until {bad}: refused, exit status 2: {err}"
+        );
         assert!(err.contains("--until") && err.len() < 300, "{err}");
     }
 }
@@ -826,6 +832,11 @@ fn a_full_disk_costs_no_checkpoint_and_the_run_resumes_in_place() {
         let cut = run_limited(blocks, &run_args(beds, os, "0.1"));
         let said = String::from_utf8_lossy(&cut.stderr);
         assert!(!cut.status.success(), "{percent} %: ran through: {said}");
+        assert_eq!(
+            cut.status.code(),
+            Some(4),
+            "{percent} %: an output failed: {said}"
+        );
         let last = said.lines().last().unwrap_or("");
         assert!(
             last.contains("stopped, the last good checkpoint")
@@ -874,7 +885,7 @@ fn a_full_disk_costs_no_checkpoint_and_the_run_resumes_in_place() {
     let blocks = std::fs::metadata(&ck).unwrap().len() * 9 / 10 / 512;
     let cut = run_limited(blocks, &run_args(ck.to_str().unwrap(), os, "0.1"));
     let said = String::from_utf8_lossy(&cut.stderr);
-    assert!(!cut.status.success(), "{said}");
+    assert_eq!(cut.status.code(), Some(4), "an output failed: {said}");
     assert!(
         said.contains("checkpoint.h5") && said.contains("is kept"),
         "{said}"

@@ -114,7 +114,17 @@ if [ -z "$got" ]; then
     if [ "$trapped" = 0 ] || [ "$status" -le 128 ]; then break; fi
   done
   pid=""
-  [ "$status" -eq 0 ] || { echo "silo failed with exit code $status" >&2; exit "$status"; }
+  if [ "$status" -ne 0 ]; then
+    # The chain stops on any failure; the status says which (docs/long-jobs.md).
+    case $status in
+      2) why="refused (argument, input, checkpoint or folder)" ;;
+      3) why="unstable: the last good checkpoint is kept, resuming fails the same way" ;;
+      4) why="an output could not be written: free the space, then resubmit to resume in place" ;;
+      *) why="see the message above" ;;
+    esac
+    echo "silo failed with exit code $status: $why" >&2
+    exit "$status"
+  fi
 else
   echo "got${got} before silo started: not starting it"
 fi

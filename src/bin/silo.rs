@@ -315,7 +315,29 @@ fn threads_per_rank(threads: usize, ranks: Ranks) -> usize {
     (cores / local.max(1)).max(1)
 }
 
-fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
+/// A command's failure: its message and the exit status (1, or the kind
+/// of a run's failure: `silo::run::RunError::exit_status`).
+struct Failure {
+    status: u8,
+    message: String,
+}
+
+impl From<String> for Failure {
+    fn from(message: String) -> Self {
+        Failure { status: 1, message }
+    }
+}
+
+impl From<silo::run::RunError> for Failure {
+    fn from(e: silo::run::RunError) -> Self {
+        Failure {
+            status: e.exit_status(),
+            message: e.message,
+        }
+    }
+}
+
+fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), Failure> {
     check_threads("--threads", &[cli.threads])?;
     let threads = threads_per_rank(cli.threads, ranks);
     match cli.command {
@@ -365,21 +387,7 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
             set: sets,
             overwrite,
         } => {
-            let out = match out {
-                Some(o) => o,
-                None => {
-                    // A run's own checkpoint continues in its directory.
-                    let is_run_dir = restart.file_name().is_some_and(|f| f == "checkpoint.h5");
-                    match (is_run_dir, restart.parent()) {
-                        (true, Some(dir)) => dir.to_path_buf(),
-                        _ => PathBuf::from(format!(
-                            "runs/r{}",
-                            rate.map(|r| r.to_string())
-                                .unwrap_or_else(|| "input".into())
-                        )),
-                    }
-                }
-            };
+            let out = out.unwrap_or_else(|| silo::run::default_out(&restart, rate));
             let stop = Arc::new(AtomicBool::new(false));
             // SIGHUP too: a closed terminal or a lost ssh session stops the
             // run as cleanly as SIGTERM (it used to exit 129 without a checkpoint).
@@ -478,7 +486,8 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
                     |stage| eprintln!("{stage}"),
                     pack_progress(true),
                 )
-            })
+            })?;
+            Ok(())
         }
         Command::Import {
             input,
@@ -536,71 +545,20 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), String> {
                     bed
                 }
             };
-            say!(ranks,
-                "\n{}{} particles, dt = {:e} s, recirculation {} /min, {steps} steps x {repeats} repeats after {warmup} warm-up steps, {} pair kernel, sums in {} order",
-                if ranks.size > 1 {
-                    format!("{} MPI ranks, threads per rank below; ", ranks.size)
-                } else {
-                    String::new()
-                },
-                bed.particles.len(),
-                bed.dt(),
-                cfg.discharge.rate_per_min,
-                silo::forces::Kernel::detect().name(),
-                cfg.sum_order.name()
-            );
-            say!(ranks,
-                "percent of the timed wall time; pairs and walls are their tasks' time per thread inside the force phase, whose rest is waiting"
-            );
-            say!(
-                ranks,
-                "{:>7} {:>14} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
-                "threads",
-                "p-steps/s",
-                "forces %",
-                "pairs %",
-                "walls %",
-                "sums %",
-                "integr %",
-                "neigh %",
-                "recirc %",
-                "other %",
-                "rebuilds"
-            );
-            let mut base = None;
+            let plan = silo::bench::Plan {
+                warmup,
+                steps,
+                repeats,
+            };
+            for line in silo::bench::table_heading(&cfg, &bed, plan, ranks.size) {
+                say!(ranks, "{line}");
+            }
+            let mut first = None;
             for &t in &thread_counts {
-                let plan = silo::bench::Plan {
-                    warmup,
-                    steps,
-                    repeats,
-                };
                 let r = bench_on(ranks, &cfg, &bed, t, plan)?;
-                let s = r.split.shares(r.wall, std::time::Duration::ZERO);
-                say!(ranks,
-                    "{:>7} {:>14.4e} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9}",
-                    t,
-                    r.median,
-                    s.forces,
-                    s.pairs,
-                    s.walls,
-                    s.sums,
-                    s.integrate,
-                    s.neighbor,
-                    s.discharge,
-                    s.other,
-                    r.rebuilds
-                );
-                if let Some(d) = &r.decomposition {
-                    say!(ranks, "        decomposition: {d}");
-                }
-                let b = *base.get_or_insert(r.median);
-                if t != thread_counts[0] {
-                    say!(
-                        ranks,
-                        "        speed-up over {} thread(s): {:.2}x",
-                        thread_counts[0],
-                        r.median / b
-                    );
+                let first = *first.get_or_insert((t, r.median));
+                for line in silo::bench::table_rows(&r, first) {
+                    say!(ranks, "{line}");
                 }
             }
             Ok(())
@@ -631,7 +589,7 @@ fn run_on(
     opts: &RunOptions,
     stop: &AtomicBool,
     progress: impl FnMut(f64, f64, f64),
-) -> Result<silo::run::RunSummary, String> {
+) -> Result<silo::run::RunSummary, silo::run::RunError> {
     if ranks.size == 1 {
         return run(opts, stop, progress);
     }
@@ -681,17 +639,17 @@ fn main() -> ExitCode {
     };
     match dispatch(cli, ranks) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
+        Err(f) => {
             if ranks.rank == 0 {
-                eprintln!("silo: {e}");
+                eprintln!("silo: {}", f.message);
             }
             // The other ranks may be waiting in a collective: end the job.
             #[cfg(feature = "mpi")]
             if ranks.size > 1 {
                 use mpi::traits::Communicator;
-                mpi::topology::SimpleCommunicator::world().abort(1);
+                mpi::topology::SimpleCommunicator::world().abort(f.status as i32);
             }
-            ExitCode::FAILURE
+            ExitCode::from(f.status)
         }
     }
 }
