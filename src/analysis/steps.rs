@@ -9,8 +9,11 @@
 //! levels and trends of `<F>` and `<V>`, the impulse events (count,
 //! spacing, how often `<V>` peaks first), the contacts, and the fall of
 //! `<F>` with the spheres discharged. One realisation a step cannot tell
-//! the step from chaos: the seeds' spread, where runs of other packs exist,
-//! is added to the combined error.
+//! the step from chaos: where several runs of one rate share a step (other
+//! packs, or seeds), their spread beyond their own error bars is the
+//! realisation spread of each observable at that rate, and twice its
+//! variance joins the combined error (each of the two runs compared is one
+//! realisation): z = (x - x_ref) / sqrt(se^2 + se_ref^2 + 2 s_b^2).
 
 use super::events::{find_events, EventSpec};
 use super::levels::{levels, LevelSpec};
@@ -235,9 +238,28 @@ pub struct Row {
     pub reference_se: f64,
     pub value: f64,
     pub se: f64,
-    /// (value - reference) / sqrt(se^2 + reference_se^2); None where
-    /// either has no error bar or a value.
+    /// (value - reference) / sqrt(se^2 + reference_se^2 + 2 spread^2);
+    /// None where either has no error bar or a value.
     pub z: Option<f64>,
+    /// The realisation spread s_b of the observable at this rate (see the
+    /// module notes), when runs of several packs share a step; None
+    /// otherwise (then z is on the two runs' error bars alone).
+    pub spread: Option<f64>,
+}
+
+/// The realisation spread of an observable among runs of one rate and step
+/// (`values`, their error bars `ses`): the variance of the values beyond
+/// the mean variance their own error bars explain, as a standard
+/// deviation (0 when the bars explain all of it); None for fewer than two
+/// runs or a value or bar that is missing.
+pub fn realisation_spread(values: &[f64], ses: &[f64]) -> Option<f64> {
+    let n = values.len();
+    if n < 2 || values.iter().chain(ses).any(|x| !x.is_finite()) {
+        return None;
+    }
+    let sample = super::stats::sample_std_dev(values).powi(2);
+    let own = ses.iter().map(|s| s * s).sum::<f64>() / n as f64;
+    Some((sample - own).max(0.0).sqrt())
 }
 
 /// A run at one step against the reference run of its rate.
@@ -253,14 +275,21 @@ pub struct StepComparison {
     pub worst: Option<(String, f64)>,
 }
 
-/// `run` against `reference`, observable by observable.
-pub fn compare_step(reference: &RunValues, run: &RunValues) -> StepComparison {
+/// `run` against `reference`, observable by observable; `spread(name)`
+/// the realisation spread of an observable at their rate, if known.
+pub fn compare_step(
+    reference: &RunValues,
+    run: &RunValues,
+    spread: impl Fn(&str) -> Option<f64>,
+) -> StepComparison {
     let rows: Vec<Row> = reference
         .values
         .iter()
         .filter_map(|r| {
             let v = run.values.iter().find(|v| v.name == r.name)?;
-            let combined = (v.se * v.se + r.se * r.se).sqrt();
+            let sb = spread(&r.name);
+            let b = sb.unwrap_or(0.0);
+            let combined = (v.se * v.se + r.se * r.se + 2.0 * b * b).sqrt();
             let z = (v.value - r.value) / combined;
             Some(Row {
                 name: r.name.clone(),
@@ -269,6 +298,7 @@ pub fn compare_step(reference: &RunValues, run: &RunValues) -> StepComparison {
                 value: v.value,
                 se: v.se,
                 z: z.is_finite().then_some(z),
+                spread: sb,
             })
         })
         .collect();
@@ -288,8 +318,10 @@ pub fn compare_step(reference: &RunValues, run: &RunValues) -> StepComparison {
 }
 
 /// Each run against the reference run of its rate: the reference is the
-/// run of the smallest step at that rate. Runs of a rate without a
-/// reference are refused by name.
+/// (first given) run of the smallest step at that rate; the realisation
+/// spread of the rate, from its runs that share a step (`spreads`), joins
+/// the combined error. Runs of a rate without a reference are refused by
+/// name.
 pub fn compare_steps(runs: &[RunValues]) -> Result<Vec<StepComparison>> {
     let mut out = Vec::new();
     for run in runs {
@@ -298,10 +330,13 @@ pub fn compare_steps(runs: &[RunValues]) -> Result<Vec<StepComparison>> {
             .filter(|r| r.rate_per_min == run.rate_per_min)
             .min_by(|a, b| a.dt.total_cmp(&b.dt))
             .ok_or_else(|| AnalysisError::new("no runs"))?;
-        if reference.dt == run.dt {
+        if std::ptr::eq(reference, run) {
             continue;
         }
-        out.push(compare_step(reference, run));
+        let spread = spreads(runs, run.rate_per_min);
+        out.push(compare_step(reference, run, |name| {
+            spread.iter().find(|(n, _)| n == name).map(|(_, s)| *s)
+        }));
     }
     if out.is_empty() {
         return Err(AnalysisError::new(
@@ -314,6 +349,39 @@ pub fn compare_steps(runs: &[RunValues]) -> Result<Vec<StepComparison>> {
             .unwrap_or(std::cmp::Ordering::Equal)
     });
     Ok(out)
+}
+
+/// The realisation spread of each observable at `rate`: from the largest
+/// group of runs of that rate that share a step (two or more; None if
+/// there is none), assumed the same at every step.
+pub fn spreads(runs: &[RunValues], rate: f64) -> Vec<(String, f64)> {
+    let of_rate: Vec<&RunValues> = runs.iter().filter(|r| r.rate_per_min == rate).collect();
+    let group = of_rate
+        .iter()
+        .map(|r| {
+            of_rate
+                .iter()
+                .filter(|q| q.dt == r.dt)
+                .copied()
+                .collect::<Vec<&RunValues>>()
+        })
+        .max_by_key(|g| g.len());
+    let Some(group) = group.filter(|g| g.len() >= 2) else {
+        return Vec::new();
+    };
+    group[0]
+        .values
+        .iter()
+        .filter_map(|v| {
+            let (mut xs, mut ses) = (Vec::new(), Vec::new());
+            for r in &group {
+                let w = r.values.iter().find(|w| w.name == v.name)?;
+                xs.push(w.value);
+                ses.push(w.se);
+            }
+            realisation_spread(&xs, &ses).map(|s| (v.name.clone(), s))
+        })
+        .collect()
 }
 
 /// Whether an observable is the flow's (Table 2, the lines, the levels,
@@ -409,9 +477,19 @@ pub fn steps_table(comparisons: &[StepComparison]) -> String {
             "\n### {}/min, dt = {:e} s against {:e} s\n\n{} against {}\n\n| observable | dt = {:e} s | dt = {:e} s | z |\n|---|---|---|---|\n",
             c.rate_per_min, c.dt, c.reference_dt, c.source, c.reference_source, c.reference_dt, c.dt
         );
+        let with_spread = c.rows.iter().any(|r| r.spread.is_some());
+        if with_spread {
+            s = s.trim_end_matches("| z |\n|---|---|---|---|\n").to_string();
+            s += "| realisation spread | z |\n|---|---|---|---|---|\n";
+        }
         for r in &c.rows {
+            let spread = if with_spread {
+                format!(" {} |", r.spread.map_or("-".into(), |b| cell(b, f64::NAN)))
+            } else {
+                String::new()
+            };
             s += &format!(
-                "| {} | {} | {} | {} |\n",
+                "| {} | {} | {} |{spread} {} |\n",
                 r.name,
                 cell(r.reference, r.reference_se),
                 cell(r.value, r.se),
@@ -471,6 +549,38 @@ mod tests {
         assert_eq!(c[1].rows[0].z, Some(-2.0));
         assert_eq!(c[1].worst, Some(("a".into(), -2.0)));
         assert!(compare_steps(&runs[..1]).is_err());
+    }
+
+    #[test]
+    fn runs_that_share_a_step_give_the_realisation_spread_and_it_widens_z() {
+        // Three packs at 1e-4 s: values 1, 2, 3 on bars of 0.5: sample
+        // variance 1, own 0.25, so s_b = sqrt(0.75).
+        let runs = [
+            run(600.0, 1e-5, &[("a", 0.0, 0.5), ("b", 5.0, 0.1)]),
+            run(600.0, 1e-4, &[("a", 1.0, 0.5), ("b", 5.0, 0.1)]),
+            run(600.0, 1e-4, &[("a", 2.0, 0.5), ("b", 5.0, 0.1)]),
+            run(600.0, 1e-4, &[("a", 3.0, 0.5), ("b", 5.0, 0.1)]),
+            run(6000.0, 1e-5, &[("a", 0.0, 1.0)]),
+            run(6000.0, 1e-4, &[("a", 1.0, 1.0)]),
+        ];
+        let c = compare_steps(&runs).unwrap();
+        assert_eq!(c.len(), 4, "each run against the reference");
+        let b = 0.75f64.sqrt();
+        let a = &c[0].rows[0];
+        assert_eq!(a.spread, Some(b));
+        let expected = 1.0 / (0.25f64 + 0.25 + 2.0 * 0.75).sqrt();
+        assert!((a.z.unwrap() - expected).abs() < 1e-12, "{a:?}");
+        // The bars explain all of b's scatter: no spread beyond them.
+        assert_eq!(c[0].rows[1].spread, Some(0.0));
+        // One run a step at 6000/min: z on the two bars alone.
+        let at6000 = c.iter().find(|c| c.rate_per_min == 6000.0).unwrap();
+        assert_eq!(at6000.rows[0].spread, None);
+        assert!((at6000.rows[0].z.unwrap() - 1.0 / 2f64.sqrt()).abs() < 1e-12);
+        assert_eq!(realisation_spread(&[1.0], &[0.1]), None);
+        assert_eq!(realisation_spread(&[1.0, f64::NAN], &[0.1, 0.1]), None);
+        let table = steps_table(&c);
+        assert!(table.contains("| realisation spread | z |"), "{table}");
+        assert!(!steps_table(&c[3..]).contains("realisation spread"));
     }
 
     #[test]
