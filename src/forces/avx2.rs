@@ -4,12 +4,8 @@
 //! step in the pair kernel (perf, paper bed at 6000/min, 1 thread).
 //!
 //! Bit-identical to [`super::kernel::pair_slot`] and
-//! [`super::kernel::wall_slot`], like the AVX-512 kernels: each lane
-//! performs the same IEEE operations in the same order (no fused
-//! multiply-add even though the CPU has FMA: the intrinsics below are
-//! separate multiplies and adds, and Rust never contracts them), and a
-//! blend picks exactly what the scalar branch would have computed.
-//! `tests/simd_kernels.rs` checks this on random states.
+//! [`super::kernel::wall_slot`], like the AVX-512 kernels: the law is
+//! `super::lanes::Law`, the same code for both widths.
 //!
 //! Unlike the AVX-512 kernels, pass 1 (the distance of every slot, or the
 //! wall geometry) is scalar: AVX2 has no compress store, so the touching
@@ -20,121 +16,17 @@
 
 use super::chunk_sums::{add_packed, Packed, PairSum, Reach};
 use super::kernel::{pair_slot, wall_slot};
+use super::lanes::{F64x4, Lanes, Law, V3};
 use super::{ForceInputs, SlotForce, CHUNK};
 use crate::contact::ContactParams;
 use crate::math::{Real, Vec3};
 use crate::neighbor::{PairSlot, WallSlot};
 use crate::particles::Particles;
 use crate::scene::Scene;
-use std::arch::x86_64::*;
 use std::mem::MaybeUninit;
 
-/// Contacts per register: the f64 lanes of one AVX2 register.
-const LANES: usize = 4;
-
-/// A 3-vector per lane.
-#[derive(Clone, Copy)]
-struct V3 {
-    x: __m256d,
-    y: __m256d,
-    z: __m256d,
-}
-
-#[inline]
-#[target_feature(enable = "avx2")]
-fn add(a: V3, b: V3) -> V3 {
-    V3 {
-        x: _mm256_add_pd(a.x, b.x),
-        y: _mm256_add_pd(a.y, b.y),
-        z: _mm256_add_pd(a.z, b.z),
-    }
-}
-
-#[inline]
-#[target_feature(enable = "avx2")]
-fn sub(a: V3, b: V3) -> V3 {
-    V3 {
-        x: _mm256_sub_pd(a.x, b.x),
-        y: _mm256_sub_pd(a.y, b.y),
-        z: _mm256_sub_pd(a.z, b.z),
-    }
-}
-
-#[inline]
-#[target_feature(enable = "avx2")]
-fn scale(s: __m256d, a: V3) -> V3 {
-    V3 {
-        x: _mm256_mul_pd(s, a.x),
-        y: _mm256_mul_pd(s, a.y),
-        z: _mm256_mul_pd(s, a.z),
-    }
-}
-
-/// (a.x b.x + a.y b.y) + a.z b.z, nalgebra's order for a 3-vector.
-#[inline]
-#[target_feature(enable = "avx2")]
-fn dot(a: V3, b: V3) -> __m256d {
-    _mm256_add_pd(
-        _mm256_add_pd(_mm256_mul_pd(a.x, b.x), _mm256_mul_pd(a.y, b.y)),
-        _mm256_mul_pd(a.z, b.z),
-    )
-}
-
-#[inline]
-#[target_feature(enable = "avx2")]
-fn cross(a: V3, b: V3) -> V3 {
-    V3 {
-        x: _mm256_sub_pd(_mm256_mul_pd(a.y, b.z), _mm256_mul_pd(a.z, b.y)),
-        y: _mm256_sub_pd(_mm256_mul_pd(a.z, b.x), _mm256_mul_pd(a.x, b.z)),
-        z: _mm256_sub_pd(_mm256_mul_pd(a.x, b.y), _mm256_mul_pd(a.y, b.x)),
-    }
-}
-
-/// `yes` in the lanes where `m` is all ones, else `no`.
-#[inline]
-#[target_feature(enable = "avx2")]
-fn select(m: __m256d, yes: V3, no: V3) -> V3 {
-    V3 {
-        x: _mm256_blendv_pd(no.x, yes.x, m),
-        y: _mm256_blendv_pd(no.y, yes.y, m),
-        z: _mm256_blendv_pd(no.z, yes.z, m),
-    }
-}
-
-/// Lanes where a > b (ordered: false where either is NaN).
-#[inline]
-#[target_feature(enable = "avx2")]
-fn gt(a: __m256d, b: __m256d) -> __m256d {
-    _mm256_cmp_pd::<_CMP_GT_OQ>(a, b)
-}
-
-/// Four contiguous f64 of a packed column.
-///
-/// # Safety
-/// Words `b..b + 4` of `col` must be readable.
-#[inline]
-#[target_feature(enable = "avx2")]
-unsafe fn load(col: *const f64, b: usize) -> __m256d {
-    // SAFETY: this fn's contract.
-    unsafe { _mm256_loadu_pd(col.add(b)) }
-}
-
-/// Rows `b..b + 4` of three packed columns as a 3-vector per lane.
-///
-/// # Safety
-/// Words `b..b + 4` of each column must be readable.
-#[inline]
-#[target_feature(enable = "avx2")]
-unsafe fn load3(cols: [*mut f64; 3], b: usize) -> V3 {
-    // SAFETY: this fn's contract.
-    unsafe {
-        V3 {
-            x: load(cols[0], b),
-            y: load(cols[1], b),
-            z: load(cols[2], b),
-        }
-    }
-}
+/// Contacts per register.
+const LANES: usize = F64x4::LANES;
 
 /// Row `b` of three packed columns.
 ///
@@ -144,147 +36,6 @@ unsafe fn load3(cols: [*mut f64; 3], b: usize) -> V3 {
 unsafe fn row3(cols: [*mut f64; 3], b: usize) -> Vec3 {
     // SAFETY: this fn's contract.
     unsafe { Vec3::new(*cols[0].add(b), *cols[1].add(b), *cols[2].add(b)) }
-}
-
-/// The 3-vectors of 4 particles (f64 word offsets 3 i, from `idx`).
-///
-/// # Safety
-/// Words `idx + 0..3` of every lane must be readable f64s of one
-/// allocation at `base`.
-#[inline]
-#[target_feature(enable = "avx2")]
-unsafe fn gather(base: *const f64, idx: __m128i) -> V3 {
-    let one = _mm_set1_epi32(1);
-    let idy = _mm_add_epi32(idx, one);
-    let idz = _mm_add_epi32(idy, one);
-    // SAFETY: this fn's contract.
-    unsafe {
-        V3 {
-            x: _mm256_i32gather_pd::<8>(base, idx),
-            y: _mm256_i32gather_pd::<8>(base, idy),
-            z: _mm256_i32gather_pd::<8>(base, idz),
-        }
-    }
-}
-
-/// The three components of `v` into columns `cols` at rows `b..b + 4`.
-///
-/// # Safety
-/// Words `b..b + 4` of each column must be writable.
-#[inline]
-#[target_feature(enable = "avx2")]
-unsafe fn store(cols: [*mut f64; 3], b: usize, v: V3) {
-    // SAFETY: this fn's contract.
-    unsafe {
-        _mm256_storeu_pd(cols[0].add(b), v.x);
-        _mm256_storeu_pd(cols[1].add(b), v.y);
-        _mm256_storeu_pd(cols[2].add(b), v.z);
-    }
-}
-
-/// The contact law's constants, one per lane.
-#[derive(Clone, Copy)]
-struct Law {
-    zero: __m256d,
-    minus_one: __m256d,
-    kn: __m256d,
-    beta_n: __m256d,
-    neg_kt: __m256d,
-    kt: __m256d,
-    beta_t: __m256d,
-    mu: __m256d,
-    step: __m256d,
-}
-
-impl Law {
-    #[inline]
-    #[target_feature(enable = "avx2")]
-    fn new(c: &ContactParams, spring_dt: Real) -> Law {
-        Law {
-            zero: _mm256_setzero_pd(),
-            minus_one: _mm256_set1_pd(-1.0),
-            kn: _mm256_set1_pd(c.kn),
-            beta_n: _mm256_set1_pd(c.beta_n),
-            neg_kt: _mm256_set1_pd(-c.kt),
-            kt: _mm256_set1_pd(c.kt),
-            beta_t: _mm256_set1_pd(c.beta_t),
-            mu: _mm256_set1_pd(c.mu),
-            step: _mm256_set1_pd(spring_dt),
-        }
-    }
-
-    /// `contact::contact_force` in lanes, as the AVX-512 `Law::apply`:
-    /// unit normal `nrm` from the particle to the other body, overlap
-    /// `delta`, contact-point velocity `v_rel`, stored spring `sp_old`.
-    /// Returns force, n x F_t and the new spring (`sp_old` itself without
-    /// friction).
-    #[inline]
-    #[target_feature(enable = "avx2")]
-    fn apply<const FRICTION: bool>(
-        &self,
-        nrm: V3,
-        delta: __m256d,
-        v_rel: V3,
-        sp_old: V3,
-    ) -> (V3, V3, V3) {
-        let Law {
-            zero,
-            minus_one,
-            kn,
-            beta_n,
-            neg_kt,
-            kt,
-            beta_t,
-            mu,
-            step,
-        } = *self;
-        // Normal part, never attractive (positive_part: 0 unless f > 0).
-        let vn = dot(v_rel, nrm);
-        let f = _mm256_add_pd(_mm256_mul_pd(kn, delta), _mm256_mul_pd(beta_n, vn));
-        let fn_mag = _mm256_and_pd(gt(f, zero), f);
-        let mut force = scale(_mm256_mul_pd(minus_one, fn_mag), nrm);
-        let mut torque = V3 {
-            x: zero,
-            y: zero,
-            z: zero,
-        };
-        let mut spring = sp_old;
-
-        if FRICTION {
-            let vt = sub(v_rel, scale(vn, nrm));
-            // Turn the stored spring into the tangent plane, keeping its length.
-            let old2 = dot(sp_old, sp_old);
-            let sd = dot(sp_old, nrm);
-            let turned = sub(sp_old, scale(sd, nrm));
-            let new2 = dot(turned, turned);
-            let k = _mm256_sqrt_pd(_mm256_div_pd(old2, new2));
-            let turned = select(gt(new2, zero), scale(k, turned), turned);
-            let mut sp = select(gt(old2, zero), turned, sp_old);
-            sp = add(sp, scale(step, vt));
-
-            let bvt = scale(beta_t, vt);
-            let mut ft = sub(scale(neg_kt, sp), bvt);
-            let limit = _mm256_mul_pd(mu, fn_mag);
-            let ft2 = dot(ft, ft);
-            let slip = gt(ft2, _mm256_mul_pd(limit, limit));
-            if _mm256_movemask_pd(slip) != 0 {
-                // Gross slip: force on the Coulomb limit, spring to match.
-                let ft_slip = scale(_mm256_div_pd(limit, _mm256_sqrt_pd(ft2)), ft);
-                let b = scale(minus_one, add(ft_slip, bvt));
-                let sp_slip = V3 {
-                    x: _mm256_div_pd(b.x, kt),
-                    y: _mm256_div_pd(b.y, kt),
-                    z: _mm256_div_pd(b.z, kt),
-                };
-                ft = select(slip, ft_slip, ft);
-                sp = select(slip, sp_slip, sp);
-            }
-            force = add(force, ft);
-            torque = cross(nrm, ft);
-            spring = sp;
-        }
-        (force, torque, spring)
-    }
 }
 
 /// Columns of one chunk's packed contacts, on the stack, uninitialised:
@@ -377,36 +128,40 @@ pub unsafe fn chunk<const FRICTION: bool>(
     }
 
     // Pass 2: the contact law, 4 packed pairs at a time.
-    let law = Law::new(c, spring_dt);
-    let rr = _mm256_set1_pd(r);
-    let two_r = _mm256_set1_pd(2.0 * r);
-    let unit = _mm256_set1_pd(1.0);
-    let three = _mm_set1_epi32(3);
+    // SAFETY: the CPU has AVX2 (this fn's contract).
+    let (law, rr, two_r, unit) = unsafe {
+        (
+            Law::<F64x4>::new(c, spring_dt),
+            F64x4::splat(r),
+            F64x4::splat(2.0 * r),
+            F64x4::splat(1.0),
+        )
+    };
     let vel = p.vel.as_ptr() as *const f64;
     let omega = p.omega.as_ptr() as *const f64;
     let full = count / LANES * LANES;
-    // SAFETY: rows [b, b + 4) are in the packed prefix; the packed
-    // particles are slot members, so i, j < n (indexed in pass 1), and
-    // 3 i + 2 < 3 n fits an i32 (asserted).
+    // SAFETY: the CPU has AVX2; rows [b, b + 4) are in the packed prefix;
+    // the packed particles are slot members, so i, j < n (indexed in pass
+    // 1), and 3 i + 2 < 3 n fits an i32 (asserted).
     unsafe {
         for b in (0..full).step_by(LANES) {
-            let ii = _mm_mullo_epi32(_mm_loadu_si128(pi.add(b) as *const __m128i), three);
-            let jj = _mm_mullo_epi32(_mm_loadu_si128(pj.add(b) as *const __m128i), three);
-            let d = load3(sep, b);
-            let dist = _mm256_sqrt_pd(dot(d, d));
+            let ii = F64x4::index_mul(F64x4::load_index(pi.add(b)), 3);
+            let jj = F64x4::index_mul(F64x4::load_index(pj.add(b)), 3);
+            let d = V3::<F64x4>::load(sep, b);
+            let dist = d.dot(d).sqrt();
             // One division, as the scalar n = d * (1 / |d|).
-            let nrm = scale(_mm256_div_pd(unit, dist), d);
-            let mut v_rel = sub(gather(vel, ii), gather(vel, jj));
+            let nrm = d.scale(unit.div(dist));
+            let mut v_rel = V3::gather(vel, ii).sub(V3::gather(vel, jj));
             if FRICTION {
-                let w = scale(rr, add(gather(omega, ii), gather(omega, jj)));
-                v_rel = add(v_rel, cross(w, nrm));
+                let w = V3::gather(omega, ii).add(V3::gather(omega, jj)).scale(rr);
+                v_rel = v_rel.add(w.cross(nrm));
             }
-            let delta = _mm256_sub_pd(two_r, dist);
-            let sp_old = load3(old, b);
+            let delta = two_r.sub(dist);
+            let sp_old = V3::load(old, b);
             let (force, torque, sp) = law.apply::<FRICTION>(nrm, delta, v_rel, sp_old);
-            store(sep, b, force);
-            store(old, b, sp);
-            store(tq, b, torque);
+            force.store(sep, b);
+            sp.store(old, b);
+            torque.store(tq, b);
         }
     }
     // The last packed pairs (fewer than 4) through the scalar law.
@@ -510,28 +265,29 @@ pub unsafe fn wall_chunk<const FRICTION: bool>(
     }
     out.fill(SlotForce::default());
 
-    let law = Law::new(&fp.wall, spring_dt);
-    let rr = _mm256_set1_pd(r);
+    // SAFETY: the CPU has AVX2 (this fn's contract).
+    let (law, rr) = unsafe { (Law::<F64x4>::new(&fp.wall, spring_dt), F64x4::splat(r)) };
     let vel = p.vel.as_ptr() as *const f64;
     let omega = p.omega.as_ptr() as *const f64;
     let full = count / LANES * LANES;
-    // SAFETY: rows [b, b + 4) are in the packed prefix; the packed
-    // particles are slot members (3 i with i < n, indexed in pass 1).
+    // SAFETY: the CPU has AVX2; rows [b, b + 4) are in the packed prefix;
+    // the packed particles are slot members (3 i with i < n, indexed in
+    // pass 1).
     unsafe {
         for b in (0..full).step_by(LANES) {
-            let ii = _mm_loadu_si128(part.add(b) as *const __m128i);
-            let nrm = load3(nrm_of, b);
-            let delta = load(delta_of, b);
-            let mut v_rel = gather(vel, ii);
+            let ii = F64x4::load_index(part.add(b));
+            let nrm = V3::<F64x4>::load(nrm_of, b);
+            let delta = F64x4::load(delta_of.add(b));
+            let mut v_rel = V3::gather(vel, ii);
             if FRICTION {
-                v_rel = add(v_rel, cross(scale(rr, gather(omega, ii)), nrm));
+                v_rel = v_rel.add(V3::gather(omega, ii).scale(rr).cross(nrm));
             }
             // Without friction the law hands the stored spring back.
-            let sp_old = load3(old, b);
+            let sp_old = V3::load(old, b);
             let (force, torque, sp) = law.apply::<FRICTION>(nrm, delta, v_rel, sp_old);
-            store(nrm_of, b, force);
-            store(old, b, sp);
-            store(tq, b, torque);
+            force.store(nrm_of, b);
+            sp.store(old, b);
+            torque.store(tq, b);
         }
     }
     // SAFETY: rows < count, written above; the packed slots are < walls.len().

@@ -18,6 +18,8 @@ mod avx512;
 mod canonical;
 mod chunk_sums;
 mod kernel;
+#[cfg(target_arch = "x86_64")]
+mod lanes;
 mod sums;
 mod workspace;
 
