@@ -6,21 +6,22 @@
 //! the same straight-line code in the 8 f64 lanes of a 512-bit register; the
 //! scalar branches become masks.
 //!
-//! Bit-identical to [`super::kernel::pair_slot`]: each lane performs the
-//! same IEEE operations in the same order (no fused multiply-add, no
-//! reassociation; a product's operands may be swapped, which is exact), and
-//! a mask picks exactly what the scalar branch would have computed.
+//! Bit-identical to [`super::kernel::pair_slot`]: the law is
+//! `super::lanes::Law`, the same code as the AVX2 kernels', and a mask
+//! picks exactly what the scalar branch would have computed.
 //! `tests/simd_kernels.rs` checks this on random states. The instruction set
 //! is detected at run time (`super::Kernel::detect`): a CPU without AVX-512
-//! runs the scalar loop, with the same bits. (Plain Rust over lane arrays left to the auto-vectoriser came out mostly
-//! scalar and 25 % slower than the scalar loop; hence the intrinsics.)
+//! runs the AVX2 or the scalar loop, with the same bits. (Plain Rust over
+//! lane arrays left to the auto-vectoriser came out mostly scalar and 25 %
+//! slower than the scalar loop; hence the intrinsics.)
 //!
 //! Walls work the same way: the feature geometry (a different test for each
 //! kind of feature) slot by slot, then the contact law, shared with the
-//! pairs (`Law`), over the packed touching contacts.
+//! pairs, over the packed touching contacts.
 
 use super::chunk_sums::{add_one, Packed, PairSum, Reach};
 use super::kernel::{pair_slot, wall_slot, LANES};
+use super::lanes::{F64x8, Lanes, Law, V3};
 use super::{ForceInputs, SlotForce, CHUNK};
 use crate::contact::ContactParams;
 use crate::math::Real;
@@ -38,97 +39,8 @@ const _: () = assert!(SLOT_WORDS == 4 && FORCE_WORDS == 6);
 const _: () = assert!(std::mem::offset_of!(PairSlot, spring) == 8);
 const _: () = assert!(std::mem::offset_of!(SlotForce, torque_dir) == 24);
 
-/// A 3-vector per lane.
-#[derive(Clone, Copy)]
-struct V3 {
-    x: __m512d,
-    y: __m512d,
-    z: __m512d,
-}
-
-#[inline]
-#[target_feature(enable = "avx512f")]
-fn add(a: V3, b: V3) -> V3 {
-    V3 {
-        x: _mm512_add_pd(a.x, b.x),
-        y: _mm512_add_pd(a.y, b.y),
-        z: _mm512_add_pd(a.z, b.z),
-    }
-}
-
-#[inline]
-#[target_feature(enable = "avx512f")]
-fn sub(a: V3, b: V3) -> V3 {
-    V3 {
-        x: _mm512_sub_pd(a.x, b.x),
-        y: _mm512_sub_pd(a.y, b.y),
-        z: _mm512_sub_pd(a.z, b.z),
-    }
-}
-
-#[inline]
-#[target_feature(enable = "avx512f")]
-fn scale(s: __m512d, a: V3) -> V3 {
-    V3 {
-        x: _mm512_mul_pd(s, a.x),
-        y: _mm512_mul_pd(s, a.y),
-        z: _mm512_mul_pd(s, a.z),
-    }
-}
-
-/// (a.x b.x + a.y b.y) + a.z b.z, nalgebra's order for a 3-vector.
-#[inline]
-#[target_feature(enable = "avx512f")]
-fn dot(a: V3, b: V3) -> __m512d {
-    _mm512_add_pd(
-        _mm512_add_pd(_mm512_mul_pd(a.x, b.x), _mm512_mul_pd(a.y, b.y)),
-        _mm512_mul_pd(a.z, b.z),
-    )
-}
-
-#[inline]
-#[target_feature(enable = "avx512f")]
-fn cross(a: V3, b: V3) -> V3 {
-    V3 {
-        x: _mm512_sub_pd(_mm512_mul_pd(a.y, b.z), _mm512_mul_pd(a.z, b.y)),
-        y: _mm512_sub_pd(_mm512_mul_pd(a.z, b.x), _mm512_mul_pd(a.x, b.z)),
-        z: _mm512_sub_pd(_mm512_mul_pd(a.x, b.y), _mm512_mul_pd(a.y, b.x)),
-    }
-}
-
-/// `yes` where the mask is set, else `no`.
-#[inline]
-#[target_feature(enable = "avx512f")]
-fn select(m: __mmask8, yes: V3, no: V3) -> V3 {
-    V3 {
-        x: _mm512_mask_blend_pd(m, no.x, yes.x),
-        y: _mm512_mask_blend_pd(m, no.y, yes.y),
-        z: _mm512_mask_blend_pd(m, no.z, yes.z),
-    }
-}
-
-/// Components of the 3-vectors at f64 word offsets `idx` (+0, +1, +2).
-///
-/// # Safety
-/// The CPU must have AVX-512F, and words `idx + 0..3` of every lane must
-/// be readable f64s of one allocation at `base`.
-#[inline]
-#[target_feature(enable = "avx512f")]
-unsafe fn gather(base: *const f64, idx: __m256i) -> V3 {
-    let one = _mm256_set1_epi32(1);
-    let idy = _mm256_add_epi32(idx, one);
-    let idz = _mm256_add_epi32(idy, one);
-    // SAFETY: the caller's words (this fn's contract).
-    unsafe {
-        V3 {
-            x: _mm512_i32gather_pd::<8>(idx, base),
-            y: _mm512_i32gather_pd::<8>(idy, base),
-            z: _mm512_i32gather_pd::<8>(idz, base),
-        }
-    }
-}
-
-/// Stores `v` at f64 word offsets `idx` (+0, +1, +2): `gather`'s inverse.
+/// Stores `v` at f64 word offsets `idx` (+0, +1, +2): `V3::gather`'s
+/// inverse.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, and words `idx + 0..3` of every lane must
@@ -136,15 +48,15 @@ unsafe fn gather(base: *const f64, idx: __m256i) -> V3 {
 /// to them.
 #[inline]
 #[target_feature(enable = "avx512f")]
-unsafe fn scatter(base: *mut f64, idx: __m256i, v: V3) {
+unsafe fn scatter(base: *mut f64, idx: __m256i, v: V3<F64x8>) {
     let one = _mm256_set1_epi32(1);
     let idy = _mm256_add_epi32(idx, one);
     let idz = _mm256_add_epi32(idy, one);
     // SAFETY: the caller's words (this fn's contract).
     unsafe {
-        _mm512_i32scatter_pd::<8>(base, idx, v.x);
-        _mm512_i32scatter_pd::<8>(base, idy, v.y);
-        _mm512_i32scatter_pd::<8>(base, idz, v.z);
+        _mm512_i32scatter_pd::<8>(base, idx, v.x.raw());
+        _mm512_i32scatter_pd::<8>(base, idy, v.y.raw());
+        _mm512_i32scatter_pd::<8>(base, idz, v.z.raw());
     }
 }
 
@@ -159,114 +71,6 @@ fn slot_words(slot: __m256i, words: i32) -> (__m256i, __m256i, __m256i) {
     );
     let force = _mm256_mullo_epi32(slot, _mm256_set1_epi32(FORCE_WORDS));
     (spring, force, _mm256_add_epi32(force, _mm256_set1_epi32(3)))
-}
-
-/// The contact law's constants, one per lane.
-struct Law {
-    zero: __m512d,
-    minus_one: __m512d,
-    kn: __m512d,
-    beta_n: __m512d,
-    neg_kt: __m512d,
-    kt: __m512d,
-    beta_t: __m512d,
-    mu: __m512d,
-    step: __m512d,
-}
-
-impl Law {
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn new(c: &ContactParams, spring_dt: Real) -> Law {
-        Law {
-            zero: _mm512_setzero_pd(),
-            minus_one: _mm512_set1_pd(-1.0),
-            kn: _mm512_set1_pd(c.kn),
-            beta_n: _mm512_set1_pd(c.beta_n),
-            neg_kt: _mm512_set1_pd(-c.kt),
-            kt: _mm512_set1_pd(c.kt),
-            beta_t: _mm512_set1_pd(c.beta_t),
-            mu: _mm512_set1_pd(c.mu),
-            step: _mm512_set1_pd(spring_dt),
-        }
-    }
-
-    /// `contact::contact_force` in lanes: unit normal `nrm` from the
-    /// particle to the other body, overlap `delta`, contact-point
-    /// velocity `v_rel`, stored spring `sp_old`. Returns force, n x F_t
-    /// and the new spring (`sp_old` itself without friction).
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn apply<const FRICTION: bool>(
-        &self,
-        nrm: V3,
-        delta: __m512d,
-        v_rel: V3,
-        sp_old: V3,
-    ) -> (V3, V3, V3) {
-        let Law {
-            zero,
-            minus_one,
-            kn,
-            beta_n,
-            neg_kt,
-            kt,
-            beta_t,
-            mu,
-            step,
-        } = *self;
-        let v3zero = V3 {
-            x: zero,
-            y: zero,
-            z: zero,
-        };
-        // Normal part, never attractive.
-        let vn = dot(v_rel, nrm);
-        let f = _mm512_add_pd(_mm512_mul_pd(kn, delta), _mm512_mul_pd(beta_n, vn));
-        let fn_mag = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(f, zero), f);
-        let mut force = scale(_mm512_mul_pd(minus_one, fn_mag), nrm);
-        let mut torque = v3zero;
-        let mut spring = sp_old;
-
-        if FRICTION {
-            let vt = sub(v_rel, scale(vn, nrm));
-            // Turn the stored spring into the tangent plane, keeping its length.
-            let old2 = dot(sp_old, sp_old);
-            let sd = dot(sp_old, nrm);
-            let turned = sub(sp_old, scale(sd, nrm));
-            let new2 = dot(turned, turned);
-            let k = _mm512_sqrt_pd(_mm512_div_pd(old2, new2));
-            let turned = select(
-                _mm512_cmp_pd_mask::<_CMP_GT_OQ>(new2, zero),
-                scale(k, turned),
-                turned,
-            );
-            let mut sp = select(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(old2, zero), turned, sp_old);
-            sp = add(sp, scale(step, vt));
-
-            let bvt = scale(beta_t, vt);
-            let mut ft = sub(scale(neg_kt, sp), bvt);
-            let limit = _mm512_mul_pd(mu, fn_mag);
-            let ft2 = dot(ft, ft);
-            let slip = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(ft2, _mm512_mul_pd(limit, limit));
-            if slip != 0 {
-                // Gross slip: force on the Coulomb limit, spring to match.
-                let ft_slip = scale(_mm512_div_pd(limit, _mm512_sqrt_pd(ft2)), ft);
-                let b = scale(minus_one, add(ft_slip, bvt));
-                let sp_slip = V3 {
-                    x: _mm512_div_pd(b.x, kt),
-                    y: _mm512_div_pd(b.y, kt),
-                    z: _mm512_div_pd(b.z, kt),
-                };
-                ft = select(slip, ft_slip, ft);
-                sp = select(slip, sp_slip, sp);
-            }
-            force = add(force, ft);
-            torque = cross(nrm, ft);
-            spring = sp;
-        }
-        (force, torque, spring)
-    }
 }
 
 /// One chunk of slots in two passes: first the distance of every slot,
@@ -371,10 +175,15 @@ pub unsafe fn chunk<const FRICTION: bool>(
                 "pair slot indexes a particle"
             );
             let (ii, jj) = (_mm256_mullo_epi32(i, three), _mm256_mullo_epi32(j, three));
-            let d = sub(gather(pos, jj), gather(pos, ii));
-            let dist2 = dot(d, d);
+            let d = V3::<F64x8>::gather(pos, jj).sub(V3::gather(pos, ii));
+            let dist2 = d.dot(d).raw();
             // !(dist2 >= touch2), as the scalar test (a NaN "touches").
             let touch = _mm512_cmp_pd_mask::<_CMP_NGE_UQ>(dist2, touch2);
+            let d = V3 {
+                x: d.x.raw(),
+                y: d.y.raw(),
+                z: d.z.raw(),
+            };
             if touch != 0 {
                 // Pack the touching slots with their separation and spring.
                 _mm256_mask_compressstoreu_epi32(packed.add(count) as *mut _, touch, slot);
@@ -434,10 +243,15 @@ pub unsafe fn chunk<const FRICTION: bool>(
     // pointers taken again after the tail's use of the slices.
     let sbase = slots.as_mut_ptr() as *mut f64;
     let obase = out.as_mut_ptr() as *mut f64;
-    let law = Law::new(c, spring_dt);
-    let rr = _mm512_set1_pd(r);
-    let two_r = _mm512_set1_pd(2.0 * r);
-    let unit = _mm512_set1_pd(1.0);
+    // SAFETY: the CPU has AVX-512F (this fn's contract).
+    let (law, rr, two_r, unit) = unsafe {
+        (
+            Law::<F64x8>::new(c, spring_dt),
+            F64x8::splat(r),
+            F64x8::splat(2.0 * r),
+            F64x8::splat(1.0),
+        )
+    };
     let packed_full = count / LANES * LANES;
     // SAFETY: each block [b, b + 8) is in the packed prefix; the packed
     // particles (i, j < n, checked in pass 1) index `vel` and `omega` at
@@ -450,27 +264,19 @@ pub unsafe fn chunk<const FRICTION: bool>(
             let jj = _mm256_mullo_epi32(_mm256_loadu_si256(pj.add(b) as *const __m256i), three);
             let (spring_idx, force_idx, torque_idx) = slot_words(slot, SLOT_WORDS);
 
-            let d = V3 {
-                x: _mm512_loadu_pd(sep[0].add(b)),
-                y: _mm512_loadu_pd(sep[1].add(b)),
-                z: _mm512_loadu_pd(sep[2].add(b)),
-            };
-            let dist2 = dot(d, d);
-            let dist = _mm512_sqrt_pd(dist2);
-            let inv = _mm512_div_pd(unit, dist);
-            let nrm = scale(inv, d);
-            let mut v_rel = sub(gather(vel, ii), gather(vel, jj));
+            let d = V3::<F64x8>::load(sep, b);
+            let dist2 = d.dot(d);
+            let dist = dist2.sqrt();
+            let inv = unit.div(dist);
+            let nrm = d.scale(inv);
+            let mut v_rel = V3::gather(vel, ii).sub(V3::gather(vel, jj));
             if FRICTION {
-                let w = scale(rr, add(gather(omega, ii), gather(omega, jj)));
-                v_rel = add(v_rel, cross(w, nrm));
+                let w = V3::gather(omega, ii).add(V3::gather(omega, jj)).scale(rr);
+                v_rel = v_rel.add(w.cross(nrm));
             }
-            let delta = _mm512_sub_pd(two_r, dist);
+            let delta = two_r.sub(dist);
 
-            let sp_old = V3 {
-                x: _mm512_loadu_pd(old[0].add(b)),
-                y: _mm512_loadu_pd(old[1].add(b)),
-                z: _mm512_loadu_pd(old[2].add(b)),
-            };
+            let sp_old = V3::load(old, b);
             let (force, torque, sp) = law.apply::<FRICTION>(nrm, delta, v_rel, sp_old);
             // Without friction `sp` is the stored spring, put back as it was.
             scatter(sbase, spring_idx, sp);
@@ -478,12 +284,8 @@ pub unsafe fn chunk<const FRICTION: bool>(
                 scatter(obase, force_idx, force);
                 scatter(obase, torque_idx, torque);
             }
-            for (col, v) in [sep[0], sep[1], sep[2], old[0], old[1], old[2]]
-                .into_iter()
-                .zip([force.x, force.y, force.z, torque.x, torque.y, torque.z])
-            {
-                _mm512_storeu_pd(col.add(b), v);
-            }
+            force.store(sep, b);
+            torque.store(old, b);
         }
     }
     // SAFETY: b < count, the packed prefix written in pass 1.
@@ -746,13 +548,13 @@ pub unsafe fn wall_chunk<const FRICTION: bool>(
         }
     }
 
-    let law = Law::new(&fp.wall, spring_dt);
-    let rr = _mm512_set1_pd(r);
-    let zero = _mm512_setzero_pd();
-    let v3zero = V3 {
-        x: zero,
-        y: zero,
-        z: zero,
+    // SAFETY: the CPU has AVX-512F (this fn's contract).
+    let (law, rr, zero) = unsafe {
+        (
+            Law::<F64x8>::new(&fp.wall, spring_dt),
+            F64x8::splat(r),
+            F64x8::zero(),
+        )
     };
     let vel = p.vel.as_ptr() as *const f64;
     let omega = p.omega.as_ptr() as *const f64;
@@ -767,20 +569,16 @@ pub unsafe fn wall_chunk<const FRICTION: bool>(
             let slot = _mm256_loadu_si256(slot_of.add(b) as *const __m256i);
             let ii = _mm256_loadu_si256(part_of.add(b) as *const __m256i);
             let (spring_idx, force_idx, torque_idx) = slot_words(slot, WALL_WORDS);
-            let nrm = V3 {
-                x: _mm512_loadu_pd(nx_of.add(b)),
-                y: _mm512_loadu_pd(ny_of.add(b)),
-                z: _mm512_loadu_pd(nz_of.add(b)),
-            };
-            let delta = _mm512_loadu_pd(delta_of.add(b));
-            let mut v_rel = gather(vel, ii);
+            let nrm = V3::<F64x8>::load([nx_of, ny_of, nz_of], b);
+            let delta = F64x8::load(delta_of.add(b));
+            let mut v_rel = V3::gather(vel, ii);
             if FRICTION {
-                v_rel = add(v_rel, cross(scale(rr, gather(omega, ii)), nrm));
+                v_rel = v_rel.add(V3::gather(omega, ii).scale(rr).cross(nrm));
             }
             let sp_old = if FRICTION {
-                gather(sbase, spring_idx)
+                V3::gather(sbase, spring_idx)
             } else {
-                v3zero
+                V3::splat(zero)
             };
             let (force, torque, sp) = law.apply::<FRICTION>(nrm, delta, v_rel, sp_old);
             if FRICTION {

@@ -1,5 +1,5 @@
 //! The f64 lanes the SIMD kernels compute in (`Lanes`: 4 in an AVX2
-//! register, `F64x4`), 3-vectors of them (`V3`), and the contact law over
+//! register, `F64x4`, 8 in an AVX-512 one, `F64x8`), 3-vectors of them (`V3`), and the contact law over
 //! them (`Law`), written once for every width, as RustFFT's `AvxVector`
 //! serves its routines.
 //!
@@ -73,33 +73,58 @@ pub(super) trait Lanes: Copy {
 pub(super) struct F64x4(__m256d);
 
 /// The methods whose intrinsics differ only in the width of the register.
-macro_rules! arithmetic {
-    ($lanes:ident: $add:ident, $sub:ident, $mul:ident, $div:ident, $sqrt:ident) => {
+macro_rules! same_shape {
+    ($lanes:ident, $index:ident;
+     splat $splat:ident, zero $zero:ident, load $load:ident, store $store:ident;
+     index $load_index:ident, $index_add:ident, $index_mul:ident, $set1_index:ident;
+     sqrt $sqrt:ident; $($op:ident $op_intrinsic:ident),*) => {
         #[inline(always)]
-        fn add(self, b: Self) -> Self {
-            // SAFETY: the lanes exist, so the CPU has their instructions.
-            $lanes(unsafe { $add(self.0, b.0) })
+        unsafe fn splat(v: f64) -> Self {
+            // SAFETY: the trait's contract.
+            $lanes(unsafe { $splat(v) })
         }
         #[inline(always)]
-        fn sub(self, b: Self) -> Self {
-            // SAFETY: as in add.
-            $lanes(unsafe { $sub(self.0, b.0) })
+        unsafe fn zero() -> Self {
+            // SAFETY: the trait's contract.
+            $lanes(unsafe { $zero() })
         }
         #[inline(always)]
-        fn mul(self, b: Self) -> Self {
-            // SAFETY: as in add.
-            $lanes(unsafe { $mul(self.0, b.0) })
+        unsafe fn load(p: *const f64) -> Self {
+            // SAFETY: the trait's contract.
+            $lanes(unsafe { $load(p) })
         }
         #[inline(always)]
-        fn div(self, b: Self) -> Self {
-            // SAFETY: as in add.
-            $lanes(unsafe { $div(self.0, b.0) })
+        unsafe fn store(self, p: *mut f64) {
+            // SAFETY: the trait's contract.
+            unsafe { $store(p, self.0) }
+        }
+        #[inline(always)]
+        unsafe fn load_index(p: *const u32) -> $index {
+            // SAFETY: the trait's contract.
+            unsafe { $load_index(p as *const $index) }
+        }
+        #[inline(always)]
+        unsafe fn index_add(idx: $index, k: i32) -> $index {
+            // SAFETY: the trait's contract.
+            unsafe { $index_add(idx, $set1_index(k)) }
+        }
+        #[inline(always)]
+        unsafe fn index_mul(idx: $index, k: i32) -> $index {
+            // SAFETY: the trait's contract.
+            unsafe { $index_mul(idx, $set1_index(k)) }
         }
         #[inline(always)]
         fn sqrt(self) -> Self {
-            // SAFETY: as in add.
+            // SAFETY: the lanes exist, so the CPU has their instructions.
             $lanes(unsafe { $sqrt(self.0) })
         }
+        $(
+            #[inline(always)]
+            fn $op(self, b: Self) -> Self {
+                // SAFETY: as in sqrt.
+                $lanes(unsafe { $op_intrinsic(self.0, b.0) })
+            }
+        )*
     };
 }
 
@@ -108,49 +133,19 @@ impl Lanes for F64x4 {
     type Mask = F64x4;
     type Index = __m128i;
 
-    #[inline(always)]
-    unsafe fn splat(v: f64) -> Self {
-        // SAFETY: the trait's contract.
-        F64x4(unsafe { _mm256_set1_pd(v) })
+    same_shape! {
+        F64x4, __m128i;
+        splat _mm256_set1_pd, zero _mm256_setzero_pd, load _mm256_loadu_pd, store _mm256_storeu_pd;
+        index _mm_loadu_si128, _mm_add_epi32, _mm_mullo_epi32, _mm_set1_epi32;
+        sqrt _mm256_sqrt_pd;
+        add _mm256_add_pd, sub _mm256_sub_pd, mul _mm256_mul_pd, div _mm256_div_pd
     }
-    #[inline(always)]
-    unsafe fn zero() -> Self {
-        // SAFETY: the trait's contract.
-        F64x4(unsafe { _mm256_setzero_pd() })
-    }
-    #[inline(always)]
-    unsafe fn load(p: *const f64) -> Self {
-        // SAFETY: the trait's contract.
-        F64x4(unsafe { _mm256_loadu_pd(p) })
-    }
-    #[inline(always)]
-    unsafe fn store(self, p: *mut f64) {
-        // SAFETY: the trait's contract.
-        unsafe { _mm256_storeu_pd(p, self.0) }
-    }
+
     #[inline(always)]
     unsafe fn gather(base: *const f64, idx: __m128i) -> Self {
         // SAFETY: the trait's contract.
         F64x4(unsafe { _mm256_i32gather_pd::<8>(base, idx) })
     }
-    #[inline(always)]
-    unsafe fn load_index(p: *const u32) -> __m128i {
-        // SAFETY: the trait's contract.
-        unsafe { _mm_loadu_si128(p as *const __m128i) }
-    }
-    #[inline(always)]
-    unsafe fn index_add(idx: __m128i, k: i32) -> __m128i {
-        // SAFETY: the trait's contract.
-        unsafe { _mm_add_epi32(idx, _mm_set1_epi32(k)) }
-    }
-    #[inline(always)]
-    unsafe fn index_mul(idx: __m128i, k: i32) -> __m128i {
-        // SAFETY: the trait's contract.
-        unsafe { _mm_mullo_epi32(idx, _mm_set1_epi32(k)) }
-    }
-
-    arithmetic!(F64x4: _mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd, _mm256_div_pd, _mm256_sqrt_pd);
-
     #[inline(always)]
     fn gt(self, b: Self) -> F64x4 {
         // SAFETY: the lanes exist, so the CPU has their instructions.
@@ -170,6 +165,58 @@ impl Lanes for F64x4 {
     fn any(m: F64x4) -> bool {
         // SAFETY: as in gt.
         unsafe { _mm256_movemask_pd(m.0) != 0 }
+    }
+}
+
+/// The eight f64 lanes of an AVX-512 register; its mask is a bit per lane.
+#[derive(Clone, Copy)]
+pub(super) struct F64x8(__m512d);
+
+impl F64x8 {
+    /// The register, for what only `super::avx512` does with it
+    /// (compress stores, scatters).
+    #[inline(always)]
+    pub fn raw(self) -> __m512d {
+        self.0
+    }
+}
+
+impl Lanes for F64x8 {
+    const LANES: usize = 8;
+    type Mask = __mmask8;
+    type Index = __m256i;
+
+    same_shape! {
+        F64x8, __m256i;
+        splat _mm512_set1_pd, zero _mm512_setzero_pd, load _mm512_loadu_pd, store _mm512_storeu_pd;
+        index _mm256_loadu_si256, _mm256_add_epi32, _mm256_mullo_epi32, _mm256_set1_epi32;
+        sqrt _mm512_sqrt_pd;
+        add _mm512_add_pd, sub _mm512_sub_pd, mul _mm512_mul_pd, div _mm512_div_pd
+    }
+
+    #[inline(always)]
+    unsafe fn gather(base: *const f64, idx: __m256i) -> Self {
+        // SAFETY: the trait's contract.
+        F64x8(unsafe { _mm512_i32gather_pd::<8>(idx, base) })
+    }
+    #[inline(always)]
+    fn gt(self, b: Self) -> __mmask8 {
+        // SAFETY: the lanes exist, so the CPU has their instructions.
+        unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.0, b.0) }
+    }
+    #[inline(always)]
+    fn zero_unless(self, m: __mmask8) -> Self {
+        // SAFETY: as in gt.
+        F64x8(unsafe { _mm512_maskz_mov_pd(m, self.0) })
+    }
+    #[inline(always)]
+    fn select(m: __mmask8, yes: Self, no: Self) -> Self {
+        // SAFETY: as in gt.
+        F64x8(unsafe { _mm512_mask_blend_pd(m, no.0, yes.0) })
+    }
+    #[inline(always)]
+    fn any(m: __mmask8) -> bool {
+        m != 0
     }
 }
 
