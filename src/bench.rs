@@ -59,9 +59,22 @@ pub fn try_time_steps(
     threads: usize,
     plan: Plan,
 ) -> Result<BenchResult, String> {
+    time_copy(cfg, bed, threads, plan, |_| Ok(()))
+}
+
+/// `plan` timed on a copy of `bed` on `threads` threads, after `prepare`
+/// has had the copy (on ranks, it decomposes it).
+fn time_copy(
+    cfg: &Config,
+    bed: &Simulation,
+    threads: usize,
+    plan: Plan,
+    prepare: impl FnOnce(&mut Simulation) -> Result<(), String> + Send,
+) -> Result<BenchResult, String> {
     with_threads(threads, || {
         check_pool(threads)?;
         let mut sim = fresh_copy(cfg, bed, threads)?;
+        prepare(&mut sim)?;
         time_steps_of(&mut sim, cfg, threads, plan)
     })
 }
@@ -77,11 +90,9 @@ pub fn time_steps_on_ranks(
     plan: Plan,
 ) -> Result<BenchResult, String> {
     use crate::decomp::{mpi::MpiTransport, MARGIN_SKINS};
-    with_threads(threads, || {
-        check_pool(threads)?;
-        let mut sim = fresh_copy(cfg, bed, threads)?;
-        sim.decompose(Box::new(MpiTransport::world()), MARGIN_SKINS, None)?;
-        time_steps_of(&mut sim, cfg, threads, plan)
+    time_copy(cfg, bed, threads, plan, |sim| {
+        sim.decompose(Box::new(MpiTransport::world()), MARGIN_SKINS, None)
+            .map(|_| ())
     })
 }
 
