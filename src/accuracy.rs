@@ -329,13 +329,21 @@ pub fn report(
 
     stage("accuracy: binary impacts");
     let fp = force_params(cfg).pair;
-    let a = crate::contact::analytic::head_on(fp.kn, fp.beta_n, fp.m_eff, v0);
     let ir = impact(cfg, dt_ref, v0);
     print(&format!("## (a) Binary impact at {v0} m/s\n"));
-    print(&format!(
-        "Closed form (clamped model): e = {:.6}, contact {:.5e} s, max overlap {:.5e} m.\n",
-        a.restitution, a.contact_time, a.max_overlap
-    ));
+    if fp.hertz.is_none() {
+        let a = crate::contact::analytic::head_on(fp.kn, fp.beta_n, fp.m_eff, v0);
+        print(&format!(
+            "Closed form (clamped model): e = {:.6}, contact {:.5e} s, max overlap {:.5e} m.\n",
+            a.restitution, a.contact_time, a.max_overlap
+        ));
+    } else {
+        let a = crate::contact::analytic::hertz_head_on(fp.kn, d, fp.m_eff, v0);
+        print(&format!(
+            "Hertzian law: no closed form with damping; undamped, contact {:.5e} s, max overlap {:.5e} m.\n",
+            a.contact_time, a.max_overlap
+        ));
+    }
     print("| dt (s) | restitution | error | contact time (s) | error | max overlap (m) | error |");
     print("|---|---|---|---|---|---|---|");
     let mark = |dt: Real| if dt == dt_ref { " (ref)" } else { "" };

@@ -22,9 +22,12 @@ pub use crate::scalars::Diagnostics;
 /// slip rule cuts it to that length without doing work. So it can give back
 /// at most (mu F_n)^2 / (2 k_t); the rest of its length is the slip rule's
 /// bookkeeping. A sticking spring within the limit counts in full.
-fn tangential_stored(p: &ContactParams, spring: &Vec3, normal_force: Real) -> Real {
-    let spring_force = (p.kt * spring.norm()).min(p.mu * positive_part(normal_force));
-    0.5 * spring_force * spring_force / p.kt
+/// Hertzian, k_t is the stiffness at the contact's overlap `delta`
+/// (`ContactParams::at`).
+fn tangential_stored(p: &ContactParams, delta: Real, spring: &Vec3, normal_force: Real) -> Real {
+    let (_, _, kt, _) = p.at(delta);
+    let spring_force = (kt * spring.norm()).min(p.mu * positive_part(normal_force));
+    0.5 * spring_force * spring_force / kt
 }
 
 /// Slots or particles per task of the measurement.
@@ -266,9 +269,9 @@ pub fn measure_share(sim: &Simulation, owned: std::ops::Range<usize>) -> Diagnos
                 let c = &sim.params.pair;
                 // The force on i is -F_n n + F_t with n = gap / dist.
                 let normal_force = -f.force.dot(&gap) / dist;
-                t.elastic_normal.add(0.5 * c.kn * delta * delta);
+                t.elastic_normal.add(c.normal_energy(delta));
                 t.elastic_tangential
-                    .add(tangential_stored(c, &s.spring, normal_force));
+                    .add(tangential_stored(c, delta, &s.spring, normal_force));
                 t.force_normal.add(2.0 * normal_force.abs());
             }
             let magnitude = f.force.norm();
@@ -294,9 +297,9 @@ pub fn measure_share(sim: &Simulation, owned: std::ops::Range<usize>) -> Diagnos
                 let w = &sim.params.wall;
                 // The force on the particle is F_n along the wall's normal, plus F_t.
                 let normal_force = f.force.dot(&c.normal);
-                t.elastic_normal.add(0.5 * w.kn * c.delta * c.delta);
+                t.elastic_normal.add(w.normal_energy(c.delta));
                 t.elastic_tangential
-                    .add(tangential_stored(w, &s.spring, normal_force));
+                    .add(tangential_stored(w, c.delta, &s.spring, normal_force));
                 t.force_normal.add(normal_force.abs());
             }
             let magnitude = f.force.norm();

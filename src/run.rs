@@ -183,8 +183,14 @@ pub fn step_line(cfg: &Config, stored_dt: f64) -> String {
     } else {
         String::new()
     };
+    // A Hertzian collision is shorter the faster: the one quoted reaches
+    // the overlap limit.
+    let which = match cfg.material.contact_law {
+        crate::config::ContactLaw::Hookean => "",
+        crate::config::ContactLaw::Hertzian => " at the overlap limit",
+    };
     format!(
-        "dt = {dt:e} s, {:.1} steps a particle-particle collision ({:.3e} s), {:.2} of the stability bound {:.3e} s{from}",
+        "dt = {dt:e} s, {:.1} steps a particle-particle collision{which} ({:.3e} s), {:.2} of the stability bound {:.3e} s{from}",
         bound.collision_time_pp / dt,
         bound.collision_time_pp,
         dt / bound.dt_max,

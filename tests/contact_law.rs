@@ -5,7 +5,7 @@
 
 mod common;
 use common::*;
-use silo::contact::analytic::head_on;
+use silo::contact::analytic::{head_on, hertz_head_on};
 use silo::contact::ContactParams;
 use silo::math::Vec3;
 
@@ -235,11 +235,27 @@ fn wall_normal_impact_matches_clamped_model_at_every_touch_phase() {
 
 #[test]
 fn oblique_wall_impact_in_gross_sliding_matches_coulomb() {
+    oblique_sliding(&[]);
+}
+
+/// The Hertzian law scales the tangential force and its Coulomb limit by
+/// the same sqrt(delta / d): the rigid-body answer holds as for Hooke.
+#[test]
+fn oblique_hertzian_impact_in_gross_sliding_matches_coulomb() {
+    oblique_sliding(&["contact_law=hertzian"]);
+}
+
+fn oblique_sliding(law: &[&str]) {
     // Rigid-body Coulomb answer: in gross sliding the tangential impulse is
     // mu times the normal one, so dv_t = -mu J_n / m and the spin is
     // w = r mu J_n / I, whatever the normal law.
     let (mu, vn, vt) = (0.3, 0.5, 2.0);
-    let cfg = box_config(0.1, 0.5, 0.3, 0.9, mu, [0.0; 3], 1);
+    let sets: Vec<String> = law.iter().map(|s| format!("material.{s}")).collect();
+    let cfg = silo::config::Config::from_yaml_with(
+        &box_config(0.1, 0.5, 0.3, 0.9, mu, [0.0; 3], 1).to_yaml(),
+        &sets,
+    )
+    .expect("a valid law");
     let gap = 1e-4;
     let mut sim = sim_with(
         &cfg,
@@ -346,4 +362,203 @@ fn a_pulling_dashpot_ends_the_collision_at_zero_overlap() {
             }
         }
     }
+}
+
+/// The clamped Hertzian collision's ODE, m_eff delta'' = -max(0,
+/// sqrt(delta / d) (k_n delta + beta_n delta')), integrated by RK4 at
+/// 1e-8 s from first touch at approach speed `v0`: (restitution, time to
+/// zero force). An integration of the law apart from silo's (a damped
+/// Hertzian collision has no closed form).
+fn hertz_ode(p: &ContactParams, d: f64, v0: f64) -> (f64, f64) {
+    let force = |x: f64, v: f64| (x / d).sqrt() * (p.kn * x + p.beta_n * v);
+    let acc = |x: f64, v: f64| -force(x.max(0.0), v).max(0.0) / p.m_eff;
+    let (mut x, mut v, mut t, h) = (0.0f64, v0, 0.0f64, 1e-8);
+    loop {
+        let (k1x, k1v) = (v, acc(x, v));
+        let (k2x, k2v) = (v + 0.5 * h * k1v, acc(x + 0.5 * h * k1x, v + 0.5 * h * k1v));
+        let (k3x, k3v) = (v + 0.5 * h * k2v, acc(x + 0.5 * h * k2x, v + 0.5 * h * k2v));
+        let (k4x, k4v) = (v + h * k3v, acc(x + h * k3x, v + h * k3v));
+        x += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+        v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        t += h;
+        if v < 0.0 && (x <= 0.0 || force(x, v) <= 0.0) {
+            return (-v / v0, t);
+        }
+    }
+}
+
+/// `material.contact_law: hertzian` without damping (e = 1): each impact,
+/// pair and wall, slow and fast, against the closed form (Johnson):
+/// the largest overlap (5 m_eff v0^2 / 4 K)^(2/5), K = k_n / sqrt(d), and
+/// a duration of 2.9433 delta_max / v0, shorter the faster; no energy lost.
+#[test]
+fn an_undamped_hertzian_impact_matches_the_closed_form() {
+    let law = ["contact_law=hertzian"];
+    for v0 in [0.2, 0.5, 1.5] {
+        for theta in TOUCH_PHASES {
+            for (kind, (m, p)) in [
+                ("pair", binary_with(&impact_config(1.0, 2, &law), v0, theta)),
+                (
+                    "wall",
+                    on_wall_with(&impact_config(1.0, 1, &law), v0, theta),
+                ),
+            ] {
+                assert_eq!(p.hertz, Some(1.0 / (2.0 * R)));
+                let a = hertz_head_on(p.kn, 2.0 * R, p.m_eff, v0);
+                println!(
+                    "{kind} v0 = {v0}, touch at {theta} dt: e {:.6}, contact {:.4e} s (closed form {:.4e}), max overlap {:.5e} m ({:.5e})",
+                    m.restitution, m.contact_time, a.contact_time, m.max_overlap, a.max_overlap
+                );
+                // Velocity Verlet's energy error is second order, (w dt)^2
+                // of order 1e-4 here.
+                assert!(
+                    (m.restitution - 1.0).abs() < 1e-3,
+                    "{kind} v0 {v0}: e {}",
+                    m.restitution
+                );
+                assert!((m.contact_time - a.contact_time).abs() <= 2.0 * DT);
+                assert!((m.max_overlap / a.max_overlap - 1.0).abs() < 1e-2);
+                assert!(!m.pulled);
+            }
+        }
+    }
+}
+
+/// The damped Hertzian law: each impact's restitution against an
+/// integration of its ODE (`hertz_ode`), and the speed dependence the
+/// Hookean law does not have: the dashpot's share of the force grows as
+/// v0^(1/5), so a faster impact rebounds less. The tolerance is 0.25
+/// lambda dt, with the dashpot's decay rate lambda = beta_n sqrt(delta_max
+/// / d) / (2 m_eff) at the deepest overlap: the Hookean law's touch term
+/// (its dashpot force jumps to beta v0 at the touch, tests above) is absent
+/// because the Hertzian force rises from zero, and what is left of the
+/// step's error measured under 0.08 lambda dt. The difference between the
+/// speeds is over ten times the tolerance.
+#[test]
+fn a_damped_hertzian_impact_matches_its_ode_and_rebounds_less_when_faster() {
+    let law = ["contact_law=hertzian"];
+    let mut ode = Vec::new();
+    for v0 in [0.2, 1.5] {
+        for theta in TOUCH_PHASES {
+            for (kind, (m, p)) in [
+                ("pair", binary_with(&impact_config(0.5, 2, &law), v0, theta)),
+                (
+                    "wall",
+                    on_wall_with(&impact_config(0.5, 1, &law), v0, theta),
+                ),
+            ] {
+                let (e, t) = hertz_ode(&p, 2.0 * R, v0);
+                let deepest = hertz_head_on(p.kn, 2.0 * R, p.m_eff, v0).max_overlap;
+                let lambda_dt = p.beta_n * (deepest / (2.0 * R)).sqrt() / (2.0 * p.m_eff) * DT;
+                println!(
+                    "{kind} v0 = {v0}, touch at {theta} dt: e {:.5} (ODE {e:.5}, {:+.2e}; lambda dt {lambda_dt:.2e}), contact {:.4e} s (ODE {t:.4e})",
+                    m.restitution,
+                    m.restitution / e - 1.0,
+                    m.contact_time
+                );
+                assert!(
+                    (m.restitution / e - 1.0).abs() < 0.25 * lambda_dt,
+                    "{kind} v0 {v0} theta {theta}: e {} vs the ODE's {e}",
+                    m.restitution
+                );
+                assert!((m.contact_time - t).abs() <= 2.0 * DT);
+                if theta == TOUCH_PHASES[0] {
+                    ode.push((kind, v0, e, lambda_dt));
+                }
+            }
+        }
+    }
+    for kind in ["pair", "wall"] {
+        let at = |v: f64| *ode.iter().find(|o| o.0 == kind && o.1 == v).unwrap();
+        let (slow, fast) = (at(0.2), at(1.5));
+        println!(
+            "{kind}: e = {:.4} at 0.2 m/s, {:.4} at 1.5 m/s",
+            slow.2, fast.2
+        );
+        assert!(
+            slow.2 - fast.2 > 10.0 * 0.25 * fast.3,
+            "{kind}: {slow:?} {fast:?}"
+        );
+    }
+}
+
+/// `material.damping_rate`: beta_n = gamma_n m_eff, so a wall contact
+/// (m_eff = m) gets twice a pair's coefficient and a damping ratio sqrt(2)
+/// larger; each collision matches the closed form of its own beta.
+#[test]
+fn a_damping_rate_damps_each_contact_by_its_effective_mass() {
+    let gamma = 200.0;
+    let law = ["damping_rate=200"];
+    let (mut pair_e, mut wall_e) = (0.0, 0.0);
+    for theta in TOUCH_PHASES {
+        let (m, p) = binary_with(&impact_config(0.9, 2, &law), 0.5, theta);
+        assert_eq!(p.beta_n, gamma * p.m_eff);
+        assert_eq!(p.beta_t, p.beta_n * (p.kt / p.kn).sqrt());
+        pair_e = m.restitution;
+        check("pair (gamma; e unused)", 0.9, 0.5, theta, m, p);
+        let (m, w) = on_wall_with(&impact_config(0.9, 1, &law), 0.5, theta);
+        assert_eq!(w.beta_n, gamma * w.m_eff);
+        assert!((w.damping_ratio() / p.damping_ratio() - 2f64.sqrt()).abs() < 1e-12);
+        wall_e = m.restitution;
+        check("wall (gamma; e unused)", 0.9, 0.5, theta, m, w);
+    }
+    // gamma = 200 1/s: damping ratios 0.0336 (pair) and 0.0475 (wall).
+    println!("gamma = {gamma}: pair e = {pair_e}, wall e = {wall_e}");
+    assert!(wall_e < pair_e - 0.01, "pair {pair_e}, wall {wall_e}");
+}
+
+/// `material.tangential_damping_ratio`: beta_t = ratio beta_n, with any
+/// normal damping; the Hertzian law scales it with the rest.
+#[test]
+fn the_tangential_damping_ratio_sets_beta_t() {
+    for (sets, ratio) in [
+        (vec!["tangential_damping_ratio=1"], 1.0),
+        (vec!["tangential_damping_ratio=0", "damping_rate=100"], 0.0),
+        (
+            vec!["tangential_damping_ratio=0.25", "contact_law=hertzian"],
+            0.25,
+        ),
+    ] {
+        let cfg = impact_config(0.7, 2, &sets);
+        let p = cfg.contact_params(0.3, 0.5 * cfg.mass());
+        assert_eq!(p.beta_t, ratio * p.beta_n, "{sets:?}");
+        let (_, bn, _, bt) = p.at(1e-4);
+        assert!(
+            (bt - ratio * bn).abs() <= 1e-14 * bn,
+            "{sets:?}: {bt} vs {bn}"
+        );
+    }
+}
+
+/// A Hertzian sphere at rest on the floor under its weight sinks to
+/// k_n sqrt(delta / d) delta = m g: delta = d (m g / (k_n d))^(2/3), here
+/// 17.5 times the Hookean m g / k_n of the same k_n.
+#[test]
+fn a_hertzian_sphere_rests_at_the_hertzian_overlap() {
+    let g = 9.81;
+    let cfg = silo::config::Config::from_yaml_with(
+        &box_config(0.1, 0.1, 0.3, 0.5, 0.3, [0.0, 0.0, -g], 1).to_yaml(),
+        &["material.contact_law=hertzian".to_string()],
+    )
+    .unwrap();
+    let m = cfg.mass();
+    let d = 2.0 * R;
+    let expected = d * (m * g / (cfg.material.stiffness * d)).powf(2.0 / 3.0);
+    let mut sim = sim_with(
+        &cfg,
+        vec![Vec3::new(0.05, 0.05, R - 0.5 * expected)],
+        vec![Vec3::zeros()],
+    );
+    sim.advance(100_000).unwrap();
+    let overlap = R - sim.particles.pos[0].z;
+    println!(
+        "overlap {overlap:.6e} m, Hertz {expected:.6e} m, Hooke {:.3e} m; speed {:.2e} m/s",
+        m * g / cfg.material.stiffness,
+        sim.particles.vel[0].norm()
+    );
+    assert!(sim.particles.vel[0].norm() < 1e-6, "at rest");
+    assert!(
+        (overlap / expected - 1.0).abs() < 1e-6,
+        "{overlap} vs {expected}"
+    );
 }

@@ -11,7 +11,23 @@ use silo::step::Simulation;
 
 #[test]
 fn elastic_gas_in_a_box_conserves_energy() {
-    let cfg = box_config(0.12, 0.12, 0.3, 1.0, 0.0, [0.0, 0.0, -9.81], 324);
+    elastic_gas(&[]);
+}
+
+/// The Hertzian law's springs store 2/5 k_n sqrt(delta / d) delta^2
+/// (`ContactParams::normal_energy`): with it the sum is conserved as well.
+#[test]
+fn a_hertzian_elastic_gas_conserves_energy() {
+    elastic_gas(&["material.contact_law=hertzian"]);
+}
+
+fn elastic_gas(law: &[&str]) {
+    let sets: Vec<String> = law.iter().map(|s| s.to_string()).collect();
+    let cfg = silo::config::Config::from_yaml_with(
+        &box_config(0.12, 0.12, 0.3, 1.0, 0.0, [0.0, 0.0, -9.81], 324).to_yaml(),
+        &sets,
+    )
+    .unwrap();
     let mut pos = Vec::new();
     let mut vel = Vec::new();
     let mut seed: u64 = 12345;

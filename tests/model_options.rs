@@ -79,6 +79,39 @@ fn each_option_is_refused_by_name_with_its_reason() {
         ),
         (vec!["material.dashpot_pulls=3"], "", "dashpot_pulls"),
         (
+            vec!["material.damping_rate=-5"],
+            "material.damping_rate",
+            "zero or positive",
+        ),
+        (
+            vec![
+                "material.damping_rate=100",
+                "material.damping_coefficient=0.3",
+            ],
+            "material.damping_rate",
+            "give one",
+        ),
+        (
+            // The wall's critical rate: 2 sqrt(k_n / m) = 4207 1/s.
+            vec!["material.damping_rate=4300"],
+            "material.damping_rate",
+            "overdamps a particle-wall contact",
+        ),
+        (
+            vec!["material.tangential_damping_ratio=-1"],
+            "material.tangential_damping_ratio",
+            "zero or positive",
+        ),
+        (vec!["material.contact_law=cubic"], "", "hertzian"),
+        (
+            // Hertzian at 6e7 N/m: at the overlap limit 0.1 d the
+            // tangential stiffness is sqrt(0.1) k_t, the mode's bound
+            // 8.96e-6 s (Hookean 5.1e-6 s).
+            vec!["material.contact_law=hertzian", "material.stiffness=6e7"],
+            "time.dt",
+            "tangential particle-particle",
+        ),
+        (
             vec!["output.lower_bed_height=.inf"],
             "output.lower_bed_height",
             "finite",
@@ -102,6 +135,15 @@ fn each_option_is_refused_by_name_with_its_reason() {
         ],
     );
     assert!(ok.is_ok(), "{ok:?}");
+    let hertz = Config::from_yaml_with(
+        &cfg.to_yaml(),
+        &[
+            "material.contact_law=hertzian".into(),
+            "material.damping_rate=300".into(),
+            "material.tangential_damping_ratio=1".into(),
+        ],
+    );
+    assert!(hertz.is_ok(), "{hertz:?}");
 }
 
 /// An input that sets none of the options stores the very YAML it stored
@@ -118,6 +160,9 @@ fn an_input_without_the_options_stores_the_same_yaml() {
         "damping_coefficient",
         "dashpot_pulls",
         "tangential_stiffness_ratio",
+        "damping_rate",
+        "tangential_damping_ratio",
+        "contact_law",
         "lower_bed_height",
     ] {
         assert!(!yaml.contains(key), "{key} in\n{yaml}");
@@ -275,12 +320,14 @@ fn scratch(name: &str) -> std::path::PathBuf {
     d
 }
 
-const BRANCH: [&str; 8] = [
+const BRANCH: [&str; 10] = [
     "discharge.insert_height=0.012",
     "discharge.insert_band=[0.03, 0.09]",
     "material.damping_coefficient=0.3",
     "material.dashpot_pulls=true",
     "material.tangential_stiffness_ratio=0.5",
+    "material.tangential_damping_ratio=1",
+    "material.contact_law=hertzian",
     "particles.lock_rotation=true",
     "output.lower_bed_height=0.06",
     "name=what-if",
@@ -330,6 +377,8 @@ fn a_branch_with_the_options_resumes_bit_for_bit() {
         "insert_height: 0.012",
         "dashpot_pulls: true",
         "lock_rotation: true",
+        "contact_law: hertzian",
+        "tangential_damping_ratio: 1.0",
     ] {
         assert!(
             stored.config_yaml.contains(key),

@@ -169,6 +169,23 @@ fn variant_params(mu: f64) -> ForceParams {
     }
 }
 
+/// The Hertzian law (`material.contact_law: hertzian`) with a damping
+/// rate and beta_t = beta_n: Rycroft et al.'s law, every coefficient times
+/// sqrt(delta / d), one more square root per contact.
+fn hertz_params(mu: f64) -> ForceParams {
+    let m = 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
+    let law = |mu, m_eff| {
+        ContactParams::with(1e4, 2.0 / 7.0, Damping::Rate(300.0), mu, m_eff, false)
+            .with_tangential_damping(1.0)
+            .hertzian(2.0 * R)
+    };
+    ForceParams {
+        pair: law(mu, 0.5 * m),
+        wall: law(mu, m),
+        radius: R,
+    }
+}
+
 fn bits(v: &Vec3) -> [u64; 3] {
     [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]
 }
@@ -344,6 +361,10 @@ fn lanes_match_the_scalar_law_of_each_variant() {
     }
     pulling += check_law(43, 600, 0.0, 1e-5, variant_params(0.0));
     assert!(pulling > 0, "no slot pulls: the variant is not tested");
+    // The Hertzian law: one more square root, the same in every lane.
+    for (seed, mu) in [(44, 0.3), (45, 0.0), (46, 0.5)] {
+        assert_eq!(check_law(seed, 600, mu, 1e-5, hertz_params(mu)), 0);
+    }
     // The spec's law never pulls.
     assert_eq!(check_law(40, 600, 0.3, 1e-5, params(0.3)), 0);
 }
@@ -430,22 +451,27 @@ fn random_wall_state(
 
 #[test]
 fn wall_kernels_match_the_scalar_law() {
+    // The law: 0 the spec's, 1 the variants' (a dashpot that pulls), 2
+    // the Hertzian.
     let cases = [
-        (31, 0.3, false, false),
-        (32, 0.3, false, false),
-        (33, 0.0, false, false),
-        (34, 0.3, true, false),
-        (35, 0.3, false, true),
-        (36, 0.3, true, true),
+        (31, 0.3, false, 0),
+        (32, 0.3, false, 0),
+        (33, 0.0, false, 0),
+        (34, 0.3, true, 0),
+        (35, 0.3, false, 1),
+        (36, 0.3, true, 1),
+        (37, 0.3, false, 2),
+        (38, 0.0, true, 2),
     ];
-    for (seed, mu, planes_only, variant) in cases {
+    for (seed, mu, planes_only, law) in cases {
+        let variant = law == 1;
         let (p, walls, scene) = random_wall_state(seed, 3000, planes_only);
         let planes = walls.iter().filter(|w| w.feature < 2).count();
         assert!(!planes_only || planes == walls.len(), "planes only");
-        let fp = if variant {
-            variant_params(mu)
-        } else {
-            params(mu)
+        let fp = match law {
+            0 => params(mu),
+            1 => variant_params(mu),
+            _ => hertz_params(mu),
         };
         let mut b = walls.clone();
         let mut fb = vec![SlotForce::default(); walls.len()];

@@ -422,6 +422,42 @@ pub struct Material {
     /// `poisson_ratio`: 0.8235 at 0.3).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tangential_stiffness_ratio: Option<f64>,
+    /// The normal damping as a rate gamma_n, 1/s, per unit effective mass:
+    /// beta_n = gamma_n m_eff, in place of `restitution` (Silbert et al.'s
+    /// and Rycroft et al.'s gamma_n; a wall contact, m_eff = m, gets twice
+    /// a pair's coefficient). Not with `damping_coefficient`. Default:
+    /// none (from `restitution`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping_rate: Option<f64>,
+    /// beta_t / beta_n, in place of the normal's damping ratio on k_t,
+    /// beta_t = beta_n sqrt(k_t / k_n) (1: Silbert et al.'s gamma_t =
+    /// gamma_n; 0: no tangential dashpot). Default: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tangential_damping_ratio: Option<f64>,
+    /// `hookean` (the spec's law) or `hertzian`: every term of the contact
+    /// force, both springs and both dashpots, times sqrt(delta / d)
+    /// (Silbert et al. 2001; Rycroft et al.'s pebble beds), so that
+    /// `stiffness` is k_n at an overlap of one diameter. Default hookean.
+    #[serde(default, skip_serializing_if = "ContactLaw::is_default")]
+    pub contact_law: ContactLaw,
+}
+
+/// The contact force's dependence on the overlap (`material.contact_law`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ContactLaw {
+    /// Linear springs and dashpots (spec section 2).
+    #[default]
+    Hookean,
+    /// Springs and dashpots times sqrt(delta / d): the normal force grows
+    /// as delta^(3/2), as between elastic spheres.
+    Hertzian,
+}
+
+impl ContactLaw {
+    fn is_default(&self) -> bool {
+        *self == ContactLaw::Hookean
+    }
 }
 
 fn default_poisson() -> f64 {
@@ -798,18 +834,26 @@ impl Config {
     /// mass `m_eff` (the one place the material's options become the law).
     pub fn contact_params(&self, mu: f64, m_eff: f64) -> ContactParams {
         let m = &self.material;
-        let damping = match m.damping_coefficient {
-            Some(eta) => Damping::Coefficient(eta),
-            None => Damping::Restitution(m.restitution),
+        let damping = match (m.damping_coefficient, m.damping_rate) {
+            (Some(eta), _) => Damping::Coefficient(eta),
+            (None, Some(gamma)) => Damping::Rate(gamma),
+            (None, None) => Damping::Restitution(m.restitution),
         };
-        ContactParams::with(
+        let mut law = ContactParams::with(
             m.stiffness,
             self.tangential_ratio(),
             damping,
             mu,
             m_eff,
             m.dashpot_pulls,
-        )
+        );
+        if let Some(ratio) = m.tangential_damping_ratio {
+            law = law.with_tangential_damping(ratio);
+        }
+        if m.contact_law == ContactLaw::Hertzian {
+            law = law.hertzian(self.particles.diameter);
+        }
+        law
     }
 
     /// Wall friction coefficient.

@@ -1,6 +1,6 @@
 //! Validation of a parsed input: every value checked, errors name the field.
 
-use super::{num, Config, ConfigError, PackStart};
+use super::{num, Config, ConfigError, ContactLaw, PackStart};
 use crate::contact::damping_ratio;
 use crate::scene::Scene;
 
@@ -14,9 +14,11 @@ pub struct StabilityBound {
     pub dt_max: f64,
     /// Which oscillation limits it.
     pub mode: &'static str,
-    /// Particle-particle collision time, s.
+    /// Particle-particle collision time, s. Hertzian (whose collisions are
+    /// shorter the faster they are): of an undamped collision that reaches
+    /// the overlap limit, the shortest a run allows.
     pub collision_time_pp: f64,
-    /// Particle-wall collision time, s.
+    /// Particle-wall collision time, s (Hertzian, as the pairs').
     pub collision_time_wall: f64,
 }
 
@@ -26,35 +28,74 @@ pub struct StabilityBound {
 /// effective mass is m / 7 (translation of both spheres plus their spin,
 /// 1/m_i + 1/m_j + r^2/I_i + r^2/I_j = 7/m), so omega^2 = 7 k_t / m, above
 /// the normal mode's 2 k_n / m.
+///
+/// Hertzian, the law linearised at the largest overlap a run allows
+/// (`output.max_overlap_fraction` f, where runs stop): normal stiffness
+/// dF_n / d delta = 3/2 sqrt(f) k_n, tangential sqrt(f) k_t, dashpots
+/// sqrt(f) beta; below that overlap every contact is softer.
 pub fn stability_bound(cfg: &Config) -> StabilityBound {
     let m = cfg.mass();
-    let kn = cfg.material.stiffness;
+    let mat = &cfg.material;
+    let kn = mat.stiffness;
     let kt = cfg.tangential_ratio() * kn;
-    let pp = cfg.contact_params(cfg.material.friction, 0.5 * m);
+    let pp = cfg.contact_params(mat.friction, 0.5 * m);
     let pw = cfg.contact_params(cfg.wall_friction(), m);
-    // The particle-particle damping ratio, the largest (a wall's m_eff is
-    // twice a pair's): from the restitution as written, or eta's.
-    let zeta = match cfg.material.damping_coefficient {
-        None => damping_ratio(cfg.material.restitution),
-        Some(_) => pp.damping_ratio(),
+    // The largest damping ratio (a pair's and a wall's are equal from a
+    // restitution; from eta a pair's is larger, from a rate a wall's):
+    // from the restitution as written, or the coefficients'.
+    let mut zeta = match (mat.damping_coefficient, mat.damping_rate) {
+        (None, None) => damping_ratio(mat.restitution),
+        (Some(_), _) => pp.damping_ratio(),
+        (None, Some(_)) => pw.damping_ratio(),
+    };
+    // Hertzian: the stiffness and the damping at the overlap limit.
+    let (kn, kt) = match mat.contact_law {
+        ContactLaw::Hookean => (kn, kt),
+        ContactLaw::Hertzian => {
+            let h = cfg.output.max_overlap_fraction.sqrt();
+            zeta *= h / (1.5 * h).sqrt();
+            (1.5 * h * kn, h * kt)
+        }
+    };
+    // beta_t set apart from the normal's ratio: the tangential mode's
+    // damping ratio is (beta_t / beta_n) / sqrt(k_t / k_n) of the normal's.
+    let zeta_t = match mat.tangential_damping_ratio {
+        None => zeta,
+        Some(r) => zeta * r / cfg.tangential_ratio().sqrt(),
     };
     let rot = if cfg.particles.lock_rotation {
         1.0
     } else {
         3.5
     };
-    let mut modes = vec![("normal particle-particle", 2.0 * kn / m)];
-    if cfg.material.friction > 0.0 {
-        modes.push(("tangential particle-particle", 2.0 * rot * kt / m));
+    let bound = |w2: f64, z: f64| 2.0 / w2.sqrt() * ((1.0 + z * z).sqrt() - z);
+    let mut modes = vec![("normal particle-particle", bound(2.0 * kn / m, zeta))];
+    if mat.friction > 0.0 {
+        modes.push((
+            "tangential particle-particle",
+            bound(2.0 * rot * kt / m, zeta_t),
+        ));
     }
-    let (mode, w2) = modes
+    let (mode, dt_max) = modes
         .into_iter()
-        .fold(("", 0.0), |a, b| if b.1 > a.1 { b } else { a });
+        .fold(("", f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+    let collision_time = |c: &crate::contact::ContactParams| match mat.contact_law {
+        ContactLaw::Hookean => c.collision_time(),
+        ContactLaw::Hertzian => {
+            crate::contact::analytic::hertz_at_overlap(
+                c.kn,
+                cfg.particles.diameter,
+                c.m_eff,
+                cfg.output.max_overlap_fraction * cfg.particles.diameter,
+            )
+            .contact_time
+        }
+    };
     StabilityBound {
-        dt_max: 2.0 / w2.sqrt() * ((1.0 + zeta * zeta).sqrt() - zeta),
+        dt_max,
         mode,
-        collision_time_pp: pp.collision_time(),
-        collision_time_wall: pw.collision_time(),
+        collision_time_pp: collision_time(&pp),
+        collision_time_wall: collision_time(&pw),
     }
 }
 
@@ -163,6 +204,31 @@ impl Config {
         }
         if let Some(ratio) = m.tangential_stiffness_ratio {
             positive("material.tangential_stiffness_ratio", ratio)?;
+        }
+        if let Some(gamma) = m.damping_rate {
+            non_negative("material.damping_rate", gamma)?;
+            if m.damping_coefficient.is_some() {
+                return Err(ConfigError::new(
+                    "material.damping_rate",
+                    "and material.damping_coefficient both set the normal dashpot: give one",
+                ));
+            }
+            // The wall contact, m_eff = m, is the most damped: gamma_n m
+            // must stay below its critical damping 2 sqrt(m k_n).
+            let critical = 2.0 * (m.stiffness / self.mass()).sqrt();
+            if gamma >= critical {
+                return Err(ConfigError::new(
+                    "material.damping_rate",
+                    format!(
+                        "{} 1/s overdamps a particle-wall contact: it must be below the critical rate 2 sqrt(k_n / m) = {} 1/s",
+                        num(gamma),
+                        num(critical)
+                    ),
+                ));
+            }
+        }
+        if let Some(ratio) = m.tangential_damping_ratio {
+            non_negative("material.tangential_damping_ratio", ratio)?;
         }
         for (k, g) in self.gravity.iter().enumerate() {
             if !g.is_finite() {
@@ -277,13 +343,18 @@ impl Config {
         // A particle resting on the floor overlaps it by m g / k_n under its
         // own weight alone; past the overlap at which runs stop, the springs
         // cannot hold the bed (density 1e300 packed for ever).
+        // Hertzian: k_n sqrt(delta / d) delta = m g, delta / d = (m g /
+        // (k_n d))^(2/3).
         let g = self.gravity.iter().map(|g| g * g).sum::<f64>().sqrt();
-        let sag = self.mass() * g / m.stiffness / p.diameter;
+        let sag = match m.contact_law {
+            ContactLaw::Hookean => self.mass() * g / m.stiffness / p.diameter,
+            ContactLaw::Hertzian => (self.mass() * g / m.stiffness / p.diameter).powf(2.0 / 3.0),
+        };
         if sag.is_nan() || sag > o.max_overlap_fraction {
             return Err(ConfigError::new(
                 "particles.density",
                 format!(
-                    "{}: a particle's weight alone presses it {} d into the floor (m g / k_n with k_n = material.stiffness = {}), above output.max_overlap_fraction = {}",
+                    "{}: a particle's weight alone presses it {} d into the floor (with k_n = material.stiffness = {}), above output.max_overlap_fraction = {}",
                     num(p.density),
                     num(sag),
                     num(m.stiffness),

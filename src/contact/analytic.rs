@@ -40,3 +40,46 @@ pub fn head_on(k: Real, beta: Real, m_eff: Real, v0: Real) -> Collision {
         max_overlap,
     }
 }
+
+/// 2 (2/5) B(2/5, 1/2) = 2 int_0^1 (1 - x^(5/2))^(-1/2) dx: an undamped
+/// Hertzian collision lasts this many times delta_max / v0.
+pub const HERTZ_CONTACT_FACTOR: Real = 2.943_275_184_324_704_7;
+
+/// An undamped head-on collision of the Hertzian law (`contact_law:
+/// hertzian`), F = k_n sqrt(delta / d) delta: energy 1/2 m_eff v0^2 =
+/// 2/5 k_n delta_max^(5/2) / sqrt(d) at the turn, and a duration of
+/// `HERTZ_CONTACT_FACTOR` delta_max / v0 (Johnson, Contact Mechanics,
+/// sec. 11.4), shorter the faster the impact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HertzCollision {
+    /// Approach speed, m/s.
+    pub speed: Real,
+    /// Largest overlap, m.
+    pub max_overlap: Real,
+    /// Time from first touch to separation, s.
+    pub contact_time: Real,
+}
+
+/// The undamped Hertzian collision of effective mass `m_eff` at approach
+/// speed `v0`, between particles of diameter `d`.
+pub fn hertz_head_on(kn: Real, d: Real, m_eff: Real, v0: Real) -> HertzCollision {
+    let k = kn / d.sqrt();
+    let max_overlap = (1.25 * m_eff * v0 * v0 / k).powf(0.4);
+    HertzCollision {
+        speed: v0,
+        max_overlap,
+        contact_time: HERTZ_CONTACT_FACTOR * max_overlap / v0,
+    }
+}
+
+/// The undamped Hertzian collision whose largest overlap is
+/// `max_overlap`: the approach speed sqrt(4/5 k delta^(5/2) / m_eff).
+pub fn hertz_at_overlap(kn: Real, d: Real, m_eff: Real, max_overlap: Real) -> HertzCollision {
+    let k = kn / d.sqrt();
+    let speed = (0.8 * k * max_overlap.powf(2.5) / m_eff).sqrt();
+    HertzCollision {
+        speed,
+        max_overlap,
+        contact_time: HERTZ_CONTACT_FACTOR * max_overlap / speed,
+    }
+}

@@ -15,6 +15,14 @@
 //! the spring force alone is not on the limit, and where the dashpot alone
 //! exceeds it the spring points against the slip (what that means for the
 //! stored energy: `diagnostics::Diagnostics::elastic_tangential`).
+//!
+//! Hertzian (`ContactParams::hertz`, `material.contact_law: hertzian`):
+//! every term above, both springs and both dashpots, is multiplied by
+//! sqrt(delta / d) (Silbert et al. 2001, the law of Rycroft et al.'s
+//! pebble-bed studies): F_n = sqrt(delta / d) (k_n delta + beta_n v_n), and
+//! the same factor on k_t and beta_t. k_n is then the stiffness at an
+//! overlap of one diameter; the normal spring stores 2/5 k_n sqrt(delta / d)
+//! delta^2 and a collision's restitution depends on the impact speed.
 
 pub mod analytic;
 
@@ -45,6 +53,10 @@ pub enum Damping {
     /// read with one beta_n): a wall contact (m_eff = m) is then damped
     /// less than a pair (m / 2), by a damping ratio sqrt(2) smaller.
     Coefficient(Real),
+    /// A rate gamma_n, 1/s, per unit effective mass: beta_n = gamma_n m_eff
+    /// (Silbert et al.'s and Rycroft et al.'s gamma_n): a wall contact gets
+    /// twice a pair's coefficient, a damping ratio sqrt(2) larger.
+    Rate(Real),
 }
 
 /// Parameters of one kind of contact (particle-particle or particle-wall),
@@ -67,6 +79,9 @@ pub struct ContactParams {
     /// negative, so a contact ends at zero overlap instead of zero force.
     /// false: the spec's law (never attractive).
     pub pulls: bool,
+    /// Some(1 / d): the Hertzian law, every coefficient times
+    /// sqrt(delta / d) (d the particle diameter). None: Hookean.
+    pub hertz: Option<Real>,
 }
 
 impl ContactParams {
@@ -107,6 +122,10 @@ impl ContactParams {
                 )
             }
             Damping::Coefficient(eta) => (eta, eta * (kt / kn).sqrt()),
+            Damping::Rate(gamma) => {
+                let beta = gamma * m_eff;
+                (beta, beta * (kt / kn).sqrt())
+            }
         };
         ContactParams {
             kn,
@@ -116,15 +135,61 @@ impl ContactParams {
             mu,
             m_eff,
             pulls,
+            hertz: None,
         }
     }
 
-    /// Damping ratio of the normal oscillation, beta_n / (2 sqrt(m_eff k_n)).
+    /// The same law with beta_t = `ratio` beta_n in place of the normal's
+    /// damping ratio on k_t (`material.tangential_damping_ratio`; 1 gives
+    /// Silbert et al.'s gamma_t = gamma_n).
+    pub fn with_tangential_damping(self, ratio: Real) -> Self {
+        ContactParams {
+            beta_t: ratio * self.beta_n,
+            ..self
+        }
+    }
+
+    /// The same coefficients in the Hertzian law of particles of diameter
+    /// `diameter`: each times sqrt(delta / d) at overlap delta.
+    pub fn hertzian(self, diameter: Real) -> Self {
+        ContactParams {
+            hertz: Some(1.0 / diameter),
+            ..self
+        }
+    }
+
+    /// The coefficients that act at overlap `delta`: these, or, Hertzian,
+    /// each times sqrt(delta / d). (k_n, beta_n, k_t, beta_t).
+    #[inline(always)]
+    pub fn at(&self, delta: Real) -> (Real, Real, Real, Real) {
+        match self.hertz {
+            None => (self.kn, self.beta_n, self.kt, self.beta_t),
+            Some(inv_d) => {
+                let h = (delta * inv_d).sqrt();
+                (self.kn * h, self.beta_n * h, self.kt * h, self.beta_t * h)
+            }
+        }
+    }
+
+    /// The normal spring's stored energy at overlap `delta`, J: 1/2 k_n
+    /// delta^2, or, Hertzian, 2/5 k_n sqrt(delta / d) delta^2.
+    pub fn normal_energy(&self, delta: Real) -> Real {
+        let (kn, ..) = self.at(delta);
+        match self.hertz {
+            None => 0.5 * kn * delta * delta,
+            Some(_) => 0.4 * kn * delta * delta,
+        }
+    }
+
+    /// Damping ratio of the normal oscillation, beta_n / (2 sqrt(m_eff k_n))
+    /// (Hertzian: of the coefficients as given, those at delta = d).
     pub fn damping_ratio(&self) -> Real {
         self.beta_n / (2.0 * (self.m_eff * self.kn).sqrt())
     }
 
-    /// Duration of an unclamped binary collision, pi / omega_d, s.
+    /// Duration of an unclamped binary collision, pi / omega_d, s (Hookean;
+    /// a Hertzian collision's depends on the speed:
+    /// `analytic::hertz_head_on`).
     pub fn collision_time(&self) -> Real {
         let w0 = (self.kn / self.m_eff).sqrt();
         let zeta = self.beta_n / (2.0 * (self.m_eff * self.kn).sqrt());
@@ -171,12 +236,13 @@ pub fn contact_force<const FRICTION: bool>(
     spring: &mut Vec3,
     dt: Real,
 ) -> ContactForce {
+    let (kn, beta_n, kt, beta_t) = p.at(delta);
     let vn = v_rel.dot(n);
     // Approaching (vn > 0) adds to the repulsion; never attractive unless
     // the dashpot may pull. The friction limit takes the compression
     // alone: a pulling contact is pressed by nothing, so it transmits no
     // tangential force (|F_n| would give a separating pair friction).
-    let raw = p.kn * delta + p.beta_n * vn;
+    let raw = kn * delta + beta_n * vn;
     let pressed = positive_part(raw);
     let fn_mag = if p.pulls { raw } else { pressed };
     let mut force = -fn_mag * n;
@@ -194,14 +260,14 @@ pub fn contact_force<const FRICTION: bool>(
             *spring = s;
         }
         *spring += vt * dt;
-        let mut ft = -p.kt * *spring - p.beta_t * vt;
+        let mut ft = -kt * *spring - beta_t * vt;
         let limit = p.mu * pressed;
         let ft2 = ft.norm_squared();
         if ft2 > limit * limit {
             // Gross slip: force on the Coulomb limit, spring set so that
             // spring plus dashpot give that force.
             ft *= limit / ft2.sqrt();
-            *spring = -(ft + p.beta_t * vt) / p.kt;
+            *spring = -(ft + beta_t * vt) / kt;
         }
         force += ft;
         torque_dir = n.cross(&ft);

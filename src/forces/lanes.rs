@@ -365,6 +365,8 @@ pub(super) struct Law<L> {
     step: L,
     /// `ContactParams::pulls`: one branch per call, the same for every lane.
     pulls: bool,
+    /// `ContactParams::hertz`, 1 / d in every lane: one branch per call.
+    hertz: Option<L>,
 }
 
 impl<L: Lanes> Law<L> {
@@ -385,6 +387,7 @@ impl<L: Lanes> Law<L> {
                 mu: L::splat(c.mu),
                 step: L::splat(spring_dt),
                 pulls: c.pulls,
+                hertz: c.hertz.map(|inv_d| L::splat(inv_d)),
             }
         }
     }
@@ -412,7 +415,23 @@ impl<L: Lanes> Law<L> {
             mu,
             step,
             pulls,
+            hertz,
         } = *self;
+        // `ContactParams::at`: Hertzian, each coefficient times
+        // sqrt(delta / d), in the scalar law's order.
+        let (kn, beta_n, neg_kt, kt, beta_t) = match hertz {
+            None => (kn, beta_n, neg_kt, kt, beta_t),
+            Some(inv_d) => {
+                let h = delta.mul(inv_d).sqrt();
+                (
+                    kn.mul(h),
+                    beta_n.mul(h),
+                    neg_kt.mul(h),
+                    kt.mul(h),
+                    beta_t.mul(h),
+                )
+            }
+        };
         // Normal part, never attractive (positive_part: 0 unless f > 0)
         // unless the dashpot may pull; the friction limit on the
         // compression alone, as in the scalar law.
