@@ -27,13 +27,17 @@ particles:
   diameter: 0.06
   density: 1750
 material:
+  # Silbert et al.'s Hertzian law, as inputs/pebble-bed.yaml.
+  contact_law: hertzian
   # k_n = 2e5 m g / d (m g / d = 32.36 N/m for 1750 kg/m^3 graphite).
   stiffness: 6.472e6
-  # gamma_n = 50 sqrt(g/d) on a pair's reduced mass m/2 (the walls'
-  # damping differs: inputs/pebble-bed.yaml).
+  # gamma_n = gamma_t = 50 sqrt(g / d) on each contact's effective mass.
+  damping_rate: 639.3
+  # Required, but sets nothing: damping_rate gives the dashpot.
   restitution: 0.883
   # Their k_t = 2/7 k_n.
   tangential_stiffness_ratio: 0.2857142857142857
+  tangential_damping_ratio: 1.0
   friction: 0.5
   wall_friction: 0.5
 gravity: [0.0, 0.0, -9.81]

@@ -12,13 +12,13 @@
 # paper's set-up (Rycroft et al., PRE 73, 051306 (2006), as restated in
 # Powder Technol. 200, 1 (2010), Table 1(a)): k_n = 2e5 m g / d, k_t =
 # 2/7 k_n, gamma_n = gamma_t = 50 sqrt(g / d), mu = mu_w = 0.5, a step
-# of 1e-4 sqrt(d / g), in a Hertzian law that silo's Hookean one reads
-# without the factor sqrt(overlap / d). From memory, unchecked: the exit
+# of 1e-4 sqrt(d / g), in the Hertzian law of Silbert et al. (2001),
+# which silo states exactly (below). From memory, unchecked: the exit
 # pipe (orifice) 1 m across (16.7 pebble diameters).
 #
 # What the scaling keeps: the pebble (d = 6 cm), the contact law in their
-# units (so the overlaps, 5e-6 d under a pebble's weight, and the
-# collision's 50 steps), the 30-degree funnel and the orifice-to-pebble
+# units (so the overlaps, 2.9e-4 d under a pebble's weight, and the
+# collisions' length in steps), the 30-degree funnel and the orifice-to-pebble
 # ratio (radius 0.5 m = 8.3 d). What it changes: the cylinder's radius,
 # 1.0 m (16.7 d) instead of 1.75 m (29.2 d), so the orifice spans half
 # the vessel instead of 2/7 of it and the funnel is 0.29 m high instead
@@ -42,28 +42,34 @@ particles:
   # value of k_n (m = 0.1979 kg, m g / d = 32.36 N/m).
   density: 1750
 material:
+  # Silbert et al.'s Hertzian law: every term of the contact force times
+  # sqrt(overlap / d) (docs/input.md), so k_n below is the stiffness at
+  # an overlap of one diameter, and a pebble's weight alone presses it
+  # 2.9e-4 d into the floor.
+  contact_law: hertzian
   # k_n = 2e5 m g / d = 2e5 x 32.36 N/m.
   stiffness: 6.472e6
-  # gamma_n = 50 sqrt(g/d) acts on the reduced mass m/2 of a pair:
-  # damping ratio 50 / (2 sqrt(4e5)) = 0.0395, restitution
-  # exp(-pi 0.0395 / sqrt(1 - 0.0395^2)) = 0.883. silo derives both the
-  # pair and the wall damping from this one restitution with the wall's
-  # m_eff = m, which gives the wall contact the pairs' damping ratio; in
-  # their law the same gamma_n on the wall's m_eff = m gives a damping
-  # ratio sqrt(2) larger (restitution 0.839 on the walls, not 0.883).
+  # gamma_n = 50 sqrt(g / d) = 639.3 1/s on each contact's effective mass
+  # (m / 2 a pair, m a wall). With the Hertzian factor a binary collision
+  # rebounds with e = 0.984 at 0.1 m/s and 0.974 at 1 m/s between pebbles,
+  # 0.975 and 0.961 on a wall (docs/pebble-bed.md): far less dissipative
+  # than the Hookean reading of the same numbers (e = 0.883).
+  damping_rate: 639.3
+  # Required, but sets nothing: damping_rate gives the dashpot.
   restitution: 0.883
   # Their k_t = 2/7 k_n, given as the ratio (poisson_ratio then sets
-  # nothing). silo damps the tangential spring with the normal's damping
-  # ratio, sqrt(2/7) of their gamma_t = gamma_n.
+  # nothing), and gamma_t = gamma_n.
   tangential_stiffness_ratio: 0.2857142857142857
+  tangential_damping_ratio: 1.0
   friction: 0.5
   # The companion's walls have the pebbles' friction; the paper's
   # wall-friction study changes it: `--set material.wall_friction=...`.
   wall_friction: 0.5
 gravity: [0.0, 0.0, -9.81]
 time:
-  # 1e-4 sqrt(d / g) = 7.82e-6 s; a pair's collision lasts 3.89e-4 s,
-  # 50 steps.
+  # 1e-4 sqrt(d / g) = 7.82e-6 s. A Hertzian collision is shorter the
+  # faster it is: between pebbles it lasts 2.2e-3 s (278 steps) at 0.1
+  # m/s and 1.1e-3 s (140 steps) at 3 m/s.
   dt: 7.8e-6
   # Five turnovers of the bed at the drain rate below (4e4 pebbles at
   # 1000/s: one pass every 40 s on average).
@@ -74,8 +80,8 @@ packing:
   # random packing, where a random cloud (at most 0.4) would fall 5 m.
   start: lattice
   fill_fraction: 0.45
-  # Only the packed rest state matters: 8 steps a collision, under half
-  # the stability bound.
+  # Only the packed rest state matters: 22 steps a collision at 3 m/s,
+  # far under the stability bound.
   dt: 5.0e-5
   max_time: 20.0
   # As inputs/pebble-bed-small.yaml (the same pebbles): the paper bed's
