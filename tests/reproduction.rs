@@ -2,7 +2,8 @@
 //! docs/reproduction/data, run through `silo-tools compare` with the
 //! committed options, give docs/reproduction/data/summary.json, through the
 //! declared pipeline declared.json (every verdict of docs/reproduction.md),
-//! through `silo-tools sensitivity` sensitivity.json, and those
+//! through `silo-tools sensitivity` sensitivity.json, the branches' under
+//! data/causes/CASE through the causes pipeline CASE/score.json, and those
 //! under docs/accuracy/data, through `silo-tools steps`, give
 //! docs/accuracy/data/steps.json (numbers to a relative 1e-9: the FFT's
 //! rounding may differ between CPUs).
@@ -136,6 +137,24 @@ fn the_committed_logs_reproduce_the_sensitivity_map() {
         "sensitivity",
         "sensitivity",
     );
+}
+
+/// The causes' scores of docs/reproduction.md ("What makes the slow flow
+/// intermittent"): each scored case's folder, its two rates' logs through
+/// the declared causes pipeline.
+#[test]
+fn the_committed_branch_logs_reproduce_the_causes_scores() {
+    let root = data("docs/reproduction/data/causes");
+    let mut cases: Vec<PathBuf> = std::fs::read_dir(&root)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.join("score.json").exists())
+        .collect();
+    cases.sort();
+    assert!(!cases.is_empty(), "no scored case under {}", root.display());
+    for case in &cases {
+        recomputes(case, "compare", "score");
+    }
 }
 
 /// The speed-against-error table of docs/accuracy.md.

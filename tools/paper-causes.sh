@@ -97,6 +97,10 @@ cpu=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')
 one_case() {
   local dir=$1 bed=$2 start
   shift 2
+  # A case already at UNTIL is left as it is (and its wall.txt too).
+  if [ -f "$dir/log.csv" ] && awk -F, -v u="$UNTIL" 'END { exit !($1 + 0 >= u - 1e-9) }' "$dir/log.csv"; then
+    return 0
+  fi
   start=$(date +%s)
   if [ -f "$dir/checkpoint.h5" ]; then
     "$BIN" --threads 1 run --restart "$dir/checkpoint.h5" -o "$dir" --until "$UNTIL"
