@@ -51,6 +51,9 @@ packing:
   # by about 3 m, where a random cloud would fall 15 m.
   start: lattice
   fill_fraction: 0.45
+  # The drag while settling that inputs/pebble-bed.yaml needs, and that
+  # packed the core under the Hookean law (docs/pebble-bed.md).
+  drag_time: 0.3
   dt: 5.0e-5
   max_time: 30.0
   rest_mean_speed: 2.2e-4

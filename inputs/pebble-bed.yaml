@@ -80,6 +80,12 @@ packing:
   # random packing, where a random cloud (at most 0.4) would fall 5 m.
   start: lattice
   fill_fraction: 0.45
+  # A background drag while settling (none in production): the Hertzian
+  # collisions rebound with e near 0.98, and without it the bed rings,
+  # its mean speed at 3e-3 m/s 4 s in and falling by e in about 5 s, with
+  # surface pebbles hopping on it at 0.3 m/s; with it the bed is at rest
+  # after 2.35 s simulated, 4.3 minutes on one core (docs/pebble-bed.md).
+  drag_time: 0.3
   # Only the packed rest state matters: 22 steps a collision at 3 m/s,
   # far under the stability bound.
   dt: 5.0e-5
