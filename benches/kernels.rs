@@ -1,6 +1,6 @@
 //! Criterion benches of the step's kernels on a small packed bed (400
 //! spheres, packed once outside the timing): a whole step, the force
-//! evaluation alone, a neighbour rebuild, and the log row's exact sums
+//! evaluation alone (Hookean and Hertzian), a neighbour rebuild, and the log row's exact sums
 //! (at a large step a 1 ms row comes every few steps, so its cost is a
 //! share of the loop, not a rounding error).
 
@@ -57,6 +57,19 @@ fn kernels(c: &mut Criterion) {
     });
     let mut sim = fresh();
     c.bench_function("forces: pairs + walls + sums", |b| {
+        b.iter_custom(|n| on_one_thread(&pool, n, || sim.evaluate_forces(black_box(0.0))))
+    });
+    // The same bed under the Hertzian law (`material.contact_law`): one
+    // more square root a contact; the ratio to the line above is its cost.
+    let mut hertz_cfg = cfg.clone();
+    hertz_cfg.material.contact_law = silo::config::ContactLaw::Hertzian;
+    let mut sim = Simulation::resume(
+        &hertz_cfg,
+        Phase::Production,
+        packed.scene().clone(),
+        packed.snapshot(),
+    );
+    c.bench_function("forces: pairs + walls + sums, Hertzian law", |b| {
         b.iter_custom(|n| on_one_thread(&pool, n, || sim.evaluate_forces(black_box(0.0))))
     });
     let mut sim = fresh();
