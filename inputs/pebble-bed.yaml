@@ -13,8 +13,8 @@
 # Powder Technol. 200, 1 (2010), Table 1(a)): k_n = 2e5 m g / d, k_t =
 # 2/7 k_n, gamma_n = gamma_t = 50 sqrt(g / d), mu = mu_w = 0.5, a step
 # of 1e-4 sqrt(d / g), in the Hertzian law of Silbert et al. (2001),
-# which silo states exactly (below). From memory, unchecked: the exit
-# pipe (orifice) 1 m across (16.7 pebble diameters).
+# which silo states as the papers write it (below). From memory,
+# unchecked: the exit pipe (orifice) 1 m across (16.7 pebble diameters).
 #
 # What the scaling keeps: the pebble (d = 6 cm), the contact law in their
 # units (so the overlaps, 2.9e-4 d under a pebble's weight, and the

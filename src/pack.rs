@@ -13,7 +13,7 @@ use crate::io::Checkpoint;
 use crate::math::{Real, Vec3};
 use crate::neighbor::CellGrid;
 use crate::particles::Particles;
-use crate::scene::{disk_point, Shape, WallFeature};
+use crate::scene::{disk_point, Scene, Shape, WallFeature};
 use crate::state::State;
 use crate::step::{Instability, Phase, Simulation};
 use rand::{RngExt, SeedableRng};
@@ -309,31 +309,64 @@ pub fn settle(
             return Err(PackError::Failed(format!(
                 "the bed did not come to rest within packing.max_time = {} s (mean speed {mean:.3e} m/s, max {max:.3e} m/s; {})",
                 pk.max_time,
-                fastest(&bed.whole_state())
+                fastest(
+                    &bed.whole_state(),
+                    bed.scene(),
+                    bed.kind().radius,
+                    pk.rest_max_speed
+                )
             )));
         }
     }
 }
 
-/// The fastest sphere of `state`, where it is, and its contacts: what
-/// keeps a bed from rest (a rattler in a cage, one on the surface, or one
-/// at a wall's edge).
-fn fastest(state: &State) -> String {
+/// Spheres checked for contacts by `fastest`, the fastest first: each
+/// check visits every sphere of the bed.
+const FASTEST_CHECKED: usize = 200;
+
+/// The fastest sphere of `state` (in `scene`, radius `r`), where it is,
+/// and what it touches, and of the spheres faster than `limit` (the rest
+/// test's largest speed), how many of the fastest `FASTEST_CHECKED`
+/// touch nothing: what keeps a bed from rest (a rattler in a cage, a
+/// sphere hopping on the surface of a ringing bed, one at a wall's edge).
+/// Contacts are found from the positions (a frictionless contact keeps
+/// no spring to list it by).
+fn fastest(state: &State, scene: &Scene, r: Real, limit: Real) -> String {
     let p = &state.particles;
-    let Some(k) = (0..p.len()).max_by(|&a, &b| p.vel[a].norm().total_cmp(&p.vel[b].norm())) else {
+    let speed = |k: usize| p.vel[k].norm();
+    let mut fast: Vec<usize> = (0..p.len()).filter(|&k| speed(k) > limit).collect();
+    fast.sort_by(|&a, &b| speed(b).total_cmp(&speed(a)));
+    let Some(k) = (0..p.len()).max_by(|&a, &b| speed(a).total_cmp(&speed(b))) else {
         return "no spheres".to_owned();
     };
-    let (id, x) = (p.id[k], p.pos[k]);
-    let h = &state.history;
-    let pairs = h.pairs.iter().filter(|e| e.0 == id || e.1 == id).count();
-    let walls = h.walls.iter().filter(|e| e.0 == id).count();
+    let touches = |k: usize| {
+        let x = p.pos[k];
+        let pairs = (0..p.len())
+            .filter(|&j| j != k && (p.pos[j] - x).norm_squared() < 4.0 * r * r)
+            .count();
+        let walls = scene
+            .features
+            .iter()
+            .filter(|&&f| scene.touch(f, &x, r).is_some())
+            .count();
+        (pairs, walls)
+    };
+    let (pairs, walls) = touches(k);
+    let checked = fast.len().min(FASTEST_CHECKED);
+    let free = fast[..checked]
+        .iter()
+        .filter(|&&k| touches(k) == (0, 0))
+        .count();
+    let x = p.pos[k];
     format!(
-        "the fastest, id {id}, at {:.3e} m/s at (x, y, z) = ({:.4}, {:.4}, {:.4}) m, r = {:.4} m from the z axis, with {pairs} sphere and {walls} wall contacts",
-        p.vel[k].norm(),
+        "the fastest, id {}, at {:.3e} m/s at (x, y, z) = ({:.4}, {:.4}, {:.4}) m, r = {:.4} m from the z axis, touching {pairs} spheres and {walls} walls; {} spheres above packing.rest_max_speed = {limit} m/s, {free} of the {checked} fastest touching nothing",
+        p.id[k],
+        speed(k),
         x.x,
         x.y,
         x.z,
-        (x.x * x.x + x.y * x.y).sqrt()
+        (x.x * x.x + x.y * x.y).sqrt(),
+        fast.len()
     )
 }
 

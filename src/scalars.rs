@@ -35,7 +35,8 @@ pub struct Diagnostics {
     /// Gravitational potential energy relative to the origin, J.
     pub potential: Real,
     /// Energy stored in the normal springs, sum of 1/2 k_n delta^2, J: the
-    /// potential of the linear spring. What a contact that the no-attraction
+    /// potential of the linear spring (Hertzian: 2/5 k_n sqrt(delta / d)
+    /// delta^2). What a contact that the no-attraction
     /// rule ends at delta > 0 still holds is lost as it opens (the total
     /// falls), never returned.
     pub elastic_normal: Real,
@@ -79,6 +80,11 @@ impl Diagnostics {
     /// the tangential part counts only what the springs can give back, so
     /// the slip rule's resets add nothing to it either (tests/energy.rs).
     /// Beyond that it moves only by velocity Verlet's O(dt^2) error.
+    /// Hertzian with friction, the tangential stiffness k_t sqrt(delta / d)
+    /// changes with the overlap, so a sticking spring's 1/2 k_t |xi|^2 is no
+    /// potential: it grows as the contact is pressed, without work, and the
+    /// sum may rise by that (the frictionless sum is conserved,
+    /// tests/energy.rs).
     pub fn total_energy(&self) -> Real {
         self.ke_trans + self.ke_rot + self.potential + self.elastic_normal + self.elastic_tangential
     }

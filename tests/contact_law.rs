@@ -562,3 +562,94 @@ fn a_hertzian_sphere_rests_at_the_hertzian_overlap() {
         "{overlap} vs {expected}"
     );
 }
+
+/// The Hertzian law's time-step bound (`config::stability_bound`): the law
+/// linearised at the overlap limit f d, h = sqrt(f). Normal mode:
+/// stiffness 3/2 h k_n on a pair's m / 2, dashpot h beta_n; tangential:
+/// h k_t on m / 7 with spin, dashpot h beta_t; a sphere at a wall: h k_t on
+/// m / 3.5, the mode that binds when only the walls have friction. Each
+/// against Verlet's bound 2 / w (sqrt(1 + z^2) - z), z the mode's damping
+/// ratio on the pair's m / 2 (the convention of the Hookean bound).
+#[test]
+fn the_hertzian_time_step_bound_is_the_law_linearised_at_the_overlap_limit() {
+    use silo::config::stability_bound;
+    let verlet = |w2: f64, z: f64| 2.0 / w2.sqrt() * ((1.0 + z * z).sqrt() - z);
+    for (sets, mode) in [
+        (vec!["material.friction=0"], "normal particle-particle"),
+        (vec![], "tangential particle-particle"),
+        (
+            vec!["material.friction=0", "material.wall_friction=0.3"],
+            "tangential particle-wall",
+        ),
+    ] {
+        let mut sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        sets.push("material.contact_law=hertzian".into());
+        sets.push("material.restitution=0.5".into());
+        let cfg = silo::config::Config::from_yaml_with(
+            &box_config(0.1, 0.3, 0.3, 0.9, 0.3, [0.0; 3], 2).to_yaml(),
+            &sets,
+        )
+        .unwrap();
+        let b = stability_bound(&cfg);
+        let (m, f) = (cfg.mass(), cfg.output.max_overlap_fraction);
+        let h = f.sqrt();
+        let pair = cfg.contact_params(0.3, 0.5 * m);
+        let (kn, kt) = (pair.kn, pair.kt);
+        let (bn, bt) = (pair.beta_n, pair.beta_t);
+        let expected = match mode {
+            "normal particle-particle" => {
+                let k = 1.5 * h * kn;
+                verlet(k / (0.5 * m), h * bn / (2.0 * (0.5 * m * k).sqrt()))
+            }
+            "tangential particle-particle" => {
+                let k = h * kt;
+                verlet(7.0 * k / m, h * bt / (2.0 * (0.5 * m * k).sqrt()))
+            }
+            _ => {
+                let k = h * kt;
+                verlet(3.5 * k / m, h * bt / (2.0 * (0.5 * m * k).sqrt()))
+            }
+        };
+        println!(
+            "{mode}: bound {:.6e} s, expected {expected:.6e} s",
+            b.dt_max
+        );
+        assert_eq!(b.mode, mode);
+        assert!(
+            (b.dt_max / expected - 1.0).abs() < 1e-12,
+            "{mode}: {} vs {expected}",
+            b.dt_max
+        );
+        // The collision quoted: undamped, reaching the overlap limit.
+        let c = silo::contact::analytic::hertz_at_overlap(kn, 2.0 * R, 0.5 * m, f * 2.0 * R);
+        assert!((b.collision_time_pp / c.contact_time - 1.0).abs() < 1e-12);
+        // Its speed puts the deepest overlap of `hertz_head_on` at the limit.
+        let back = hertz_head_on(kn, 2.0 * R, 0.5 * m, c.speed).max_overlap;
+        assert!((back / (f * 2.0 * R) - 1.0).abs() < 1e-12, "{back}");
+    }
+}
+
+/// The rest-sag check of the input follows the law: k_n such that m g /
+/// (k_n d) = 0.05 passes as Hookean (a sag of 0.05 d) and is refused as
+/// Hertzian, whose sag (0.05)^(2/3) d = 0.136 d is above the overlap
+/// limit 0.1 d.
+#[test]
+fn the_rest_sag_check_follows_the_contact_law() {
+    let base = box_config(0.1, 0.3, 0.3, 0.9, 0.3, [0.0, 0.0, -9.81], 2);
+    let k = base.mass() * 9.81 / (0.05 * 2.0 * R);
+    let with = |law: &str| {
+        silo::config::Config::from_yaml_with(
+            &base.to_yaml(),
+            &[
+                format!("material.stiffness={k}"),
+                format!("material.contact_law={law}"),
+            ],
+        )
+    };
+    assert!(with("hookean").is_ok());
+    let e = with("hertzian").unwrap_err().to_string();
+    assert!(
+        e.starts_with("particles.density") && e.contains("0.1357"),
+        "{e}"
+    );
+}

@@ -227,7 +227,8 @@ fn a_drag_while_settling_caps_a_free_fall_at_g_tau() {
     assert!(
         e.contains("packing.max_time = 0.3 s")
             && e.contains("the fastest, id 0, at 4.77")
-            && e.contains("r = 0.0632 m from the z axis, with 0 sphere and 0 wall contacts"),
+            && e.contains("r = 0.0632 m from the z axis, touching 0 spheres and 0 walls")
+            && e.contains("1 spheres above packing.rest_max_speed = 0.01 m/s, 1 of the 1 fastest touching nothing"),
         "{e}"
     );
     let steps = sim.steps_taken();

@@ -48,20 +48,28 @@ pub fn stability_bound(cfg: &Config) -> StabilityBound {
         (Some(_), _) => pp.damping_ratio(),
         (None, Some(_)) => pw.damping_ratio(),
     };
-    // Hertzian: the stiffness and the damping at the overlap limit.
-    let (kn, kt) = match mat.contact_law {
-        ContactLaw::Hookean => (kn, kt),
+    // Hertzian: the stiffness and the damping at the overlap limit, h =
+    // sqrt(f): the normal mode's stiffness is 3/2 h k_n and its damping
+    // ratio h beta / (2 sqrt(m 3/2 h k_n)), the tangential's h k_t and
+    // sqrt(h) times its Hookean ratio.
+    let (kn, kt, zeta_t) = match mat.contact_law {
+        ContactLaw::Hookean => (kn, kt, zeta),
         ContactLaw::Hertzian => {
             let h = cfg.output.max_overlap_fraction.sqrt();
-            zeta *= h / (1.5 * h).sqrt();
-            (1.5 * h * kn, h * kt)
+            let zeta_t = zeta * h.sqrt();
+            zeta *= (h / 1.5).sqrt();
+            (1.5 * h * kn, h * kt, zeta_t)
         }
     };
     // beta_t set apart from the normal's ratio: the tangential mode's
     // damping ratio is (beta_t / beta_n) / sqrt(k_t / k_n) of the normal's.
+    // (The tangential modes take the normal's damping ratio; on the
+    // contact point's lighter effective mass theirs is larger, by sqrt(3.5)
+    // with spin, so their bound is a few per cent high at e = 0.9; the
+    // settled paper bed ran stably at 1.18 times it, docs/accuracy.md.)
     let zeta_t = match mat.tangential_damping_ratio {
-        None => zeta,
-        Some(r) => zeta * r / cfg.tangential_ratio().sqrt(),
+        None => zeta_t,
+        Some(r) => zeta_t * r / cfg.tangential_ratio().sqrt(),
     };
     let rot = if cfg.particles.lock_rotation {
         1.0
@@ -75,6 +83,12 @@ pub fn stability_bound(cfg: &Config) -> StabilityBound {
             "tangential particle-particle",
             bound(2.0 * rot * kt / m, zeta_t),
         ));
+    }
+    // A sphere's own tangential mode at a wall, 1/m + r^2/I = 3.5/m with
+    // spin: softer than the pairs', it sets the bound only when the
+    // spheres are frictionless and the walls are not.
+    if cfg.wall_friction() > 0.0 {
+        modes.push(("tangential particle-wall", bound(rot * kt / m, zeta_t)));
     }
     let (mode, dt_max) = modes
         .into_iter()

@@ -191,6 +191,7 @@ impl ContactParams {
     /// a Hertzian collision's depends on the speed:
     /// `analytic::hertz_head_on`).
     pub fn collision_time(&self) -> Real {
+        debug_assert!(self.hertz.is_none(), "a Hookean collision time");
         let w0 = (self.kn / self.m_eff).sqrt();
         let zeta = self.beta_n / (2.0 * (self.m_eff * self.kn).sqrt());
         std::f64::consts::PI / (w0 * (1.0 - zeta * zeta).sqrt())
