@@ -33,8 +33,6 @@ material:
   stiffness: 6.472e6
   # gamma_n = gamma_t = 50 sqrt(g / d) on each contact's effective mass.
   damping_rate: 639.3
-  # Required, but sets nothing: damping_rate gives the dashpot.
-  restitution: 0.883
   # Their k_t = 2/7 k_n.
   tangential_stiffness_ratio: 0.2857142857142857
   tangential_damping_ratio: 1.0

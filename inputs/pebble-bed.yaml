@@ -55,8 +55,6 @@ material:
   # 0.975 and 0.961 on a wall (docs/pebble-bed.md): far less dissipative
   # than the Hookean reading of the same numbers (e = 0.883).
   damping_rate: 639.3
-  # Required, but sets nothing: damping_rate gives the dashpot.
-  restitution: 0.883
   # Their k_t = 2/7 k_n, given as the ratio (poisson_ratio then sets
   # nothing), and gamma_t = gamma_n.
   tangential_stiffness_ratio: 0.2857142857142857

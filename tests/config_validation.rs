@@ -70,7 +70,7 @@ fn paper_input_has_table_1_values() {
             c.material.restitution,
             c.material.stiffness
         ),
-        (0.3, 0.9, 1e4)
+        (0.3, Some(0.9), 1e4)
     );
     assert_eq!(
         (c.material.poisson_ratio, c.time.dt, c.time.end_time),
@@ -106,6 +106,25 @@ fn missing_and_bad_numbers_name_the_field() {
     assert!(e.contains("missing field `dt`"), "{e}");
     let e = refused(&GOOD.replace("friction: 0.3}", "friction: -0.1}"));
     assert!(e.starts_with("material.friction"), "{e}");
+}
+
+/// `material.restitution` may be left out only where another field sets
+/// the dashpot, and is then not stored.
+#[test]
+fn a_restitution_is_required_unless_another_field_sets_the_dashpot() {
+    let without = GOOD.replace("restitution: 0.9, ", "");
+    let e = refused(&without);
+    assert!(
+        e.starts_with("material.restitution: is required unless material.damping_rate"),
+        "{e}"
+    );
+    for field in ["damping_rate: 100", "damping_coefficient: 0.3"] {
+        let cfg = Config::from_yaml(
+            &without.replace("friction: 0.3}", &format!("friction: 0.3, {field}}}")),
+        )
+        .unwrap_or_else(|e| panic!("{field}: {e}"));
+        assert!(!cfg.to_yaml().contains("restitution"), "{field}");
+    }
 }
 
 #[test]

@@ -393,7 +393,10 @@ pub struct Material {
     pub stiffness: f64,
     /// Normal restitution coefficient e in (0, 1]; sets the damping
     /// beta_n = 2 gamma sqrt(m_eff k_n), gamma = -ln e / sqrt(pi^2 + ln^2 e).
-    pub restitution: f64,
+    /// Required unless `damping_coefficient` or `damping_rate` sets the
+    /// dashpot (then, if given, it sets nothing).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub restitution: Option<f64>,
     /// Poisson ratio nu, sets k_t = 2 (1 - nu) / (2 - nu) k_n. Default 0.3.
     #[serde(default = "default_poisson")]
     pub poisson_ratio: f64,
@@ -837,7 +840,7 @@ impl Config {
         let damping = match (m.damping_coefficient, m.damping_rate) {
             (Some(eta), _) => Damping::Coefficient(eta),
             (None, Some(gamma)) => Damping::Rate(gamma),
-            (None, None) => Damping::Restitution(m.restitution),
+            (None, None) => Damping::Restitution(m.restitution.expect("validated: a restitution")),
         };
         let mut law = ContactParams::with(
             m.stiffness,

@@ -44,7 +44,7 @@ pub fn stability_bound(cfg: &Config) -> StabilityBound {
     // restitution; from eta a pair's is larger, from a rate a wall's):
     // from the restitution as written, or the coefficients'.
     let mut zeta = match (mat.damping_coefficient, mat.damping_rate) {
-        (None, None) => damping_ratio(mat.restitution),
+        (None, None) => damping_ratio(mat.restitution.expect("validated: a restitution")),
         (Some(_), _) => pp.damping_ratio(),
         (None, Some(_)) => pw.damping_ratio(),
     };
@@ -182,11 +182,20 @@ impl Config {
         }
         let m = &self.material;
         positive("material.stiffness", m.stiffness)?;
-        if !(m.restitution.is_finite() && m.restitution > 0.0 && m.restitution <= 1.0) {
-            return Err(ConfigError::new(
-                "material.restitution",
-                format!("must be in (0, 1], got {}", num(m.restitution)),
-            ));
+        match m.restitution {
+            Some(e) if !(e.is_finite() && e > 0.0 && e <= 1.0) => {
+                return Err(ConfigError::new(
+                    "material.restitution",
+                    format!("must be in (0, 1], got {}", num(e)),
+                ));
+            }
+            None if m.damping_coefficient.is_none() && m.damping_rate.is_none() => {
+                return Err(ConfigError::new(
+                    "material.restitution",
+                    "is required unless material.damping_rate or material.damping_coefficient sets the dashpot",
+                ));
+            }
+            _ => {}
         }
         if !(m.poisson_ratio.is_finite() && (0.0..0.5).contains(&m.poisson_ratio)) {
             return Err(ConfigError::new(
