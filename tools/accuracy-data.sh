@@ -33,7 +33,7 @@ ARGS=("$@")
 [ ${#ARGS[@]} -gt 0 ] || ARGS=(--from 100 --fmax 9)
 command -v xz >/dev/null || { echo "needs xz (apt-get install xz-utils)" >&2; exit 1; }
 DATA=docs/accuracy/data
-finished() { [ -f "$1" ] && awk -F, -v u="$UNTIL" 'END { exit !($1 + 0 >= u - 1e-9) }' "$1"; }
+finished() { log_reaches "$1" "$UNTIL"; }
 sources=()
 for ref in "$REF"/r*-log.csv.xz; do
   [ -f "$ref" ] || continue

@@ -17,6 +17,7 @@
 # compare_cases OUT LABELS LOGS...: `silo-tools compare` of the logs with
 #   those labels (comma separated) over $FROM..$UNTIL, into OUT/compare.txt
 #   (also printed) and OUT/compare.json.
+# log_reaches LOG T: the log exists and its last row is at T s or later.
 
 silo_binaries() {
   if [ -z "${BIN:-}" ]; then
@@ -57,6 +58,10 @@ compare_cases() {
   shift 2
   "$TOOLS" compare "$@" --labels "$labels" --from "$FROM" --to "$UNTIL" | tee "$out/compare.txt"
   "$TOOLS" compare "$@" --labels "$labels" --from "$FROM" --to "$UNTIL" --json > "$out/compare.json"
+}
+
+log_reaches() {
+  [ -f "$1" ] && awk -F, -v u="$2" 'END { exit !($1 + 0 >= u - 1e-9) }' "$1"
 }
 
 log_columns() {

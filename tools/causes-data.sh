@@ -28,7 +28,7 @@ COLUMNS=t,mean_force,mean_speed,contacts_pp,contacts_wall,max_overlap_d,removed,
 SCORE=(--pipeline inputs/causes-pipeline.yaml --reference inputs/paper-reference.yaml)
 DATA=docs/reproduction/data/causes
 command -v xz >/dev/null || { echo "needs xz (apt-get install xz-utils)" >&2; exit 1; }
-finished() { [ -f "$1" ] && awk -F, -v u="$UNTIL" 'END { exit !($1 + 0 >= u - 1e-9) }' "$1"; }
+finished() { log_reaches "$1" "$UNTIL"; }
 cases=("$@")
 if [ ${#cases[@]} -eq 0 ]; then
   for d in "$OUT"/*-r600; do

@@ -98,7 +98,7 @@ one_case() {
   local dir=$1 bed=$2 start
   shift 2
   # A case already at UNTIL is left as it is (and its wall.txt too).
-  if [ -f "$dir/log.csv" ] && awk -F, -v u="$UNTIL" 'END { exit !($1 + 0 >= u - 1e-9) }' "$dir/log.csv"; then
+  if log_reaches "$dir/log.csv" "$UNTIL"; then
     return 0
   fi
   start=$(date +%s)

@@ -209,21 +209,6 @@ impl Config {
         }
         if let Some(eta) = m.damping_coefficient {
             non_negative("material.damping_coefficient", eta)?;
-            // An overdamped pair never bounces and has no collision time
-            // (the closed form and the time-step bound assume an
-            // oscillation): eta must stay below the critical damping of
-            // the lightest contact, 2 sqrt(m_eff k_n) with m_eff = m / 2.
-            let critical = 2.0 * (0.5 * self.mass() * m.stiffness).sqrt();
-            if eta >= critical {
-                return Err(ConfigError::new(
-                    "material.damping_coefficient",
-                    format!(
-                        "{} N s/m overdamps a particle-particle contact: it must be below the critical damping 2 sqrt(m_eff k_n) = {} N s/m (m_eff = m / 2)",
-                        num(eta),
-                        num(critical)
-                    ),
-                ));
-            }
         }
         if let Some(ratio) = m.tangential_stiffness_ratio {
             positive("material.tangential_stiffness_ratio", ratio)?;
@@ -236,20 +221,8 @@ impl Config {
                     "and material.damping_coefficient both set the normal dashpot: give one",
                 ));
             }
-            // The wall contact, m_eff = m, is the most damped: gamma_n m
-            // must stay below its critical damping 2 sqrt(m k_n).
-            let critical = 2.0 * (m.stiffness / self.mass()).sqrt();
-            if gamma >= critical {
-                return Err(ConfigError::new(
-                    "material.damping_rate",
-                    format!(
-                        "{} 1/s overdamps a particle-wall contact: it must be below the critical rate 2 sqrt(k_n / m) = {} 1/s",
-                        num(gamma),
-                        num(critical)
-                    ),
-                ));
-            }
         }
+        self.check_overdamping()?;
         if let Some(ratio) = m.tangential_damping_ratio {
             non_negative("material.tangential_damping_ratio", ratio)?;
         }
@@ -410,6 +383,37 @@ impl Config {
                         bound.mode,
                         m.stiffness,
                         self.mass()
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// A dashpot set by `material.damping_coefficient` (N s/m) or
+    /// `damping_rate` (1/s) must leave every contact, a pair's (m_eff =
+    /// m / 2) and a wall's (m), a damping ratio below 1: an overdamped
+    /// contact never bounces and has no collision time (the closed form
+    /// and the time-step bound assume an oscillation). From eta a pair is
+    /// the more damped, from a rate a wall; a restitution gives both the
+    /// same ratio, below 1.
+    fn check_overdamping(&self) -> Result<(), ConfigError> {
+        let m = &self.material;
+        let (field, value, unit) = match (m.damping_coefficient, m.damping_rate) {
+            (Some(eta), _) => ("material.damping_coefficient", eta, "N s/m"),
+            (None, Some(gamma)) => ("material.damping_rate", gamma, "1/s"),
+            (None, None) => return Ok(()),
+        };
+        let mass = self.mass();
+        for (kind, m_eff) in [("particle-particle", 0.5 * mass), ("particle-wall", mass)] {
+            let zeta = self.contact_params(0.0, m_eff).damping_ratio();
+            if zeta >= 1.0 {
+                return Err(ConfigError::new(
+                    field,
+                    format!(
+                        "{} {unit} overdamps a {kind} contact: its damping ratio beta_n / (2 sqrt(m_eff k_n)) would be {zeta:.4}, at least 1 (m_eff = {:.4e} kg)",
+                        num(value),
+                        m_eff
                     ),
                 ));
             }
