@@ -174,6 +174,12 @@ pub fn time_steps_of(
 /// one's walls.
 pub fn bed_of(cfg: &Config, path: &std::path::Path) -> Result<Simulation, String> {
     let ck = crate::io::read_checkpoint(path).map_err(|e| e.to_string())?;
+    if ck.settling.is_some() {
+        return Err(format!(
+            "--bed {}: a pack still settling (not at rest): finish it with `silo pack --resume`",
+            path.display()
+        ));
+    }
     let stored = Config::from_yaml(&ck.config_yaml)
         .map_err(|e| format!("--bed {}: stored input: {e}", path.display()))?;
     let (a, b) = (&stored.particles, &cfg.particles);

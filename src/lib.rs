@@ -55,6 +55,7 @@ pub mod io;
 pub mod math;
 pub mod neighbor;
 pub mod pack;
+pub mod pack_keeper;
 pub mod particles;
 pub mod restart;
 pub mod run;

@@ -14,7 +14,7 @@ use crate::math::{Real, Vec3};
 use crate::neighbor::CellGrid;
 use crate::particles::Particles;
 use crate::scene::{disk_point, Scene, Shape, WallFeature};
-use crate::state::State;
+use crate::state::{Settling, State};
 use crate::step::{Instability, Phase, Simulation};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
@@ -206,10 +206,51 @@ pub fn pack(
     progress: impl FnMut(Real, Real, Real),
 ) -> Result<(Simulation, PackStats), PackError> {
     let wall0 = Instant::now();
-    let mut sim = start(cfg)?;
-    settle(cfg, &mut sim, progress)?;
-    let (time, steps) = (sim.time(), sim.steps_taken());
-    finish(cfg, sim.snapshot(), time, steps, wall0)
+    let sim = start(cfg)?;
+    let at = Settling::fresh(&sim, wall0);
+    settle_and_finish(cfg, sim, at, progress, &mut KeepNothing)?.packed()
+}
+
+/// What became of a pack that was allowed to stop (`settle_and_finish`).
+pub enum Outcome {
+    /// At rest: the bed handed over to production, and its statistics.
+    Packed(Box<Simulation>, PackStats),
+    /// Stopped before it came to rest (its keeper said so: a signal), at
+    /// this simulated time; the keeper has kept it.
+    Stopped(Real),
+}
+
+impl Outcome {
+    /// The packed bed; a stop is an error (for callers whose keeper never
+    /// stops).
+    pub fn packed(self) -> Result<(Simulation, PackStats), PackError> {
+        match self {
+            Outcome::Packed(bed, stats) => Ok((*bed, stats)),
+            Outcome::Stopped(t) => Err(PackError::Failed(format!(
+                "packing stopped at t = {t} s before the bed came to rest"
+            ))),
+        }
+    }
+}
+
+/// Settle `bed` from where `at` says it stands (`settle`), and hand the
+/// bed at rest over to production (`finish`), or report the stop. On a
+/// decomposed `bed` every rank gets the whole bed. Collective.
+pub fn settle_and_finish(
+    cfg: &Config,
+    mut bed: Simulation,
+    mut at: Settling,
+    progress: impl FnMut(Real, Real, Real),
+    keeper: &mut dyn Keeper,
+) -> Result<Outcome, PackError> {
+    if settle(cfg, &mut bed, &mut at, progress, keeper)? == Settled::Stopped {
+        return Ok(Outcome::Stopped(bed.time()));
+    }
+    let (time, steps) = (bed.time(), bed.steps_taken());
+    let state = bed.whole_state();
+    drop(bed);
+    let (sim, stats) = finish(cfg, state, time, steps, at.wall_time)?;
+    Ok(Outcome::Packed(Box::new(sim), stats))
 }
 
 /// `pack` on the ranks of `transport`: every rank places the same random
@@ -225,22 +266,24 @@ pub fn pack_on(
 ) -> Result<(Simulation, PackStats), String> {
     let wall0 = Instant::now();
     let mut cloud = start(cfg).map_err(|e| e.to_string())?;
+    let at = Settling::fresh(&cloud, wall0);
     cloud.decompose(transport, MARGIN_SKINS, None)?;
-    settle(cfg, &mut cloud, progress).map_err(|e| e.to_string())?;
-    let (time, steps) = (cloud.time(), cloud.steps_taken());
-    let bed = cloud.whole_state();
-    drop(cloud);
-    finish(cfg, bed, time, steps, wall0).map_err(|e| e.to_string())
+    settle_and_finish(cfg, cloud, at, progress, &mut KeepNothing)
+        .and_then(Outcome::packed)
+        .map_err(|e| e.to_string())
 }
 
-/// `silo pack` on the ranks of MPI_COMM_WORLD (`pack_on`), in the
-/// canonical order whatever the input says; every rank gets the bed and
-/// its statistics, with the input it was packed with.
+/// `silo pack` on the ranks of MPI_COMM_WORLD (`pack_on`): `kept` (`None`: a fresh cloud of `cfg`; `Some`: a kept pack,
+/// `resume`d) settled on the ranks of MPI_COMM_WORLD, in the canonical
+/// order whatever the input says, kept by `keeper`; every rank gets the
+/// outcome, with the input it was packed with. Collective.
 #[cfg(feature = "mpi")]
 pub fn pack_on_ranks(
     cfg: &Config,
+    kept: Option<KeptPack>,
     progress: impl FnMut(f64, f64, f64),
-) -> Result<(Config, Simulation, PackStats), String> {
+    keeper: &mut dyn Keeper,
+) -> Result<(Config, Outcome), String> {
     use crate::config::SumOrder;
     use crate::decomp::{mpi::MpiTransport, Transport};
     let transport = MpiTransport::world();
@@ -252,8 +295,10 @@ pub fn pack_on_ranks(
         );
     }
     cfg.sum_order = SumOrder::Canonical;
-    let (bed, stats) = pack_on(Box::new(transport), &cfg, progress)?;
-    Ok((cfg, bed, stats))
+    let (mut bed, at) = bed_to_settle(&cfg, kept)?;
+    bed.decompose(Box::new(transport), MARGIN_SKINS, None)?;
+    let outcome = settle_and_finish(&cfg, bed, at, progress, keeper).map_err(|e| e.to_string())?;
+    Ok((cfg, outcome))
 }
 
 /// The random cloud (or the lattice) at rest under the raised walls, at the
@@ -277,17 +322,72 @@ pub fn start(cfg: &Config) -> Result<Simulation, PackError> {
     ))
 }
 
-/// Step `bed` until it is at rest (`packing.rest_*` for `rest_hold_time`),
-/// or fail past `packing.max_time`. Every rank of a decomposed pack
-/// decides alike: the speeds are the whole bed's.
+impl Settling {
+    /// A pack about to settle `bed` (its packing walls), placed in the
+    /// wall time since `wall0`.
+    pub fn fresh(bed: &Simulation, wall0: Instant) -> Settling {
+        Settling {
+            top: bed.scene().top(),
+            rest_since: None,
+            wall_time: wall0.elapsed().as_secs_f64(),
+        }
+    }
+}
+
+/// How `settle` ended, when it did not fail.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Settled {
+    /// The rest test held for `packing.rest_hold_time`.
+    AtRest,
+    /// The keeper stopped it (a signal), having kept the state.
+    Stopped,
+}
+
+/// What a pack does with its state between two looks at the speeds
+/// (`settle`): `silo pack` keeps it in a settling checkpoint on a signal,
+/// at a wall-clock interval and when `packing.max_time` runs out
+/// (`crate::pack_keeper::FileKeeper`). On a decomposed bed both calls are collective.
+pub trait Keeper {
+    /// After each look: keep the state if that is due, and say whether to
+    /// stop here (true: the state has been kept).
+    fn look(&mut self, bed: &Simulation, at: &Settling) -> Result<bool, String>;
+    /// Keep the state now (the pack has run out of `packing.max_time`):
+    /// what the failure's message should add (where it went and how to go
+    /// on), or an empty string.
+    fn keep(&mut self, bed: &Simulation, at: &Settling) -> Result<String, String>;
+}
+
+/// Keeps nothing and never stops: a pack in memory (the bench, tests).
+pub struct KeepNothing;
+
+impl Keeper for KeepNothing {
+    fn look(&mut self, _: &Simulation, _: &Settling) -> Result<bool, String> {
+        Ok(false)
+    }
+
+    fn keep(&mut self, _: &Simulation, _: &Settling) -> Result<String, String> {
+        Ok(String::new())
+    }
+}
+
+/// Step `bed` from where `at` says it stands until it is at rest
+/// (`packing.rest_*` for `rest_hold_time`), or until `keeper` stops it;
+/// fail past `packing.max_time`, the state kept by `keeper`. `at` follows
+/// the bed (when it came under the rest speeds, the wall time). A state
+/// kept after a look and settled on from there gives the bits of a pack
+/// that never stopped: the looks fall every 0.01 s simulated from t = 0,
+/// and `at` holds all the loop carries from one to the next. Every rank
+/// of a decomposed pack decides alike: the speeds are the whole bed's.
 pub fn settle(
     cfg: &Config,
     bed: &mut Simulation,
+    at: &mut Settling,
     mut progress: impl FnMut(Real, Real, Real),
-) -> Result<(), PackError> {
+    keeper: &mut dyn Keeper,
+) -> Result<Settled, PackError> {
     let pk = &cfg.packing;
     let check_every = ((0.01 / pk.dt).round() as u64).max(1);
-    let mut rest_since: Option<Real> = None;
+    let (wall0, wall_before) = (Instant::now(), at.wall_time);
     loop {
         match pk.drag_time {
             None => bed.advance(check_every).map_err(PackError::Unstable)?,
@@ -296,27 +396,113 @@ pub fn settle(
         // The whole bed's speeds: every rank of a decomposed pack alike.
         let d = bed.whole_diagnostics();
         let (mean, max, t) = (d.mean_speed, d.max_speed, bed.time());
+        at.wall_time = wall_before + wall0.elapsed().as_secs_f64();
         progress(t, mean, max);
         if mean < pk.rest_mean_speed && max < pk.rest_max_speed {
-            let since = *rest_since.get_or_insert(t);
+            let since = *at.rest_since.get_or_insert(t);
             if t - since >= pk.rest_hold_time {
-                return Ok(());
+                return Ok(Settled::AtRest);
             }
         } else {
-            rest_since = None;
+            at.rest_since = None;
         }
         if t > pk.max_time {
+            let kept = keeper.keep(bed, at).map_err(PackError::Failed)?;
             return Err(PackError::Failed(format!(
-                "the bed did not come to rest within packing.max_time = {} s (mean speed {mean:.3e} m/s, max {max:.3e} m/s; {})",
+                "the bed did not come to rest within packing.max_time = {} s (mean speed {mean:.3e} m/s, max {max:.3e} m/s; {}){}",
                 pk.max_time,
                 fastest(
                     &bed.whole_state(),
                     bed.scene(),
                     bed.kind().radius,
                     pk.rest_max_speed
-                )
+                ),
+                if kept.is_empty() { String::new() } else { format!("; {kept}") }
             )));
         }
+        if keeper.look(bed, at).map_err(PackError::Failed)? {
+            return Ok(Settled::Stopped);
+        }
+    }
+}
+
+/// The pack kept in `ck` (a settling checkpoint), ready to settle on:
+/// its input, changed by `sets` (`FIELD=VALUE`), the bed where it
+/// stopped, in its packing walls, and where it stood. A resume may change
+/// what decides when the pack ends (packing.max_time, the rest test,
+/// packing.drag_time) and output.checkpoint_wall_interval; the rest made
+/// the state and is refused by name. Settled on with the input as it was,
+/// it gives the bits of the pack that never stopped.
+pub fn resume(ck: Checkpoint, sets: &[String]) -> Result<(Config, KeptPack), String> {
+    let Some(at) = ck.settling else {
+        let what = if ck.discharge.is_some() {
+            "a production checkpoint"
+        } else {
+            "a settled bed"
+        };
+        return Err(format!(
+            "{what}, not a pack still settling: `silo pack --resume` goes on with the OUT.settling.h5 a pack keeps when it stops before its bed is at rest (run on from a settled bed with `silo run --restart`)"
+        ));
+    };
+    let old = Config::from_yaml(&ck.config_yaml).map_err(|e| format!("stored input: {e}"))?;
+    let cfg = Config::from_yaml_with(&ck.config_yaml, sets).map_err(|e| e.to_string())?;
+    let mut same = cfg.clone();
+    let (p, q) = (&mut same.packing, &old.packing);
+    p.max_time = q.max_time;
+    p.rest_mean_speed = q.rest_mean_speed;
+    p.rest_max_speed = q.rest_max_speed;
+    p.rest_hold_time = q.rest_hold_time;
+    p.drag_time = q.drag_time;
+    same.output.checkpoint_wall_interval = old.output.checkpoint_wall_interval;
+    if same != old {
+        return Err(format!(
+            "--set {}: a kept pack may change only packing.max_time, packing.rest_mean_speed, packing.rest_max_speed, packing.rest_hold_time, packing.drag_time and output.checkpoint_wall_interval (the rest of the input made the state it holds)",
+            sets.join(" --set ")
+        ));
+    }
+    Ok((
+        cfg,
+        KeptPack {
+            state: ck.state,
+            at,
+        },
+    ))
+}
+
+/// What a pack of `cfg` settles: the random cloud or lattice placed anew
+/// (`start`), or the `kept` pack where it stopped.
+pub fn bed_to_settle(
+    cfg: &Config,
+    kept: Option<KeptPack>,
+) -> Result<(Simulation, Settling), String> {
+    match kept {
+        Some(k) => k.bed(cfg),
+        None => {
+            let wall0 = Instant::now();
+            let bed = start(cfg).map_err(|e| e.to_string())?;
+            let at = Settling::fresh(&bed, wall0);
+            Ok((bed, at))
+        }
+    }
+}
+
+/// A pack kept before it came to rest (`resume`): the state, and where
+/// the pack stood.
+pub struct KeptPack {
+    pub state: State,
+    pub at: Settling,
+}
+
+impl KeptPack {
+    /// The bed to settle on under `cfg` (the kept input, or the same with
+    /// the sums in the canonical order on ranks), in its packing walls.
+    pub fn bed(self, cfg: &Config) -> Result<(Simulation, Settling), String> {
+        let scene = cfg
+            .scene()
+            .map_err(|e| e.to_string())?
+            .with_top(self.at.top);
+        let bed = Simulation::resume(cfg, Phase::Packing, scene, self.state);
+        Ok((bed, self.at))
     }
 }
 
@@ -399,13 +585,14 @@ fn advance_with_drag(
 
 /// The settled bed `state` (after `time` s and `steps` steps of settling)
 /// handed over to the real walls, springs and forces as they are, at time
-/// and step zero, with its statistics; `wall0` is when packing started.
+/// and step zero, with its statistics; `wall_time`: the wall-clock seconds
+/// the pack took.
 pub fn finish(
     cfg: &Config,
     mut state: State,
     time: Real,
     steps: u64,
-    wall0: Instant,
+    wall_time: Real,
 ) -> Result<(Simulation, PackStats), PackError> {
     let scene = cfg.scene().map_err(PackError::Config)?;
     if let Some(k) = state.particles.pos.iter().position(|p| !scene.contains(p)) {
@@ -422,7 +609,7 @@ pub fn finish(
     let mut stats = bed_stats(&bed);
     stats.settle_time = time;
     stats.steps = steps;
-    stats.wall_time = wall0.elapsed().as_secs_f64();
+    stats.wall_time = wall_time;
     Ok((bed, stats))
 }
 
@@ -493,10 +680,9 @@ pub fn pack_tiled(
     progress: impl FnMut(Real, Real, Real),
 ) -> Result<(Simulation, PackStats), PackError> {
     let wall0 = Instant::now();
-    let mut sim = start_tiled(cfg, input, bed).map_err(PackError::Failed)?;
-    settle(cfg, &mut sim, progress)?;
-    let (time, steps) = (sim.time(), sim.steps_taken());
-    finish(cfg, sim.snapshot(), time, steps, wall0)
+    let sim = start_tiled(cfg, input, bed).map_err(PackError::Failed)?;
+    let at = Settling::fresh(&sim, wall0);
+    settle_and_finish(cfg, sim, at, progress, &mut KeepNothing)?.packed()
 }
 
 /// The settled bed of `bed` repeated through the depth of `cfg`, copy k
@@ -507,6 +693,12 @@ pub fn pack_tiled(
 /// count is an error naming the field.
 pub fn start_tiled(cfg: &Config, input: &Path, bed: &Path) -> Result<Simulation, String> {
     let ck = crate::io::read_checkpoint(bed).map_err(|e| e.to_string())?;
+    if ck.settling.is_some() {
+        return Err(format!(
+            "{}: a pack still settling (not at rest): finish it with `silo pack --resume`, then tile the settled bed",
+            bed.display()
+        ));
+    }
     if ck.discharge.is_some() {
         return Err(format!(
             "{}: a production checkpoint (its bed is recirculating): tile a settled bed, a `silo pack` or `silo import` checkpoint",

@@ -190,6 +190,12 @@ pub fn resume_with(
     sum_order: Option<SumOrder>,
     sets: &[String],
 ) -> Result<(Config, Simulation, Vec<&'static str>), String> {
+    if ck.settling.is_some() {
+        return Err(format!(
+            "a pack still settling (kept at t = {} s of packing, before its bed came to rest): finish it with `silo pack --resume`, then run from the settled bed",
+            ck.state.time
+        ));
+    }
     let mut cfg = Config::from_yaml(&ck.config_yaml).map_err(|e| format!("stored input: {e}"))?;
     let stored_rate = cfg.discharge.rate_per_min;
     let changed = if sets.is_empty() {

@@ -63,6 +63,22 @@ pub struct Pcg64Words {
     pub increment: u128,
 }
 
+/// Where a pack stands between two looks at its speeds (every 0.01 s
+/// simulated): what a settling checkpoint keeps beside the bed so that
+/// `silo pack --resume` goes on bit for bit, or after a signal, a crash
+/// or `packing.max_time`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settling {
+    /// Top of the walls the bed settles in, m: raised above the input's
+    /// for a random cloud (`pack::start`), the input's for a tiled bed.
+    pub top: Real,
+    /// When the bed came under the rest test's speeds, if it has stayed
+    /// under them since, s.
+    pub rest_since: Option<Real>,
+    /// Wall-clock time spent placing and settling so far, s.
+    pub wall_time: Real,
+}
+
 /// What the settled bed looks like (`silo pack`).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PackStats {

@@ -431,7 +431,7 @@ fn foreign_hdf5_files_and_other_schema_versions_are_refused() {
     assert_refused(
         &v99,
         IoErrorKind::Version,
-        &["version 99", "reads versions 1, 2"],
+        &["version 99", "reads versions 1, 2, 3"],
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -724,7 +724,7 @@ fn describe_summarises_checkpoints_and_frames_files() {
     let text = describe(&path).unwrap();
     println!("{text}");
     for w in [
-        "silo-checkpoint version 2",
+        "silo-checkpoint version 3",
         "particles         400",
         "particle-particle",
         "bulk fraction",

@@ -577,6 +577,53 @@ seed: 5
         }
     }
 
+    /// A pack on 2 ranks that runs out of packing.max_time keeps its bed
+    /// (rank 0 writes OUT.settling.h5); resumed on 3 ranks with more time,
+    /// it is the pack of one process, bit for bit.
+    #[test]
+    fn a_pack_kept_on_ranks_goes_on_on_other_ranks_to_the_pack_of_one_process() {
+        let d = dir("pack-kept-on-ranks");
+        let input = pack().with_file_name("small.yaml");
+        let one = checkpoint_at(pack());
+        let out = d.join("pack.h5");
+        let kept = d.join("pack.settling.h5");
+        let o = mpirun(2)
+            .arg("pack")
+            .arg(&input)
+            .arg("-o")
+            .arg(&out)
+            .args(["--set", "packing.max_time=0.05"])
+            .output()
+            .unwrap();
+        let text = format!(
+            "{}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(!o.status.success(), "{text}");
+        assert!(text.contains("is kept in"), "{text}");
+        let ck = checkpoint_at(&kept);
+        assert!(ck.settling.is_some(), "a settling checkpoint");
+        let text = ok(
+            mpirun(3)
+                .arg("pack")
+                .arg("--resume")
+                .arg(&kept)
+                .arg("-o")
+                .arg(&out)
+                .args(["--set", "packing.max_time=10"])
+                .output()
+                .unwrap(),
+            "the kept pack resumed on 3 ranks",
+        );
+        assert_eq!(text.matches("wrote ").count(), 1, "rank 0 writes: {text}");
+        assert!(!kept.exists(), "the kept state is removed: {text}");
+        let got = checkpoint_at(&out);
+        assert_same_bed(&one, &got, "a pack kept on 2 ranks, resumed on 3");
+        let (a, b) = (one.pack_stats.unwrap(), got.pack_stats.unwrap());
+        assert_eq!((a.settle_time, a.steps), (b.settle_time, b.steps));
+    }
+
     #[test]
     fn launches_that_cannot_work_get_a_clear_error() {
         let d = dir("refused");

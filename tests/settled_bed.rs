@@ -219,7 +219,14 @@ fn a_drag_while_settling_caps_a_free_fall_at_g_tau() {
     let scene = cfg.scene().unwrap().with_top(20.0);
     let start = Particles::at_rest(vec![Vec3::new(0.02, 0.06, 10.0)]);
     let mut sim = Simulation::new(&cfg, Phase::Packing, scene, start);
-    let failed = silo::pack::settle(&cfg, &mut sim, |_, _, _| {});
+    let mut at = silo::state::Settling::fresh(&sim, std::time::Instant::now());
+    let failed = silo::pack::settle(
+        &cfg,
+        &mut sim,
+        &mut at,
+        |_, _, _| {},
+        &mut silo::pack::KeepNothing,
+    );
     // Not at rest, and the message says which sphere and where.
     let e = failed
         .expect_err("a falling sphere is not at rest")

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Write a schema-1 copy of a schema-2 silo checkpoint, so that builds
+"""Write a schema-1 copy of a schema-2 (or 3, without /settling) silo checkpoint, so that builds
 before schema 2 (e.g. 09cff6d, issue 16's reference) can be timed on a bed
 that has flowed: schema 2 only moved the recirculation state from YAML text
 at /rng/state to the /discharge group (PCG state as four u64). The seal in
@@ -13,8 +13,10 @@ if len(sys.argv) != 3:
     sys.exit(__doc__)
 src, dst = sys.argv[1], sys.argv[2]
 with h5py.File(src, 'r') as f:
-    if f.attrs.get('schema') != 'silo-checkpoint' or f.attrs.get('schema_version') != 2:
-        sys.exit(f"{src}: not a silo checkpoint of schema version 2")
+    if f.attrs.get('schema') != 'silo-checkpoint' or f.attrs.get('schema_version') not in (2, 3):
+        sys.exit(f"{src}: not a silo checkpoint of schema version 2 or 3")
+    if 'settling' in f:
+        sys.exit(f"{src}: a pack still settling (/settling), which schema 1 cannot hold")
 shutil.copyfile(src, dst)
 f = h5py.File(dst, 'r+')
 d = f['discharge']
@@ -26,6 +28,7 @@ q = '[]' if not queue else '\n' + ''.join(f'- {x}\n' for x in queue).rstrip('\n'
 text = (f"period: {float(d.attrs['period'])!r}\nnext_due: {float(d.attrs['next_removal_time'])!r}\n"
         f"removed: {int(d.attrs['removed'])}\ninserted: {int(d.attrs['inserted'])}\nqueue: {q}\n"
         f"rng:\n  state: {state}\n  increment: {inc}\n")
+# Schema 3 without /settling is schema 2's layout.
 for k in ('period', 'units'):
     del d.attrs[k]
 d.attrs['queued'] = np.uint64(len(queue))

@@ -5,7 +5,8 @@ use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM, SIGUSR1};
 use silo::accuracy::AccuracySpec;
 use silo::config::{Config, SumOrder};
 use silo::io::{describe, write_checkpoint};
-use silo::pack::{pack, PackStats};
+use silo::pack::{KeepNothing, Keeper, KeptPack, Outcome, PackStats};
+use silo::pack_keeper::FileKeeper;
 use silo::run::{run, RunOptions};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -40,8 +41,9 @@ struct Cli {
 enum Command {
     /// Build the random initial bed: place, settle under gravity, report.
     Pack {
-        /// Scene input (YAML).
-        input: PathBuf,
+        /// Scene input (YAML); not with --resume.
+        #[arg(required_unless_present = "resume")]
+        input: Option<PathBuf>,
         /// Checkpoint to write.
         #[arg(short, long, default_value = "pack.h5")]
         output: PathBuf,
@@ -60,6 +62,15 @@ enum Command {
         /// hour of settling. One process.
         #[arg(long, value_name = "BED.h5")]
         tile: Option<PathBuf>,
+        /// Go on with a pack kept before its bed came to rest: bit for bit
+        /// as if it had not stopped. A pack keeps its bed in
+        /// OUT.settling.h5 (OUT: -o without .h5) on a signal, every
+        /// output.checkpoint_wall_interval of wall time and when
+        /// packing.max_time runs out; --set may then change packing.max_time,
+        /// the rest test (packing.rest_*), packing.drag_time and
+        /// output.checkpoint_wall_interval.
+        #[arg(long, value_name = "KEPT.h5", conflicts_with_all = ["input", "seed", "tile"])]
+        resume: Option<PathBuf>,
     },
     /// Production from a checkpoint: recirculation, log, frames, checkpoints.
     Run {
@@ -263,21 +274,167 @@ fn pack_progress(report: bool) -> impl FnMut(f64, f64, f64) {
     }
 }
 
-type Packed = (Config, silo::step::Simulation, PackStats);
-
-/// `pack` on this process's threads, or on the MPI ranks it is one of:
-/// the bed, with the input it was packed with (canonical on ranks), on
-/// every rank.
-fn pack_on(ranks: Ranks, cfg: &Config) -> Result<Packed, String> {
+/// A pack of `cfg` (from the `kept` pack, if one is given) settled on
+/// this process's threads, or on the MPI ranks it is one of, kept by
+/// `keeper`: the outcome, with the input it was packed with (canonical on
+/// ranks), on every rank.
+fn pack_on(
+    ranks: Ranks,
+    cfg: &Config,
+    kept: Option<KeptPack>,
+    keeper: &mut dyn Keeper,
+) -> Result<(Config, Outcome), String> {
     let progress = pack_progress(ranks.rank == 0);
     if ranks.size == 1 {
-        let (bed, stats) = pack(cfg, progress).map_err(|e| e.to_string())?;
-        return Ok((cfg.clone(), bed, stats));
+        let (bed, at) = silo::pack::bed_to_settle(cfg, kept)?;
+        let outcome = silo::pack::settle_and_finish(cfg, bed, at, progress, keeper)
+            .map_err(|e| e.to_string())?;
+        return Ok((cfg.clone(), outcome));
     }
     #[cfg(feature = "mpi")]
-    return silo::pack::pack_on_ranks(cfg, progress);
+    return silo::pack::pack_on_ranks(cfg, kept, progress, keeper);
     #[cfg(not(feature = "mpi"))]
     unreachable!("ranks without the mpi feature are refused at start-up")
+}
+
+/// What `silo pack` was asked to do.
+struct PackArgs {
+    input: Option<PathBuf>,
+    output: PathBuf,
+    seed: Option<u64>,
+    set: Vec<String>,
+    tile: Option<PathBuf>,
+    resume: Option<PathBuf>,
+}
+
+/// `silo pack`: a new pack of an input, or a kept one resumed; the bed at
+/// rest written to the output (and the kept state then removed), or, when
+/// a signal stops it or it fails, its state kept
+/// (`silo::pack_keeper`).
+fn pack_command(ranks: Ranks, threads: usize, a: PackArgs) -> Result<(), Failure> {
+    let kept_path = silo::pack_keeper::kept_path(&a.output);
+    // A kept pack at the keeping path would be replaced at the first keep.
+    let refuse_kept = |why: &str| -> Result<(), String> {
+        if std::fs::symlink_metadata(&kept_path).is_err() {
+            return Ok(());
+        }
+        let what = match silo::io::read_checkpoint(&kept_path) {
+            Ok(ck) if ck.settling.is_some() => {
+                format!("holds a pack kept at t = {} s", ck.state.time)
+            }
+            Ok(_) => "holds a checkpoint".to_owned(),
+            Err(e) => format!("exists ({e})"),
+        };
+        Err(format!(
+            "{} {what}, which this pack would replace {why}: go on with it (silo pack --resume {} -o {}), give another -o, or remove it",
+            kept_path.display(),
+            kept_path.display(),
+            a.output.display()
+        ))
+    };
+    let (cfg, kept) = match &a.resume {
+        Some(path) => {
+            let ck = silo::io::read_checkpoint(path).map_err(|e| e.to_string())?;
+            let (cfg, kept) = silo::pack::resume(ck, &a.set)
+                .map_err(|e| format!("--resume {}: {e}", path.display()))?;
+            if !same_file(path, &kept_path) {
+                refuse_kept("(it is not the file resumed from)")?;
+            }
+            (cfg, Some(kept))
+        }
+        None => {
+            let input = a
+                .input
+                .as_ref()
+                .ok_or_else(|| "silo pack: give the input, or --resume KEPT.h5".to_owned())?;
+            let mut cfg = load_with(input, &a.set)?;
+            if let Some(s) = a.seed {
+                cfg.seed = s;
+            }
+            refuse_kept("when it keeps its state")?;
+            (cfg, None)
+        }
+    };
+    if ranks.rank == 0 {
+        silo::io::check_writable(&a.output)?;
+        silo::io::check_writable(&kept_path)?;
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [SIGTERM, SIGINT, SIGUSR1, SIGHUP] {
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .map_err(|e| format!("cannot install a signal handler: {e}"))?;
+    }
+    let kept_at = kept.as_ref().map(|k| k.state.time);
+    // The input the bed settles under: on ranks in the canonical order
+    // (`pack_on_ranks`), which a kept state must record.
+    let mut settles_under = cfg.clone();
+    if ranks.size > 1 {
+        settles_under.sum_order = SumOrder::Canonical;
+    }
+    let mut keeper = FileKeeper::new(&settles_under, &a.output, &stop, kept_at);
+    let packed = match (&a.tile, &a.input) {
+        (Some(bed), Some(input)) => {
+            ranks.one_process("pack --tile")?;
+            silo::threads::with_threads(threads, || {
+                let wall0 = std::time::Instant::now();
+                let sim = silo::pack::start_tiled(&cfg, input, bed)?;
+                let at = silo::state::Settling::fresh(&sim, wall0);
+                silo::pack::settle_and_finish(&cfg, sim, at, pack_progress(true), &mut keeper)
+                    .map_err(|e| e.to_string())
+            })
+            .map(|o| (cfg.clone(), o))
+        }
+        _ => silo::threads::with_threads(threads, || pack_on(ranks, &cfg, kept, &mut keeper)),
+    };
+    let (cfg, outcome) = packed.map_err(|e| {
+        if keeper.noted {
+            return e;
+        }
+        match keeper.kept {
+            Some(t) => format!(
+                "{e}; the last kept state, t = {t} s, is in {}",
+                keeper.path().display()
+            ),
+            None => e,
+        }
+    })?;
+    // Rank 0 writes; the others are done.
+    if ranks.rank != 0 {
+        return Ok(());
+    }
+    let (bed, stats) = match outcome {
+        Outcome::Packed(bed, stats) => (*bed, stats),
+        Outcome::Stopped(t) => {
+            println!(
+                "stopped early at t = {t} s of settling, the bed kept in {}; resume with: {}",
+                keeper.path().display(),
+                keeper.resume_command()
+            );
+            return Ok(());
+        }
+    };
+    print_stats(&stats);
+    let mut ck = silo::restart::checkpoint_of(&cfg, &bed);
+    ck.pack_stats = Some(stats);
+    write_checkpoint(&a.output, &ck).map_err(|e| e.to_string())?;
+    println!("wrote {}", a.output.display());
+    // The kept state is now behind the bed at rest.
+    if keeper.kept.is_some() && std::fs::remove_file(&kept_path).is_ok() {
+        println!(
+            "removed {} (the pack it kept is at rest)",
+            kept_path.display()
+        );
+    }
+    Ok(())
+}
+
+/// Whether `a` and `b` name one file (both exist and are the same inode),
+/// or are the same path.
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => a == b,
+    }
 }
 
 /// Where this process runs: alone, or as rank `rank` of `size`.
@@ -347,36 +504,19 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), Failure> {
             seed,
             set,
             tile,
-        } => {
-            let mut cfg = load_with(&input, &set)?;
-            if let Some(s) = seed {
-                cfg.seed = s;
-            }
-            if ranks.rank == 0 {
-                silo::io::check_writable(&output)?;
-            }
-            let (cfg, bed, stats) = match tile {
-                None => silo::threads::with_threads(threads, || pack_on(ranks, &cfg))?,
-                Some(bed) => {
-                    ranks.one_process("pack --tile")?;
-                    let (sim, stats) = silo::threads::with_threads(threads, || {
-                        silo::pack::pack_tiled(&cfg, &input, &bed, pack_progress(true))
-                    })
-                    .map_err(|e| e.to_string())?;
-                    (cfg, sim, stats)
-                }
-            };
-            // Rank 0 writes; the others are done.
-            if ranks.rank != 0 {
-                return Ok(());
-            }
-            print_stats(&stats);
-            let mut ck = silo::restart::checkpoint_of(&cfg, &bed);
-            ck.pack_stats = Some(stats);
-            write_checkpoint(&output, &ck).map_err(|e| e.to_string())?;
-            println!("wrote {}", output.display());
-            Ok(())
-        }
+            resume,
+        } => pack_command(
+            ranks,
+            threads,
+            PackArgs {
+                input,
+                output,
+                seed,
+                set,
+                tile,
+                resume,
+            },
+        ),
         Command::Run {
             restart,
             out,
@@ -537,8 +677,10 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), Failure> {
                     if ranks.rank == 0 {
                         eprintln!("packing the bed of {} ...", input.display());
                     }
-                    let (_, bed, stats) =
-                        silo::threads::with_threads(threads, || pack_on(ranks, &cfg))?;
+                    let (_, outcome) = silo::threads::with_threads(threads, || {
+                        pack_on(ranks, &cfg, None, &mut KeepNothing)
+                    })?;
+                    let (bed, stats) = outcome.packed().map_err(|e| e.to_string())?;
                     if ranks.rank == 0 {
                         print_stats(&stats);
                     }

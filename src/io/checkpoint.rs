@@ -13,7 +13,9 @@ use super::{seal, IoError, IoErrorKind};
 use crate::config::Config;
 use crate::math::{Real, Vec3};
 use crate::particles::Particles;
-use crate::state::{DischargeState, History, PackStats, Pcg64Words, RankLayout, RankSlab, State};
+use crate::state::{
+    DischargeState, History, PackStats, Pcg64Words, RankLayout, RankSlab, Settling, State,
+};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -22,11 +24,13 @@ pub const SCHEMA: &str = "silo-checkpoint";
 
 /// The checkpoint layout version this code writes. Raised on any change a
 /// reader of the previous version would misread.
-pub const SCHEMA_VERSION: u32 = 2;
+pub const SCHEMA_VERSION: u32 = 3;
 
 /// The versions this code reads: 1 stored the recirculation as YAML text
-/// under /rng/state; it reads into the same [`DischargeState`].
-pub const READ_VERSIONS: [u32; 2] = [1, 2];
+/// under /rng/state; it reads into the same [`DischargeState`]. 3 added
+/// `/settling` (a pack still settling), which a version-2 reader would
+/// take for a settled bed; without it the layouts of 2 and 3 are the same.
+pub const READ_VERSIONS: [u32; 3] = [1, 2, 3];
 
 /// Everything a run needs to continue bit for bit, as plain data.
 #[derive(Debug, Clone, PartialEq)]
@@ -45,6 +49,11 @@ pub struct Checkpoint {
     pub pack_stats: Option<PackStats>,
     /// Each rank's layout, when a run on ranks in the list order wrote it.
     pub layout: Option<RankLayout>,
+    /// Where a pack stands when it has not come to rest yet (`silo pack`
+    /// keeps it on a signal, at its wall-clock interval and at
+    /// `packing.max_time`): the state is then at the packing step, in the
+    /// packing walls, and only `silo pack --resume` takes it.
+    pub settling: Option<Settling>,
 }
 
 impl Checkpoint {
@@ -57,6 +66,7 @@ impl Checkpoint {
             discharge: None,
             pack_stats: None,
             layout: None,
+            settling: None,
         }
     }
 
@@ -284,6 +294,16 @@ fn write_h5(tmp: &Path, ck: &Checkpoint) -> hdf5::Result<()> {
 
         if let Some(l) = &ck.layout {
             write_layout(&file, l)?;
+        }
+
+        if let Some(st) = &ck.settling {
+            let g = file.create_group("settling")?;
+            put_attr(&g, "top", &st.top)?;
+            if let Some(t) = st.rest_since {
+                put_attr(&g, "rest_since", &t)?;
+            }
+            put_attr(&g, "wall_time", &st.wall_time)?;
+            put_str_attr(&g, "units", "top: m, rest_since: s, wall_time: s")?;
         }
     }
     file.flush()?;
@@ -661,7 +681,26 @@ fn read_h5(file: &hdf5::File, version: u32) -> Result<Checkpoint, String> {
         discharge,
         pack_stats,
         layout: read_layout(file)?,
+        settling: read_settling(file)?,
     })
+}
+
+/// The `/settling` group, when there is one (version 3).
+fn read_settling(file: &hdf5::File) -> Result<Option<Settling>, String> {
+    if !file.link_exists("settling") {
+        return Ok(None);
+    }
+    let g = group(file, "settling")?;
+    let rest_since = if g.attr("rest_since").is_ok() {
+        Some(get_attr(&g, "rest_since")?)
+    } else {
+        None
+    };
+    Ok(Some(Settling {
+        top: get_attr(&g, "top")?,
+        rest_since,
+        wall_time: get_attr(&g, "wall_time")?,
+    }))
 }
 
 /// Every consistency rule a checkpoint obeys (checked on write and read).
@@ -731,13 +770,19 @@ fn validate(ck: &Checkpoint) -> Result<(), String> {
     }
     let cfg = Config::from_yaml(&ck.config_yaml)
         .map_err(|e| format!("input_yaml is not a valid input: {e}"))?;
-    if ck.dt != cfg.time.dt {
+    if let Some(st) = &ck.settling {
+        validate_settling(ck, st, &cfg)?;
+    } else if ck.dt != cfg.time.dt {
         return Err(format!(
             "dt = {} s differs from the input's time.dt = {} s (a run steps at the input's dt)",
             ck.dt, cfg.time.dt
         ));
     }
-    if ck.discharge.is_none() && s.step > 0 && cfg.discharge.rate_per_min > 0.0 {
+    if ck.discharge.is_none()
+        && ck.settling.is_none()
+        && s.step > 0
+        && cfg.discharge.rate_per_min > 0.0
+    {
         // Every run of a discharging input stores its recirculation; only
         // a packed bed (step 0) has none yet.
         return Err(format!(
@@ -760,6 +805,11 @@ fn validate(ck: &Checkpoint) -> Result<(), String> {
     let scene = cfg
         .scene()
         .map_err(|e| format!("input_yaml does not describe a scene: {e}"))?;
+    // A pack still settling lies in its packing walls.
+    let scene = match &ck.settling {
+        Some(st) => scene.with_top(st.top),
+        None => scene,
+    };
     let features = scene.features.len();
     check_inside(ck, &cfg, &scene)?;
     let h = &s.history;
@@ -812,6 +862,48 @@ fn validate(ck: &Checkpoint) -> Result<(), String> {
             ));
         }
         validate_layout(l, n)?;
+    }
+    Ok(())
+}
+
+/// The rules of a settling checkpoint (`/settling`): the packing step, a
+/// packing top at or above the input's, no recirculation and no pack
+/// record yet.
+fn validate_settling(ck: &Checkpoint, st: &Settling, cfg: &Config) -> Result<(), String> {
+    if ck.dt != cfg.packing.dt {
+        return Err(format!(
+            "dt = {} s differs from the input's packing.dt = {} s (a pack still settling steps at the packing step)",
+            ck.dt, cfg.packing.dt
+        ));
+    }
+    let top = cfg
+        .scene()
+        .map_err(|e| format!("input_yaml does not describe a scene: {e}"))?
+        .top();
+    if !(st.top.is_finite() && st.top >= top) {
+        return Err(format!(
+            "settling/top = {} m is not at or above the input's top z = {top} m",
+            st.top
+        ));
+    }
+    if let Some(t) = st.rest_since {
+        if !(t.is_finite() && t <= ck.state.time) {
+            return Err(format!(
+                "settling/rest_since = {t} s is not a time at or before the state's {} s",
+                ck.state.time
+            ));
+        }
+    }
+    if !(st.wall_time.is_finite() && st.wall_time >= 0.0) {
+        return Err(format!(
+            "settling/wall_time = {} s is not a time",
+            st.wall_time
+        ));
+    }
+    if ck.discharge.is_some() || ck.pack_stats.is_some() || ck.layout.is_some() {
+        return Err(
+            "a pack still settling (/settling) has no /discharge, /pack or /ranks group yet".into(),
+        );
     }
     Ok(())
 }

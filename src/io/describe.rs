@@ -79,9 +79,24 @@ fn describe_checkpoint(path: &Path) -> Result<String, IoError> {
                 p.settle_time, p.steps, p.wall_time
             );
         }
-        None => {
-            let _ = writeln!(o, "  pack              (not a packing checkpoint)");
-        }
+        None => match &ck.settling {
+            Some(st) => {
+                let rest = match st.rest_since {
+                    Some(t) => format!("under the rest speeds since {t} s"),
+                    None => "not under the rest speeds".to_owned(),
+                };
+                let _ = writeln!(
+                    o,
+                    "  pack              still settling ({rest}), in walls up to z = {} m, {:.1} s wall so far: go on with silo pack --resume {}",
+                    st.top,
+                    st.wall_time,
+                    path.display()
+                );
+            }
+            None => {
+                let _ = writeln!(o, "  pack              (not a packing checkpoint)");
+            }
+        },
     }
     if let Some(l) = &ck.layout {
         let list = |f: &dyn Fn(&crate::state::RankSlab) -> usize| {
