@@ -155,6 +155,31 @@ fn the_committed_branch_logs_reproduce_the_causes_scores() {
     for case in &cases {
         recomputes(case, "compare", "score");
     }
+    // The table of docs/reproduction.md from the scores: data/causes/table.md,
+    // embedded in the page as it is.
+    let out = Command::new(TOOLS)
+        .arg("causes")
+        .arg(&root)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8(out.stdout).unwrap();
+    let committed = std::fs::read_to_string(root.join("table.md")).unwrap();
+    assert_eq!(
+        table,
+        committed,
+        "silo-tools causes {} differs from its table.md (tools/causes-data.sh writes it)",
+        root.display()
+    );
+    let page = std::fs::read_to_string(data("docs/reproduction.md")).unwrap();
+    assert!(
+        page.contains(&committed),
+        "docs/reproduction.md does not hold data/causes/table.md as it is"
+    );
 }
 
 /// The speed-against-error table of docs/accuracy.md.

@@ -11,7 +11,9 @@
 #     reached, CPU; one line for each start of the run);
 #   - score.args, score.json, score.txt: `silo-tools compare` of the two
 #     rates with the declared causes pipeline against the paper;
-#     tests/reproduction.rs recomputes score.json from the logs.
+#     tests/reproduction.rs recomputes score.json from the logs;
+# and DATA/table.md: `silo-tools causes` of every scored case against the
+# control (the table of docs/reproduction.md, "The scores").
 # A case is exported once both its rates reach UNTIL; the others are named
 # and skipped.
 #
@@ -76,3 +78,7 @@ for c in "${ready[@]}"; do
   "$TOOLS" compare "${plain[@]}" "${SCORE[@]}" > "$dir/score.txt"
   echo "scored $c: $dir/score.txt"
 done
+# Every scored case against the control: the table docs/reproduction.md
+# embeds ("The scores"); tests/reproduction.rs recomputes it.
+"$TOOLS" causes "$DATA" > "$DATA/table.md"
+echo "wrote $DATA/table.md (paste it into docs/reproduction.md, \"The scores\")"

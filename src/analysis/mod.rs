@@ -17,6 +17,8 @@
 //!   against the run's error bar;
 //! - [`sensitivity`]: Table 2 and the lines under every sampling and
 //!   difference, scored by the declared pipeline's rule;
+//! - [`causes`]: the modelling-cause branches' scores against their
+//!   control's, by the rule fixed before they ran;
 //! - [`table`]: plain-text tables with aligned columns;
 //! - [`events`]: sudden rises of `<F>`;
 //! - [`levels`]: `<F>` and `<V>` at equal numbers of spheres discharged;
@@ -27,6 +29,7 @@
 //!   revolved vessel;
 //! - [`plot`]: PNG figures in the layout of the paper's Figs. 2-6 and 3.
 
+pub mod causes;
 pub mod error;
 pub mod events;
 pub mod field;

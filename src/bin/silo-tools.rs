@@ -52,6 +52,8 @@ enum Command {
     Profile(ProfileArgs),
     /// Speed against error: each run at a larger step against the run of its rate at the smallest step, observable by observable, as z on both error bars (docs/accuracy.md).
     Steps(StepsArgs),
+    /// The causes table: each branch case's declared score (DIR/CASE/score.json, tools/causes-data.sh) against the control's, z on both error bars, with the verdict of the rule fixed before the branches ran (docs/reproduction.md)
+    Causes(CausesArgs),
 }
 
 #[derive(Args, Clone)]
@@ -366,6 +368,19 @@ struct SensitivityArgs {
 }
 
 #[derive(Args)]
+struct CausesArgs {
+    /// The folder of the cases (docs/reproduction/data/causes): one
+    /// sub-folder a case, each with its score.json.
+    dir: PathBuf,
+    /// The case every other is scored against.
+    #[arg(long, default_value = "control")]
+    control: String,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
 struct StepsArgs {
     /// Full scalar logs of silo runs (from t = 0, with the `# rate_per_min=`,
     /// `# dt=` and `# particles=` header and the contact columns): the
@@ -537,6 +552,7 @@ fn main() -> ExitCode {
         Command::Field(a) => field_cmd(a),
         Command::Sensitivity(a) => sensitivity_cmd(a),
         Command::Steps(a) => steps_cmd(a),
+        Command::Causes(a) => causes_cmd(a),
         Command::Residence(a) => residence_cmd(a),
         Command::Profile(a) => profile_cmd(a),
     };
@@ -667,6 +683,17 @@ fn sensitivity_cmd(a: SensitivityArgs) -> Result<()> {
         return json(&map);
     }
     print!("{}", map.to_table());
+    Ok(())
+}
+
+fn causes_cmd(a: CausesArgs) -> Result<()> {
+    use silo::analysis::causes;
+    let cases = causes::score_cases(&a.dir, &a.control)?;
+    if a.json {
+        return json(&cases);
+    }
+    let control = causes::read_score(&a.dir.join(&a.control).join("score.json"))?;
+    print!("{}", causes::causes_table(&control, &cases));
     Ok(())
 }
 
