@@ -386,7 +386,7 @@ pub fn settle(
     keeper: &mut dyn Keeper,
 ) -> Result<Settled, PackError> {
     let pk = &cfg.packing;
-    let check_every = ((0.01 / pk.dt).round() as u64).max(1);
+    let check_every = pk.look_steps();
     let (wall0, wall_before) = (Instant::now(), at.wall_time);
     loop {
         match pk.drag_time {
@@ -431,10 +431,11 @@ pub fn settle(
 /// stopped, in its packing walls, and where it stood. A resume may change
 /// what decides when the pack ends (packing.max_time, the rest test,
 /// packing.drag_time) and output.checkpoint_wall_interval; the rest made
-/// the state and is refused by name. Settled on with the input as it was,
-/// it gives the bits of the pack that never stopped.
+/// the state and is refused by name. A changed rest test starts its hold
+/// again. Settled on with the input as it was, it gives the bits of the
+/// pack that never stopped.
 pub fn resume(ck: Checkpoint, sets: &[String]) -> Result<(Config, KeptPack), String> {
-    let Some(at) = ck.settling else {
+    let Some(mut at) = ck.settling else {
         let what = if ck.discharge.is_some() {
             "a production checkpoint"
         } else {
@@ -446,6 +447,14 @@ pub fn resume(ck: Checkpoint, sets: &[String]) -> Result<(Config, KeptPack), Str
     };
     let old = Config::from_yaml(&ck.config_yaml).map_err(|e| format!("stored input: {e}"))?;
     let cfg = Config::from_yaml_with(&ck.config_yaml, sets).map_err(|e| e.to_string())?;
+    // A rest test changed: the time the bed came under the old speeds
+    // says nothing of the new ones, so the hold starts again.
+    let (p, q) = (&cfg.packing, &old.packing);
+    if (p.rest_mean_speed, p.rest_max_speed, p.rest_hold_time)
+        != (q.rest_mean_speed, q.rest_max_speed, q.rest_hold_time)
+    {
+        at.rest_since = None;
+    }
     let mut same = cfg.clone();
     let (p, q) = (&mut same.packing, &old.packing);
     p.max_time = q.max_time;

@@ -27,6 +27,22 @@ pub fn kept_path(output: &Path) -> PathBuf {
     output.with_file_name(format!("{stem}.settling.h5"))
 }
 
+/// The settled bed's path for a pack resumed from `kept` with no `-o`:
+/// `OUT.settling.h5` gives `OUT.h5`, `NAME.h5` gives `NAME.settled.h5`.
+pub fn settled_path(kept: &Path) -> PathBuf {
+    let name = kept
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    match name.strip_suffix(".settling.h5") {
+        Some(stem) => kept.with_file_name(format!("{stem}.h5")),
+        None => {
+            let stem = name.strip_suffix(".h5").unwrap_or(&name);
+            kept.with_file_name(format!("{stem}.settled.h5"))
+        }
+    }
+}
+
 /// Keeps a pack in its settling checkpoint (`kept_path`); on ranks every
 /// call is collective and rank 0 writes.
 pub struct FileKeeper<'a> {
@@ -37,18 +53,24 @@ pub struct FileKeeper<'a> {
     stop: &'a AtomicBool,
     every: Duration,
     since: Instant,
-    /// The simulated time of the state last kept, by this keeper or, on a
-    /// resume, in the file it resumed from.
-    pub kept: Option<Real>,
+    /// Where the state last kept is, and its simulated time: this
+    /// keeper's file, or on a resume the file resumed from until the
+    /// first keep.
+    pub kept: Option<(PathBuf, Real)>,
     /// A failure's message already says where the state was kept (`keep`).
     pub noted: bool,
 }
 
 impl<'a> FileKeeper<'a> {
     /// A keeper of the pack of `cfg` into `kept_path(output)`, which stops
-    /// when `stop` is raised (a signal handler's flag); `kept`: the time of
-    /// a state that file already holds (a resume from it).
-    pub fn new(cfg: &Config, output: &Path, stop: &'a AtomicBool, kept: Option<Real>) -> Self {
+    /// when `stop` is raised (a signal handler's flag); `kept`: the file
+    /// and time of a kept state this pack resumes from.
+    pub fn new(
+        cfg: &Config,
+        output: &Path,
+        stop: &'a AtomicBool,
+        kept: Option<(PathBuf, Real)>,
+    ) -> Self {
         FileKeeper {
             cfg_yaml: cfg.to_yaml(),
             path: kept_path(output),
@@ -96,7 +118,7 @@ impl<'a> FileKeeper<'a> {
             }));
         }
         self.since = Instant::now();
-        self.kept = Some(bed.time());
+        self.kept = Some((self.path.clone(), bed.time()));
         Ok(())
     }
 }

@@ -624,6 +624,45 @@ seed: 5
         assert_eq!((a.settle_time, a.steps), (b.settle_time, b.steps));
     }
 
+    /// A pack kept on threads in the list order cannot go on on ranks
+    /// (they sum in the canonical order): refused, saying why and where it
+    /// can.
+    #[test]
+    fn a_list_order_pack_kept_on_threads_is_not_resumed_on_ranks() {
+        let d = dir("pack-kept-list");
+        let input = pack().with_file_name("small.yaml");
+        let out = d.join("pack.h5");
+        let o = threads(1)
+            .arg("pack")
+            .arg(&input)
+            .arg("-o")
+            .arg(&out)
+            .args(["--set", "sum_order=list", "--set", "packing.max_time=0.05"])
+            .output()
+            .unwrap();
+        assert!(!o.status.success());
+        let kept = d.join("pack.settling.h5");
+        assert!(kept.exists(), "{}", String::from_utf8_lossy(&o.stderr));
+        let o = mpirun(2)
+            .arg("pack")
+            .arg("--resume")
+            .arg(&kept)
+            .output()
+            .unwrap();
+        let text = format!(
+            "{}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(!o.status.success(), "{text}");
+        assert!(
+            text.contains("summed in the list order, which MPI ranks do not sum in")
+                && text.contains("on one process"),
+            "{text}"
+        );
+        assert!(kept.exists(), "the kept pack stays");
+    }
+
     #[test]
     fn launches_that_cannot_work_get_a_clear_error() {
         let d = dir("refused");

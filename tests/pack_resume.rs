@@ -70,7 +70,7 @@ fn pack_in_two(
     let Outcome::Stopped(t) = first else {
         panic!("the pack came to rest before the stop");
     };
-    assert_eq!(keeper.kept, Some(t));
+    assert_eq!(keeper.kept, Some((kept_path(&out), t)));
     let ck = read_checkpoint(kept_path(&out)).unwrap();
     let st = ck.settling.expect("a settling checkpoint");
     assert_eq!(ck.state.time, t);
@@ -121,6 +121,16 @@ fn a_pack_kept_while_it_holds_still_keeps_when_it_came_to_rest() {
         whole.1.settle_time
     );
     same_pack(&whole, &(sim, stats));
+    // The kept hold goes on under more time, and starts again under
+    // another rest test.
+    let kept = read_checkpoint(kept_path(&dir.join("pack.h5"))).unwrap();
+    assert_eq!(kept.settling.unwrap().rest_since, Some(t));
+    let more = ["packing.max_time=20".to_string()];
+    let (_, k) = silo::pack::resume(kept.clone(), &more).unwrap();
+    assert_eq!(k.at.rest_since, Some(t));
+    let other = ["packing.rest_hold_time=0.1".to_string()];
+    let (_, k) = silo::pack::resume(kept, &other).unwrap();
+    assert_eq!(k.at.rest_since, None);
 }
 
 #[test]
@@ -203,19 +213,12 @@ fn max_time_keeps_the_bed_and_a_resume_with_more_time_finishes_it() {
         text(&o)
     );
 
-    // More time: at rest, written, the kept state removed; the bits of a
-    // pack that never stopped.
-    let o = silo(&[
-        "pack",
-        "--resume",
-        kept_s,
-        "-o",
-        out,
-        "--set",
-        "packing.max_time=10",
-    ]);
+    // More time: at rest, written (no -o: OUT.settling.h5 gives OUT.h5),
+    // the kept state removed; the bits of a pack that never stopped.
+    let o = silo(&["pack", "--resume", kept_s, "--set", "packing.max_time=10"]);
     let t = text(&o);
     assert_eq!(o.status.code(), Some(0), "{t}");
+    assert!(t.contains(&format!("wrote {out}")), "{t}");
     assert!(t.contains(&format!("removed {kept_s}")), "{t}");
     assert!(!kept.exists());
     let direct = dir.join("direct.h5");
@@ -280,11 +283,14 @@ fn a_signal_keeps_the_pack_and_it_goes_on_from_there() {
     );
     let ck = read_checkpoint(&kept).unwrap();
     assert!(ck.settling.is_some() && ck.state.time > 0.0);
-    // Go on with the input's own rest test: it comes to rest.
+    // Go on with the input's own rest test, from the kept state under
+    // another name: it comes to rest, and the file it went on from goes.
+    let moved = dir.join("kept-by-a-signal.h5");
+    std::fs::rename(&kept, &moved).unwrap();
     let o = silo(&[
         "pack",
         "--resume",
-        kept.to_str().unwrap(),
+        moved.to_str().unwrap(),
         "-o",
         out.to_str().unwrap(),
         "--set",
@@ -295,7 +301,7 @@ fn a_signal_keeps_the_pack_and_it_goes_on_from_there() {
     let bed = read_checkpoint(&out).unwrap();
     let stats = bed.pack_stats.unwrap();
     assert!(stats.settle_time > ck.state.time, "{t}");
-    assert!(!kept.exists());
+    assert!(!kept.exists() && !moved.exists(), "{t}");
 }
 
 #[test]
@@ -311,7 +317,7 @@ fn an_inconsistent_settling_checkpoint_is_refused_by_name() {
     assert_eq!(read_checkpoint(&path).unwrap(), good);
     let top = cfg.scene().unwrap().top();
     type Spoil = Box<dyn Fn(&mut Checkpoint)>;
-    let cases: [(&str, Spoil); 5] = [
+    let cases: [(&str, Spoil); 7] = [
         (
             "settling/top = 0.1 m is not at or above the input's top",
             Box::new(|c| c.settling.as_mut().unwrap().top = 0.1),
@@ -331,6 +337,14 @@ fn an_inconsistent_settling_checkpoint_is_refused_by_name() {
         (
             "has no /discharge, /pack or /ranks group yet",
             Box::new(|c| c.pack_stats = Some(Default::default())),
+        ),
+        (
+            "step = 7 is not at a look at the speeds (every 200 steps",
+            Box::new(|c| c.state.step = 7),
+        ),
+        (
+            "settling/rest_since = -1 s is not a time",
+            Box::new(|c| c.settling.as_mut().unwrap().rest_since = Some(-1.0)),
         ),
     ];
     assert!(top > 0.1);

@@ -44,9 +44,10 @@ enum Command {
         /// Scene input (YAML); not with --resume.
         #[arg(required_unless_present = "resume")]
         input: Option<PathBuf>,
-        /// Checkpoint to write.
-        #[arg(short, long, default_value = "pack.h5")]
-        output: PathBuf,
+        /// Checkpoint to write [default: pack.h5; with --resume
+        /// OUT.settling.h5, OUT.h5].
+        #[arg(short, long)]
+        output: Option<PathBuf>,
         /// Seed of the random placement (default: the input's `seed`).
         #[arg(long)]
         seed: Option<u64>,
@@ -300,7 +301,7 @@ fn pack_on(
 /// What `silo pack` was asked to do.
 struct PackArgs {
     input: Option<PathBuf>,
-    output: PathBuf,
+    output: Option<PathBuf>,
     seed: Option<u64>,
     set: Vec<String>,
     tile: Option<PathBuf>,
@@ -312,7 +313,12 @@ struct PackArgs {
 /// a signal stops it or it fails, its state kept
 /// (`silo::pack_keeper`).
 fn pack_command(ranks: Ranks, threads: usize, a: PackArgs) -> Result<(), Failure> {
-    let kept_path = silo::pack_keeper::kept_path(&a.output);
+    let output = match (&a.output, &a.resume) {
+        (Some(o), _) => o.clone(),
+        (None, Some(kept)) => silo::pack_keeper::settled_path(kept),
+        (None, None) => PathBuf::from("pack.h5"),
+    };
+    let kept_path = silo::pack_keeper::kept_path(&output);
     // A kept pack at the keeping path would be replaced at the first keep.
     let refuse_kept = |why: &str| -> Result<(), String> {
         if std::fs::symlink_metadata(&kept_path).is_err() {
@@ -329,7 +335,7 @@ fn pack_command(ranks: Ranks, threads: usize, a: PackArgs) -> Result<(), Failure
             "{} {what}, which this pack would replace {why}: go on with it (silo pack --resume {} -o {}), give another -o, or remove it",
             kept_path.display(),
             kept_path.display(),
-            a.output.display()
+            output.display()
         ))
     };
     let (cfg, kept) = match &a.resume {
@@ -337,6 +343,16 @@ fn pack_command(ranks: Ranks, threads: usize, a: PackArgs) -> Result<(), Failure
             let ck = silo::io::read_checkpoint(path).map_err(|e| e.to_string())?;
             let (cfg, kept) = silo::pack::resume(ck, &a.set)
                 .map_err(|e| format!("--resume {}: {e}", path.display()))?;
+            // The kept bed's sums go on in their own order: on ranks only
+            // the canonical order is summed (`pack_on_ranks`).
+            if ranks.size > 1 && cfg.sum_order != SumOrder::Canonical {
+                return Err(format!(
+                    "--resume {}: this pack was kept with its forces summed in the {} order, which MPI ranks do not sum in (they use the canonical order): go on with it on one process (its threads), or pack afresh on ranks",
+                    path.display(),
+                    cfg.sum_order.name()
+                )
+                .into());
+            }
             if !same_file(path, &kept_path) {
                 refuse_kept("(it is not the file resumed from)")?;
             }
@@ -356,7 +372,7 @@ fn pack_command(ranks: Ranks, threads: usize, a: PackArgs) -> Result<(), Failure
         }
     };
     if ranks.rank == 0 {
-        silo::io::check_writable(&a.output)?;
+        silo::io::check_writable(&output)?;
         silo::io::check_writable(&kept_path)?;
     }
     let stop = Arc::new(AtomicBool::new(false));
@@ -364,14 +380,17 @@ fn pack_command(ranks: Ranks, threads: usize, a: PackArgs) -> Result<(), Failure
         signal_hook::flag::register(sig, Arc::clone(&stop))
             .map_err(|e| format!("cannot install a signal handler: {e}"))?;
     }
-    let kept_at = kept.as_ref().map(|k| k.state.time);
+    let kept_at = match (&a.resume, &kept) {
+        (Some(p), Some(k)) => Some((p.clone(), k.state.time)),
+        _ => None,
+    };
     // The input the bed settles under: on ranks in the canonical order
     // (`pack_on_ranks`), which a kept state must record.
     let mut settles_under = cfg.clone();
     if ranks.size > 1 {
         settles_under.sum_order = SumOrder::Canonical;
     }
-    let mut keeper = FileKeeper::new(&settles_under, &a.output, &stop, kept_at);
+    let mut keeper = FileKeeper::new(&settles_under, &output, &stop, kept_at);
     let packed = match (&a.tile, &a.input) {
         (Some(bed), Some(input)) => {
             ranks.one_process("pack --tile")?;
@@ -390,10 +409,10 @@ fn pack_command(ranks: Ranks, threads: usize, a: PackArgs) -> Result<(), Failure
         if keeper.noted {
             return e;
         }
-        match keeper.kept {
-            Some(t) => format!(
+        match &keeper.kept {
+            Some((path, t)) => format!(
                 "{e}; the last kept state, t = {t} s, is in {}",
-                keeper.path().display()
+                path.display()
             ),
             None => e,
         }
@@ -416,14 +435,21 @@ fn pack_command(ranks: Ranks, threads: usize, a: PackArgs) -> Result<(), Failure
     print_stats(&stats);
     let mut ck = silo::restart::checkpoint_of(&cfg, &bed);
     ck.pack_stats = Some(stats);
-    write_checkpoint(&a.output, &ck).map_err(|e| e.to_string())?;
-    println!("wrote {}", a.output.display());
-    // The kept state is now behind the bed at rest.
-    if keeper.kept.is_some() && std::fs::remove_file(&kept_path).is_ok() {
-        println!(
-            "removed {} (the pack it kept is at rest)",
-            kept_path.display()
-        );
+    write_checkpoint(&output, &ck).map_err(|e| e.to_string())?;
+    println!("wrote {}", output.display());
+    // The kept states are now behind the bed at rest: the one this pack
+    // kept, and the one it resumed from.
+    let mut gone: Vec<&Path> = vec![&kept_path];
+    if let Some(p) = &a.resume {
+        if !same_file(p, &kept_path) {
+            gone.push(p);
+        }
+    }
+    for p in gone {
+        let settling = silo::io::read_checkpoint(p).is_ok_and(|ck| ck.settling.is_some());
+        if settling && std::fs::remove_file(p).is_ok() {
+            println!("removed {} (the pack it kept is at rest)", p.display());
+        }
     }
     Ok(())
 }

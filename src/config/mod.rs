@@ -588,6 +588,14 @@ fn default_max_time() -> f64 {
     10.0
 }
 
+impl PackingSpec {
+    /// Steps between two looks at the speeds while settling (0.01 s
+    /// simulated): where a pack tests for rest and may be kept.
+    pub fn look_steps(&self) -> u64 {
+        ((0.01 / self.dt).round() as u64).max(1)
+    }
+}
+
 impl Default for PackingSpec {
     fn default() -> Self {
         PackingSpec {

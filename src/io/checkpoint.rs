@@ -646,6 +646,12 @@ fn read_h5(file: &hdf5::File, version: u32) -> Result<Checkpoint, String> {
         .map(|(a, s)| (a[0], a[1], s))
         .collect();
 
+    let settling = read_settling(file)?;
+    if settling.is_some() && version < 3 {
+        return Err(format!(
+            "a /settling group in a schema-{version} file (it came with version 3)"
+        ));
+    }
     let discharge = if version == 1 {
         read_discharge_v1(file)?
     } else {
@@ -681,7 +687,7 @@ fn read_h5(file: &hdf5::File, version: u32) -> Result<Checkpoint, String> {
         discharge,
         pack_stats,
         layout: read_layout(file)?,
-        settling: read_settling(file)?,
+        settling,
     })
 }
 
@@ -886,8 +892,15 @@ fn validate_settling(ck: &Checkpoint, st: &Settling, cfg: &Config) -> Result<(),
             st.top
         ));
     }
+    let look = cfg.packing.look_steps();
+    if !ck.state.step.is_multiple_of(look) {
+        return Err(format!(
+            "step = {} is not at a look at the speeds (every {look} steps of packing.dt): a settling state is kept only there",
+            ck.state.step
+        ));
+    }
     if let Some(t) = st.rest_since {
-        if !(t.is_finite() && t <= ck.state.time) {
+        if !(t.is_finite() && t >= 0.0 && t <= ck.state.time) {
             return Err(format!(
                 "settling/rest_since = {t} s is not a time at or before the state's {} s",
                 ck.state.time
