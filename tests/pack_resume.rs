@@ -357,3 +357,73 @@ fn an_inconsistent_settling_checkpoint_is_refused_by_name() {
         assert!(e.contains(says), "{e}");
     }
 }
+
+#[test]
+fn a_tiled_pack_kept_mid_settle_goes_on_to_the_bits_of_one_that_never_stopped() {
+    // The tiled bed starts in grid order; the kept state is in the order
+    // the pack had reached, which a resume keeps.
+    let dir = scratch_dir("tiled");
+    let cfg = small_bed("");
+    let (bed, _) = pack(&cfg, |_, _, _| {}).unwrap();
+    let src = dir.join("bed.h5");
+    silo::io::write_checkpoint(&src, &silo::restart::checkpoint_of(&cfg, &bed)).unwrap();
+    let mut deep = cfg.clone();
+    deep.geometry.depth = deep.geometry.depth.map(|d| d * 2.0);
+    deep.particles.count = 800;
+    let input = dir.join("deep.yaml");
+    let whole = silo::pack::pack_tiled(&deep, &input, &src, |_, _, _| {}).unwrap();
+    let out = dir.join("pack.h5");
+    let stop = AtomicBool::new(false);
+    let mut keeper = FileKeeper::new(&deep, &out, &stop, None);
+    let start = silo::pack::start_tiled(&deep, &input, &src).unwrap();
+    let at = silo::state::Settling::fresh(&start, std::time::Instant::now());
+    let progress = |t: f64, _: f64, _: f64| {
+        if t >= 0.02 {
+            stop.store(true, Ordering::Relaxed);
+        }
+    };
+    let first = silo::pack::settle_and_finish(&deep, start, at, progress, &mut keeper).unwrap();
+    assert!(
+        matches!(first, Outcome::Stopped(_)),
+        "the tiled bed came to rest by 0.02 s"
+    );
+    let ck = read_checkpoint(kept_path(&out)).unwrap();
+    assert_eq!(
+        ck.settling.unwrap().top,
+        deep.scene().unwrap().top(),
+        "the input's walls"
+    );
+    let (cfg2, kept) = silo::pack::resume(ck, &[]).unwrap();
+    let (bed, at) = kept.bed(&cfg2).unwrap();
+    let Outcome::Packed(sim, stats) =
+        silo::pack::settle_and_finish(&cfg2, bed, at, |_, _, _| {}, &mut KeepNothing).unwrap()
+    else {
+        panic!("a keeper that keeps nothing stopped");
+    };
+    same_pack(&whole, &(*sim, stats));
+}
+
+#[test]
+fn a_pack_keeps_its_bed_at_its_wall_clock_interval() {
+    // An interval shorter than a look: the bed is kept at every look, the
+    // last one before the look that finds it at rest.
+    let dir = scratch_dir("wall-keep");
+    let cfg = small_bed("output: {checkpoint_wall_interval: 1.0e-6}\n");
+    let out = dir.join("pack.h5");
+    let stop = AtomicBool::new(false);
+    let mut keeper = FileKeeper::new(&cfg, &out, &stop, None);
+    let (bed, at) = silo::pack::bed_to_settle(&cfg, None).unwrap();
+    let Outcome::Packed(_, stats) =
+        silo::pack::settle_and_finish(&cfg, bed, at, |_, _, _| {}, &mut keeper).unwrap()
+    else {
+        panic!("nothing stops this pack");
+    };
+    let ck = read_checkpoint(kept_path(&out)).unwrap();
+    let look = cfg.packing.look_steps();
+    assert_eq!(
+        ck.state.step + look,
+        stats.steps,
+        "kept one look before rest"
+    );
+    assert_eq!(keeper.kept.map(|k| k.1), Some(ck.state.time));
+}
