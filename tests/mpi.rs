@@ -71,6 +71,17 @@ seed: 5
         d
     }
 
+    /// The output of a command that must fail, stdout and stderr.
+    fn failed(out: Output, what: &str) -> String {
+        let text = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(!out.status.success(), "{what} did not fail: {text}");
+        text
+    }
+
     fn ok(out: Output, what: &str) -> String {
         let text = format!(
             "{}{}",
@@ -595,12 +606,7 @@ seed: 5
             .args(["--set", "packing.max_time=0.05"])
             .output()
             .unwrap();
-        let text = format!(
-            "{}{}",
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr)
-        );
-        assert!(!o.status.success(), "{text}");
+        let text = failed(o, "a pack on 2 ranks out of time");
         assert!(text.contains("is kept in"), "{text}");
         let ck = checkpoint_at(&kept);
         assert!(ck.settling.is_some(), "a settling checkpoint");
@@ -649,12 +655,7 @@ seed: 5
             .arg(&kept)
             .output()
             .unwrap();
-        let text = format!(
-            "{}{}",
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr)
-        );
-        assert!(!o.status.success(), "{text}");
+        let text = failed(o, "a list-order kept pack resumed on ranks");
         assert!(
             text.contains("summed in the list order, which MPI ranks do not sum in")
                 && text.contains("on one process"),

@@ -40,39 +40,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Build the random initial bed: place, settle under gravity, report.
-    Pack {
-        /// Scene input (YAML); not with --resume.
-        #[arg(required_unless_present = "resume")]
-        input: Option<PathBuf>,
-        /// Checkpoint to write [default: pack.h5; with --resume
-        /// OUT.settling.h5, OUT.h5].
-        #[arg(short, long)]
-        output: Option<PathBuf>,
-        /// Seed of the random placement (default: the input's `seed`).
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Change one field of the input, FIELD=VALUE with a dotted path
-        /// (e.g. --set particles.density=1500 --set material.wall_friction=0.15);
-        /// repeatable. The checkpoint stores the input as changed, so runs
-        /// from it inherit the change.
-        #[arg(long = "set", value_name = "FIELD=VALUE")]
-        set: Vec<String>,
-        /// Start from this settled bed (a checkpoint of the same scene at
-        /// 1/K of the input's depth and count) repeated K times through
-        /// the depth, instead of a random cloud: a deep bed without an
-        /// hour of settling. One process.
-        #[arg(long, value_name = "BED.h5")]
-        tile: Option<PathBuf>,
-        /// Go on with a pack kept before its bed came to rest: bit for bit
-        /// as if it had not stopped. A pack keeps its bed in
-        /// OUT.settling.h5 (OUT: -o without .h5) on a signal, every
-        /// output.checkpoint_wall_interval of wall time and when
-        /// packing.max_time runs out; --set may then change packing.max_time,
-        /// the rest test (packing.rest_*), packing.drag_time and
-        /// output.checkpoint_wall_interval.
-        #[arg(long, value_name = "KEPT.h5", conflicts_with_all = ["input", "seed", "tile"])]
-        resume: Option<PathBuf>,
-    },
+    Pack(PackArgs),
     /// Production from a checkpoint: recirculation, log, frames, checkpoints.
     Run {
         /// Checkpoint to start from (`silo pack` output or a run's checkpoint.h5).
@@ -299,12 +267,38 @@ fn pack_on(
 }
 
 /// What `silo pack` was asked to do.
+#[derive(Args)]
 struct PackArgs {
+    /// Scene input (YAML); not with --resume.
+    #[arg(required_unless_present = "resume")]
     input: Option<PathBuf>,
+    /// Checkpoint to write [default: pack.h5; with --resume
+    /// OUT.settling.h5, OUT.h5].
+    #[arg(short, long)]
     output: Option<PathBuf>,
+    /// Seed of the random placement (default: the input's `seed`).
+    #[arg(long)]
     seed: Option<u64>,
+    /// Change one field of the input, FIELD=VALUE with a dotted path
+    /// (e.g. --set particles.density=1500 --set material.wall_friction=0.15);
+    /// repeatable. The checkpoint stores the input as changed, so runs
+    /// from it inherit the change.
+    #[arg(long = "set", value_name = "FIELD=VALUE")]
     set: Vec<String>,
+    /// Start from this settled bed (a checkpoint of the same scene at
+    /// 1/K of the input's depth and count) repeated K times through
+    /// the depth, instead of a random cloud: a deep bed without an
+    /// hour of settling. One process.
+    #[arg(long, value_name = "BED.h5")]
     tile: Option<PathBuf>,
+    /// Go on with a pack kept before its bed came to rest: bit for bit
+    /// as if it had not stopped. A pack keeps its bed in
+    /// OUT.settling.h5 (OUT: -o without .h5) on a signal, every
+    /// output.checkpoint_wall_interval of wall time and when
+    /// packing.max_time runs out; --set may then change packing.max_time,
+    /// the rest test (packing.rest_*), packing.drag_time and
+    /// output.checkpoint_wall_interval.
+    #[arg(long, value_name = "KEPT.h5", conflicts_with_all = ["input", "seed", "tile"])]
     resume: Option<PathBuf>,
 }
 
@@ -524,25 +518,7 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), Failure> {
     check_threads("--threads", &[cli.threads])?;
     let threads = threads_per_rank(cli.threads, ranks);
     match cli.command {
-        Command::Pack {
-            input,
-            output,
-            seed,
-            set,
-            tile,
-            resume,
-        } => pack_command(
-            ranks,
-            threads,
-            PackArgs {
-                input,
-                output,
-                seed,
-                set,
-                tile,
-                resume,
-            },
-        ),
+        Command::Pack(a) => pack_command(ranks, threads, a),
         Command::Run {
             restart,
             out,
