@@ -46,6 +46,7 @@ fn spec(binning: Binning, normalise: bool) -> ProfileSpec {
         to: None,
         normalise,
         diameter: None,
+        batches: None,
     }
 }
 
@@ -314,4 +315,58 @@ fn the_command_prints_writes_csv_and_the_figure() {
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().count(), 5);
     assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+}
+
+#[test]
+fn batch_error_bars_follow_a_correlated_series_that_frame_to_frame_ones_miss() {
+    use silo::analysis::profile::over_frames;
+    // One bin's values over 40 frames that hold one level for 10 frames
+    // at a time: frame to frame they look like 40 samples, but there are 4.
+    let levels = [-1.0, -3.0, -2.0, -4.0];
+    let values: Vec<f64> = (0..40).map(|k| levels[k / 10]).collect();
+    let (m, naive) = over_frames(&values, None);
+    let (mb, batched) = over_frames(&values, Some(4));
+    assert_eq!(m, -2.5);
+    assert_eq!(mb, m);
+    // The 4 batch means are the levels: their spread over sqrt(4).
+    let s = (levels.iter().map(|l| (l + 2.5f64).powi(2)).sum::<f64>() / 3.0).sqrt();
+    assert!((batched - s / 2.0).abs() < 1e-12, "{batched}");
+    assert!(batched > 2.5 * naive, "{batched} against {naive}");
+    // Uncorrelated values: the two agree to within their own noise.
+    let mut g = rng(7);
+    let white: Vec<f64> = (0..4000).map(|_| g.random::<f64>()).collect();
+    let (_, a) = over_frames(&white, None);
+    let (_, b) = over_frames(&white, Some(20));
+    assert!((b / a - 1.0).abs() < 0.4, "{b} against {a}");
+    // Unequal batches (41 into 4): sizes 10, 10, 10, 11.
+    let v: Vec<f64> = (0..41).map(|k| k as f64).collect();
+    let (_, e) = over_frames(&v, Some(4));
+    let means = [4.5, 14.5, 24.5, 35.0];
+    let mm = means.iter().sum::<f64>() / 4.0;
+    let sd = (means.iter().map(|x| (x - mm).powi(2)).sum::<f64>() / 3.0).sqrt();
+    assert!((e - sd / 2.0).abs() < 1e-12, "{e}");
+    // Fewer frames than batches: the mean, no error bar.
+    let (m3, e3) = over_frames(&[1.0, 2.0, 3.0], Some(4));
+    assert_eq!(m3, 2.0);
+    assert!(e3.is_nan());
+}
+
+#[test]
+fn the_profile_takes_its_error_bars_from_batches_when_asked() {
+    // A slab whose plug-flow speed holds for 5 frames at a time.
+    let speeds = [-1e-3, -3e-3, -2e-3, -4e-3];
+    let frames: Vec<Frame> = (0..20)
+        .map(|k| frame(k, 4_000, 40 + k as u64, |_| speeds[k / 5]))
+        .collect();
+    let mut sp = spec(Binning::Area, false);
+    let naive = profiles_of(&frames, &sp).unwrap();
+    sp.batches = Some(4);
+    let batched = profiles_of(&frames, &sp).unwrap();
+    for (a, b) in naive[0].bins.iter().zip(&batched[0].bins) {
+        assert_eq!(a.vz, b.vz);
+        assert!(b.err > 2.0 * a.err, "{} against {}", b.err, a.err);
+    }
+    sp.batches = Some(1);
+    let e = profiles_of(&frames, &sp).unwrap_err().to_string();
+    assert!(e.contains("--batches must lie in 2..=10000"), "{e}");
 }

@@ -13,7 +13,10 @@
 //! mass, all spheres having one mass); the profile is the mean of those
 //! over the frames, and its error bar the frames' standard deviation over
 //! sqrt(frames): frames closer together than the flow's correlation time
-//! make it too small.
+//! make it too small. With `batches` K the error bar is instead that of K
+//! consecutive batches of the window's frames (the batch means' standard
+//! deviation over sqrt(K)), which holds while a batch is longer than the
+//! correlation time: the error bar a comparison with another study needs.
 //!
 //! Normalised, each profile is divided by its slab's mean vertical
 //! velocity <v_z>, the area-weighted mean of the bins (sum A_k v_k / sum
@@ -64,6 +67,9 @@ pub struct ProfileSpec {
     pub normalise: bool,
     /// The spheres' diameter, m: with it, each bin's solid fraction.
     pub diameter: Option<f64>,
+    /// Error bars from this many consecutive batches of frames (batch
+    /// means) instead of from frame to frame.
+    pub batches: Option<usize>,
 }
 
 impl ProfileSpec {
@@ -92,6 +98,11 @@ impl ProfileSpec {
         if let Some(d) = self.diameter.filter(|&d| !positive(d)) {
             return Err(AnalysisError::new(format!(
                 "--diameter must be > 0 m, got {d}"
+            )));
+        }
+        if let Some(k) = self.batches.filter(|&k| !(2..=10_000).contains(&k)) {
+            return Err(AnalysisError::new(format!(
+                "--batches must lie in 2..=10000 (batch means need two batches), got {k}"
             )));
         }
         if self.bins == 0 || self.bins > 10_000 {
@@ -139,8 +150,9 @@ pub struct ProfileBin {
     /// vertical velocity, 1 for plug flow); NaN when no frame had a sphere
     /// in the bin.
     pub vz: f64,
-    /// Its error bar: the frames' standard deviation over sqrt(frames);
-    /// NaN with fewer than two frames.
+    /// Its error bar: the frames' standard deviation over sqrt(frames),
+    /// or with `batches` K the K batch means' over sqrt(K); NaN with fewer
+    /// than two frames (or than K).
     pub err: f64,
     /// Frames that had a sphere in the bin.
     pub frames: usize,
@@ -217,8 +229,8 @@ pub fn profiles_of(frames: &[super::field::Frame], spec: &ProfileSpec) -> Result
             .enumerate()
             .map(|(k, (values, ns))| {
                 let nf = values.len();
-                let (mean, err) = over_frames(values);
-                let (solid_fraction, solid_fraction_err) = over_frames(&fractions[k]);
+                let (mean, err) = over_frames(values, spec.batches);
+                let (solid_fraction, solid_fraction_err) = over_frames(&fractions[k], spec.batches);
                 ProfileBin {
                     r_lo: edges[k],
                     r_hi: edges[k + 1],
@@ -259,13 +271,23 @@ pub fn profiles_of(frames: &[super::field::Frame], spec: &ProfileSpec) -> Result
     Ok(out)
 }
 
-/// The mean of per-frame values and its error bar, the frames' standard
-/// deviation over sqrt(frames): NaN for no frame, the error NaN for one.
-fn over_frames(values: &[f64]) -> (f64, f64) {
-    match values.len() {
-        0 => (f64::NAN, f64::NAN),
-        1 => (values[0], f64::NAN),
-        n => (mean(values), sample_std_dev(values) / (n as f64).sqrt()),
+/// The mean of per-frame values (in frame order) and its error bar: the
+/// frames' standard deviation over sqrt(frames), or with `batches` K that
+/// of the means of K consecutive batches (sizes within one of each other)
+/// over sqrt(K). NaN for no frame; the error NaN for one frame, or for
+/// fewer frames than batches.
+pub fn over_frames(values: &[f64], batches: Option<usize>) -> (f64, f64) {
+    let n = values.len();
+    match (n, batches) {
+        (0, _) => (f64::NAN, f64::NAN),
+        (1, _) => (values[0], f64::NAN),
+        (n, None) => (mean(values), sample_std_dev(values) / (n as f64).sqrt()),
+        (n, Some(k)) if n < k => (mean(values), f64::NAN),
+        (n, Some(k)) => {
+            let cut = |i: usize| i * n / k;
+            let means: Vec<f64> = (0..k).map(|i| mean(&values[cut(i)..cut(i + 1)])).collect();
+            (mean(values), sample_std_dev(&means) / (k as f64).sqrt())
+        }
     }
 }
 

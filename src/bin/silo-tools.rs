@@ -522,6 +522,12 @@ struct ProfileArgs {
     /// The spheres' diameter, m: each bin also gets its solid fraction (the spheres' volume in its ring of the slab).
     #[arg(long, value_name = "D")]
     diameter: Option<f64>,
+    /// Error bars from K consecutive batches of the window's frames (the
+    /// batch means' spread over sqrt(K)) instead of from frame to frame,
+    /// which understates them when frames are closer together than the
+    /// flow's correlation time.
+    #[arg(long, value_name = "K")]
+    batches: Option<usize>,
     /// Write the profiles as CSV.
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
@@ -883,6 +889,7 @@ fn profile_cmd(a: ProfileArgs) -> Result<()> {
         to: a.to,
         normalise: a.normalise,
         diameter: a.diameter,
+        batches: a.batches,
     };
     let (p, frames) = profile::profiles(&a.frames, &spec, |m| eprintln!("{m}"))?;
     if let Some(path) = &a.csv {
