@@ -36,11 +36,16 @@ fn the_shipped_inputs_are_valid() {
     // An input added to inputs/ and left out of the list above would go
     // unchecked: every YAML there is a simulation input here or one of
     // the analysis files (a pipeline, published values) named here.
-    let others = [
+    let pipelines = [
         "inputs/paper-pipeline.yaml",
         "inputs/causes-pipeline.yaml",
-        "inputs/paper-reference.yaml",
+        "inputs/pebble-pipeline.yaml",
     ];
+    for f in pipelines {
+        silo::analysis::pipeline::Pipeline::read(std::path::Path::new(f))
+            .unwrap_or_else(|e| panic!("{f}: {e}"));
+    }
+    let others = [pipelines.as_slice(), &["inputs/paper-reference.yaml"]].concat();
     for e in std::fs::read_dir("inputs").unwrap() {
         let path = e.unwrap().path();
         let name = path.to_string_lossy().into_owned();
