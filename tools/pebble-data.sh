@@ -16,11 +16,14 @@
 #   RUN=... WALL=/path/wall-mu-0.2 SLOW=/path/drain-30000 tools/pebble-data.sh
 #   FROM=40 (s), BIN=/path/to/silo (its silo-tools beside it, or TOOLS=)
 #   PIPELINE=inputs/pebble-pipeline.yaml (another only for a smoke test)
+#   DRY=1 ...        check the pipeline and print what it would write
 set -euo pipefail
 export LC_ALL=C
 cd "$(dirname "$0")/.."
 source tools/cases.sh
-RUN=${RUN:?give RUN=the baseline drain folder (frames.h5, log.csv)}
+RUN=${RUN:-}
+[ -n "$RUN" ] || [ -n "${DRY:-}" ] || { echo "pebble-data.sh: give RUN=the baseline drain folder (frames.h5, log.csv)" >&2; exit 2; }
+RUN=${RUN:-RUN}
 FROM=${FROM:-40}
 DATA=${DATA:-docs/pebble-bed/data/drain}
 PIPELINE=${PIPELINE:-inputs/pebble-pipeline.yaml}
@@ -30,6 +33,11 @@ HEIGHTS=(0.15 0.5 1.0 1.5 2.0)
 CYLINDER=(0.5 1.0 1.5 2.0)
 PROFILE=(--radius 1.0 --thickness 0.12 --bins 10 --binning area --from "$FROM" --batches 10 --diameter 0.06)
 COLUMNS=t,mean_force,mean_speed,contacts_pp,contacts_wall,max_overlap_d,removed,mean_vz,moving_down
+if [ -n "${DRY:-}" ]; then
+  [ -f "$PIPELINE" ] || { echo "pebble-data.sh: $PIPELINE is missing" >&2; exit 1; }
+  echo "would write into $DATA: the profiles of $RUN at z = ${HEIGHTS[*]} m from t = $FROM s (${PROFILE[*]}), normalised at ${CYLINDER[*]} m, the residence times${WALL:+, $WALL against it ring by ring}${SLOW:+, the regime of $RUN and $SLOW by $PIPELINE}"
+  exit 0
+fi
 command -v xz >/dev/null || { echo "needs xz (apt-get install xz-utils)" >&2; exit 1; }
 for f in "$RUN/frames.h5" "$RUN/log.csv"; do
   [ -f "$f" ] || { echo "pebble-data.sh: $f is missing" >&2; exit 1; }
