@@ -7,10 +7,10 @@
 # fixed before any stationary drain ran.
 name: pebble bed (declared pipeline, scaled core)
 
-# After one turnover (40,000 pebbles at 1000 a second: 40 s), so that
-# every pebble has passed the orifice once and the start-up is gone, to
-# the input's end.
-from: 40
+# After one turnover at the slower of the two rates (40,000 pebbles at
+# 500 a second: 80 s; two at 1000 a second), so that the start-up is gone
+# at both, to the input's end; one window for both rates.
+from: 80
 to: 200
 
 # The core's log is written every 10 ms (output.log_interval).
@@ -19,7 +19,7 @@ interval: 0.01
 
 difference: central
 
-# Band from six periods in the window (0.0375 Hz over 160 s) to 9 Hz;
+# Band from six periods in the window (0.05 Hz over 120 s) to 9 Hz;
 # the removals come at 1000 (and 500) a second, far above it.
 fmax: 9
 tapers: 5

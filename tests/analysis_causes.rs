@@ -29,6 +29,8 @@ fn control() -> Score {
         contrast: [e(0.03, 0.03), e(-0.1, 0.6), e(0.7, 0.6)],
         contrast_agrees: [false; 3],
         lines: [line("<F> at 600/min"), line("<V> at 6000/min")],
+        pipeline: "declared".into(),
+        rule: "{}".into(),
     }
 }
 
@@ -42,7 +44,8 @@ fn z_is_the_difference_over_the_combined_error() {
     let r = against_control("x", &s, &c);
     let want = 0.06 / (2.0f64 * 0.03 * 0.03).sqrt();
     assert!((r.contrast_z[0] - want).abs() < 1e-12);
-    assert!((r.detectable[0] - 2.0 * (2.0f64 * 0.03 * 0.03).sqrt()).abs() < 1e-12);
+    let nine_in_ten = 2.0 + 1.2816;
+    assert!((r.detectable[0] - nine_in_ten * (2.0f64 * 0.03 * 0.03).sqrt()).abs() < 1e-12);
 }
 
 #[test]
@@ -111,6 +114,45 @@ fn the_committed_control_reads_and_a_foreign_file_is_refused_by_name() {
     let m = read_score(&p).unwrap_err().to_string();
     assert!(
         m.contains(&p.display().to_string()) && m.contains("no reference.rows"),
+        "{m}"
+    );
+    // A zero error bar (z would be NaN and pass every threshold), and an
+    // unknown verdict, are refused by name.
+    let committed =
+        std::fs::read_to_string(dir.join("docs/reproduction/data/causes/control/score.json"))
+            .unwrap();
+    let mut j: serde_json::Value = serde_json::from_str(&committed).unwrap();
+    j["reference"]["contrast"][0]["se"] = 0.0.into();
+    std::fs::write(&p, j.to_string()).unwrap();
+    let m = read_score(&p).unwrap_err().to_string();
+    assert!(m.contains("an error bar above 0"), "{m}");
+    let mut j: serde_json::Value = serde_json::from_str(&committed).unwrap();
+    j["reference"]["contrast"][1]["verdict"] = "maybe".into();
+    std::fs::write(&p, j.to_string()).unwrap();
+    let m = read_score(&p).unwrap_err().to_string();
+    assert!(m.contains("not agrees or differs"), "{m}");
+}
+
+#[test]
+fn a_case_scored_under_another_pipeline_is_refused() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let committed =
+        std::fs::read_to_string(root.join("docs/reproduction/data/causes/control/score.json"))
+            .unwrap();
+    let dir = std::env::temp_dir().join(format!("silo-causes-dir-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    for case in ["control", "other"] {
+        std::fs::create_dir_all(dir.join(case)).unwrap();
+    }
+    std::fs::write(dir.join("control/score.json"), &committed).unwrap();
+    let mut j: serde_json::Value = serde_json::from_str(&committed).unwrap();
+    j["pipeline"] = "another window".into();
+    std::fs::write(dir.join("other/score.json"), j.to_string()).unwrap();
+    let m = silo::analysis::causes::score_cases(&dir, "control")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        m.contains("scored with another pipeline or rule than the control"),
         "{m}"
     );
 }

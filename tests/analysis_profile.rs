@@ -345,10 +345,15 @@ fn batch_error_bars_follow_a_correlated_series_that_frame_to_frame_ones_miss() {
     let mm = means.iter().sum::<f64>() / 4.0;
     let sd = (means.iter().map(|x| (x - mm).powi(2)).sum::<f64>() / 3.0).sqrt();
     assert!((e - sd / 2.0).abs() < 1e-12, "{e}");
-    // Fewer frames than batches: the mean, no error bar.
+    // Fewer than two frames a batch: the mean, no error bar.
     let (m3, e3) = over_frames(&[1.0, 2.0, 3.0], Some(4));
     assert_eq!(m3, 2.0);
     assert!(e3.is_nan());
+    let seven: Vec<f64> = (0..7).map(f64::from).collect();
+    assert!(over_frames(&seven, Some(4)).1.is_nan());
+    assert!(over_frames(&[seven.clone(), vec![7.0]].concat(), Some(4))
+        .1
+        .is_finite());
 }
 
 #[test]

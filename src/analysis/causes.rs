@@ -21,8 +21,13 @@
 //! - *moves it away*: one moves by 2 or more against it;
 //! - *changes Table 2, not the contrast*: a Table 2 number moves by 2 or
 //!   more, no contrast measure does;
-//! - *nothing detectable*: every |z| < 2; the row gives the smallest shift
-//!   of each contrast measure that 2 combined errors would have seen.
+//! - *nothing detectable*: every |z| < 2; the row gives the shift of each
+//!   contrast measure that the threshold of 2 would see 9 times in 10
+//!   (3.28 combined errors), as the line tests give their power.
+//!
+//! A case scored under another pipeline or rule than the control, or an
+//! estimate without a positive error bar, is refused: its z would mean
+//! nothing, or be NaN and pass every threshold silently.
 //!
 //! The two line tests (<F> at 600/min, <V> at 6000/min) are reported with
 //! their power, the smallest line at the paper's frequency that the test
@@ -36,6 +41,10 @@ use std::path::Path;
 
 /// Combined errors a measure must move by to count.
 pub const MOVES: f64 = 2.0;
+
+/// The shift, in combined errors, that passes `MOVES` 9 times in 10: the
+/// 90th percentile of the normal, 1.2816, above it.
+pub const SEEN_NINE_IN_TEN: f64 = MOVES + 1.2816;
 
 /// One number of a score, with its standard error.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -83,6 +92,10 @@ pub struct Score {
     pub contrast_agrees: [bool; 3],
     /// <F> at 600/min, <V> at 6000/min.
     pub lines: [LineTest; 2],
+    /// The pipeline and the agreement rule the score was made with: a
+    /// case is scored against the control only under the same ones.
+    pub pipeline: String,
+    pub rule: String,
 }
 
 /// Names of Table 2's four numbers, in `Score::table2`'s order.
@@ -127,8 +140,8 @@ pub struct CaseScore {
     pub table2_z: [f64; 4],
     /// z against the control of the three contrast measures.
     pub contrast_z: [f64; 3],
-    /// The smallest shift of each contrast measure that `MOVES` combined
-    /// errors see.
+    /// The shift of each contrast measure that the `MOVES` threshold sees
+    /// 9 times in 10 (`SEEN_NINE_IN_TEN` combined errors).
     pub detectable: [f64; 3],
     pub verdict: Verdict,
 }
@@ -142,6 +155,30 @@ fn bad(path: &Path, what: &str) -> AnalysisError {
 
 fn num(v: &Json) -> Option<f64> {
     v.as_f64()
+}
+
+/// The compare's contrast rows, by their full names, in
+/// `Score::contrast`'s order (the paper's lines at 0.122 and 3.333 Hz).
+const CONTRAST_ROWS: [&str; 3] = [
+    "rho(dF/dt, V) at 6000/min less at 600/min",
+    "ln(line ratio of <F> at 0.122 Hz): 600/min less 6000/min",
+    "ln(line ratio of <V> at 3.333 Hz): 6000/min less 600/min",
+];
+
+/// An estimate whose value is finite and whose error bar is finite and
+/// above 0: a z on it is a number (a zero error bar made z NaN, which no
+/// threshold catches).
+fn checked(path: &Path, what: &str, value: f64, se: f64) -> Result<Estimate> {
+    if value.is_finite() && se.is_finite() && se > 0.0 {
+        Ok(Estimate { value, se })
+    } else {
+        Err(bad(
+            path,
+            &format!(
+                "{what} is {value} +- {se}: a z needs a finite value and an error bar above 0"
+            ),
+        ))
+    }
 }
 
 /// Read the score of one case from its `score.json`.
@@ -158,7 +195,7 @@ pub fn read_score(path: &Path) -> Result<Score> {
             .find(|r| r["quantity"] == quantity && r["run"] == run)
             .ok_or_else(|| bad(path, &format!("no row {quantity} at {run}")))?;
         match (num(&r["estimate"][0]), num(&r["estimate"][1])) {
-            (Some(value), Some(se)) => Ok(Estimate { value, se }),
+            (Some(value), Some(se)) => checked(path, &format!("{quantity} at {run}"), value, se),
             _ => Err(bad(
                 path,
                 &format!("the row {quantity} at {run} has no estimate"),
@@ -174,11 +211,7 @@ pub fn read_score(path: &Path) -> Result<Score> {
     let contrast_rows = j["reference"]["contrast"]
         .as_array()
         .ok_or_else(|| bad(path, "no reference.contrast"))?;
-    let starts = [
-        "rho(dF/dt, V) at 6000/min",
-        "ln(line ratio of <F>",
-        "ln(line ratio of <V>",
-    ];
+    let starts = CONTRAST_ROWS;
     let mut contrast = [Estimate {
         value: 0.0,
         se: 0.0,
@@ -187,16 +220,25 @@ pub fn read_score(path: &Path) -> Result<Score> {
     for (k, start) in starts.iter().enumerate() {
         let r = contrast_rows
             .iter()
-            .find(|r| r["quantity"].as_str().is_some_and(|q| q.starts_with(start)))
-            .ok_or_else(|| bad(path, &format!("no contrast measure {start}...")))?;
+            .find(|r| r["quantity"] == *start)
+            .ok_or_else(|| bad(path, &format!("no contrast measure `{start}`")))?;
         let (Some(value), Some(se)) = (num(&r["value"]), num(&r["se"])) else {
             return Err(bad(
                 path,
-                &format!("the contrast measure {start}... has no value"),
+                &format!("the contrast measure `{start}` has no value"),
             ));
         };
-        contrast[k] = Estimate { value, se };
-        contrast_agrees[k] = r["verdict"] == "agrees";
+        contrast[k] = checked(path, start, value, se)?;
+        contrast_agrees[k] = match r["verdict"].as_str() {
+            Some("agrees") => true,
+            Some("differs") => false,
+            other => {
+                return Err(bad(
+                    path,
+                    &format!("the contrast measure `{start}` has the verdict {other:?}, not agrees or differs"),
+                ))
+            }
+        };
     }
     let runs = j["runs"].as_array().ok_or_else(|| bad(path, "no runs"))?;
     let line = |label: &str, signal: &str, freq: f64| -> Result<LineTest> {
@@ -226,7 +268,17 @@ pub fn read_score(path: &Path) -> Result<Score> {
             paper_freq: freq,
         })
     };
+    let pipeline = j["pipeline"]
+        .as_str()
+        .ok_or_else(|| bad(path, "no pipeline"))?
+        .to_string();
+    let rule = j["reference"]["rule"].to_string();
+    if j["reference"]["rule"].is_null() {
+        return Err(bad(path, "no reference.rule"));
+    }
     Ok(Score {
+        pipeline,
+        rule,
         table2,
         contrast,
         contrast_agrees,
@@ -242,8 +294,9 @@ pub fn against_control(name: &str, case: &Score, control: &Score) -> CaseScore {
     let table2_z: [f64; 4] = std::array::from_fn(|k| case.table2[k].z_against(&control.table2[k]));
     let contrast_z: [f64; 3] =
         std::array::from_fn(|k| case.contrast[k].z_against(&control.contrast[k]));
-    let detectable: [f64; 3] =
-        std::array::from_fn(|k| MOVES * case.contrast[k].combined_se(&control.contrast[k]));
+    let detectable: [f64; 3] = std::array::from_fn(|k| {
+        SEEN_NINE_IN_TEN * case.contrast[k].combined_se(&control.contrast[k])
+    });
     let verdict = if case.contrast_agrees.iter().all(|&a| a) {
         Verdict::Reproduces
     } else if contrast_z.iter().any(|&z| z >= MOVES) {
@@ -280,7 +333,16 @@ pub fn score_cases(dir: &Path, control: &str) -> Result<Vec<CaseScore>> {
     names
         .iter()
         .map(|n| {
-            let s = read_score(&dir.join(n).join("score.json"))?;
+            let path = dir.join(n).join("score.json");
+            let s = read_score(&path)?;
+            if (&s.pipeline, &s.rule) != (&base.pipeline, &base.rule) {
+                return Err(AnalysisError::new(format!(
+                    "{}: scored with another pipeline or rule than the control ({} against {}): a z between them means nothing",
+                    path.display(),
+                    s.pipeline,
+                    base.pipeline
+                )));
+            }
             Ok(against_control(n, &s, &base))
         })
         .collect()
@@ -329,7 +391,7 @@ pub fn causes_table(control: &Score, cases: &[CaseScore]) -> String {
         };
         let verdict = match c.verdict {
             Verdict::NothingDetectable => format!(
-                "{}: shifts of {} would have been seen",
+                "{}: shifts of {} would have been seen 9 times in 10",
                 c.verdict.text(),
                 joined(c.detectable.iter().map(|d| format!("{d:.2}")).collect())
             ),

@@ -275,14 +275,15 @@ pub fn profiles_of(frames: &[super::field::Frame], spec: &ProfileSpec) -> Result
 /// frames' standard deviation over sqrt(frames), or with `batches` K that
 /// of the means of K consecutive batches (sizes within one of each other)
 /// over sqrt(K). NaN for no frame; the error NaN for one frame, or for
-/// fewer frames than batches.
+/// fewer than two frames a batch (smaller batches would bring back the
+/// frame-to-frame spread the batches are there to replace).
 pub fn over_frames(values: &[f64], batches: Option<usize>) -> (f64, f64) {
     let n = values.len();
     match (n, batches) {
         (0, _) => (f64::NAN, f64::NAN),
         (1, _) => (values[0], f64::NAN),
         (n, None) => (mean(values), sample_std_dev(values) / (n as f64).sqrt()),
-        (n, Some(k)) if n < k => (mean(values), f64::NAN),
+        (n, Some(k)) if n < 2 * k => (mean(values), f64::NAN),
         (n, Some(k)) => {
             let cut = |i: usize| i * n / k;
             let means: Vec<f64> = (0..k).map(|i| mean(&values[cut(i)..cut(i + 1)])).collect();
@@ -395,7 +396,7 @@ pub fn profiles(
 /// The printed table: one block per slab.
 pub fn profile_table(p: &[Profile], frames: usize, spec: &ProfileSpec) -> String {
     let mut s = format!(
-        "mean vertical velocity v_z(r){} over {frames} frames, slabs {} m thick, {} bins of equal {} to R = {} m; error: frames' spread / sqrt(frames)\n",
+        "mean vertical velocity v_z(r){} over {frames} frames, slabs {} m thick, {} bins of equal {} to R = {} m; error: {}\n",
         spec.diameter.map_or(String::new(), |d| format!(
             " and solid fraction (spheres of {d} m cut by each ring)"
         )),
@@ -405,7 +406,11 @@ pub fn profile_table(p: &[Profile], frames: usize, spec: &ProfileSpec) -> String
             Binning::Width => "width",
             Binning::Area => "area",
         },
-        spec.radius
+        spec.radius,
+        match spec.batches {
+            Some(k) => format!("the spread of {k} batches of frames / sqrt({k})"),
+            None => "frames' spread / sqrt(frames)".to_owned(),
+        }
     );
     for prof in p {
         s += &format!(
