@@ -264,9 +264,7 @@ pub fn pack_on(
     cfg: &Config,
     progress: impl FnMut(Real, Real, Real),
 ) -> Result<(Simulation, PackStats), String> {
-    let wall0 = Instant::now();
-    let mut cloud = start(cfg).map_err(|e| e.to_string())?;
-    let at = Settling::fresh(&cloud, wall0);
+    let (mut cloud, at) = bed_to_settle(cfg, None)?;
     cloud.decompose(transport, MARGIN_SKINS, None)?;
     settle_and_finish(cfg, cloud, at, progress, &mut KeepNothing)
         .and_then(Outcome::packed)
@@ -688,10 +686,20 @@ pub fn pack_tiled(
     bed: &Path,
     progress: impl FnMut(Real, Real, Real),
 ) -> Result<(Simulation, PackStats), PackError> {
-    let wall0 = Instant::now();
-    let sim = start_tiled(cfg, input, bed).map_err(PackError::Failed)?;
-    let at = Settling::fresh(&sim, wall0);
+    let (sim, at) = tiled_to_settle(cfg, input, bed).map_err(PackError::Failed)?;
     settle_and_finish(cfg, sim, at, progress, &mut KeepNothing)?.packed()
+}
+
+/// What a tiled pack settles (`start_tiled`), and where it stands.
+pub fn tiled_to_settle(
+    cfg: &Config,
+    input: &Path,
+    bed: &Path,
+) -> Result<(Simulation, Settling), String> {
+    let wall0 = Instant::now();
+    let sim = start_tiled(cfg, input, bed)?;
+    let at = Settling::fresh(&sim, wall0);
+    Ok((sim, at))
 }
 
 /// The settled bed of `bed` repeated through the depth of `cfg`, copy k

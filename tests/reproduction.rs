@@ -56,6 +56,18 @@ fn diff(a: &serde_json::Value, b: &serde_json::Value, at: &str, out: &mut Vec<St
 
 /// `silo-tools COMMAND` on the logs of `dir` with the options of
 /// `dir/NAME.args` gives `dir/NAME.json`.
+/// silo-tools with `args`: its standard output, once it has succeeded.
+fn tools(args: &[String]) -> Vec<u8> {
+    let out = Command::new(TOOLS).args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "silo-tools {}: {}",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out.stdout
+}
+
 fn recomputes(dir: &Path, command: &str, name: &str) {
     let summary = dir.join(format!("{name}.json"));
     assert!(summary.exists(), "{} is missing", summary.display());
@@ -92,19 +104,11 @@ fn recomputes(dir: &Path, command: &str, name: &str) {
         plain.push(p);
     }
     // The order of the committed summary: the export script's glob order.
-    let out = Command::new(TOOLS)
-        .arg(command)
-        .args(&plain)
-        .args(&args)
-        .arg("--json")
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let now: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mut call: Vec<String> = vec![command.to_owned()];
+    call.extend(plain.iter().map(|p| p.display().to_string()));
+    call.extend(args);
+    call.push("--json".to_owned());
+    let now: serde_json::Value = serde_json::from_slice(&tools(&call)).unwrap();
     let then: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
     let mut d = Vec::new();
@@ -157,17 +161,8 @@ fn the_committed_branch_logs_reproduce_the_causes_scores() {
     }
     // The table of docs/reproduction.md from the scores: data/causes/table.md,
     // embedded in the page as it is.
-    let out = Command::new(TOOLS)
-        .arg("causes")
-        .arg(&root)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let table = String::from_utf8(out.stdout).unwrap();
+    let table =
+        String::from_utf8(tools(&["causes".to_owned(), root.display().to_string()])).unwrap();
     let committed = std::fs::read_to_string(root.join("table.md")).unwrap();
     assert_eq!(
         table,

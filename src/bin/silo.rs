@@ -369,11 +369,7 @@ fn pack_command(ranks: Ranks, threads: usize, a: PackArgs) -> Result<(), Failure
         silo::io::check_writable(&output)?;
         silo::io::check_writable(&kept_path)?;
     }
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [SIGTERM, SIGINT, SIGUSR1, SIGHUP] {
-        signal_hook::flag::register(sig, Arc::clone(&stop))
-            .map_err(|e| format!("cannot install a signal handler: {e}"))?;
-    }
+    let stop = stop_on_signals()?;
     let kept_at = match (&a.resume, &kept) {
         (Some(p), Some(k)) => Some((p.clone(), k.state.time)),
         _ => None,
@@ -389,9 +385,7 @@ fn pack_command(ranks: Ranks, threads: usize, a: PackArgs) -> Result<(), Failure
         (Some(bed), Some(input)) => {
             ranks.one_process("pack --tile")?;
             silo::threads::with_threads(threads, || {
-                let wall0 = std::time::Instant::now();
-                let sim = silo::pack::start_tiled(&cfg, input, bed)?;
-                let at = silo::state::Settling::fresh(&sim, wall0);
+                let (sim, at) = silo::pack::tiled_to_settle(&cfg, input, bed)?;
                 silo::pack::settle_and_finish(&cfg, sim, at, pack_progress(true), &mut keeper)
                     .map_err(|e| e.to_string())
             })
@@ -446,6 +440,19 @@ fn pack_command(ranks: Ranks, threads: usize, a: PackArgs) -> Result<(), Failure
         }
     }
     Ok(())
+}
+
+/// A flag that SIGTERM, SIGINT, SIGUSR1 and SIGHUP raise: a long job
+/// (`silo run`, `silo pack`) looks at it and stops cleanly, its state
+/// kept. SIGHUP too: a closed terminal or a lost ssh session stops it as
+/// cleanly as SIGTERM (left to its default, it exits 129 with nothing kept).
+fn stop_on_signals() -> Result<Arc<AtomicBool>, String> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [SIGTERM, SIGINT, SIGUSR1, SIGHUP] {
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .map_err(|e| format!("cannot install a signal handler: {e}"))?;
+    }
+    Ok(stop)
 }
 
 /// Whether `a` and `b` name one file (both exist and are the same inode),
@@ -530,13 +537,7 @@ fn dispatch(cli: Cli, ranks: Ranks) -> Result<(), Failure> {
             overwrite,
         } => {
             let out = out.unwrap_or_else(|| silo::run::default_out(&restart, rate));
-            let stop = Arc::new(AtomicBool::new(false));
-            // SIGHUP too: a closed terminal or a lost ssh session stops the
-            // run as cleanly as SIGTERM (it used to exit 129 without a checkpoint).
-            for sig in [SIGTERM, SIGINT, SIGUSR1, SIGHUP] {
-                signal_hook::flag::register(sig, Arc::clone(&stop))
-                    .map_err(|e| format!("cannot install a signal handler: {e}"))?;
-            }
+            let stop = stop_on_signals()?;
             let opts = RunOptions {
                 restart: restart.clone(),
                 out,
